@@ -1,0 +1,60 @@
+//! The paper scenario, printed as one JSON line:
+//! `cargo run --release --example paper_s_curve -- [--horizon N] [--max-current A]
+//!  [--model paper|exact] [--between-samples] [--max-du D] [--max-wheel-speed W]`
+
+use ddmpc::{simulate, ModelKind, MpcConfig, PaperSCurve, RobotParams, SimulationOptions};
+
+fn parse<T: std::str::FromStr>(flag: &str, v: Option<String>) -> Result<T, String> {
+    let v = v.ok_or(format!("{flag} needs a value"))?;
+    v.parse().map_err(|_| format!("{flag}: cannot parse {v:?}"))
+}
+
+fn run() -> Result<(), String> {
+    let mut cfg = MpcConfig::default();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--horizon" => cfg.horizon = parse(&a, args.next())?,
+            "--max-current" => cfg.max_current_a = Some(parse(&a, args.next())?),
+            "--max-du" => cfg.max_du = Some(parse(&a, args.next())?),
+            "--max-wheel-speed" => cfg.max_wheel_speed_rad_s = Some(parse(&a, args.next())?),
+            "--between-samples" => cfg.current_limit_between_samples = true,
+            "--model" => {
+                cfg.model = ModelKind::parse(&args.next().ok_or("--model needs a value")?)
+                    .map_err(|e| e.to_string())?
+            }
+            _ => return Err(format!("unknown argument {a:?}")),
+        }
+    }
+    let res = simulate(
+        RobotParams::default(),
+        cfg.clone(),
+        &PaperSCurve,
+        &SimulationOptions::default(),
+    )
+    .map_err(|e| e.to_string())?;
+    println!(
+        "{{\"model\": \"{}\", \"horizon\": {}, \"max_current_limit_a\": {}, \"rms_position_error_m\": {:.6}, \
+         \"max_position_error_m\": {:.6}, \"u_min\": {:.6}, \"u_max\": {:.6}, \"max_current_a\": {:.4}, \
+         \"max_current_between_samples_a\": {:.4}, \"median_solve_time_us\": {:.1}, \"fallback_steps\": {}}}",
+        cfg.model.as_str(),
+        cfg.horizon,
+        cfg.max_current_a.map_or("null".to_string(), |v| v.to_string()),
+        res.rms_position_error(),
+        res.max_position_error(),
+        res.u_min(),
+        res.u_max(),
+        res.max_current_at_samples_a(),
+        res.max_current_between_samples_a,
+        res.median_solve_time_us(),
+        res.fallback_steps(),
+    );
+    Ok(())
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("error: {e}");
+        std::process::exit(2);
+    }
+}

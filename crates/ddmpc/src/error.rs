@@ -1,0 +1,77 @@
+//! The one error type of the crate.
+
+/// Every fallible public function returns `Result<T, Error>`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Error {
+    /// A value a user passed is outside its domain; names the field and the value.
+    #[error("invalid `{field}` = {value}: {reason}")]
+    InvalidValue {
+        field: String,
+        value: String,
+        reason: String,
+    },
+    /// An array has the wrong length or shape.
+    #[error("`{field}` has shape {got}, expected {expected}")]
+    Shape {
+        field: String,
+        expected: String,
+        got: String,
+    },
+    /// The reference cannot be followed (a stopping trajectory, unstable zero dynamics, ...).
+    #[error("reference: {0}")]
+    Reference(String),
+    /// The QP solver could not be set up or its data update was refused.
+    #[error("solver: {0}")]
+    Solver(String),
+}
+
+impl Error {
+    pub(crate) fn invalid(field: &str, value: impl std::fmt::Display, reason: &str) -> Self {
+        Error::InvalidValue {
+            field: field.to_string(),
+            value: value.to_string(),
+            reason: reason.to_string(),
+        }
+    }
+
+    pub(crate) fn shape(
+        field: &str,
+        expected: impl std::fmt::Display,
+        got: impl std::fmt::Display,
+    ) -> Self {
+        Error::Shape {
+            field: field.to_string(),
+            expected: expected.to_string(),
+            got: got.to_string(),
+        }
+    }
+}
+
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// `Ok(v)` if `v` is finite, else an error naming `field`.
+pub(crate) fn finite(field: &str, v: f64) -> Result<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(Error::invalid(field, v, "must be finite"))
+    }
+}
+
+pub(crate) fn positive(field: &str, v: f64) -> Result<f64> {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(Error::invalid(field, v, "must be > 0"))
+    }
+}
+
+pub(crate) fn non_negative(field: &str, v: f64) -> Result<f64> {
+    finite(field, v)?;
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(Error::invalid(field, v, "must be >= 0"))
+    }
+}

@@ -1,0 +1,98 @@
+//! The simulated robot: the continuous model of eqs (10)–(11) with the input held over each
+//! sample. The linear motor/chassis part is integrated exactly (matrix exponential over each
+//! sub-step, so the stiff electrical poles are harmless); the nonlinear kinematics by RK4 on
+//! the same sub-steps, fed with the exact velocities at the sub-step's start, middle and end.
+
+use nalgebra::{DMatrix, Matrix2x4, Matrix4, Matrix4x2, Vector2, Vector4};
+
+use crate::discretize::zoh;
+use crate::dynamics::dynamics_matrices;
+use crate::error::{positive, Error, Result};
+use crate::params::RobotParams;
+
+/// Plant state `[i_L, i_R, ω_L, ω_R, x, y, α]`.
+pub type PlantState = [f64; 7];
+
+#[derive(Debug, Clone)]
+pub struct Plant {
+    c: Matrix2x4<f64>,
+    substeps: usize,
+    h: f64,
+    e_half: Matrix4<f64>,
+    g_half: Matrix4x2<f64>,
+}
+
+/// What one sample of plant motion reports besides the new state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleExtremes {
+    /// Largest `|i_L|, |i_R|` at the sub-step instants inside the sample [A].
+    pub max_abs_current_a: f64,
+}
+
+impl Plant {
+    /// `substep_s` bounds the sub-step length; the sample is split into equal sub-steps.
+    pub fn new(params: &RobotParams, sample_time_s: f64, substep_s: f64) -> Result<Self> {
+        positive("T", sample_time_s)?;
+        positive("plant_substep", substep_s)?;
+        let substeps = (sample_time_s / substep_s - 1e-9).ceil().max(1.0);
+        if substeps > 1e6 {
+            return Err(Error::invalid(
+                "plant_substep",
+                substep_s,
+                "more than 1e6 sub-steps per sample",
+            ));
+        }
+        let substeps = substeps as usize;
+        let model = dynamics_matrices(params)?;
+        let h = sample_time_s / substeps as f64;
+        let a = DMatrix::from_column_slice(4, 4, model.a.as_slice());
+        let b = DMatrix::from_column_slice(4, 2, model.b.as_slice());
+        let (eh, gh) = zoh(&a, &b, 0.5 * h)?;
+        Ok(Self {
+            c: model.c,
+            substeps,
+            h,
+            e_half: Matrix4::from_column_slice(eh.as_slice()),
+            g_half: Matrix4x2::from_column_slice(gh.as_slice()),
+        })
+    }
+
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    /// Advances `state` by one sample under the held input `u`.
+    pub fn advance(&self, state: &mut PlantState, u: [f64; 2]) -> SampleExtremes {
+        let u = Vector2::new(u[0], u[1]);
+        let mut xd = Vector4::new(state[0], state[1], state[2], state[3]);
+        let (mut px, mut py, mut pa) = (state[4], state[5], state[6]);
+        let mut max_i: f64 = 0.0;
+        let h = self.h;
+        let f = |a: f64, vel: &Vector2<f64>| (vel[0] * a.cos(), vel[0] * a.sin(), vel[1]);
+        for _ in 0..self.substeps {
+            let x_mid = self.e_half * xd + self.g_half * u;
+            let x_end = self.e_half * x_mid + self.g_half * u;
+            let (v0, v1, v2) = (self.c * xd, self.c * x_mid, self.c * x_end);
+            let k1 = f(pa, &v0);
+            let k2 = f(pa + 0.5 * h * k1.2, &v1);
+            let k3 = f(pa + 0.5 * h * k2.2, &v1);
+            let k4 = f(pa + h * k3.2, &v2);
+            px += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+            py += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+            pa += h / 6.0 * (k1.2 + 2.0 * k2.2 + 2.0 * k3.2 + k4.2);
+            max_i = max_i
+                .max(x_mid[0].abs())
+                .max(x_mid[1].abs())
+                .max(x_end[0].abs())
+                .max(x_end[1].abs());
+            xd = x_end;
+        }
+        state[..4].copy_from_slice(xd.as_slice());
+        state[4] = px;
+        state[5] = py;
+        state[6] = pa;
+        SampleExtremes {
+            max_abs_current_a: max_i,
+        }
+    }
+}

@@ -1,0 +1,125 @@
+//! LTV prediction, eq (24): `x_p(k+j) = S_j U + F_j` for `j = 0..=N`, built by running the
+//! incremental model (eq 23) forward with the time-varying `M(k+j)`, which forms the products
+//! `M(k+j−1)···M(k+s+1) P` column by column without multiplying matrices.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::ltv::{LtvModel, NU};
+
+/// Predicted incremental states as affine functions of `U = [Δu(k); …; Δu(k+N−1)]`.
+#[derive(Debug, Clone)]
+pub struct Prediction {
+    pub horizon: usize,
+    pub np: usize,
+    /// Column-major `((N+1)·np) × (2N)`; block `j` holds `∂x_p(k+j)/∂U`.
+    sx: Vec<f64>,
+    /// `(N+1)·np`; block `j` is the free response `x_p(k+j)` at `U = 0`.
+    fx: Vec<f64>,
+}
+
+impl Prediction {
+    pub fn new(np: usize, horizon: usize) -> Self {
+        let rows = (horizon + 1) * np;
+        Self {
+            horizon,
+            np,
+            sx: vec![0.0; rows * NU * horizon],
+            fx: vec![0.0; rows],
+        }
+    }
+
+    fn rows(&self) -> usize {
+        (self.horizon + 1) * self.np
+    }
+
+    /// Fills `S_j, F_j` for the model stages `k..k+N` from the measured `x_p(k)`.
+    /// Allocation-free; `model` must have stages up to `k + N − 1`.
+    pub fn build(&mut self, model: &LtvModel, k: usize, xp0: &[f64]) {
+        let (np, nx, n) = (self.np, model.nx, self.horizon);
+        let rows = self.rows();
+        self.fx[..np].copy_from_slice(xp0);
+        for j in 1..=n {
+            let stage = k + j - 1;
+            let (a, b, c) = (model.a(stage), model.b(stage), model.c(stage));
+            // free response: x⁺ = A x + B ū_prev + c, ū_prev⁺ = ū_prev
+            let (prev, next) = self.fx.split_at_mut(j * np);
+            let z = &prev[(j - 1) * np..];
+            apply_m(a, b, nx, z, &mut next[..np]);
+            for (o, ci) in next[..nx].iter_mut().zip(c) {
+                *o += ci;
+            }
+            // forced response: columns of earlier increments propagate through M,
+            // the increment of this stage enters through P = [B; I].
+            for col in 0..NU * j {
+                let base = col * rows;
+                let (prev, next) = self.sx[base..base + rows].split_at_mut(j * np);
+                let out = &mut next[..np];
+                if col < NU * (j - 1) {
+                    apply_m(a, b, nx, &prev[(j - 1) * np..], out);
+                } else {
+                    let i = col - NU * (j - 1);
+                    out[..nx].copy_from_slice(&b[i * nx..(i + 1) * nx]);
+                    out[nx..].fill(0.0);
+                    out[nx + i] = 1.0;
+                }
+            }
+        }
+    }
+
+    /// `∂x_p(k+j)[r] / ∂U[col]`.
+    #[inline]
+    pub fn s(&self, j: usize, r: usize, col: usize) -> f64 {
+        self.sx[col * self.rows() + j * self.np + r]
+    }
+
+    /// Column `col` of block `j` of `S`.
+    #[inline]
+    pub fn s_col(&self, j: usize, col: usize) -> &[f64] {
+        let start = col * self.rows() + j * self.np;
+        &self.sx[start..start + self.np]
+    }
+
+    /// Free response `x_p(k+j)`.
+    #[inline]
+    pub fn f(&self, j: usize) -> &[f64] {
+        &self.fx[j * self.np..(j + 1) * self.np]
+    }
+
+    /// `(G, f)` of eq (24) for the outputs `x̄_K` at rows `pose_offset..+3` (allocates).
+    pub fn output_matrices(&self, pose_offset: usize) -> (DMatrix<f64>, DVector<f64>) {
+        let n = self.horizon;
+        let mut g = DMatrix::zeros(3 * n, NU * n);
+        let mut f = DVector::zeros(3 * n);
+        for j in 1..=n {
+            for r in 0..3 {
+                f[3 * (j - 1) + r] = self.f(j)[pose_offset + r];
+                for col in 0..NU * n {
+                    g[(3 * (j - 1) + r, col)] = self.s(j, pose_offset + r, col);
+                }
+            }
+        }
+        (g, f)
+    }
+}
+
+/// `out = M z` with `M = [[A, B], [0, I]]`, `z = [z_x; z_u]`.
+#[inline]
+fn apply_m(a: &[f64], b: &[f64], nx: usize, z: &[f64], out: &mut [f64]) {
+    out[..nx].fill(0.0);
+    for (col, &zc) in z[..nx].iter().enumerate() {
+        if zc != 0.0 {
+            for (o, &ac) in out[..nx].iter_mut().zip(&a[col * nx..(col + 1) * nx]) {
+                *o += ac * zc;
+            }
+        }
+    }
+    for i in 0..NU {
+        let zu = z[nx + i];
+        if zu != 0.0 {
+            for (o, &bc) in out[..nx].iter_mut().zip(&b[i * nx..(i + 1) * nx]) {
+                *o += bc * zu;
+            }
+        }
+        out[nx + i] = zu;
+    }
+}

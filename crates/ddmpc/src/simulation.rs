@@ -1,0 +1,284 @@
+//! Closed loop: the controller steps on the measured plant state; the plant moves under the
+//! held input. Logs every sample.
+
+use crate::config::MpcConfig;
+use crate::controller::{Controller, StepStatus};
+use crate::error::{finite, non_negative, positive, Error, Result};
+use crate::params::RobotParams;
+use crate::plant::{Plant, PlantState};
+use crate::trajectory::Trajectory;
+
+/// Gaussian measurement noise (standard deviations); speeds and currents relative to their value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeasurementNoise {
+    pub position_m: f64,
+    pub angle_rad: f64,
+    pub relative_speed: f64,
+    pub relative_current: f64,
+    pub seed: u64,
+}
+
+/// Everything about a run besides the robot, the controller config and the trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationOptions {
+    /// End time [s]; `None` runs the trajectory's duration.
+    pub t_end_s: Option<f64>,
+    /// The real robot, if it differs from the controller's model.
+    pub plant_params: Option<RobotParams>,
+    /// Longest plant sub-step [s]; the largest current between samples is read on this grid.
+    pub plant_substep_s: f64,
+    /// Initial pose offset from the reference `[dx, dy, dα]`.
+    pub initial_offset: [f64; 3],
+    pub noise: Option<MeasurementNoise>,
+}
+
+impl Default for SimulationOptions {
+    fn default() -> Self {
+        Self {
+            t_end_s: None,
+            plant_params: None,
+            plant_substep_s: 1e-4,
+            initial_offset: [0.0; 3],
+            noise: None,
+        }
+    }
+}
+
+/// The logged run: row `k` is sample `t_k = k T`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationResult {
+    pub t: Vec<f64>,
+    /// True plant state `[i_L, i_R, ω_L, ω_R, x, y, α]` at `t_k`.
+    pub state: Vec<[f64; 7]>,
+    /// Input applied over `[t_k, t_k + T)`.
+    pub u: Vec<[f64; 2]>,
+    /// `[x_r, y_r, α_r]` at `t_k`.
+    pub reference: Vec<[f64; 3]>,
+    /// Feed-forward `u_D,r(k)`.
+    pub u_reference: Vec<[f64; 2]>,
+    /// Reference `[v_r, ω_r]` at `t_k`.
+    pub velocity_reference: Vec<[f64; 2]>,
+    pub solve_time_us: Vec<f64>,
+    pub step_time_us: Vec<f64>,
+    pub iterations: Vec<u32>,
+    pub status: Vec<StepStatus>,
+    /// Largest `|i|` of the plant on its sub-step grid over the whole run [A].
+    pub max_current_between_samples_a: f64,
+}
+
+impl SimulationResult {
+    fn position_errors(&self) -> impl Iterator<Item = f64> + '_ {
+        self.state
+            .iter()
+            .zip(&self.reference)
+            .map(|(s, r)| ((s[4] - r[0]).powi(2) + (s[5] - r[1]).powi(2)).sqrt())
+    }
+
+    pub fn rms_position_error(&self) -> f64 {
+        let n = self.state.len().max(1) as f64;
+        (self.position_errors().map(|e| e * e).sum::<f64>() / n).sqrt()
+    }
+
+    pub fn max_position_error(&self) -> f64 {
+        self.position_errors().fold(0.0, f64::max)
+    }
+
+    /// Largest `|i_L|, |i_R|` at the samples.
+    pub fn max_current_at_samples_a(&self) -> f64 {
+        self.state
+            .iter()
+            .map(|s| s[0].abs().max(s[1].abs()))
+            .fold(0.0, f64::max)
+    }
+
+    pub fn u_min(&self) -> f64 {
+        self.u
+            .iter()
+            .flatten()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    pub fn u_max(&self) -> f64 {
+        self.u
+            .iter()
+            .flatten()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// Median of the per-step QP solve times [µs].
+    pub fn median_solve_time_us(&self) -> f64 {
+        median(&self.solve_time_us)
+    }
+
+    pub fn fallback_steps(&self) -> usize {
+        self.status.iter().filter(|s| !s.is_solved()).count()
+    }
+}
+
+pub fn median(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+/// A small deterministic normal generator (xorshift64* + Box–Muller): runs are reproducible.
+#[derive(Debug, Clone)]
+struct Normal {
+    state: u64,
+    spare: Option<f64>,
+}
+
+impl Normal {
+    fn new(seed: u64) -> Self {
+        Self {
+            state: seed ^ 0x9E37_79B9_7F4A_7C15 | 1,
+            spare: None,
+        }
+    }
+
+    fn uniform(&mut self) -> f64 {
+        self.state ^= self.state >> 12;
+        self.state ^= self.state << 25;
+        self.state ^= self.state >> 27;
+        let x = self.state.wrapping_mul(0x2545_F491_4F6C_DD1D);
+        ((x >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    fn sample(&mut self) -> f64 {
+        if let Some(s) = self.spare.take() {
+            return s;
+        }
+        let (u1, u2) = (self.uniform(), self.uniform());
+        let r = (-2.0 * u1.ln()).sqrt();
+        let th = 2.0 * std::f64::consts::PI * u2;
+        self.spare = Some(r * th.sin());
+        r * th.cos()
+    }
+}
+
+fn validate_options(o: &SimulationOptions) -> Result<()> {
+    if let Some(t) = o.t_end_s {
+        positive("t_end", t)?;
+    }
+    if let Some(p) = &o.plant_params {
+        p.validate()?;
+    }
+    positive("plant_substep", o.plant_substep_s)?;
+    for (i, &v) in o.initial_offset.iter().enumerate() {
+        finite(&format!("initial_offset[{i}]"), v)?;
+    }
+    if let Some(n) = &o.noise {
+        non_negative("noise.position", n.position_m)?;
+        non_negative("noise.angle", n.angle_rad)?;
+        non_negative("noise.relative_speed", n.relative_speed)?;
+        non_negative("noise.relative_current", n.relative_current)?;
+    }
+    Ok(())
+}
+
+/// Runs the closed loop from the reference's initial state (plus `initial_offset`).
+pub fn simulate(
+    params: RobotParams,
+    config: MpcConfig,
+    trajectory: &dyn Trajectory,
+    options: &SimulationOptions,
+) -> Result<SimulationResult> {
+    validate_options(options)?;
+    let t_s = config.sample_time_s;
+    let mut ctrl = Controller::new(params, config, trajectory)?;
+    let n_rows = match options.t_end_s {
+        None => ctrl.n_steps(),
+        Some(t_end) => {
+            let n = (t_end / t_s + 1e-9).floor() as usize + 1;
+            if n > ctrl.n_steps() {
+                return Err(Error::invalid(
+                    "t_end",
+                    t_end,
+                    &format!(
+                        "beyond the trajectory's duration {}",
+                        trajectory.duration_s()
+                    ),
+                ));
+            }
+            n
+        }
+    };
+    let plant = Plant::new(
+        options.plant_params.as_ref().unwrap_or(&params),
+        t_s,
+        options.plant_substep_s,
+    )?;
+    let reference = ctrl.reference().clone();
+    let x0 = reference.x_d[0];
+    let p0 = reference.pose[0];
+    let mut state: PlantState = [
+        x0[0],
+        x0[1],
+        x0[2],
+        x0[3],
+        p0[0] + options.initial_offset[0],
+        p0[1] + options.initial_offset[1],
+        p0[2] + options.initial_offset[2],
+    ];
+    let mut rng = options.noise.map(|n| (n, Normal::new(n.seed)));
+    let mut out = SimulationResult {
+        t: Vec::with_capacity(n_rows),
+        state: Vec::with_capacity(n_rows),
+        u: Vec::with_capacity(n_rows),
+        reference: Vec::with_capacity(n_rows),
+        u_reference: Vec::with_capacity(n_rows),
+        velocity_reference: Vec::with_capacity(n_rows),
+        solve_time_us: Vec::with_capacity(n_rows),
+        step_time_us: Vec::with_capacity(n_rows),
+        iterations: Vec::with_capacity(n_rows),
+        status: Vec::with_capacity(n_rows),
+        max_current_between_samples_a: x0[0].abs().max(x0[1].abs()),
+    };
+    for k in 0..n_rows {
+        let mut measured = state;
+        if let Some((n, g)) = rng.as_mut() {
+            measured[0] += n.relative_current * state[0].abs() * g.sample();
+            measured[1] += n.relative_current * state[1].abs() * g.sample();
+            measured[2] += n.relative_speed * state[2].abs() * g.sample();
+            measured[3] += n.relative_speed * state[3].abs() * g.sample();
+            measured[4] += n.position_m * g.sample();
+            measured[5] += n.position_m * g.sample();
+            measured[6] += n.angle_rad * g.sample();
+        }
+        let step = ctrl.step(k, &measured)?;
+        out.t.push(k as f64 * t_s);
+        out.state.push(state);
+        out.u.push(step.u);
+        out.reference.push(reference.pose[k]);
+        out.u_reference
+            .push([reference.u_d[k][0], reference.u_d[k][1]]);
+        out.velocity_reference
+            .push([reference.v[k], reference.omega[k]]);
+        out.solve_time_us.push(step.solve_time_us);
+        out.step_time_us.push(step.step_time_us);
+        out.iterations.push(step.iterations);
+        out.status.push(step.status);
+        let ext = plant.advance(&mut state, step.u);
+        if k + 1 < n_rows {
+            out.max_current_between_samples_a =
+                out.max_current_between_samples_a.max(ext.max_abs_current_a);
+        }
+        if state.iter().any(|v| !v.is_finite()) {
+            return Err(Error::Reference(format!(
+                "plant state became non-finite at t = {}",
+                (k + 1) as f64 * t_s
+            )));
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,285 @@
+//! Reference paths `(x_r(t), y_r(t))` with time derivatives up to order 4.
+
+use std::f64::consts::PI;
+use std::fmt::Debug;
+
+use crate::error::{finite, positive, Error, Result};
+use crate::jet::Jet;
+
+/// Position and derivatives at one instant: `x[k] = d^k x_r / dt^k`, `k = 0..=4`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PathPoint {
+    pub x: [f64; 5],
+    pub y: [f64; 5],
+}
+
+/// A reference trajectory. It must be defined (and smooth) a little past `duration_s` too:
+/// the prediction horizon looks beyond the last control step.
+pub trait Trajectory: Send + Sync + Debug {
+    fn eval(&self, t: f64) -> PathPoint;
+    /// Length of the run the trajectory describes [s].
+    fn duration_s(&self) -> f64;
+}
+
+fn from_jets(x: Jet, y: Jet) -> PathPoint {
+    PathPoint {
+        x: x.derivatives(),
+        y: y.derivatives(),
+    }
+}
+
+/// The paper's S: `x_r = sin 2t`, `y_r = 5 sin(t + π/2)`, `t ∈ [0, π]`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PaperSCurve;
+
+impl Trajectory for PaperSCurve {
+    fn eval(&self, t: f64) -> PathPoint {
+        let s = Jet::var(t);
+        from_jets((s * 2.0).sin(), (s + PI / 2.0).sin() * 5.0)
+    }
+    fn duration_s(&self) -> f64 {
+        PI
+    }
+}
+
+/// `center + radius·(cos(ωt+φ), sin(ωt+φ))`: counter-clockwise for `angular_rate > 0`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Circle {
+    pub radius_m: f64,
+    pub angular_rate_rad_s: f64,
+    pub center: [f64; 2],
+    pub phase_rad: f64,
+    pub duration_s: f64,
+}
+
+impl Circle {
+    /// One lap by default; validated.
+    pub fn new(
+        radius_m: f64,
+        angular_rate_rad_s: f64,
+        center: [f64; 2],
+        phase_rad: f64,
+    ) -> Result<Self> {
+        positive("radius", radius_m)?;
+        finite("angular_rate", angular_rate_rad_s)?;
+        if angular_rate_rad_s == 0.0 {
+            return Err(Error::invalid(
+                "angular_rate",
+                0.0,
+                "a circle at rate 0 stops (v_r = 0)",
+            ));
+        }
+        finite("center[0]", center[0])?;
+        finite("center[1]", center[1])?;
+        finite("phase", phase_rad)?;
+        Ok(Self {
+            radius_m,
+            angular_rate_rad_s,
+            center,
+            phase_rad,
+            duration_s: 2.0 * PI / angular_rate_rad_s.abs(),
+        })
+    }
+
+    pub fn with_duration(mut self, duration_s: f64) -> Result<Self> {
+        self.duration_s = positive("duration", duration_s)?;
+        Ok(self)
+    }
+}
+
+impl Trajectory for Circle {
+    fn eval(&self, t: f64) -> PathPoint {
+        let (s, c) = (Jet::var(t) * self.angular_rate_rad_s + self.phase_rad).sin_cos();
+        from_jets(
+            c * self.radius_m + self.center[0],
+            s * self.radius_m + self.center[1],
+        )
+    }
+    fn duration_s(&self) -> f64 {
+        self.duration_s
+    }
+}
+
+/// Figure eight `x = a sin ωt`, `y = (a/2) sin 2ωt` (never stops: `ẏ ≠ 0` where `ẋ = 0`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FigureEight {
+    pub amplitude_m: f64,
+    pub angular_rate_rad_s: f64,
+    pub duration_s: f64,
+}
+
+impl FigureEight {
+    pub fn new(amplitude_m: f64, angular_rate_rad_s: f64) -> Result<Self> {
+        positive("amplitude", amplitude_m)?;
+        positive("angular_rate", angular_rate_rad_s)?;
+        Ok(Self {
+            amplitude_m,
+            angular_rate_rad_s,
+            duration_s: 2.0 * PI / angular_rate_rad_s,
+        })
+    }
+}
+
+impl Trajectory for FigureEight {
+    fn eval(&self, t: f64) -> PathPoint {
+        let s = Jet::var(t) * self.angular_rate_rad_s;
+        let a = self.amplitude_m;
+        from_jets(s.sin() * a, (s * 2.0).sin() * (a / 2.0))
+    }
+    fn duration_s(&self) -> f64 {
+        self.duration_s
+    }
+}
+
+/// Lemniscate of Bernoulli `x = a cos s / (1 + sin² s)`, `y = a sin s cos s / (1 + sin² s)`,
+/// `s = ωt + π/2`: it starts at the crossing point, heading down-right.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lemniscate {
+    pub half_width_m: f64,
+    pub angular_rate_rad_s: f64,
+    pub duration_s: f64,
+}
+
+impl Lemniscate {
+    pub fn new(half_width_m: f64, angular_rate_rad_s: f64) -> Result<Self> {
+        positive("half_width", half_width_m)?;
+        positive("angular_rate", angular_rate_rad_s)?;
+        Ok(Self {
+            half_width_m,
+            angular_rate_rad_s,
+            duration_s: 2.0 * PI / angular_rate_rad_s,
+        })
+    }
+}
+
+impl Trajectory for Lemniscate {
+    fn eval(&self, t: f64) -> PathPoint {
+        let (s, c) = (Jet::var(t) * self.angular_rate_rad_s + PI / 2.0).sin_cos();
+        let den = s * s + 1.0;
+        let a = self.half_width_m;
+        from_jets(c * a / den, s * c * a / den)
+    }
+    fn duration_s(&self) -> f64 {
+        self.duration_s
+    }
+}
+
+/// Piecewise polynomial in local powers: on `[breaks[i], breaks[i+1])`,
+/// `x(t) = Σ_j coeffs_x[i][j] (t − breaks[i])^j`. Extrapolates with the end pieces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PiecewisePolynomial {
+    breaks: Vec<f64>,
+    coeffs_x: Vec<[f64; 6]>,
+    coeffs_y: Vec<[f64; 6]>,
+}
+
+impl PiecewisePolynomial {
+    /// `breaks` strictly increasing, one coefficient row (degree ≤ 5) per interval.
+    pub fn new(breaks: Vec<f64>, coeffs_x: Vec<[f64; 6]>, coeffs_y: Vec<[f64; 6]>) -> Result<Self> {
+        if breaks.len() < 2 {
+            return Err(Error::shape("breaks", "at least 2 entries", breaks.len()));
+        }
+        for (i, &b) in breaks.iter().enumerate() {
+            finite(&format!("breaks[{i}]"), b)?;
+            if i > 0 && b <= breaks[i - 1] {
+                return Err(Error::invalid(
+                    &format!("breaks[{i}]"),
+                    b,
+                    &format!("must be strictly increasing (previous {})", breaks[i - 1]),
+                ));
+            }
+        }
+        for (name, c) in [("coeffs_x", &coeffs_x), ("coeffs_y", &coeffs_y)] {
+            if c.len() != breaks.len() - 1 {
+                return Err(Error::shape(
+                    name,
+                    format!("{} rows", breaks.len() - 1),
+                    c.len(),
+                ));
+            }
+            for (i, row) in c.iter().enumerate() {
+                for (j, &v) in row.iter().enumerate() {
+                    finite(&format!("{name}[{i}][{j}]"), v)?;
+                }
+            }
+        }
+        Ok(Self {
+            breaks,
+            coeffs_x,
+            coeffs_y,
+        })
+    }
+
+    pub fn breaks(&self) -> &[f64] {
+        &self.breaks
+    }
+
+    fn piece(&self, t: f64) -> usize {
+        let n = self.breaks.len() - 1;
+        match self.breaks.partition_point(|&b| b <= t) {
+            0 => 0,
+            i => (i - 1).min(n - 1),
+        }
+    }
+}
+
+fn poly_jet(c: &[f64; 6], h: Jet) -> Jet {
+    // Horner in jets.
+    let mut acc = Jet::constant(c[5]);
+    for &cj in c[..5].iter().rev() {
+        acc = acc * h + cj;
+    }
+    acc
+}
+
+impl Trajectory for PiecewisePolynomial {
+    fn eval(&self, t: f64) -> PathPoint {
+        let i = self.piece(t);
+        let h = Jet::var(t - self.breaks[i]);
+        from_jets(
+            poly_jet(&self.coeffs_x[i], h),
+            poly_jet(&self.coeffs_y[i], h),
+        )
+    }
+    fn duration_s(&self) -> f64 {
+        self.breaks[self.breaks.len() - 1] - self.breaks[0]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn circle_is_counter_clockwise_with_radius() {
+        let c = Circle::new(1.5, 1.5, [1.0, -2.0], 0.0).unwrap();
+        let p = c.eval(0.3);
+        let (dx, dy) = (p.x[0] - 1.0, p.y[0] + 2.0);
+        assert!(((dx * dx + dy * dy).sqrt() - 1.5).abs() < 1e-12);
+        assert!(dx * p.y[1] - dy * p.x[1] > 0.0);
+        assert!(Circle::new(-1.0, 1.0, [0.0, 0.0], 0.0).is_err());
+        assert!(Circle::new(1.0, 0.0, [0.0, 0.0], 0.0).is_err());
+    }
+
+    #[test]
+    fn piecewise_polynomial_evaluates_and_validates() {
+        let pp = PiecewisePolynomial::new(
+            vec![0.0, 1.0, 3.0],
+            vec![
+                [0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+                [1.0, 1.0, 0.5, 0.0, 0.0, 0.0],
+            ],
+            vec![
+                [2.0, 0.0, 0.0, 1.0, 0.0, 0.0],
+                [3.0, 3.0, 3.0, 1.0, 0.0, 0.0],
+            ],
+        )
+        .unwrap();
+        let p = pp.eval(2.0);
+        assert!((p.x[0] - 2.5).abs() < 1e-14 && (p.x[1] - 2.0).abs() < 1e-14);
+        assert!((p.y[0] - 10.0).abs() < 1e-14 && (p.y[3] - 6.0).abs() < 1e-14);
+        assert_eq!(pp.duration_s(), 3.0);
+        assert!(PiecewisePolynomial::new(vec![0.0, 0.0], vec![[0.0; 6]], vec![[0.0; 6]]).is_err());
+        assert!(PiecewisePolynomial::new(vec![0.0, 1.0], vec![], vec![[0.0; 6]]).is_err());
+    }
+}
