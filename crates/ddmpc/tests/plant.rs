@@ -1,0 +1,77 @@
+//! The plant against an independent integration of the full nonlinear model, eqs (10)–(11):
+//! plain RK4 on all seven states with a 10 µs step.
+
+use ddmpc::{dynamics_matrices, Plant, RobotParams};
+use nalgebra::{SVector, Vector2, Vector4};
+
+fn reference_rk4(p: &RobotParams, s0: [f64; 7], u: [f64; 2], t: f64) -> [f64; 7] {
+    let m = dynamics_matrices(p).unwrap();
+    let u = Vector2::new(u[0], u[1]);
+    let f = |s: &SVector<f64, 7>| {
+        let xd = Vector4::new(s[0], s[1], s[2], s[3]);
+        let dx = m.a * xd + m.b * u;
+        let vw = m.c * xd;
+        SVector::<f64, 7>::from_column_slice(&[
+            dx[0],
+            dx[1],
+            dx[2],
+            dx[3],
+            vw[0] * s[6].cos(),
+            vw[0] * s[6].sin(),
+            vw[1],
+        ])
+    };
+    let n = (t / 1e-5).round() as usize;
+    let h = t / n as f64;
+    let mut s = SVector::<f64, 7>::from_column_slice(&s0);
+    for _ in 0..n {
+        let k1 = f(&s);
+        let k2 = f(&(s + 0.5 * h * k1));
+        let k3 = f(&(s + 0.5 * h * k2));
+        let k4 = f(&(s + h * k3));
+        s += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+    let mut out = [0.0; 7];
+    out.copy_from_slice(s.as_slice());
+    out
+}
+
+#[test]
+fn plant_matches_an_independent_fine_integration() {
+    let p = RobotParams::default();
+    let plant = Plant::new(&p, 0.1, 1e-3).unwrap();
+    let mut s = [0.3, -0.2, 30.0, 45.0, 0.5, -1.0, 2.9];
+    let mut s_ref = s;
+    for (k, u) in [[0.9, 0.1], [0.2, 0.8], [0.5, 0.5], [1.0, 0.0]]
+        .iter()
+        .enumerate()
+    {
+        plant.advance(&mut s, *u);
+        s_ref = reference_rk4(&p, s_ref, *u, 0.1);
+        for i in 0..7 {
+            let scale = if i < 4 { 1.0 + s_ref[i].abs() } else { 1.0 };
+            assert!(
+                (s[i] - s_ref[i]).abs() / scale < 1e-7,
+                "sample {k}, state {i}: {} vs {}",
+                s[i],
+                s_ref[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn the_current_peaks_between_samples_after_a_voltage_step() {
+    let p = RobotParams::default();
+    let plant = Plant::new(&p, 0.1, 1e-4).unwrap();
+    let mut s = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let ext = plant.advance(&mut s, [1.0, 1.0]);
+    // full voltage on a motor at rest: the inrush current is far above the one at t = T
+    assert!(
+        ext.max_abs_current_a > 2.0 * s[0].abs(),
+        "{} vs {}",
+        ext.max_abs_current_a,
+        s[0]
+    );
+    assert!(ext.max_abs_current_a < p.U0 / (p.R + 2.0 * p.Rz) * 1.01);
+}
