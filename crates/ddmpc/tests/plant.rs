@@ -66,7 +66,7 @@ fn the_current_peaks_between_samples_after_a_voltage_step() {
     let plant = Plant::new(&p, 0.1, 1e-4).unwrap();
     let mut s = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
     let ext = plant.advance(&mut s, [1.0, 1.0]);
-    // full voltage on a motor at rest: the inrush current is far above the one at t = T
+    // full voltage on a motor at rest: the inrush peaks early, back-EMF then lowers it
     assert!(
         ext.max_abs_current_a > 2.0 * s[0].abs(),
         "{} vs {}",
