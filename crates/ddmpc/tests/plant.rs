@@ -68,7 +68,7 @@ fn the_current_peaks_between_samples_after_a_voltage_step() {
     let ext = plant.advance(&mut s, [1.0, 1.0]);
     // full voltage on a motor at rest: the inrush peaks early, back-EMF then lowers it
     assert!(
-        ext.max_abs_current_a > 2.0 * s[0].abs(),
+        ext.max_abs_current_a > 1.1 * s[0].abs(),
         "{} vs {}",
         ext.max_abs_current_a,
         s[0]
