@@ -1,0 +1,155 @@
+#![allow(unsafe_code)] // a global allocator is unsafe by nature
+//! Heap allocations per steady-state `Controller::step`, counted by a global allocator.
+//! ddmpc's own stages (measurement, prediction, QP fill) must allocate nothing; what the
+//! Clarabel solve allocates is reported and bounded, so a regression (or a solver rebuilt per
+//! step, hundreds of allocations) fails the test.
+//!
+//! Clarabel 0.11 allocates once per solve: its always-on timers clear their nested map at the
+//! start of `solve` and re-insert into it (`SubTimersMap::start_subtimer`). No setting turns
+//! the timers off.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use ddmpc::prediction::Prediction;
+use ddmpc::qp::CondensedQp;
+use ddmpc::{Controller, MpcConfig, PaperSCurve, Plant, RobotParams};
+
+struct Counting;
+
+thread_local! {
+    // Per thread, so the test harness's other threads do not leak into the count.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        System.realloc(ptr, layout, new_size)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocs() -> usize {
+    ALLOCS.with(|c| c.get())
+}
+
+/// Allocations made by `f`.
+fn count<R>(f: impl FnOnce() -> R) -> (usize, R) {
+    let before = allocs();
+    let r = f();
+    (allocs() - before, r)
+}
+
+/// Allocations of each `step` in the closed loop on the plant.
+fn closed_loop_counts(cfg: MpcConfig) -> Vec<usize> {
+    let params = RobotParams::default();
+    let mut ctrl = Controller::new(params.clone(), cfg.clone(), &PaperSCurve).unwrap();
+    let plant = Plant::new(&params, cfg.sample_time_s, 1e-3).unwrap();
+    let (x0, p0) = (ctrl.reference().x_d[0], ctrl.reference().pose[0]);
+    let mut state = [x0[0], x0[1], x0[2], x0[3], p0[0], p0[1], p0[2]];
+    let mut per_step = Vec::new();
+    for k in 0..ctrl.n_steps() {
+        let (n, out) = count(|| ctrl.step(k, &state));
+        let out = out.unwrap();
+        assert!(out.status.is_solved(), "k = {k}: {:?}", out.status);
+        per_step.push(n);
+        plant.advance(&mut state, out.u);
+    }
+    per_step
+}
+
+/// Allocations of each stage of the step, run by hand on the controller's model:
+/// `(prediction build, QP fill, Clarabel update + solve)` per step after the first.
+fn stage_counts(cfg: MpcConfig) -> Vec<(usize, usize, usize)> {
+    let ctrl = Controller::new(RobotParams::default(), cfg.clone(), &PaperSCurve).unwrap();
+    let model = ctrl.model();
+    let reference = ctrl.reference();
+    let mut pred = Prediction::new(model.np(), cfg.horizon);
+    let mut qp = CondensedQp::new(&cfg, Vec::new(), model.pose_offset);
+    let mut xp = vec![0.0; model.np()];
+    pred.build(model, 0, &xp);
+    qp.fill(&pred, 0, &reference.u_d, [0.0; 2]);
+    qp.init_solver(cfg.max_iterations).unwrap();
+    let mut out = Vec::new();
+    for k in 0..ctrl.n_steps() {
+        // a state off the reference that moves with k, so every QP differs
+        let d = 1e-3 * (k as f64 + 1.0);
+        xp[0] = 0.1 * d;
+        xp[model.pose_offset] = d;
+        xp[model.pose_offset + 2] = -d;
+        let du = [0.01 * d, -0.01 * d];
+        let (nb, ()) = count(|| pred.build(model, k, &xp));
+        let (nf, ()) = count(|| qp.fill(&pred, k, &reference.u_d, du));
+        let (ns, sol) = count(|| qp.solve());
+        assert!(sol.unwrap().status == clarabel::solver::SolverStatus::Solved);
+        out.push((nb, nf, ns));
+    }
+    out
+}
+
+/// Clarabel 0.11's per-solve allocation (its timers), see the file comment.
+const CLARABEL_ALLOCS_PER_SOLVE: usize = 1;
+
+/// Steps before the steady state: the first solve fills Clarabel's timer maps.
+const WARM_UP: usize = 2;
+
+#[test]
+fn ddmpc_stages_allocate_nothing_per_step() {
+    for n in [5, 10, 20, 50] {
+        let counts = stage_counts(MpcConfig {
+            horizon: n,
+            ..Default::default()
+        });
+        let solve: Vec<usize> = counts.iter().map(|c| c.2).collect();
+        eprintln!("N = {n}: Clarabel update + solve allocations per step: {solve:?}");
+        for (k, &(build, fill, solve)) in counts.iter().enumerate() {
+            assert_eq!(build, 0, "N = {n}, k = {k}: prediction build allocated");
+            assert_eq!(fill, 0, "N = {n}, k = {k}: QP fill allocated");
+            if k >= WARM_UP {
+                assert_eq!(solve, CLARABEL_ALLOCS_PER_SOLVE, "N = {n}, k = {k}");
+            }
+        }
+    }
+}
+
+#[test]
+fn steady_state_step_allocates_only_what_clarabel_does() {
+    let configs = [
+        MpcConfig::default(),
+        MpcConfig {
+            horizon: 50,
+            ..Default::default()
+        },
+        // soft current limits at and between the samples, and a rate bound
+        MpcConfig {
+            horizon: 10,
+            max_current_a: Some(4.0),
+            current_limit_between_samples: true,
+            max_du: Some(0.3),
+            ..Default::default()
+        },
+    ];
+    for cfg in configs {
+        let counts = closed_loop_counts(cfg.clone());
+        eprintln!("N = {}: allocations per step {counts:?}", cfg.horizon);
+        for (k, &c) in counts.iter().enumerate().skip(WARM_UP) {
+            assert_eq!(
+                c,
+                CLARABEL_ALLOCS_PER_SOLVE,
+                "N = {}, k = {k}: ddmpc allocated {} times besides Clarabel",
+                cfg.horizon,
+                c as isize - CLARABEL_ALLOCS_PER_SOLVE as isize
+            );
+        }
+    }
+}
