@@ -150,7 +150,9 @@ impl Controller {
             Reference::new(trajectory, &params, &continuous, &discrete, n_steps + n + 1)?;
         let model = match config.model {
             ModelKind::Paper => LtvModel::paper(&reference, &discrete),
-            ModelKind::Exact => exact::exact_model(trajectory, &reference, &continuous)?,
+            ModelKind::Exact => {
+                exact::exact_model(&reference, &continuous, &discrete.a_d, &discrete.b_d)?
+            }
         };
         let np = model.np();
         let families = soft_families(&config, &model, &reference, &continuous)?;

@@ -1,15 +1,14 @@
 //! Beyond the paper: the exactly discretised error model and currents bounded inside samples.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Matrix4, Matrix4x2, SMatrix, Vector3};
 
-use crate::config::MpcConfig;
+use crate::config::{ModelKind, MpcConfig};
 use crate::discretize::zoh;
 use crate::dynamics::ContinuousModel;
 use crate::error::{Error, Result};
 use crate::ltv::LtvModel;
 use crate::qp::SoftFamily;
 use crate::reference::Reference;
-use crate::trajectory::Trajectory;
 
 /// Instants inside a sample where the current is bounded: geometric over the electrical
 /// transient, from half the fastest time constant to ten of the slower electrical one.
@@ -90,15 +89,140 @@ pub fn intra_sample_current_family(
     })
 }
 
-/// The 7-state exact model (filled in by the exact-model work).
+/// Sub-steps of one sample for the variational integration: graded, fine over the electrical
+/// transient (`h·|λ_max| ≤ 0.05`) and growing by 15 % up to `T/50`.
+fn graded_substeps(continuous: &ContinuousModel, t_s: f64) -> Vec<f64> {
+    let lam = continuous
+        .a
+        .complex_eigenvalues()
+        .iter()
+        .map(|e| e.norm())
+        .fold(0.0, f64::max);
+    let h_max = t_s / 50.0;
+    let mut h = (0.05 / lam.max(1e-12)).min(h_max);
+    let mut steps = Vec::new();
+    let mut t = 0.0;
+    while t < t_s * (1.0 - 1e-12) {
+        let step = h.min(t_s - t);
+        steps.push(step);
+        t += step;
+        h = (h * 1.15).min(h_max);
+    }
+    steps
+}
+
+/// Beyond the paper: `x̄ = [x̄_D, x̄_K]` (7 states) with the continuous error dynamics along the
+/// reference robot inside each sample,
+/// `d/dt [x̄_D; x̄_K] = [[A_D, 0], [B_K(t) C_D, A_K(t)]] [x̄_D; x̄_K] + [B_D; 0] ū`,
+/// discretised exactly: the motor block by the matrix exponential, the kinematic rows by RK4 of
+/// the variational equations on graded sub-steps driven by the exact motor response. The affine
+/// term is where the reference robot (from `pose_r(k)`, `x_D,r(k)` under `u_D,r(k)`) lands minus
+/// `pose_r(k+1)`, so zero deviation is an equilibrium.
 pub fn exact_model(
-    _traj: &dyn Trajectory,
-    _reference: &Reference,
-    _continuous: &ContinuousModel,
+    reference: &Reference,
+    continuous: &ContinuousModel,
+    disc_a: &Matrix4<f64>,
+    disc_b: &Matrix4x2<f64>,
 ) -> Result<LtvModel> {
-    Err(Error::invalid(
-        "model",
-        "exact",
-        "not available in this build",
-    ))
+    let t_s = reference.sample_time_s;
+    let (nx, nu) = (7, 2);
+    let n_stages = reference.len() - 1;
+    let mut model = LtvModel::zeros(ModelKind::Exact, nx, 4, n_stages);
+    let a = DMatrix::from_column_slice(4, 4, continuous.a.as_slice());
+    let b = DMatrix::from_column_slice(4, 2, continuous.b.as_slice());
+    // (h, e^{A h/2}, Γ(h/2)) per sub-step; the grid is the same for every stage.
+    let mut grid = Vec::new();
+    for h in graded_substeps(continuous, t_s) {
+        let (e, g) = zoh(&a, &b, 0.5 * h)?;
+        grid.push((
+            h,
+            Matrix4::from_column_slice(e.as_slice()),
+            Matrix4x2::from_column_slice(g.as_slice()),
+        ));
+    }
+    let c = continuous.c;
+    for k in 0..n_stages {
+        let u_r = reference.u_d[k];
+        let mut x_r = reference.x_d[k];
+        let p0 = reference.pose[k];
+        let mut pose = Vector3::new(p0[0], p0[1], p0[2]);
+        // S_D: ∂x̄_D(τ)/∂[x̄_D0, x̄_K0, ū] (4×9), Z: ∂x̄_K(τ)/∂[...] (3×9).
+        let mut s_d = SMatrix::<f64, 4, 9>::zeros();
+        s_d.fixed_view_mut::<4, 4>(0, 0).fill_with_identity();
+        let mut z = SMatrix::<f64, 3, 9>::zeros();
+        z.fixed_view_mut::<3, 3>(0, 4).fill_with_identity();
+        for (h, e, g) in &grid {
+            let h = *h;
+            let advance = |s: &SMatrix<f64, 4, 9>| {
+                let mut n = e * s;
+                let gi = n.fixed_view::<4, 2>(0, 7) + g;
+                n.fixed_view_mut::<4, 2>(0, 7).copy_from(&gi);
+                n
+            };
+            let s_mid = advance(&s_d);
+            let s_end = advance(&s_mid);
+            let x_mid = e * x_r + g * u_r;
+            let x_end = e * x_mid + g * u_r;
+            let vel = [c * x_r, c * x_mid, c * x_end];
+            let sd = [s_d, s_mid, s_end];
+            // d/dτ [pose; Z] with the kinematics linearised at the reference robot's own pose.
+            let f = |q: &Vector3<f64>, zz: &SMatrix<f64, 3, 9>, i: usize| {
+                let (v, w) = (vel[i][0], vel[i][1]);
+                let (sa, ca) = q[2].sin_cos();
+                let dq = Vector3::new(v * ca, v * sa, w);
+                let cs = c * sd[i];
+                let mut dz = SMatrix::<f64, 3, 9>::zeros();
+                for col in 0..9 {
+                    let al = zz[(2, col)];
+                    dz[(0, col)] = ca * cs[(0, col)] - v * sa * al;
+                    dz[(1, col)] = sa * cs[(0, col)] + v * ca * al;
+                    dz[(2, col)] = cs[(1, col)];
+                }
+                (dq, dz)
+            };
+            let (q1, z1) = f(&pose, &z, 0);
+            let (q2, z2) = f(&(pose + 0.5 * h * q1), &(z + 0.5 * h * z1), 1);
+            let (q3, z3) = f(&(pose + 0.5 * h * q2), &(z + 0.5 * h * z2), 1);
+            let (q4, z4) = f(&(pose + h * q3), &(z + h * z3), 2);
+            pose += h / 6.0 * (q1 + 2.0 * q2 + 2.0 * q3 + q4);
+            z += h / 6.0 * (z1 + 2.0 * z2 + 2.0 * z3 + z4);
+            s_d = s_end;
+            x_r = x_end;
+        }
+        let am = model.a_mut(k);
+        for col in 0..nx {
+            for r in 0..4 {
+                am[col * nx + r] = if col < 4 { disc_a[(r, col)] } else { 0.0 };
+            }
+            for r in 0..3 {
+                am[col * nx + 4 + r] = z[(r, col)];
+            }
+        }
+        let bm = model.b_mut(k);
+        for col in 0..nu {
+            for r in 0..4 {
+                bm[col * nx + r] = disc_b[(r, col)];
+            }
+            for r in 0..3 {
+                bm[col * nx + 4 + r] = z[(r, 7 + col)];
+            }
+        }
+        let p1 = reference.pose[k + 1];
+        let cm = model.c_mut(k);
+        cm[4] = pose[0] - p1[0];
+        cm[5] = pose[1] - p1[1];
+        cm[6] = pose[2] - p1[2];
+        if model
+            .c(k)
+            .iter()
+            .chain(model.a(k))
+            .chain(model.b(k))
+            .any(|v| !v.is_finite())
+        {
+            return Err(Error::Reference(format!(
+                "exact model is not finite at stage {k}"
+            )));
+        }
+    }
+    Ok(model)
 }
