@@ -1,0 +1,151 @@
+//! The real-time controller for users' own loops.
+
+use numpy::{PyArray1, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{self, rows, vector};
+use crate::errors::{invalid, CoreError};
+use crate::trajectory::PyTrajectory;
+
+/// What one control step reports.
+#[pyclass(module = "ddmpc_rs._core", frozen, name = "StepOutput")]
+#[derive(Debug, Clone, Copy)]
+pub struct PyStepOutput {
+    inner: ddmpc::StepOutput,
+}
+
+#[pymethods]
+impl PyStepOutput {
+    /// Applied `[u_L, u_R]` (fractions of `U0`).
+    #[getter]
+    fn u<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.u)
+    }
+    #[getter]
+    fn status(&self) -> &'static str {
+        self.inner.status.as_str()
+    }
+    /// True when the QP solution was applied, false when the fallback was.
+    #[getter]
+    fn solved(&self) -> bool {
+        self.inner.status.is_solved()
+    }
+    #[getter]
+    fn iterations(&self) -> u32 {
+        self.inner.iterations
+    }
+    #[getter]
+    fn solve_time_us(&self) -> f64 {
+        self.inner.solve_time_us
+    }
+    #[getter]
+    fn step_time_us(&self) -> f64 {
+        self.inner.step_time_us
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "StepOutput(u={:?}, status={:?}, iterations={}, solve_time_us={:.1})",
+            self.inner.u,
+            self.inner.status.as_str(),
+            self.inner.iterations,
+            self.inner.solve_time_us
+        )
+    }
+}
+
+/// Constrained LTV-MPC for one robot, configuration and trajectory.
+#[pyclass(module = "ddmpc_rs._core", name = "Controller")]
+#[derive(Debug)]
+pub struct PyController {
+    inner: ddmpc::Controller,
+}
+
+fn step_index(k: i64, n_steps: usize) -> PyResult<usize> {
+    usize::try_from(k)
+        .ok()
+        .filter(|&k| k < n_steps)
+        .ok_or_else(|| invalid("k", k, &format!("must be a step in 0..{n_steps}")))
+}
+
+#[pymethods]
+impl PyController {
+    #[new]
+    fn new(
+        py: Python<'_>,
+        params: &Bound<'_, PyDict>,
+        config: &Bound<'_, PyDict>,
+        trajectory: &PyTrajectory,
+    ) -> PyResult<Self> {
+        let p = convert::params(params)?;
+        let c = convert::config(config)?;
+        let traj = trajectory.inner.clone();
+        let inner = py
+            .detach(|| ddmpc::Controller::new(p, c, traj.as_ref()))
+            .map_err(CoreError)?;
+        Ok(Self { inner })
+    }
+
+    /// One step at sample `k` from the measured `[iL, iR, wL, wR, x, y, alpha]`.
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        k: i64,
+        state: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<PyStepOutput> {
+        let k = step_index(k, self.inner.n_steps())?;
+        let state = vector("state", &state)?;
+        let inner = &mut self.inner;
+        let out = py.detach(|| inner.step(k, &state)).map_err(CoreError)?;
+        Ok(PyStepOutput { inner: out })
+    }
+
+    /// Number of control steps `k = 0..n_steps`.
+    #[getter]
+    fn n_steps(&self) -> usize {
+        self.inner.n_steps()
+    }
+
+    #[getter]
+    fn sample_time(&self) -> f64 {
+        self.inner.config().sample_time_s
+    }
+
+    /// Feed-forward `u_D,r(k)`.
+    fn feedforward<'py>(&self, py: Python<'py>, k: i64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let k = step_index(k, self.inner.n_steps())?;
+        let u = self.inner.feedforward(k).map_err(CoreError)?;
+        Ok(PyArray1::from_slice(py, &u))
+    }
+
+    /// Forgets the previous step.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// The sampled reference: `pose (n, 3)`, `velocity (n, 2)` = `[v_r, ω_r]`,
+    /// `x_d (n, 4)` dynamic states, `u_d (n-1, 2)` feed-forward inputs.
+    fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = self.inner.reference();
+        let d = PyDict::new(py);
+        d.set_item("pose", rows(py, &r.pose))?;
+        let vel: Vec<[f64; 2]> = r.v.iter().zip(&r.omega).map(|(&v, &w)| [v, w]).collect();
+        d.set_item("velocity", rows(py, &vel))?;
+        let x_d: Vec<[f64; 4]> = r.x_d.iter().map(|x| [x[0], x[1], x[2], x[3]]).collect();
+        d.set_item("x_d", rows(py, &x_d))?;
+        let u_d: Vec<[f64; 2]> = r.u_d.iter().map(|u| [u[0], u[1]]).collect();
+        d.set_item("u_d", rows::<2>(py, &u_d))?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        let c = self.inner.config();
+        format!(
+            "Controller(T={}, N={}, model={:?}, n_steps={})",
+            c.sample_time_s,
+            c.horizon,
+            c.model.as_str(),
+            self.inner.n_steps()
+        )
+    }
+}

@@ -1,0 +1,54 @@
+//! Core errors as Python exceptions. The newtype exists because the orphan rule forbids
+//! `impl From<ddmpc::Error> for PyErr` in this crate.
+
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+pyo3::create_exception!(
+    ddmpc_rs,
+    InvalidValueError,
+    PyValueError,
+    "A value, shape or reference that the controller cannot use; the message names the field and the value."
+);
+pyo3::create_exception!(
+    ddmpc_rs,
+    DdmpcError,
+    PyRuntimeError,
+    "The QP solver could not be set up or refused its data."
+);
+
+/// A core error on its way to Python.
+#[derive(Debug)]
+pub struct CoreError(pub ddmpc::Error);
+
+impl From<ddmpc::Error> for CoreError {
+    fn from(e: ddmpc::Error) -> Self {
+        Self(e)
+    }
+}
+
+impl From<CoreError> for PyErr {
+    fn from(e: CoreError) -> Self {
+        let msg = e.0.to_string();
+        match e.0 {
+            ddmpc::Error::Solver(_) => DdmpcError::new_err(msg),
+            ddmpc::Error::InvalidValue { .. }
+            | ddmpc::Error::Shape { .. }
+            | ddmpc::Error::Reference(_) => InvalidValueError::new_err(msg),
+        }
+    }
+}
+
+/// `InvalidValueError` in the core's wording, for checks done at the boundary.
+pub fn invalid(field: &str, value: impl std::fmt::Display, reason: &str) -> PyErr {
+    InvalidValueError::new_err(format!("invalid `{field}` = {value}: {reason}"))
+}
+
+/// Shape mismatch in the core's wording.
+pub fn shape(field: &str, expected: &str, got: &[usize]) -> PyErr {
+    let dims: Vec<String> = got.iter().map(usize::to_string).collect();
+    InvalidValueError::new_err(format!(
+        "`{field}` has shape ({}), expected {expected}",
+        dims.join(", ")
+    ))
+}

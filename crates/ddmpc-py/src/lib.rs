@@ -1,0 +1,57 @@
+//! `ddmpc_rs._core`: the Python face of the `ddmpc` crate. It converts types and nothing else;
+//! the Python layer in `python/ddmpc_rs/` builds the user-facing API on top.
+
+use pyo3::prelude::*;
+
+mod controller;
+mod convert;
+mod errors;
+mod model;
+mod simulation;
+mod trajectory;
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add(
+        "PARAM_FIELDS",
+        pyo3::types::PyTuple::new(py, ddmpc::RobotParams::FIELDS)?,
+    )?;
+    let defaults = pyo3::types::PyDict::new(py);
+    for (name, v) in ddmpc::RobotParams::default().values() {
+        defaults.set_item(name, v)?;
+    }
+    m.add("DEFAULT_PARAMS", defaults)?;
+    m.add(
+        "InvalidValueError",
+        py.get_type::<errors::InvalidValueError>(),
+    )?;
+    m.add("DdmpcError", py.get_type::<errors::DdmpcError>())?;
+    m.add_class::<trajectory::PyTrajectory>()?;
+    m.add_class::<trajectory::PyReferencePoint>()?;
+    m.add_class::<controller::PyController>()?;
+    m.add_class::<controller::PyStepOutput>()?;
+    m.add_class::<model::PyPlant>()?;
+    m.add_function(wrap_pyfunction!(model::dynamics_matrices, m)?)?;
+    m.add_function(wrap_pyfunction!(model::steady_state, m)?)?;
+    m.add_function(wrap_pyfunction!(model::discretize, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_fn, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_params, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_config, m)?)?;
+    Ok(())
+}
+
+use simulation::simulate as simulate_fn;
+
+/// Raises `InvalidValueError` unless the mapping is a valid `RobotParams`.
+#[pyfunction]
+fn validate_params(params: &Bound<'_, pyo3::types::PyDict>) -> PyResult<()> {
+    convert::params(params).map(|_| ())
+}
+
+/// Raises `InvalidValueError` unless the mapping is a valid `MpcConfig`.
+#[pyfunction]
+fn validate_config(config: &Bound<'_, pyo3::types::PyDict>) -> PyResult<()> {
+    convert::config(config).map(|_| ())
+}

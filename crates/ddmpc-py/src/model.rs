@@ -1,0 +1,113 @@
+//! The motor + chassis model, its discretisation and the simulated plant.
+
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{self, matrix, to_numpy, vector};
+use crate::errors::{invalid, shape, CoreError};
+
+type Matrices<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+);
+
+/// `A_D (4, 4)`, `B_D (4, 2)`, `C_D (2, 4)` of eq (10).
+#[pyfunction]
+pub fn dynamics_matrices<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyDict>,
+) -> PyResult<Matrices<'py>> {
+    let p = convert::params(params)?;
+    let m = ddmpc::dynamics_matrices(&p).map_err(CoreError)?;
+    Ok((to_numpy(py, &m.a), to_numpy(py, &m.b), to_numpy(py, &m.c)))
+}
+
+/// Eq (9): `[iL, iR, wL, wR, ML, MR, vB, wB]` for constant inputs.
+#[pyfunction]
+pub fn steady_state<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyDict>,
+    u_l: f64,
+    u_r: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let p = convert::params(params)?;
+    let s = ddmpc::steady_state(&p, u_l, u_r).map_err(CoreError)?;
+    Ok(PyArray1::from_slice(py, s.as_slice()))
+}
+
+/// Zero-order hold of `dx/dt = A x + B u` over `T` seconds: `(A_d, B_d)`.
+#[pyfunction]
+#[pyo3(name = "discretize")]
+pub fn discretize<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray2<'py, f64>,
+    b: PyReadonlyArray2<'py, f64>,
+    sample_time: f64,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    let (a, b) = (matrix(&a), matrix(&b));
+    if a.nrows() > 1000 || b.ncols() > 1000 {
+        return Err(shape(
+            "A",
+            "at most 1000 states and inputs",
+            &[a.nrows(), b.ncols()],
+        ));
+    }
+    let (ad, bd) = py
+        .detach(|| ddmpc::zoh(&a, &b, sample_time))
+        .map_err(CoreError)?;
+    Ok((to_numpy(py, &ad), to_numpy(py, &bd)))
+}
+
+/// The simulated robot: the continuous model with the input held over each sample.
+#[pyclass(module = "ddmpc_rs._core", frozen, name = "Plant")]
+#[derive(Debug)]
+pub struct PyPlant {
+    inner: ddmpc::Plant,
+}
+
+#[pymethods]
+impl PyPlant {
+    #[new]
+    #[pyo3(signature = (params, sample_time, substep=1e-4))]
+    fn new(params: &Bound<'_, PyDict>, sample_time: f64, substep: f64) -> PyResult<Self> {
+        let p = convert::params(params)?;
+        let inner = ddmpc::Plant::new(&p, sample_time, substep).map_err(CoreError)?;
+        Ok(Self { inner })
+    }
+
+    #[getter]
+    fn substeps(&self) -> usize {
+        self.inner.substeps()
+    }
+
+    /// One sample under the held input `u (2,)` from `state (7,)`:
+    /// `(next_state (7,), largest |i| inside the sample [A])`.
+    fn advance<'py>(
+        &self,
+        py: Python<'py>,
+        state: PyReadonlyArray1<'py, f64>,
+        u: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
+        let s = vector("state", &state)?;
+        let u = vector("u", &u)?;
+        let mut x: [f64; 7] = s
+            .as_slice()
+            .try_into()
+            .map_err(|_| shape("state", "(7,)", &[s.len()]))?;
+        let u: [f64; 2] = u
+            .as_slice()
+            .try_into()
+            .map_err(|_| shape("u", "(2,)", &[u.len()]))?;
+        if u.iter().any(|v| v.abs() > 1e6) {
+            return Err(invalid("u", format!("{u:?}"), "implausibly large input"));
+        }
+        let ext = py.detach(|| self.inner.advance(&mut x, u));
+        Ok((PyArray1::from_slice(py, &x), ext.max_abs_current_a))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Plant(substeps={})", self.inner.substeps())
+    }
+}

@@ -1,0 +1,42 @@
+"""ddmpc_rs: model predictive control of differential-drive robots, with a Rust core.
+
+The controller follows Sharma, Dušek, Honc, *Predictive control of differential drive mobile
+robot considering dynamics and kinematics*: a linear time-varying MPC over the motor
+currents, wheel speeds and the pose error, solved as a QP (Clarabel) at every sample.
+
+>>> import ddmpc_rs as dd
+>>> res = dd.simulate(dd.RobotParams(), dd.MpcConfig(), dd.trajectory.paper_s_curve())
+>>> res.rms_position_error < 0.02
+True
+"""
+
+from . import plotting, trajectory
+from ._core import DdmpcError, InvalidValueError, ReferencePoint, __version__
+from .config import MpcConfig
+from .controller import Controller, StepOutput
+from .model import Plant, discretize, dynamics_matrices, steady_state
+from .params import RobotParams
+from .simulation import CSV_COLUMNS, MeasurementNoise, SimulationResult, simulate
+from .trajectory import Trajectory
+
+__all__ = [
+    "CSV_COLUMNS",
+    "Controller",
+    "DdmpcError",
+    "InvalidValueError",
+    "MeasurementNoise",
+    "MpcConfig",
+    "Plant",
+    "ReferencePoint",
+    "RobotParams",
+    "SimulationResult",
+    "StepOutput",
+    "Trajectory",
+    "__version__",
+    "discretize",
+    "dynamics_matrices",
+    "plotting",
+    "simulate",
+    "steady_state",
+    "trajectory",
+]

@@ -1,0 +1,163 @@
+"""``ddmpc simulate``: the paper scenario (or another trajectory), its figures and its data."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from . import _core, trajectory
+from .config import MpcConfig
+from .params import RobotParams
+from .simulation import SimulationResult, simulate
+from .trajectory import Trajectory
+
+TRAJECTORIES: dict[str, Callable[[], Trajectory]] = {
+    "paper": trajectory.paper_s_curve,
+    "circle": trajectory.circle,
+    "figure-eight": trajectory.figure_eight,
+    "lemniscate": trajectory.lemniscate,
+}
+
+#: Runs expected to take longer than this show progress on stderr [s].
+PROGRESS_AFTER_S = 1.0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="ddmpc", description="Model predictive control of a differential-drive robot."
+    )
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser(
+        "simulate",
+        help="run the closed loop, write figures 6-9 (PNG) and the run (CSV)",
+        description="Runs the controller on the simulated robot (the paper scenario by "
+        "default), writes the paper's figures 6-9 as PNG and the run as CSV into --out, "
+        "and prints the metrics.",
+    )
+    s.add_argument("--out", type=Path, default=Path("ddmpc-out"),
+                   help="output directory (default: ./ddmpc-out)")  # fmt: skip
+    s.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
+    s.add_argument("--trajectory", choices=sorted(TRAJECTORIES), default="paper",
+                   help="reference trajectory with its default shape (default: paper)")  # fmt: skip
+    s.add_argument("--horizon", "-N", type=int, default=5, help="prediction horizon N")
+    s.add_argument("--sample-time", "-T", type=float, default=0.1, help="sample time T [s]")
+    s.add_argument("--t-end", type=float, default=None,
+                   help="end time [s] (default: the trajectory's duration)")  # fmt: skip
+    s.add_argument("--max-current", type=float, default=None,
+                   help="soft limit on |i_L|, |i_R| [A]")  # fmt: skip
+    s.add_argument("--between-samples", action="store_true",
+                   help="also limit the current between the samples (needs --max-current)")  # fmt: skip
+    s.add_argument("--max-du", type=float, default=None, help="hard limit on |Δu| per step")
+    s.add_argument("--model", choices=("paper", "exact"), default="paper",
+                   help="prediction model (default: paper)")  # fmt: skip
+    s.add_argument("--params", type=Path, default=None, metavar="FILE.toml",
+                   help="robot parameters (paper symbols as keys); others keep defaults")  # fmt: skip
+    s.add_argument("--no-figures", action="store_true", help="write the CSV only")
+    return p
+
+
+def _wait_with_progress(worker: threading.Thread, steps: int) -> None:
+    """Joins ``worker``; past :data:`PROGRESS_AFTER_S` prints the elapsed time on stderr."""
+    start = time.monotonic()
+    shown = False
+    worker.join(timeout=PROGRESS_AFTER_S)
+    while worker.is_alive():
+        elapsed = time.monotonic() - start
+        print(f"\rsimulating {steps} steps ... {elapsed:.0f} s", end="", file=sys.stderr,
+              flush=True)  # fmt: skip
+        shown = True
+        worker.join(timeout=1.0)
+    if shown:
+        print(f"\rsimulated {steps} steps in {time.monotonic() - start:.1f} s", file=sys.stderr)
+
+
+def _run(args: argparse.Namespace) -> SimulationResult:
+    params = RobotParams.from_toml(args.params) if args.params else RobotParams()
+    config = MpcConfig(
+        T=args.sample_time,
+        N=args.horizon,
+        max_current=args.max_current,
+        current_limit_between_samples=args.between_samples,
+        max_du=args.max_du,
+        model=args.model,
+    )
+    traj = TRAJECTORIES[args.trajectory]()
+    t_end = args.t_end if args.t_end is not None else traj.duration
+    steps = math.floor(t_end / config.T + 1e-9) + 1
+    result: dict[str, Any] = {}
+
+    def work() -> None:
+        try:
+            result["res"] = simulate(params, config, traj, args.t_end)
+        except BaseException as e:  # re-raised on the main thread
+            result["err"] = e
+
+    # The simulation releases the GIL, so this thread can report while it runs.
+    worker = threading.Thread(target=work, daemon=True)
+    worker.start()
+    _wait_with_progress(worker, steps)
+    if "err" in result:
+        raise result["err"]
+    res: SimulationResult = result["res"]
+    return res
+
+
+def _print_metrics(m: dict[str, Any], files: Sequence[Path]) -> None:
+    print(f"steps                          {m['steps']} (T = {m['sample_time_s']} s, "
+          f"N = {m['horizon']}, model {m['model']})")  # fmt: skip
+    print(f"rms position error             {m['rms_position_error_m']:.4f} m")
+    print(f"max position error             {m['max_position_error_m']:.4f} m")
+    print(f"input range                    [{m['u_min']:.3f}, {m['u_max']:.3f}]")
+    print(f"max current at samples         {m['max_current_a']:.3f} A")
+    print(f"max current between samples    {m['max_current_between_samples_a']:.3f} A")
+    print(f"median QP solve time           {m['median_solve_time_us']:.0f} us")
+    print(f"fallback steps                 {m['fallback_steps']}")
+    for f in files:
+        print(f"wrote {f}")
+
+
+def simulate_command(args: argparse.Namespace) -> int:
+    res = _run(args)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    files: list[Path] = []
+    if not args.no_figures:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from .plotting import save_figures
+
+        files += save_figures(res, out)
+    csv_path = out / "run.csv"
+    res.to_csv(csv_path)
+    files.append(csv_path)
+    metrics = res.metrics()
+    metrics["trajectory"] = args.trajectory
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    files.append(out / "metrics.json")
+    if args.json:
+        metrics["files"] = [str(f) for f in files]
+        print(json.dumps(metrics))
+    else:
+        _print_metrics(metrics, files)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return simulate_command(args)
+    except (_core.InvalidValueError, _core.DdmpcError, OSError) as e:
+        print(f"ddmpc: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

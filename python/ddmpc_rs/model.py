@@ -1,0 +1,55 @@
+"""The motor + chassis model (eqs 1–10), its steady state (eq 9) and its discretisation."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core
+from .params import RobotParams
+
+FloatArray = NDArray[np.float64]
+
+
+def dynamics_matrices(params: RobotParams) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``A_D (4, 4)``, ``B_D (4, 2)``, ``C_D (2, 4)`` of eq (10).
+
+    State ``[iL, iR, wL, wR]``, input ``[uL, uR]`` (fractions of ``U0``), output ``[vB, wB]``.
+    """
+    return _core.dynamics_matrices(params.to_dict())
+
+
+def steady_state(params: RobotParams, u_l: float, u_r: float) -> FloatArray:
+    """Eq (9) for constant inputs: ``[iL, iR, wL, wR, ML, MR, vB, wB]`` (8,)."""
+    return _core.steady_state(params.to_dict(), float(u_l), float(u_r))
+
+
+def _matrix(name: str, m: ArrayLike) -> FloatArray:
+    a = np.asarray(m, dtype=np.float64)
+    if a.ndim != 2:
+        raise _core.InvalidValueError(f"`{name}` has shape {a.shape}, expected a 2-D array")
+    return a
+
+
+def discretize(A: ArrayLike, B: ArrayLike, T: float) -> tuple[FloatArray, FloatArray]:
+    """Zero-order hold over ``T`` seconds: ``(A_d, B_d)`` with ``A_d = e^{AT}``,
+    ``B_d = ∫₀ᵀ e^{As} ds B``."""
+    return _core.discretize(_matrix("A", A), _matrix("B", B), float(T))
+
+
+class Plant:
+    """The simulated robot: the continuous nonlinear model with the input held over a sample.
+
+    ``advance(state, u)`` moves ``[iL, iR, wL, wR, x, y, alpha]`` by one sample of ``T``
+    seconds and returns the new state and the largest ``|i|`` seen inside the sample.
+    """
+
+    def __init__(self, params: RobotParams, T: float, substep: float = 1e-4) -> None:
+        self._inner = _core.Plant(params.to_dict(), float(T), float(substep))
+
+    def advance(self, state: ArrayLike, u: ArrayLike) -> tuple[FloatArray, float]:
+        return self._inner.advance(_vector(state), _vector(u))
+
+
+def _vector(v: ArrayLike) -> FloatArray:
+    return np.asarray(v, dtype=np.float64)

@@ -1,0 +1,107 @@
+"""Robot parameters (SPEC §2), named by the paper's symbols, SI units."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tomllib
+from collections.abc import Mapping
+from typing import Any
+
+from . import _core
+
+_D = _core.DEFAULT_PARAMS
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotParams:
+    """Physical parameters of the robot, eqs (1)–(8).
+
+    The defaults are a physically plausible 2 kg robot on a 10 V supply, chosen so that the
+    paper's trajectory is trackable with ``0 <= u <= 1`` (the paper's own values are not
+    published). Override any of them by keyword: ``RobotParams(m=3.0)``. Values are checked
+    by the Rust core on construction.
+    """
+
+    R: float = _D["R"]
+    """Armature resistance [Ω]."""
+    Rz: float = _D["Rz"]
+    """Shared resistance [Ω]."""
+    L: float = _D["L"]
+    """Armature inductance [H]."""
+    K: float = _D["K"]
+    """Back-EMF = torque constant [V·s/rad]."""
+    J: float = _D["J"]
+    """Motor + wheel inertia, motor side [kg·m²]."""
+    kr: float = _D["kr"]
+    """Motor rotational resistance [N·m·s/rad]."""
+    U0: float = _D["U0"]
+    """Supply voltage [V]."""
+    r: float = _D["r"]
+    """Wheel radius [m]."""
+    pG: float = _D["pG"]
+    """Gearbox ratio [-]."""
+    lL: float = _D["lL"]
+    """Left wheel distance from B [m]."""
+    lR: float = _D["lR"]
+    """Right wheel distance from B [m]."""
+    lT: float = _D["lT"]
+    """Distance of the centre of gravity T from B [m]."""
+    m: float = _D["m"]
+    """Mass [kg]."""
+    JT: float = _D["JT"]
+    """Chassis inertia about T [kg·m²]."""
+    kv: float = _D["kv"]
+    """Translational resistance [N·s/m]."""
+    kw: float = _D["kw"]
+    """Rotational resistance [N·m·s/rad]."""
+
+    def __post_init__(self) -> None:
+        _core.validate_params(self.to_dict())
+
+    def to_dict(self) -> dict[str, float]:
+        """``{symbol: value}`` for every parameter."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    def replace(self, **changes: float) -> RobotParams:
+        """A copy with some parameters changed."""
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def r_G(self) -> float:
+        """Wheel radius over gear ratio, ``r / pG`` [m]."""
+        return self.r / self.pG
+
+    @property
+    def J_B(self) -> float:
+        """Chassis inertia about B, ``JT + m lT²`` [kg·m²]."""
+        return self.JT + self.m * self.lT**2
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], *, source: str = "mapping") -> RobotParams:
+        """Parameters from ``{symbol: value}``; unknown symbols are an error."""
+        known = set(_core.PARAM_FIELDS)
+        for name, value in values.items():
+            if name not in known:
+                raise _core.InvalidValueError(
+                    f"invalid `RobotParams field` = {name!r} in {source}: unknown parameter "
+                    f"name (known: {', '.join(_core.PARAM_FIELDS)})"
+                )
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise _core.InvalidValueError(
+                    f"invalid `{name}` = {value!r} in {source}: expected a number"
+                )
+        return cls(**{k: float(v) for k, v in values.items()})
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike[str]) -> RobotParams:
+        """Parameters from a TOML file: symbols as top-level keys or in a ``[robot]`` table.
+
+        Symbols not in the file keep their defaults.
+        """
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+        table = data.get("robot", data)
+        if not isinstance(table, dict):
+            raise _core.InvalidValueError(f"invalid `robot` = {table!r} in {path}: expected a table")
+        return cls.from_mapping(table, source=str(path))

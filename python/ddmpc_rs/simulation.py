@@ -1,0 +1,207 @@
+"""Closed-loop simulation of the paper's scheme: the controller on the simulated robot."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import os
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import _core
+from .config import MpcConfig
+from .params import RobotParams
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from .trajectory import Trajectory
+
+FloatArray = NDArray[np.float64]
+
+#: CSV columns, in order. Rows are samples ``t[k] = k·T``.
+CSV_COLUMNS = (
+    "t",
+    "iL", "iR", "wL", "wR", "x", "y", "alpha",
+    "uL", "uR",
+    "x_r", "y_r", "alpha_r",
+    "uL_r", "uR_r",
+    "v_r", "omega_r",
+    "v", "omega",
+    "solve_time_us", "iterations", "status",
+)  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class MeasurementNoise:
+    """Gaussian measurement noise (standard deviations); speeds and currents relative."""
+
+    position: float = 0.0
+    """[m]"""
+    angle: float = 0.0
+    """[rad]"""
+    relative_speed: float = 0.0
+    relative_current: float = 0.0
+    seed: int = 0
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """A logged run. Row ``k`` of every array is the sample at ``t[k] = k·T``."""
+
+    t: FloatArray
+    """(n,) [s]"""
+    state: FloatArray
+    """(n, 7): ``[iL, iR, wL, wR, x, y, alpha]`` of the plant at ``t[k]``."""
+    u: FloatArray
+    """(n, 2): ``[uL, uR]`` applied over ``[t[k], t[k] + T)``."""
+    reference: FloatArray
+    """(n, 3): ``[x_r, y_r, alpha_r]`` at ``t[k]`` (``alpha_r`` unwrapped)."""
+    u_reference: FloatArray
+    """(n, 2): feed-forward ``u_D,r(k)``."""
+    velocity_reference: FloatArray
+    """(n, 2): ``[v_r, omega_r]`` at ``t[k]``."""
+    velocity: FloatArray
+    """(n, 2): the plant's ``[v_B, omega_B]`` at ``t[k]``."""
+    solve_time_us: FloatArray
+    """(n,) QP solve time per step [µs]."""
+    step_time_us: FloatArray
+    """(n,) whole control step per step [µs]."""
+    iterations: NDArray[np.int64]
+    """(n,) solver iterations per step."""
+    status: tuple[str, ...]
+    """Solver status per step (``"solved"``, ``"almost_solved"`` or ``"fallback:…"``)."""
+    rms_position_error: float
+    """[m]"""
+    max_position_error: float
+    """[m]"""
+    max_current: float
+    """Largest ``|iL|, |iR|`` at the samples [A]."""
+    max_current_between_samples: float
+    """Largest ``|iL|, |iR|`` on the plant's sub-step grid [A]."""
+    u_min: float
+    u_max: float
+    median_solve_time_us: float
+    fallback_steps: int
+    """Steps where the QP was not solved and the clamped feed-forward was applied."""
+    params: RobotParams
+    config: MpcConfig
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    @property
+    def position_error(self) -> FloatArray:
+        """(n,) distance to the reference point [m]."""
+        d = self.state[:, 4:6] - self.reference[:, :2]
+        return np.asarray(np.hypot(d[:, 0], d[:, 1]))
+
+    def metrics(self) -> dict[str, Any]:
+        """Summary numbers, keys with units."""
+        return {
+            "rms_position_error_m": self.rms_position_error,
+            "max_position_error_m": self.max_position_error,
+            "u_min": self.u_min,
+            "u_max": self.u_max,
+            "max_current_a": self.max_current,
+            "max_current_between_samples_a": self.max_current_between_samples,
+            "median_solve_time_us": self.median_solve_time_us,
+            "fallback_steps": self.fallback_steps,
+            "steps": len(self),
+            "horizon": self.config.N,
+            "sample_time_s": self.config.T,
+            "model": self.config.model,
+            "max_current_limit_a": self.config.max_current,
+        }
+
+    def _columns(self) -> list[Any]:
+        cols: list[Any] = [self.t]
+        cols += list(self.state.T) + list(self.u.T) + list(self.reference.T)
+        cols += list(self.u_reference.T) + list(self.velocity_reference.T)
+        cols += list(self.velocity.T) + [self.solve_time_us, self.iterations, self.status]
+        return cols
+
+    def to_csv(self, path: str | os.PathLike[str]) -> None:
+        """Writes one row per sample with the :data:`CSV_COLUMNS` header, floats round-trip."""
+        cols = self._columns()
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(CSV_COLUMNS)
+            for k in range(len(self)):
+                w.writerow([_cell(c[k]) for c in cols])
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The run as a DataFrame with the :data:`CSV_COLUMNS` (needs pandas)."""
+        try:
+            import pandas as pd
+        except ImportError as e:
+            raise ImportError("to_pandas() needs pandas: pip install pandas") from e
+        return pd.DataFrame(dict(zip(CSV_COLUMNS, self._columns(), strict=True)))
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, str):
+        return v
+    if isinstance(v, np.integer):
+        return str(int(v))
+    return repr(float(v))
+
+
+def simulate(
+    params: RobotParams,
+    config: MpcConfig,
+    trajectory: Trajectory,
+    t_end: float | None = None,
+    *,
+    plant_params: RobotParams | None = None,
+    plant_substep: float = 1e-4,
+    initial_offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    noise: MeasurementNoise | None = None,
+) -> SimulationResult:
+    """Runs the closed loop from the reference's initial state (plus ``initial_offset``).
+
+    ``t_end`` defaults to the trajectory's duration. ``plant_params`` makes the simulated
+    robot differ from the controller's model. The plant integrates the continuous model
+    exactly on sub-steps of at most ``plant_substep`` seconds. The GIL is released while
+    the simulation runs.
+    """
+    raw = _core.simulate(
+        params.to_dict(),
+        config.to_dict(),
+        trajectory,
+        None if t_end is None else float(t_end),
+        None if plant_params is None else plant_params.to_dict(),
+        float(plant_substep),
+        tuple(float(v) for v in initial_offset),
+        None if noise is None else dataclasses.asdict(noise),
+    )
+    robot = params if plant_params is None else plant_params
+    _, _, c = _core.dynamics_matrices(robot.to_dict())
+    state = raw["state"]
+    # The measured velocities come from the wheel speeds through C_D of eq (10).
+    velocity = state[:, :4] @ c.T
+    return SimulationResult(
+        t=raw["t"],
+        state=state,
+        u=raw["u"],
+        reference=raw["reference"],
+        u_reference=raw["u_reference"],
+        velocity_reference=raw["velocity_reference"],
+        velocity=velocity,
+        solve_time_us=raw["solve_time_us"],
+        step_time_us=raw["step_time_us"],
+        iterations=raw["iterations"],
+        status=tuple(raw["status"]),
+        rms_position_error=raw["rms_position_error"],
+        max_position_error=raw["max_position_error"],
+        max_current=raw["max_current"],
+        max_current_between_samples=raw["max_current_between_samples"],
+        u_min=raw["u_min"],
+        u_max=raw["u_max"],
+        median_solve_time_us=raw["median_solve_time_us"],
+        fallback_steps=raw["fallback_steps"],
+        params=params,
+        config=config,
+    )

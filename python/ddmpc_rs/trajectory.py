@@ -1,0 +1,108 @@
+"""Reference trajectories ``(x_r(t), y_r(t))``, evaluated in Rust with derivatives to order 4.
+
+Every function returns a :class:`Trajectory`: ``traj.eval(t)`` gives the ``(2, 5)`` array of
+``x_r, y_r`` and their derivatives, ``traj.reference_point(t)`` the reference robot of
+eqs (14)–(16) (``v_r``, ``ω_r``, ``α_r``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core
+
+Trajectory = _core.Trajectory
+
+__all__ = [
+    "Trajectory",
+    "circle",
+    "figure_eight",
+    "from_waypoints",
+    "lemniscate",
+    "paper_s_curve",
+]
+
+
+def paper_s_curve() -> Trajectory:
+    """The paper's S: ``x_r = sin 2t``, ``y_r = 5 sin(t + π/2)``, ``t ∈ [0, π]``."""
+    return _core.Trajectory.paper_s_curve()
+
+
+def circle(
+    radius: float = 1.5,
+    angular_rate: float = 1.5,
+    center: tuple[float, float] = (0.0, 0.0),
+    phase: float = 0.0,
+    duration: float | None = None,
+) -> Trajectory:
+    """``center + radius·(cos(ωt+φ), sin(ωt+φ))``, counter-clockwise for ``angular_rate > 0``.
+
+    One lap unless ``duration`` [s] is given.
+    """
+    cx, cy = center
+    return _core.Trajectory.circle(
+        float(radius), float(angular_rate), (float(cx), float(cy)), float(phase), duration
+    )
+
+
+def figure_eight(amplitude: float = 2.0, angular_rate: float = 0.8) -> Trajectory:
+    """``x = a sin ωt``, ``y = (a/2) sin 2ωt`` over one period ``2π/ω``."""
+    return _core.Trajectory.figure_eight(float(amplitude), float(angular_rate))
+
+
+def lemniscate(half_width: float = 2.0, angular_rate: float = 0.8) -> Trajectory:
+    """Lemniscate of Bernoulli of half-width ``a``, one period, starting at the crossing."""
+    return _core.Trajectory.lemniscate(float(half_width), float(angular_rate))
+
+
+def _as_vector(name: str, v: ArrayLike) -> NDArray[np.float64]:
+    a = np.asarray(v, dtype=np.float64)
+    if a.ndim != 1:
+        raise _core.InvalidValueError(f"`{name}` has shape {a.shape}, expected (n,)")
+    bad = np.flatnonzero(~np.isfinite(a))
+    if bad.size:
+        i = int(bad[0])
+        raise _core.InvalidValueError(f"invalid `{name}[{i}]` = {a[i]}: must be finite")
+    return a
+
+
+def from_waypoints(t: ArrayLike, x: ArrayLike, y: ArrayLike) -> Trajectory:
+    """A smooth quintic spline through timed waypoints ``(t[i], x[i], y[i])``.
+
+    ``t`` must be strictly increasing (at least 2 entries); time is counted from ``t[0]``,
+    so the trajectory passes through ``(x[i], y[i])`` at ``t[i] - t[0]``. At both ends the
+    velocity is that of the first and last chord and the acceleration is zero, so the spline
+    has continuous derivatives to order 4 and never starts from rest. The spline is fitted
+    here and evaluated in Rust as a piecewise polynomial.
+    """
+    from scipy.interpolate import PPoly, make_interp_spline
+
+    tt, xx, yy = _as_vector("t", t), _as_vector("x", x), _as_vector("y", y)
+    if tt.size < 2:
+        raise _core.InvalidValueError(f"invalid `t` = {tt.tolist()}: need at least 2 waypoints")
+    if xx.shape != tt.shape or yy.shape != tt.shape:
+        raise _core.InvalidValueError(
+            f"`x`, `y` have shapes {xx.shape}, {yy.shape}, expected {tt.shape} like `t`"
+        )
+    steps = np.diff(tt)
+    if np.any(steps <= 0):
+        i = int(np.flatnonzero(steps <= 0)[0]) + 1
+        raise _core.InvalidValueError(
+            f"invalid `t[{i}]` = {tt[i]}: must be strictly increasing (previous {tt[i - 1]})"
+        )
+    s = tt - tt[0]
+    pieces = []
+    for v in (xx, yy):
+        slope0 = (v[1] - v[0]) / s[1]
+        slope1 = (v[-1] - v[-2]) / (s[-1] - s[-2])
+        spline = make_interp_spline(
+            s, v, k=5, bc_type=([(1, slope0), (2, 0.0)], [(1, slope1), (2, 0.0)])
+        )
+        pieces.append(PPoly.from_spline(spline))
+    # Both splines share their knots; drop the zero-length pieces of the repeated end knots.
+    breaks = pieces[0].x
+    keep = np.flatnonzero(np.diff(breaks) > 0)
+    coeffs = [pp.c[::-1, keep].T.copy() for pp in pieces]  # ascending local powers, (n, 6)
+    edges = np.append(breaks[keep], breaks[keep[-1] + 1])
+    return _core.Trajectory.piecewise_polynomial(edges, coeffs[0], coeffs[1])
