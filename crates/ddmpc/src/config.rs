@@ -70,6 +70,8 @@ pub struct MpcConfig {
     pub model: ModelKind,
     /// Iteration limit of the interior-point solver.
     pub max_iterations: u32,
+    /// Wall-time limit of one solve [s]; `None` for none. A solve that hits it falls back.
+    pub time_limit_s: Option<f64>,
 }
 
 impl Default for MpcConfig {
@@ -91,6 +93,7 @@ impl Default for MpcConfig {
             soft_constraint_weight: 1e4,
             model: ModelKind::Paper,
             max_iterations: 100,
+            time_limit_s: None,
         }
     }
 }
@@ -168,6 +171,9 @@ impl MpcConfig {
             }
         }
         positive("soft_constraint_weight", self.soft_constraint_weight)?;
+        if let Some(t) = self.time_limit_s {
+            positive("time_limit", t)?;
+        }
         if self.max_iterations == 0 {
             return Err(Error::invalid("max_iterations", 0, "must be >= 1"));
         }

@@ -38,7 +38,7 @@ pub enum StepStatus {
 }
 
 impl StepStatus {
-    fn from_solver(s: SolverStatus) -> Self {
+    pub fn from_solver(s: SolverStatus) -> Self {
         match s {
             SolverStatus::Solved => StepStatus::Solved,
             SolverStatus::AlmostSolved => StepStatus::AlmostSolved,
@@ -161,7 +161,7 @@ impl Controller {
         let xp0 = vec![0.0; np];
         prediction.build(&model, 0, &xp0);
         qp.fill(&prediction, 0, &reference.u_d, [0.0; 2]);
-        qp.init_solver(config.max_iterations)?;
+        qp.init_solver(config.max_iterations, config.time_limit_s)?;
         Ok(Self {
             params,
             config,
@@ -337,6 +337,28 @@ impl Controller {
         })
     }
 
+    /// The applied input `u_r(k) + ū(k−1) + Δu*(k)` when solved; otherwise the feed-forward.
+    /// Either way projected onto the bounds, so it is finite and admissible.
+    fn choose_input(
+        &self,
+        status: StepStatus,
+        du0: [f64; 2],
+        u_r: [f64; 2],
+        du_prev: [f64; 2],
+        prev_u: Option<[f64; 2]>,
+    ) -> ([f64; 2], StepStatus) {
+        let mut status = status;
+        if status.is_solved() && !(du0[0].is_finite() && du0[1].is_finite()) {
+            status = StepStatus::NonFiniteSolution;
+        }
+        let u = if status.is_solved() {
+            [u_r[0] + du_prev[0] + du0[0], u_r[1] + du_prev[1] + du0[1]]
+        } else {
+            u_r
+        };
+        (self.clamp_input(u, prev_u), status)
+    }
+
     /// Projects onto the hard input bounds (and the rate bound around the previous input):
     /// the interior-point solution may sit outside them by the solver tolerance.
     fn clamp_input(&self, u: [f64; 2], prev_u: Option<[f64; 2]>) -> [f64; 2] {
@@ -430,4 +452,68 @@ fn soft_families(
     }
     debug_assert!(fams.iter().all(|f| f.offsets.len() == n_ref * f.n_rows));
     Ok(fams)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trajectory::PaperSCurve;
+
+    #[test]
+    fn every_solver_status_gives_a_bounded_finite_input() {
+        let cfg = MpcConfig {
+            u_min: 0.2,
+            u_max: 0.7,
+            max_du: Some(0.05),
+            ..Default::default()
+        };
+        let ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
+        let all = [
+            SolverStatus::Unsolved,
+            SolverStatus::Solved,
+            SolverStatus::PrimalInfeasible,
+            SolverStatus::DualInfeasible,
+            SolverStatus::AlmostSolved,
+            SolverStatus::AlmostPrimalInfeasible,
+            SolverStatus::AlmostDualInfeasible,
+            SolverStatus::MaxIterations,
+            SolverStatus::MaxTime,
+            SolverStatus::NumericalError,
+            SolverStatus::InsufficientProgress,
+            SolverStatus::CallbackTerminated,
+        ];
+        for s in all {
+            for du0 in [
+                [0.01, -0.02],
+                [f64::NAN, 0.0],
+                [f64::INFINITY, f64::NEG_INFINITY],
+                [5.0, -5.0],
+            ] {
+                for prev in [None, Some([0.6, 0.25])] {
+                    let st = StepStatus::from_solver(s);
+                    let (u, status) = ctrl.choose_input(st, du0, [0.9, 0.1], [0.0, 0.0], prev);
+                    assert!(
+                        u.iter().all(|v| v.is_finite() && (0.2..=0.7).contains(v)),
+                        "{s:?} {du0:?}: {u:?}"
+                    );
+                    if let Some(p) = prev {
+                        assert!(
+                            (u[0] - p[0]).abs() <= 0.05 + 1e-12
+                                && (u[1] - p[1]).abs() <= 0.05 + 1e-12
+                        );
+                    }
+                    if !status.is_solved() {
+                        assert!(status.as_str().starts_with("fallback:"));
+                        if prev.is_none() {
+                            assert_eq!(
+                                u,
+                                [0.7, 0.2],
+                                "{s:?}: the fallback is the clamped feed-forward"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
 }

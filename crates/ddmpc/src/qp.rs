@@ -113,12 +113,13 @@ impl std::fmt::Debug for CondensedQp {
     }
 }
 
-fn settings(max_iter: u32) -> Result<DefaultSettings<f64>> {
+fn settings(max_iter: u32, time_limit_s: Option<f64>) -> Result<DefaultSettings<f64>> {
     DefaultSettingsBuilder::default()
         .verbose(false)
         .presolve_enable(false)
         .input_sparse_dropzeros(false)
         .max_iter(max_iter)
+        .time_limit(time_limit_s.unwrap_or(f64::INFINITY))
         .build()
         .map_err(|e| Error::Solver(format!("settings: {e}")))
 }
@@ -365,13 +366,20 @@ impl CondensedQp {
     }
 
     /// Builds the resident solver from the data currently filled in (sets its equilibration).
-    pub fn init_solver(&mut self, max_iter: u32) -> Result<()> {
+    pub fn init_solver(&mut self, max_iter: u32, time_limit_s: Option<f64>) -> Result<()> {
         let (m, n) = self.dimensions();
         let p = self.p_matrix();
         let a = self.a_matrix();
         let cones = [SupportedConeT::NonnegativeConeT(m)];
-        let solver = DefaultSolver::new(&p, &self.q, &a, &self.b, &cones, settings(max_iter)?)
-            .map_err(|e| Error::Solver(format!("setup of a {m}×{n} QP failed: {e}")))?;
+        let solver = DefaultSolver::new(
+            &p,
+            &self.q,
+            &a,
+            &self.b,
+            &cones,
+            settings(max_iter, time_limit_s)?,
+        )
+        .map_err(|e| Error::Solver(format!("setup of a {m}×{n} QP failed: {e}")))?;
         self.solver = Some(solver);
         Ok(())
     }

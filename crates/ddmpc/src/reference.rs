@@ -59,7 +59,7 @@ pub fn reference_point(traj: &dyn Trajectory, t: f64) -> Result<ReferencePoint> 
     }
     let num = xd * ydd - yd * xdd;
     let dv2 = 2.0 * (xd * xdd + yd * ydd);
-    Ok(ReferencePoint {
+    let rp = ReferencePoint {
         x,
         y,
         alpha: yd.atan2(xd),
@@ -67,7 +67,23 @@ pub fn reference_point(traj: &dyn Trajectory, t: f64) -> Result<ReferencePoint> 
         omega: num / v2,
         dv: dv2 / (2.0 * v),
         domega: ((xd * yddd - yd * xddd) * v2 - num * dv2) / (v2 * v2),
-    })
+    };
+    // Huge but finite positions can still overflow the squares above.
+    for (name, val) in [
+        ("v_r", rp.v),
+        ("omega_r", rp.omega),
+        ("dv_r", rp.dv),
+        ("domega_r", rp.domega),
+    ] {
+        if !val.is_finite() {
+            return Err(Error::invalid(
+                &format!("trajectory {name} at t = {t}"),
+                val,
+                "must be finite",
+            ));
+        }
+    }
+    Ok(rp)
 }
 
 /// The reference sampled at `t_k = k T`, with the dynamic states that obey the discrete model.

@@ -1,0 +1,249 @@
+//! Bad input gets an error naming the field and value and leaves the controller as it was;
+//! solver trouble gives a bounded fallback, never NaN.
+
+use ddmpc::{
+    simulate, Circle, Controller, Error, MpcConfig, PaperSCurve, PiecewisePolynomial, RobotParams,
+    SimulationOptions, StepStatus,
+};
+
+fn on_reference(ctrl: &Controller, k: usize) -> [f64; 7] {
+    let r = ctrl.reference();
+    let (x, q) = (r.x_d[k], r.pose[k]);
+    [
+        x[0],
+        x[1],
+        x[2],
+        x[3],
+        q[0] + 0.02,
+        q[1] - 0.01,
+        q[2] + 0.01,
+    ]
+}
+
+fn msg(e: Error) -> String {
+    e.to_string()
+}
+
+#[test]
+fn bad_step_arguments_are_named_and_change_nothing() {
+    let mut a =
+        Controller::new(RobotParams::default(), MpcConfig::default(), &PaperSCurve).unwrap();
+    let mut b =
+        Controller::new(RobotParams::default(), MpcConfig::default(), &PaperSCurve).unwrap();
+    for k in 0..4 {
+        let s = on_reference(&a, k);
+        assert_eq!(a.step(k, &s).unwrap().u, b.step(k, &s).unwrap().u);
+    }
+    let good = on_reference(&a, 4);
+    let n = a.n_steps();
+    let past_end = format!("`k` = {n}: past the end");
+    let cases: Vec<(usize, Vec<f64>, &str)> = vec![
+        (4, good[..6].to_vec(), "`state` has shape 6"),
+        (4, [good.as_slice(), &[0.0]].concat(), "`state` has shape 8"),
+        (
+            4,
+            {
+                let mut s = good.to_vec();
+                s[2] = f64::NAN;
+                s
+            },
+            "`state[2] (wL)` = NaN",
+        ),
+        (
+            4,
+            {
+                let mut s = good.to_vec();
+                s[6] = f64::INFINITY;
+                s
+            },
+            "`state[6] (alpha)` = inf",
+        ),
+        (n, good.to_vec(), past_end.as_str()),
+        (usize::MAX, good.to_vec(), "`k` ="),
+    ];
+    for (k, s, expect) in cases {
+        let e = msg(a.step(k, &s).unwrap_err());
+        assert!(e.contains(expect), "{e:?} lacks {expect:?}");
+    }
+    // the next valid step is the one the untouched controller computes
+    let ua = a.step(4, &good).unwrap();
+    let ub = b.step(4, &good).unwrap();
+    assert_eq!(ua.u, ub.u);
+}
+
+#[test]
+fn bad_parameters_configs_and_trajectories_are_named() {
+    let p = RobotParams {
+        L: -1e-3,
+        ..Default::default()
+    };
+    assert!(
+        msg(Controller::new(p, MpcConfig::default(), &PaperSCurve).unwrap_err())
+            .contains("`L` = -0.001")
+    );
+    let p = RobotParams {
+        m: f64::NAN,
+        ..Default::default()
+    };
+    assert!(
+        msg(Controller::new(p, MpcConfig::default(), &PaperSCurve).unwrap_err())
+            .contains("`m` = NaN")
+    );
+    let cfg = MpcConfig {
+        horizon: 0,
+        ..Default::default()
+    };
+    assert!(
+        msg(Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap_err())
+            .contains("`N` = 0")
+    );
+    let cfg = MpcConfig {
+        u_min: 0.8,
+        u_max: 0.2,
+        ..Default::default()
+    };
+    assert!(
+        msg(Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap_err())
+            .contains("`u_min` = 0.8")
+    );
+    let cfg = MpcConfig {
+        qy: [1.0, f64::INFINITY, 1.0],
+        ..Default::default()
+    };
+    assert!(
+        msg(Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap_err())
+            .contains("`Qy[1]` = inf")
+    );
+    let cfg = MpcConfig {
+        sample_time_s: -0.1,
+        ..Default::default()
+    };
+    assert!(
+        msg(Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap_err())
+            .contains("`T` = -0.1")
+    );
+    // non-increasing breakpoints, non-finite coefficients, a trajectory that stops
+    let e = PiecewisePolynomial::new(vec![0.0, 1.0, 1.0], vec![[0.0; 6]; 2], vec![[0.0; 6]; 2])
+        .unwrap_err();
+    assert!(msg(e).contains("`breaks[2]` = 1"));
+    let e = PiecewisePolynomial::new(
+        vec![0.0, 1.0],
+        vec![[0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0]],
+        vec![[0.0; 6]],
+    )
+    .unwrap_err();
+    assert!(msg(e).contains("`coeffs_x[0][1]` = NaN"));
+    let still = PiecewisePolynomial::new(
+        vec![0.0, 3.0],
+        vec![[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]],
+        vec![[2.0, 0.0, 0.0, 0.0, 0.0, 0.0]],
+    )
+    .unwrap();
+    let e = msg(Controller::new(RobotParams::default(), MpcConfig::default(), &still).unwrap_err());
+    assert!(e.contains("v_r") && e.contains("stops"), "{e}");
+    assert!(msg(Circle::new(0.0, 1.0, [0.0, 0.0], 0.0).unwrap_err()).contains("`radius` = 0"));
+    // simulation options
+    let o = SimulationOptions {
+        t_end_s: Some(100.0),
+        ..Default::default()
+    };
+    assert!(msg(simulate(
+        RobotParams::default(),
+        MpcConfig::default(),
+        &PaperSCurve,
+        &o
+    )
+    .unwrap_err())
+    .contains("`t_end` = 100"));
+    let o = SimulationOptions {
+        plant_substep_s: 0.0,
+        ..Default::default()
+    };
+    assert!(msg(simulate(
+        RobotParams::default(),
+        MpcConfig::default(),
+        &PaperSCurve,
+        &o
+    )
+    .unwrap_err())
+    .contains("`plant_substep` = 0"));
+}
+
+#[test]
+fn iteration_limit_falls_back_to_the_clamped_feedforward() {
+    let cfg = MpcConfig {
+        max_iterations: 1,
+        u_max: 0.8,
+        ..Default::default()
+    };
+    let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
+    for k in 0..ctrl.n_steps() {
+        let s = on_reference(&ctrl, k);
+        let out = ctrl.step(k, &s).unwrap();
+        assert_eq!(out.status, StepStatus::MaxIterations);
+        let ff = ctrl.feedforward(k).unwrap();
+        assert_eq!(out.u, [ff[0].clamp(0.0, 0.8), ff[1].clamp(0.0, 0.8)]);
+    }
+}
+
+#[test]
+fn time_limit_falls_back() {
+    let cfg = MpcConfig {
+        time_limit_s: Some(1e-12),
+        horizon: 20,
+        ..Default::default()
+    };
+    let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
+    let s = on_reference(&ctrl, 3);
+    let out = ctrl.step(3, &s).unwrap();
+    assert_eq!(out.status, StepStatus::MaxTime);
+    assert!(out
+        .u
+        .iter()
+        .all(|v| v.is_finite() && (0.0..=1.0).contains(v)));
+}
+
+#[test]
+fn infeasible_hard_constraints_fall_back() {
+    // u fixed at 0.9 but the rate limit from the feed-forward (~0.5) forbids reaching it at k = 0
+    let cfg = MpcConfig {
+        u_min: 0.9,
+        u_max: 0.9,
+        max_du: Some(0.01),
+        ..Default::default()
+    };
+    let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
+    let s = on_reference(&ctrl, 0);
+    let out = ctrl.step(0, &s).unwrap();
+    assert_eq!(out.status, StepStatus::Infeasible, "{out:?}");
+    assert_eq!(out.u, [0.9, 0.9]);
+    // from then on the previous input is admissible and the QP is feasible again
+    let s = on_reference(&ctrl, 1);
+    assert!(ctrl.step(1, &s).unwrap().status.is_solved());
+}
+
+#[test]
+fn far_off_states_stay_bounded_and_finite() {
+    let mut ctrl = Controller::new(
+        RobotParams::default(),
+        MpcConfig {
+            max_current_a: Some(4.0),
+            ..Default::default()
+        },
+        &PaperSCurve,
+    )
+    .unwrap();
+    for (k, s) in [
+        (2, [1e6, -1e6, 1e9, -1e9, 1e8, -1e8, 1e3]),
+        (3, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        (4, [-50.0, 50.0, -1e4, 1e4, -30.0, 30.0, -20.0]),
+    ] {
+        let out = ctrl.step(k, &s).unwrap();
+        assert!(
+            out.u
+                .iter()
+                .all(|v| v.is_finite() && (0.0..=1.0).contains(v)),
+            "{out:?}"
+        );
+    }
+}
