@@ -37,6 +37,53 @@ impl ModelKind {
     }
 }
 
+/// How the QP is posed for Clarabel. Both give the same optimum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Formulation {
+    /// Condensed below [`Formulation::SPARSE_FROM_HORIZON`], sparse from there on.
+    #[default]
+    Auto,
+    /// States eliminated (eq 24): `2N` variables, dense `P`; a solve grows like N³.
+    Condensed,
+    /// States kept as variables with the stage models as equalities: a solve grows like N.
+    Sparse,
+}
+
+impl Formulation {
+    /// Measured crossover of the two on the paper scenario (benches/README.md).
+    pub const SPARSE_FROM_HORIZON: usize = 20;
+
+    /// Whether horizon `n` is solved in the sparse form.
+    pub fn is_sparse(self, n: usize) -> bool {
+        match self {
+            Formulation::Auto => n >= Self::SPARSE_FROM_HORIZON,
+            Formulation::Condensed => false,
+            Formulation::Sparse => true,
+        }
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Formulation::Auto => "auto",
+            Formulation::Condensed => "condensed",
+            Formulation::Sparse => "sparse",
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "auto" => Ok(Formulation::Auto),
+            "condensed" => Ok(Formulation::Condensed),
+            "sparse" => Ok(Formulation::Sparse),
+            _ => Err(Error::invalid(
+                "formulation",
+                s,
+                "expected \"auto\", \"condensed\" or \"sparse\"",
+            )),
+        }
+    }
+}
+
 /// MPC settings. Defaults are the paper scenario: `T = 0.1 s`, `N = 5`, `Qy = diag(1, 10, 10)`,
 /// `Rdu = diag(10, 10)`, `u ∈ [0, 1]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -72,6 +119,8 @@ pub struct MpcConfig {
     pub max_iterations: u32,
     /// Wall-time limit of one solve [s]; `None` for none. A solve that hits it falls back.
     pub time_limit_s: Option<f64>,
+    /// Condensed or sparse QP; `Auto` picks by the horizon.
+    pub formulation: Formulation,
 }
 
 impl Default for MpcConfig {
@@ -94,6 +143,7 @@ impl Default for MpcConfig {
             model: ModelKind::Paper,
             max_iterations: 100,
             time_limit_s: None,
+            formulation: Formulation::Auto,
         }
     }
 }

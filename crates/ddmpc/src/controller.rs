@@ -16,6 +16,7 @@ use crate::params::RobotParams;
 use crate::prediction::Prediction;
 use crate::qp::{CondensedQp, SoftFamily};
 use crate::reference::{wrap_angle, Reference};
+use crate::sparse_qp::SparseQp;
 use crate::trajectory::Trajectory;
 
 /// Length of the measured state `[i_L, i_R, ω_L, ω_R, x, y, α]`.
@@ -109,6 +110,8 @@ pub struct Controller {
     model: LtvModel,
     prediction: Prediction,
     qp: CondensedQp,
+    /// Set when the config picks the sparse formulation; then `qp` has no solver.
+    sparse: Option<SparseQp>,
     n_steps: usize,
     xp0: Vec<f64>,
     last: Option<Memory>,
@@ -156,12 +159,20 @@ impl Controller {
         };
         let np = model.np();
         let families = soft_families(&config, &model, &reference, &continuous)?;
-        let mut qp = CondensedQp::new(&config, families, model.pose_offset);
+        let mut qp = CondensedQp::new(&config, families.clone(), model.pose_offset);
         let mut prediction = Prediction::new(np, n);
         let xp0 = vec![0.0; np];
         prediction.build(&model, 0, &xp0);
         qp.fill(&prediction, 0, &reference.u_d, [0.0; 2]);
-        qp.init_solver(config.max_iterations, config.time_limit_s)?;
+        let sparse = if config.formulation.is_sparse(n) {
+            let mut sp = SparseQp::new(&config, &model, families);
+            sp.fill(&model, 0, &xp0, &reference.u_d);
+            sp.init_solver(config.max_iterations, config.time_limit_s)?;
+            Some(sp)
+        } else {
+            qp.init_solver(config.max_iterations, config.time_limit_s)?;
+            None
+        };
         Ok(Self {
             params,
             config,
@@ -171,6 +182,7 @@ impl Controller {
             model,
             prediction,
             qp,
+            sparse,
             n_steps,
             xp0,
             last: None,
@@ -211,8 +223,14 @@ impl Controller {
         &self.prediction
     }
 
+    /// The condensed QP (its data are those of the last step only when it is the one solved).
     pub fn qp(&self) -> &CondensedQp {
         &self.qp
+    }
+
+    /// The sparse QP, when the config's formulation picked it for this horizon.
+    pub fn sparse_qp(&self) -> Option<&SparseQp> {
+        self.sparse.as_ref()
     }
 
     /// Forgets the previous step (the next step assumes it follows the feed-forward).
@@ -293,11 +311,18 @@ impl Controller {
         xp[nx] = du_prev[0];
         xp[nx + 1] = du_prev[1];
 
-        self.prediction.build(&self.model, k, &self.xp0);
-        self.qp
-            .fill(&self.prediction, k, &self.reference.u_d, du_prev);
-        let t_solve = Instant::now();
-        let sol = self.qp.solve();
+        let t_solve;
+        let sol = if let Some(sp) = self.sparse.as_mut() {
+            sp.fill(&self.model, k, &self.xp0, &self.reference.u_d);
+            t_solve = Instant::now();
+            sp.solve()
+        } else {
+            self.prediction.build(&self.model, k, &self.xp0);
+            self.qp
+                .fill(&self.prediction, k, &self.reference.u_d, du_prev);
+            t_solve = Instant::now();
+            self.qp.solve()
+        };
         let solve_time_us = t_solve.elapsed().as_secs_f64() * 1e6;
         let u_r = self.reference.u_d[k];
         let prev_u = prev.map(|m| m.u);

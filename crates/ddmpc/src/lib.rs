@@ -27,9 +27,10 @@ pub mod prediction;
 pub mod qp;
 pub mod reference;
 pub mod simulation;
+pub mod sparse_qp;
 pub mod trajectory;
 
-pub use config::{ModelKind, MpcConfig};
+pub use config::{Formulation, ModelKind, MpcConfig};
 pub use controller::{Controller, StepOutput, StepStatus, STATE_LEN};
 pub use discretize::{zoh, DiscreteModel};
 pub use dynamics::{dynamics_matrices, steady_state, ContinuousModel};

@@ -15,7 +15,7 @@ use crate::ltv::NU;
 use crate::prediction::Prediction;
 
 /// Quadratic weight on each slack, so `P` stays positive definite in the slack block.
-const SLACK_QUADRATIC: f64 = 1e-6;
+pub(crate) const SLACK_QUADRATIC: f64 = 1e-6;
 
 /// A soft-constrained linear function of the prediction:
 /// `z_ρ(k+j) = c_ρ · x_p(k+j) + d_ρ · Δu(k+j) + offset_ρ(k+j)`, `lower_ρ ≤ z_ρ ≤ upper_ρ`,
@@ -113,7 +113,7 @@ impl std::fmt::Debug for CondensedQp {
     }
 }
 
-fn settings(max_iter: u32, time_limit_s: Option<f64>) -> Result<DefaultSettings<f64>> {
+pub(crate) fn settings(max_iter: u32, time_limit_s: Option<f64>) -> Result<DefaultSettings<f64>> {
     DefaultSettingsBuilder::default()
         .verbose(false)
         .presolve_enable(false)

@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used)] // a test fails loudly on an unexpected error
 #![allow(unsafe_code)] // a global allocator is unsafe by nature
 //! Heap allocations per steady-state `Controller::step`, counted by a global allocator.
 //! ddmpc's own stages (measurement, prediction, QP fill) must allocate nothing; what the
@@ -13,7 +14,7 @@ use std::cell::Cell;
 
 use ddmpc::prediction::Prediction;
 use ddmpc::qp::CondensedQp;
-use ddmpc::{Controller, MpcConfig, PaperSCurve, Plant, RobotParams};
+use ddmpc::{Controller, Formulation, MpcConfig, PaperSCurve, Plant, RobotParams};
 
 struct Counting;
 
@@ -53,7 +54,7 @@ fn count<R>(f: impl FnOnce() -> R) -> (usize, R) {
 /// Allocations of each `step` in the closed loop on the plant.
 fn closed_loop_counts(cfg: MpcConfig) -> Vec<usize> {
     let params = RobotParams::default();
-    let mut ctrl = Controller::new(params.clone(), cfg.clone(), &PaperSCurve).unwrap();
+    let mut ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
     let plant = Plant::new(&params, cfg.sample_time_s, 1e-3).unwrap();
     let (x0, p0) = (ctrl.reference().x_d[0], ctrl.reference().pose[0]);
     let mut state = [x0[0], x0[1], x0[2], x0[3], p0[0], p0[1], p0[2]];
@@ -79,7 +80,7 @@ fn stage_counts(cfg: MpcConfig) -> Vec<(usize, usize, usize)> {
     let mut xp = vec![0.0; model.np()];
     pred.build(model, 0, &xp);
     qp.fill(&pred, 0, &reference.u_d, [0.0; 2]);
-    qp.init_solver(cfg.max_iterations).unwrap();
+    qp.init_solver(cfg.max_iterations, None).unwrap();
     let mut out = Vec::new();
     for k in 0..ctrl.n_steps() {
         // a state off the reference that moves with k, so every QP differs
@@ -128,11 +129,25 @@ fn steady_state_step_allocates_only_what_clarabel_does() {
         MpcConfig::default(),
         MpcConfig {
             horizon: 50,
+            formulation: Formulation::Condensed,
+            ..Default::default()
+        },
+        MpcConfig {
+            horizon: 50,
+            formulation: Formulation::Sparse,
+            ..Default::default()
+        },
+        MpcConfig {
+            horizon: 10,
+            formulation: Formulation::Sparse,
+            max_current_a: Some(4.0),
+            max_du: Some(0.3),
             ..Default::default()
         },
         // soft current limits at and between the samples, and a rate bound
         MpcConfig {
             horizon: 10,
+            formulation: Formulation::Condensed,
             max_current_a: Some(4.0),
             current_limit_between_samples: true,
             max_du: Some(0.3),
@@ -141,7 +156,11 @@ fn steady_state_step_allocates_only_what_clarabel_does() {
     ];
     for cfg in configs {
         let counts = closed_loop_counts(cfg.clone());
-        eprintln!("N = {}: allocations per step {counts:?}", cfg.horizon);
+        eprintln!(
+            "N = {} ({}): allocations per step {counts:?}",
+            cfg.horizon,
+            cfg.formulation.as_str()
+        );
         for (k, &c) in counts.iter().enumerate().skip(WARM_UP) {
             assert_eq!(
                 c,

@@ -1,0 +1,116 @@
+#![allow(clippy::unwrap_used)] // a test fails loudly on an unexpected error
+//! The sparse formulation solves the condensed QP's problem: the same control at every step of
+//! the closed loop (to the interior-point tolerance), with and without soft constraints.
+
+use ddmpc::{
+    simulate, Controller, Formulation, ModelKind, MpcConfig, PaperSCurve, RobotParams,
+    SimulationOptions,
+};
+
+fn same_control_on_the_same_states(cfg: MpcConfig, tol: f64) {
+    let params = RobotParams::default();
+    let run = simulate(
+        params,
+        MpcConfig {
+            formulation: Formulation::Condensed,
+            ..cfg.clone()
+        },
+        &PaperSCurve,
+        &SimulationOptions::default(),
+    )
+    .unwrap();
+    let with = |formulation| {
+        Controller::new(
+            params,
+            MpcConfig {
+                formulation,
+                ..cfg.clone()
+            },
+            &PaperSCurve,
+        )
+        .unwrap()
+    };
+    let (mut dense, mut sparse) = (with(Formulation::Condensed), with(Formulation::Sparse));
+    assert!(sparse.sparse_qp().is_some() && dense.sparse_qp().is_none());
+    let mut worst = 0.0f64;
+    for (k, state) in run.state.iter().enumerate() {
+        let a = dense.step(k, state).unwrap();
+        let b = sparse.step(k, state).unwrap();
+        assert!(
+            a.status.is_solved() && b.status.is_solved(),
+            "k = {k}: {:?} {:?} {}",
+            a.status,
+            b.status,
+            b.iterations
+        );
+        for i in 0..2 {
+            worst = worst.max((a.u[i] - b.u[i]).abs());
+        }
+    }
+    eprintln!(
+        "N = {}: largest |u_condensed − u_sparse| = {worst:.2e}",
+        cfg.horizon
+    );
+    assert!(worst < tol, "N = {}: {worst}", cfg.horizon);
+}
+
+#[test]
+fn paper_scenario_same_control() {
+    for n in [1, 5, 20, 50] {
+        same_control_on_the_same_states(
+            MpcConfig {
+                horizon: n,
+                ..Default::default()
+            },
+            1e-7,
+        );
+    }
+}
+
+/// With active soft limits the exact-penalty optimum is flat along the slacks (their quadratic
+/// weight is 1e-6), so the two interior-point runs stop ~1e-5 apart in `u`.
+const SOFT_TOL: f64 = 1e-4;
+
+#[test]
+fn soft_limits_rate_bound_and_exact_model_same_control() {
+    same_control_on_the_same_states(
+        MpcConfig {
+            horizon: 10,
+            max_current_a: Some(4.0),
+            current_limit_between_samples: true,
+            max_du: Some(0.3),
+            max_wheel_speed_rad_s: Some(200.0),
+            output_min: [-1.5, -6.0, f64::NEG_INFINITY],
+            output_max: [1.5, 6.0, f64::INFINITY],
+            ..Default::default()
+        },
+        SOFT_TOL,
+    );
+    same_control_on_the_same_states(
+        MpcConfig {
+            horizon: 8,
+            model: ModelKind::Exact,
+            max_current_a: Some(4.0),
+            ..Default::default()
+        },
+        SOFT_TOL,
+    );
+}
+
+#[test]
+fn auto_picks_by_horizon() {
+    let at = |n| {
+        let cfg = MpcConfig {
+            horizon: n,
+            ..Default::default()
+        };
+        Controller::new(RobotParams::default(), cfg, &PaperSCurve)
+            .unwrap()
+            .sparse_qp()
+            .is_some()
+    };
+    let from = Formulation::SPARSE_FROM_HORIZON;
+    assert!(!at(from - 1) && at(from));
+    assert_eq!(Formulation::parse("sparse"), Ok(Formulation::Sparse));
+    assert!(Formulation::parse("dense").is_err());
+}
