@@ -51,7 +51,7 @@ pub enum Formulation {
 
 impl Formulation {
     /// Measured crossover of the two on the paper scenario (benches/README.md).
-    pub const SPARSE_FROM_HORIZON: usize = 20;
+    pub const SPARSE_FROM_HORIZON: usize = 25;
 
     /// Whether horizon `n` is solved in the sparse form.
     pub fn is_sparse(self, n: usize) -> bool {

@@ -1,0 +1,404 @@
+"""The paper scenario's closed loop, the same QP at every step, solved by ddmpc_rs and by the
+tools a user would pick instead. Every peer first runs the whole loop on the plant states of the
+ddmpc_rs run and must reach the same control (to its solver's tolerance); then each is timed
+per step in this one process, so the ratios come from the same run.
+
+    pip install -e .[bench]        # or: maturin develop --release; pip install clarabel osqp ...
+    python benches/compare.py      # --horizons 5 20 50 --passes 30 --peers ...
+
+Peers rebuild the QP in numpy from the paper's model (SPEC §1, eq 20) with the controller's own
+`A_d, B_d, C_D` and reference; that is an independent check of the Rust condensing too.
+(a) ddmpc_rs.Controller.step        (b) numpy + Clarabel (Python, data updates)
+(c) numpy + OSQP (warm start, data updates)   (d) numpy + DAQP (dense active set)
+(e) cvxpy Parameters + Clarabel      (f) do-mpc on the same LTV model (IPOPT)
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+import warnings
+from collections.abc import Callable
+
+import numpy as np
+import scipy.sparse as sp
+
+import ddmpc_rs as dd
+from ddmpc_rs import _core
+
+NU = 2
+
+
+def wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class PaperQp:
+    """The condensed QP of the paper model at step k (`P = 2(GᵀQG + R)`, `q = 2GᵀQf`, input
+    bounds as affine rows in `U`), built in numpy, and the controller's memory around it."""
+
+    def __init__(self, ctrl: dd.Controller, cfg: dd.MpcConfig, p: dd.RobotParams) -> None:
+        a, b, c = dd.dynamics_matrices(p)
+        self.ad, self.bd = dd.discretize(a, b, cfg.T)
+        self.cd = c
+        ref = ctrl.reference()
+        self.pose, self.vel, self.xdr, self.udr = ref["pose"], ref["velocity"], ref["x_d"], ref["u_d"]
+        self.n, self.t = cfg.N, cfg.T
+        self.qy = np.array(cfg.Qy, dtype=float)
+        self.rdu = np.array(cfg.Rdu, dtype=float)
+        self.u_min, self.u_max = cfg.u_min, cfg.u_max
+        n = self.n
+        self.qbar = np.kron(np.eye(n), np.diag(self.qy))
+        self.rbar = np.kron(np.eye(n), np.diag(self.rdu))
+        lower = np.kron(np.tril(np.ones((n, n))), np.eye(NU))  # Σ_{s≤j} Δu(s)
+        self.a_in = np.vstack([lower, -lower])
+        self.reset()
+
+    def reset(self) -> None:
+        self.last: tuple[int, np.ndarray, np.ndarray] | None = None  # k, ū(k), vel deviation
+
+    def stage(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Eq (23) at stage k: M = [[A, B], [0, I]], P = [B; I] of the eq (20) model."""
+        a = np.zeros((9, 9))
+        a[:4, :4] = self.ad
+        a[4:6, :4] = self.cd
+        alpha, v, t = self.pose[k, 2], self.vel[k, 0], self.t
+        s, c = math.sin(alpha), math.cos(alpha)
+        a[6, 4], a[7, 4], a[8, 5] = c * t, s * t, t
+        a[6:9, 6:9] = np.eye(3)
+        a[6, 8], a[7, 8] = -v * s * t, v * c * t
+        b = np.zeros((9, 2))
+        b[:4] = self.bd
+        m = np.zeros((11, 11))
+        m[:9, :9], m[:9, 9:], m[9:, 9:] = a, b, np.eye(2)
+        return m, np.vstack([b, np.eye(2)])
+
+    def build(self, k: int, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(P, q, A, b) of `min ½UᵀPU + qᵀU s.t. AU ≤ b` at step k from the measured state."""
+        n = self.n
+        prev = self.last if self.last is not None and self.last[0] + 1 == k else None
+        vel_now = self.cd @ state[:4] - self.vel[k]
+        du_prev = prev[1] if prev is not None else np.zeros(2)
+        xp = np.empty(11)
+        xp[:4] = state[:4] - self.xdr[k]
+        xp[4:6] = prev[2] if prev is not None else vel_now  # the paper's one-step delay
+        xp[6:8] = state[4:6] - self.pose[k, :2]
+        xp[8] = wrap(state[6] - self.pose[k, 2])
+        xp[9:] = du_prev
+        s = np.zeros((11, NU * n))
+        f = xp
+        g = np.zeros((3 * n, NU * n))
+        fo = np.zeros(3 * n)
+        for j in range(n):
+            m, pm = self.stage(k + j)
+            s = m @ s
+            s[:, NU * j : NU * j + NU] = pm
+            f = m @ f
+            g[3 * j : 3 * j + 3] = s[6:9]
+            fo[3 * j : 3 * j + 3] = f[6:9]
+        gq = g.T @ self.qbar
+        p = 2.0 * (gq @ g + self.rbar)
+        q = 2.0 * gq @ fo
+        ur = self.udr[k : k + n].reshape(-1)
+        dp = np.tile(du_prev, n)
+        b = np.concatenate([self.u_max - ur - dp, -self.u_min + ur + dp])
+        self._pending = (k, du_prev, vel_now)
+        self.last_xp, self.last_g_f = xp, (g, fo)  # for the peers that take the model
+        return p, q, self.a_in, b
+
+    def apply(self, du0: np.ndarray) -> np.ndarray:
+        """The input `u_r(k) + ū(k−1) + Δu*(k)`, clamped, and the memory for the next step."""
+        k, du_prev, vel_now = self._pending
+        u = np.clip(self.udr[k] + du_prev + du0, self.u_min, self.u_max)
+        self.last = (k, u - self.udr[k], vel_now)
+        return u
+
+
+# ---- peers: each makes a `step(k, state) -> u` -------------------------------------------
+
+
+def peer_ddmpc(ctrl_factory: Callable[[], dd.Controller]) -> Callable[[int, np.ndarray], np.ndarray]:
+    ctrl = ctrl_factory()
+
+    def step(k: int, x: np.ndarray) -> np.ndarray:
+        if k == 0:
+            ctrl.reset()
+        out = ctrl.step(k, x)
+        step.rust_us.append(out.step_time_us)  # type: ignore[attr-defined]
+        return out.u
+
+    step.rust_us = []  # type: ignore[attr-defined]
+    return step
+
+
+def peer_clarabel(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
+    import clarabel
+
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.presolve_enable = False
+    settings.input_sparse_dropzeros = False
+    state = {"solver": None}
+    cones = [clarabel.NonnegativeConeT(2 * NU * qp.n)]
+
+    def step(k: int, x: np.ndarray) -> np.ndarray:
+        p, q, a, b = qp.build(k, x)
+        pu = sp.csc_matrix(np.triu(p))
+        if state["solver"] is None:
+            state["solver"] = clarabel.DefaultSolver(pu, q, sp.csc_matrix(a), b, cones, settings)
+        else:
+            state["solver"].update(P=pu, q=q, b=b)  # A is constant
+        sol = state["solver"].solve()
+        return qp.apply(np.asarray(sol.x)[:2])
+
+    return step
+
+
+def peer_osqp(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
+    import osqp
+
+    state: dict = {"solver": None}
+    iu = np.triu_indices(NU * qp.n)
+    # CSC order of a full upper triangle: column by column, rows 0..c
+    order = np.lexsort((iu[0], iu[1]))
+    rows, cols = iu[0][order], iu[1][order]
+
+    def step(k: int, x: np.ndarray) -> np.ndarray:
+        p, q, a, b = qp.build(k, x)
+        px = p[rows, cols]
+        if state["solver"] is None:
+            s = osqp.OSQP()
+            pu = sp.csc_matrix((px, (rows, cols)), shape=p.shape)
+            s.setup(P=pu, q=q, A=sp.csc_matrix(a), l=np.full(len(b), -np.inf), u=b,
+                    warm_starting=True, polishing=True, verbose=False,
+                    eps_abs=1e-9, eps_rel=1e-9, max_iter=20000)
+            state["solver"] = s
+        else:
+            state["solver"].update(Px=px, q=q, u=b)
+        res = state["solver"].solve()
+        return qp.apply(res.x[:2])
+
+    return step
+
+
+def peer_daqp(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
+    import daqp
+
+    lo = np.full(2 * NU * qp.n, -1e30)
+    sense = np.zeros(2 * NU * qp.n, dtype=np.int32)
+
+    def step(k: int, x: np.ndarray) -> np.ndarray:
+        p, q, a, b = qp.build(k, x)
+        sol, _, flag, _ = daqp.solve(p, q, a, b, lo, sense)
+        if flag < 1:
+            raise RuntimeError(f"daqp exit flag {flag} at k = {k}")
+        return qp.apply(np.asarray(sol)[:2])
+
+    return step
+
+
+def peer_cvxpy(qp: PaperQp, solver: str) -> Callable[[int, np.ndarray], np.ndarray]:
+    import cvxpy as cp
+
+    n = qp.n
+    u = cp.Variable(NU * n)
+    g = cp.Parameter((3 * n, NU * n))
+    f = cp.Parameter(3 * n)
+    b = cp.Parameter(2 * NU * n)
+    wq = np.sqrt(np.tile(qp.qy, n))
+    wr = np.sqrt(np.tile(qp.rdu, n))
+    # DPP: G is a parameter multiplying the variable; the weights are constants
+    cost = cp.sum_squares(cp.multiply(wq, g @ u + f)) + cp.sum_squares(cp.multiply(wr, u))
+    prob = cp.Problem(cp.Minimize(cost), [qp.a_in @ u <= b])
+    assert prob.is_dpp()
+
+    def step(k: int, x: np.ndarray) -> np.ndarray:
+        _, _, _, bb = qp.build(k, x)
+        gg, ff = qp.last_g_f
+        g.value, f.value, b.value = gg, ff, bb
+        prob.solve(solver=solver, warm_start=True)
+        return qp.apply(u.value[:2])
+
+    return step
+
+
+def peer_do_mpc(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
+    """do-mpc on the eq (20) model: states x̄ (9), input ū (2), the reference-dependent
+    entries as time-varying parameters, Δu weighted by `rterm`, the time-varying input bounds
+    as nonlinear (affine) constraints. IPOPT solves it."""
+    import casadi as ca
+    import do_mpc
+
+    model = do_mpc.model.Model("discrete")
+    xb = model.set_variable("_x", "xbar", shape=(9, 1))
+    ub = model.set_variable("_u", "ubar", shape=(2, 1))
+    ca_, sa, vs, vc = (model.set_variable("_tvp", nm) for nm in ("ct", "st", "vst", "vct"))
+    ur = model.set_variable("_tvp", "urv", shape=(2, 1))
+    a = ca.SX.zeros(9, 9)
+    a[:4, :4] = qp.ad
+    a[4:6, :4] = qp.cd
+    a[6, 4], a[7, 4], a[8, 5] = ca_, sa, qp.t
+    for i in range(6, 9):
+        a[i, i] = 1.0
+    a[6, 8], a[7, 8] = vs, vc
+    bm = ca.SX.zeros(9, 2)
+    bm[:4, :] = qp.bd
+    model.set_rhs("xbar", a @ xb + bm @ ub)
+    pose = xb[6:9]
+    model.set_expression("cost", pose.T @ np.diag(qp.qy) @ pose)
+    model.setup()
+
+    mpc = do_mpc.controller.MPC(model)
+    mpc.settings.n_horizon = qp.n
+    mpc.settings.t_step = qp.t
+    mpc.settings.store_full_solution = False
+    mpc.settings.nlpsol_opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0,
+                                "ipopt.tol": 1e-10}
+    mpc.set_objective(lterm=model.aux["cost"], mterm=model.aux["cost"])
+    mpc.set_rterm(ubar=np.array(qp.rdu))
+    mpc.set_nl_cons("u_hi", ub - (qp.u_max - ur), ub=0.0)
+    mpc.set_nl_cons("u_lo", (qp.u_min - ur) - ub, ub=0.0)
+    template = mpc.get_tvp_template()
+
+    def tvp(t_now: float) -> object:
+        k = int(round(t_now / qp.t))
+        for j in range(qp.n + 1):
+            kk = k + j
+            al, v = qp.pose[kk, 2], qp.vel[kk, 0]
+            s, c = math.sin(al), math.cos(al)
+            template["_tvp", j, "ct"] = c * qp.t
+            template["_tvp", j, "st"] = s * qp.t
+            template["_tvp", j, "vst"] = -v * s * qp.t
+            template["_tvp", j, "vct"] = v * c * qp.t
+            template["_tvp", j, "urv"] = qp.udr[min(kk, len(qp.udr) - 1)]
+        return template
+
+    mpc.set_tvp_fun(tvp)
+    mpc.setup()
+
+    def step(k: int, x: np.ndarray) -> np.ndarray:
+        # the same measurement as the condensed peers; do-mpc keeps ū(k−1) as its u0
+        qp.build(k, x)
+        _, du_prev, _ = qp._pending
+        xp = qp.last_xp
+        mpc.u0 = du_prev.reshape(2, 1)
+        mpc.t0 = k * qp.t
+        if k == 0:
+            mpc.x0 = xp[:9].reshape(9, 1)
+            mpc.set_initial_guess()
+        ubar = np.asarray(mpc.make_step(xp[:9].reshape(9, 1))).reshape(-1)
+        return qp.apply(ubar - du_prev)
+
+    return step
+
+
+# ---- harness ---------------------------------------------------------------------------
+
+
+def closed_loop_states(p: dd.RobotParams, cfg: dd.MpcConfig, traj: dd.Trajectory):
+    """The ddmpc_rs closed loop on the plant: states and controls at every sample."""
+    ctrl = dd.Controller(p, cfg, traj)
+    plant = dd.Plant(p, cfg.T)
+    x = ctrl.initial_state()
+    xs, us = [], []
+    for k in range(ctrl.n_steps):
+        out = ctrl.step(k, x)
+        if not out.solved:
+            raise RuntimeError(f"ddmpc_rs: {out.status} at k = {k}")
+        xs.append(x.copy())
+        us.append(np.asarray(out.u))
+        x, _ = plant.advance(x, out.u)
+    return np.array(xs), np.array(us)
+
+
+def time_peer(step: Callable, xs: np.ndarray, passes: int) -> np.ndarray:
+    """Per-step wall times [µs] over `passes` runs of the loop (one warm-up pass first)."""
+    times = []
+    for rep in range(passes + 1):
+        for k, x in enumerate(xs):
+            t0 = time.perf_counter_ns()
+            step(k, x)
+            dt = (time.perf_counter_ns() - t0) / 1e3
+            if rep > 0:
+                times.append(dt)
+    return np.array(times)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--horizons", type=int, nargs="+", default=[5, 20, 50])
+    ap.add_argument("--passes", type=int, default=30, help="timed runs of the 32-step loop")
+    ap.add_argument("--peers", nargs="+",
+                    default=["clarabel", "osqp", "daqp", "cvxpy", "do-mpc"])
+    ap.add_argument("--cvxpy-solver", default="CLARABEL")
+    ap.add_argument("--do-mpc-passes", type=int, default=3)
+    args = ap.parse_args()
+    warnings.filterwarnings("ignore")
+
+    p = dd.RobotParams()
+    traj = dd.trajectory.paper_s_curve()
+    rows = []
+    for n in args.horizons:
+        cfg = dd.MpcConfig(T=0.1, N=n, Qy=(1, 10, 10), Rdu=(10, 10), u_min=0.0, u_max=1.0)
+        xs, us = closed_loop_states(p, cfg, traj)
+        make = {
+            "clarabel": lambda q: peer_clarabel(q),
+            "osqp": lambda q: peer_osqp(q),
+            "daqp": lambda q: peer_daqp(q),
+            "cvxpy": lambda q: peer_cvxpy(q, args.cvxpy_solver),
+            "do-mpc": lambda q: peer_do_mpc(q),
+        }
+        core = _core.Controller(p.to_dict(), cfg.to_dict(), traj)
+
+        def core_step(k: int, x: np.ndarray, c=core) -> np.ndarray:
+            if k == 0:
+                c.reset()
+            return c.step(k, x).u
+
+        peers: list[tuple[str, Callable, PaperQp | None]] = [
+            ("ddmpc_rs Controller.step", peer_ddmpc(lambda: dd.Controller(p, cfg, traj)), None),
+            ("ddmpc_rs _core.step", core_step, None),
+        ]
+        for name in args.peers:
+            qp = PaperQp(dd.Controller(p, cfg, traj), cfg, p)
+            try:
+                peers.append((name, make[name](qp), qp))
+            except Exception as e:  # a peer that cannot be set up is reported, not fatal
+                print(f"N = {n}: {name} not set up: {type(e).__name__}: {e}", file=sys.stderr)
+
+        base = None
+        for name, step, qp in peers:
+            if qp is not None:
+                qp.reset()
+            try:
+                got = np.array([step(k, x) for k, x in enumerate(xs)])
+            except Exception as e:
+                print(f"N = {n}: {name} failed: {type(e).__name__}: {e}", file=sys.stderr)
+                continue
+            err = float(np.max(np.abs(got - us)))
+            passes = args.do_mpc_passes if name == "do-mpc" else args.passes
+            if qp is not None:
+                qp.reset()
+            t = time_peer(step, xs, passes)
+            rust = getattr(step, "rust_us", None)
+            med, p99 = float(np.median(t)), float(np.percentile(t, 99))
+            if base is None:
+                base = med
+                # Rust-side step time of the same calls (StepOutput.step_time_us)
+                r = np.array(rust[len(xs):])
+                rows.append((n, "ddmpc_rs Rust step (inside the call)", float(np.median(r)),
+                             float(np.percentile(r, 99)), 0.0))
+            rows.append((n, name, med, p99, err))
+    rust_med = {r[0]: r[2] for r in rows if r[1].startswith("ddmpc_rs Rust")}
+    print(f"\n{'N':>3}  {'solver':<38} {'median µs':>10} {'p99 µs':>10} "
+          f"{'× Rust step':>12} {'max |Δu| vs ddmpc':>18}")
+    for n, name, med, p99, err in rows:
+        print(f"{n:>3}  {name:<38} {med:>10.1f} {p99:>10.1f} {med / rust_med[n]:>12.1f} "
+              f"{err:>18.1e}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
