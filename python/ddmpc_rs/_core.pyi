@@ -7,6 +7,25 @@ from numpy.typing import NDArray
 
 _F = NDArray[np.float64]
 
+__all__ = [
+    "DEFAULT_PARAMS",
+    "PARAM_FIELDS",
+    "Controller",
+    "DdmpcError",
+    "InvalidValueError",
+    "Plant",
+    "ReferencePoint",
+    "StepOutput",
+    "Trajectory",
+    "__version__",
+    "discretize",
+    "dynamics_matrices",
+    "simulate",
+    "steady_state",
+    "validate_config",
+    "validate_params",
+]
+
 __version__: str
 PARAM_FIELDS: tuple[str, ...]
 DEFAULT_PARAMS: dict[str, float]
@@ -109,7 +128,7 @@ def simulate(
     t_end: float | None = None,
     plant_params: Mapping[str, float] | None = None,
     plant_substep: float = 0.0001,
-    initial_offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    initial_offset: tuple[float, float, float] = ...,
     noise: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]: ...
 def validate_params(params: Mapping[str, float]) -> None: ...

@@ -41,24 +41,47 @@ def _parser() -> argparse.ArgumentParser:
         "default), writes the paper's figures 6-9 as PNG and the run as CSV into --out, "
         "and prints the metrics.",
     )
-    s.add_argument("--out", type=Path, default=Path("ddmpc-out"),
-                   help="output directory (default: ./ddmpc-out)")  # fmt: skip
+    s.add_argument(
+        "--out",
+        type=Path,
+        default=Path("ddmpc-out"),
+        help="output directory (default: ./ddmpc-out)",
+    )
     s.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
-    s.add_argument("--trajectory", choices=sorted(TRAJECTORIES), default="paper",
-                   help="reference trajectory with its default shape (default: paper)")  # fmt: skip
+    s.add_argument(
+        "--trajectory",
+        choices=sorted(TRAJECTORIES),
+        default="paper",
+        help="reference trajectory with its default shape (default: paper)",
+    )
     s.add_argument("--horizon", "-N", type=int, default=5, help="prediction horizon N")
     s.add_argument("--sample-time", "-T", type=float, default=0.1, help="sample time T [s]")
-    s.add_argument("--t-end", type=float, default=None,
-                   help="end time [s] (default: the trajectory's duration)")  # fmt: skip
-    s.add_argument("--max-current", type=float, default=None,
-                   help="soft limit on |i_L|, |i_R| [A]")  # fmt: skip
-    s.add_argument("--between-samples", action="store_true",
-                   help="also limit the current between the samples (needs --max-current)")  # fmt: skip
+    s.add_argument(
+        "--t-end",
+        type=float,
+        default=None,
+        help="end time [s] (default: the trajectory's duration)",
+    )
+    s.add_argument("--max-current", type=float, default=None, help="soft limit on |i_L|, |i_R| [A]")
+    s.add_argument(
+        "--between-samples",
+        action="store_true",
+        help="also limit the current between the samples (needs --max-current)",
+    )
     s.add_argument("--max-du", type=float, default=None, help="hard limit on |Δu| per step")
-    s.add_argument("--model", choices=("paper", "exact"), default="paper",
-                   help="prediction model (default: paper)")  # fmt: skip
-    s.add_argument("--params", type=Path, default=None, metavar="FILE.toml",
-                   help="robot parameters (paper symbols as keys); others keep defaults")  # fmt: skip
+    s.add_argument(
+        "--model",
+        choices=("paper", "exact"),
+        default="paper",
+        help="prediction model (default: paper)",
+    )
+    s.add_argument(
+        "--params",
+        type=Path,
+        default=None,
+        metavar="FILE.toml",
+        help="robot parameters (paper symbols as keys); others keep defaults",
+    )
     s.add_argument("--no-figures", action="store_true", help="write the CSV only")
     return p
 
@@ -70,8 +93,9 @@ def _wait_with_progress(worker: threading.Thread, steps: int) -> None:
     worker.join(timeout=PROGRESS_AFTER_S)
     while worker.is_alive():
         elapsed = time.monotonic() - start
-        print(f"\rsimulating {steps} steps ... {elapsed:.0f} s", end="", file=sys.stderr,
-              flush=True)  # fmt: skip
+        print(
+            f"\rsimulating {steps} steps ... {elapsed:.0f} s", end="", file=sys.stderr, flush=True
+        )
         shown = True
         worker.join(timeout=1.0)
     if shown:
@@ -88,7 +112,10 @@ def _run(args: argparse.Namespace) -> SimulationResult:
         max_du=args.max_du,
         model=args.model,
     )
-    traj = TRAJECTORIES[args.trajectory]()
+    if args.trajectory == "circle" and args.t_end is not None:
+        traj = trajectory.circle(duration=args.t_end)  # a circle can run for any time
+    else:
+        traj = TRAJECTORIES[args.trajectory]()
     t_end = args.t_end if args.t_end is not None else traj.duration
     steps = math.floor(t_end / config.T + 1e-9) + 1
     result: dict[str, Any] = {}
@@ -110,8 +137,10 @@ def _run(args: argparse.Namespace) -> SimulationResult:
 
 
 def _print_metrics(m: dict[str, Any], files: Sequence[Path]) -> None:
-    print(f"steps                          {m['steps']} (T = {m['sample_time_s']} s, "
-          f"N = {m['horizon']}, model {m['model']})")  # fmt: skip
+    print(
+        f"steps                          {m['steps']} (T = {m['sample_time_s']} s, "
+        f"N = {m['horizon']}, model {m['model']})"
+    )
     print(f"rms position error             {m['rms_position_error_m']:.4f} m")
     print(f"max position error             {m['max_position_error_m']:.4f} m")
     print(f"input range                    [{m['u_min']:.3f}, {m['u_max']:.3f}]")

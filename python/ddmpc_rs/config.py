@@ -21,9 +21,7 @@ def _floats(name: str, value: Any, n: int) -> tuple[float, ...]:
             f"invalid `{name}` = {value!r}: expected {n} numbers"
         ) from None
     if len(items) != n:
-        raise _core.InvalidValueError(
-            f"`{name}` has shape ({len(items)},), expected ({n},)"
-        )
+        raise _core.InvalidValueError(f"`{name}` has shape ({len(items)},), expected ({n},)")
     out = []
     for i, v in enumerate(items):
         if isinstance(v, bool) or not isinstance(v, int | float):

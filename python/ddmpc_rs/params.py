@@ -103,5 +103,7 @@ class RobotParams:
             data = tomllib.load(f)
         table = data.get("robot", data)
         if not isinstance(table, dict):
-            raise _core.InvalidValueError(f"invalid `robot` = {table!r} in {path}: expected a table")
+            raise _core.InvalidValueError(
+                f"invalid `robot` = {table!r} in {path}: expected a table"
+            )
         return cls.from_mapping(table, source=str(path))

@@ -18,7 +18,8 @@ if TYPE_CHECKING:
 
     from .simulation import SimulationResult
 
-REF = {"linestyle": "--", "color": "k", "linewidth": 1.2}
+# The reference is drawn on top: with good tracking it would hide under the simulated line.
+REF: dict[str, Any] = {"linestyle": "--", "color": "k", "linewidth": 1.2, "zorder": 3}
 FILENAMES = (
     "fig6_trajectory.png",
     "fig7_inputs_velocities.png",
@@ -66,10 +67,18 @@ def plot_inputs_velocities(
     axes = np.asarray(fig.subplots(3, 1, sharex=True))
     t = res.t
     ax = axes[0]
-    for i, (name, color) in enumerate((("u_L", "C0"), ("u_R", "C1"))):
-        ax.step(t, res.u[:, i], where="post", color=color, label=f"${name}$")
-        ax.step(t, res.u_reference[:, i], where="post", color=color, linestyle=":",
-                label=f"${name},r$ (feed-forward)")  # fmt: skip
+    for i, (side, color) in enumerate((("L", "C0"), ("R", "C1"))):
+        ax.step(t, res.u[:, i], where="post", color=color, label=f"$u_{side}$")
+        ax.step(
+            t,
+            res.u_reference[:, i],
+            where="post",
+            color="k",
+            linestyle=":",
+            zorder=3,
+            linewidth=1.0,
+            label=f"$u_{{{side},r}}$ (feed-forward)",
+        )
     lo, hi = res.config.u_min, res.config.u_max
     ax.axhline(lo, color="0.6", linewidth=0.8)
     ax.axhline(hi, color="0.6", linewidth=0.8)
@@ -97,8 +106,13 @@ def plot_currents_wheel_speeds(
     axes[0].plot(t, res.state[:, 1], color="C1", marker=".", label="$i_R$")
     if res.config.max_current is not None:
         for s in (1, -1):
-            axes[0].axhline(s * res.config.max_current, color="C3", linestyle="--",
-                            linewidth=0.9, label="limit" if s > 0 else None)  # fmt: skip
+            axes[0].axhline(
+                s * res.config.max_current,
+                color="C3",
+                linestyle="--",
+                linewidth=0.9,
+                label="limit" if s > 0 else None,
+            )
     _finish(axes[0], "current [A]")
     axes[0].set_title("Currents and wheel speeds")
     axes[1].plot(t, res.state[:, 2], color="C0", marker=".", label=r"$\omega_L$")
@@ -130,8 +144,7 @@ def save_figures(
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    makers = (plot_trajectory, plot_inputs_velocities, plot_currents_wheel_speeds,
-              plot_orientation)  # fmt: skip
+    makers = (plot_trajectory, plot_inputs_velocities, plot_currents_wheel_speeds, plot_orientation)
     paths = []
     for make, name, size in zip(makers, FILENAMES, SIZES, strict=True):
         # A bare Figure: no pyplot state, no GUI backend, nothing to close.

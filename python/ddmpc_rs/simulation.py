@@ -24,14 +24,28 @@ FloatArray = NDArray[np.float64]
 #: CSV columns, in order. Rows are samples ``t[k] = k·T``.
 CSV_COLUMNS = (
     "t",
-    "iL", "iR", "wL", "wR", "x", "y", "alpha",
-    "uL", "uR",
-    "x_r", "y_r", "alpha_r",
-    "uL_r", "uR_r",
-    "v_r", "omega_r",
-    "v", "omega",
-    "solve_time_us", "iterations", "status",
-)  # fmt: skip
+    "iL",
+    "iR",
+    "wL",
+    "wR",
+    "x",
+    "y",
+    "alpha",
+    "uL",
+    "uR",
+    "x_r",
+    "y_r",
+    "alpha_r",
+    "uL_r",
+    "uR_r",
+    "v_r",
+    "omega_r",
+    "v",
+    "omega",
+    "solve_time_us",
+    "iterations",
+    "status",
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -117,11 +131,18 @@ class SimulationResult:
         }
 
     def _columns(self) -> list[Any]:
-        cols: list[Any] = [self.t]
-        cols += list(self.state.T) + list(self.u.T) + list(self.reference.T)
-        cols += list(self.u_reference.T) + list(self.velocity_reference.T)
-        cols += list(self.velocity.T) + [self.solve_time_us, self.iterations, self.status]
-        return cols
+        return [
+            self.t,
+            *self.state.T,
+            *self.u.T,
+            *self.reference.T,
+            *self.u_reference.T,
+            *self.velocity_reference.T,
+            *self.velocity.T,
+            self.solve_time_us,
+            self.iterations,
+            self.status,
+        ]
 
     def to_csv(self, path: str | os.PathLike[str]) -> None:
         """Writes one row per sample with the :data:`CSV_COLUMNS` header, floats round-trip."""
@@ -167,6 +188,7 @@ def simulate(
     exactly on sub-steps of at most ``plant_substep`` seconds. The GIL is released while
     the simulation runs.
     """
+    dx, dy, da = initial_offset
     raw = _core.simulate(
         params.to_dict(),
         config.to_dict(),
@@ -174,7 +196,7 @@ def simulate(
         None if t_end is None else float(t_end),
         None if plant_params is None else plant_params.to_dict(),
         float(plant_substep),
-        tuple(float(v) for v in initial_offset),
+        (float(dx), float(dy), float(da)),
         None if noise is None else dataclasses.asdict(noise),
     )
     robot = params if plant_params is None else plant_params

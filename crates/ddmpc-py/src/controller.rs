@@ -1,10 +1,10 @@
 //! The real-time controller for users' own loops.
 
-use numpy::{PyArray1, PyReadonlyArray1};
+use numpy::{PyArray1, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{self, rows, vector};
+use crate::convert::{self, fixed_vector, rows};
 use crate::errors::{invalid, CoreError};
 use crate::trajectory::PyTrajectory;
 
@@ -61,11 +61,13 @@ pub struct PyController {
     inner: ddmpc::Controller,
 }
 
-fn step_index(k: i64, n_steps: usize) -> PyResult<usize> {
-    usize::try_from(k)
-        .ok()
-        .filter(|&k| k < n_steps)
-        .ok_or_else(|| invalid("k", k, &format!("must be a step in 0..{n_steps}")))
+fn step_index(k: &Bound<'_, PyAny>, n_steps: usize) -> PyResult<usize> {
+    let i = convert::index("k", k)?;
+    if i < n_steps {
+        Ok(i)
+    } else {
+        Err(invalid("k", i, &format!("must be a step in 0..{n_steps}")))
+    }
 }
 
 #[pymethods]
@@ -90,11 +92,11 @@ impl PyController {
     fn step(
         &mut self,
         py: Python<'_>,
-        k: i64,
-        state: PyReadonlyArray1<'_, f64>,
+        k: &Bound<'_, PyAny>,
+        state: PyReadonlyArrayDyn<'_, f64>,
     ) -> PyResult<PyStepOutput> {
         let k = step_index(k, self.inner.n_steps())?;
-        let state = vector("state", &state)?;
+        let state = fixed_vector("state", &state, ddmpc::STATE_LEN)?;
         let inner = &mut self.inner;
         let out = py.detach(|| inner.step(k, &state)).map_err(CoreError)?;
         Ok(PyStepOutput { inner: out })
@@ -112,7 +114,11 @@ impl PyController {
     }
 
     /// Feed-forward `u_D,r(k)`.
-    fn feedforward<'py>(&self, py: Python<'py>, k: i64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn feedforward<'py>(
+        &self,
+        py: Python<'py>,
+        k: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let k = step_index(k, self.inner.n_steps())?;
         let u = self.inner.feedforward(k).map_err(CoreError)?;
         Ok(PyArray1::from_slice(py, &u))

@@ -34,10 +34,10 @@ fn count(field: &str, v: &Bound<'_, PyAny>) -> PyResult<usize> {
     if v.is_instance_of::<pyo3::types::PyBool>() {
         return Err(invalid(field, repr(), "expected an integer, not a bool"));
     }
-    let i: i64 = v
+    let i: i128 = v
         .extract()
         .map_err(|_| invalid(field, repr(), "expected an integer"))?;
-    usize::try_from(i).map_err(|_| invalid(field, i, "must be >= 0"))
+    usize::try_from(i).map_err(|_| invalid(field, i, "must be >= 0 and fit in 64 bits"))
 }
 
 fn floats<const N: usize>(field: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; N]> {
@@ -135,6 +135,28 @@ pub fn config(d: &Bound<'_, PyDict>) -> PyResult<MpcConfig> {
     }
     c.validate().map_err(CoreError)?;
     Ok(c)
+}
+
+/// An integer index `>= 0`; anything else is an error naming `field`.
+pub fn index(field: &str, v: &Bound<'_, PyAny>) -> PyResult<usize> {
+    count(field, v)
+}
+
+/// Any float array that must be 1-D with `len` entries, every entry finite.
+pub fn fixed_vector(
+    field: &str,
+    a: &numpy::PyReadonlyArrayDyn<'_, f64>,
+    len: usize,
+) -> PyResult<Vec<f64>> {
+    let view = a.as_array();
+    if view.ndim() != 1 || view.len() != len {
+        return Err(shape(field, &format!("({len},)"), view.shape()));
+    }
+    let v: Vec<f64> = view.iter().copied().collect();
+    if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(invalid(&format!("{field}[{i}]"), x, "must be finite"));
+    }
+    Ok(v)
 }
 
 /// A 1-D float array as a vector, every entry finite.

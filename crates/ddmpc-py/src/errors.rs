@@ -47,8 +47,9 @@ pub fn invalid(field: &str, value: impl std::fmt::Display, reason: &str) -> PyEr
 /// Shape mismatch in the core's wording.
 pub fn shape(field: &str, expected: &str, got: &[usize]) -> PyErr {
     let dims: Vec<String> = got.iter().map(usize::to_string).collect();
+    let comma = if dims.len() == 1 { "," } else { "" };
     InvalidValueError::new_err(format!(
-        "`{field}` has shape ({}), expected {expected}",
+        "`{field}` has shape ({}{comma}), expected {expected}",
         dims.join(", ")
     ))
 }

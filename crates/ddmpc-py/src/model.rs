@@ -1,17 +1,14 @@
 //! The motor + chassis model, its discretisation and the simulated plant.
 
-use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{self, matrix, to_numpy, vector};
+use crate::convert::{self, fixed_vector, matrix, to_numpy};
 use crate::errors::{invalid, shape, CoreError};
 
-type Matrices<'py> = (
-    Bound<'py, PyArray2<f64>>,
-    Bound<'py, PyArray2<f64>>,
-    Bound<'py, PyArray2<f64>>,
-);
+type Array2<'py> = Bound<'py, PyArray2<f64>>;
+type Matrices<'py> = (Array2<'py>, Array2<'py>, Array2<'py>);
 
 /// `A_D (4, 4)`, `B_D (4, 2)`, `C_D (2, 4)` of eq (10).
 #[pyfunction]
@@ -45,7 +42,7 @@ pub fn discretize<'py>(
     a: PyReadonlyArray2<'py, f64>,
     b: PyReadonlyArray2<'py, f64>,
     sample_time: f64,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+) -> PyResult<(Array2<'py>, Array2<'py>)> {
     let (a, b) = (matrix(&a), matrix(&b));
     if a.nrows() > 1000 || b.ncols() > 1000 {
         return Err(shape(
@@ -87,19 +84,14 @@ impl PyPlant {
     fn advance<'py>(
         &self,
         py: Python<'py>,
-        state: PyReadonlyArray1<'py, f64>,
-        u: PyReadonlyArray1<'py, f64>,
+        state: PyReadonlyArrayDyn<'py, f64>,
+        u: PyReadonlyArrayDyn<'py, f64>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
-        let s = vector("state", &state)?;
-        let u = vector("u", &u)?;
-        let mut x: [f64; 7] = s
-            .as_slice()
-            .try_into()
-            .map_err(|_| shape("state", "(7,)", &[s.len()]))?;
-        let u: [f64; 2] = u
-            .as_slice()
-            .try_into()
-            .map_err(|_| shape("u", "(2,)", &[u.len()]))?;
+        let s = fixed_vector("state", &state, 7)?;
+        let u = fixed_vector("u", &u, 2)?;
+        let mut x = [0.0; 7];
+        x.copy_from_slice(&s);
+        let u = [u[0], u[1]];
         if u.iter().any(|v| v.abs() > 1e6) {
             return Err(invalid("u", format!("{u:?}"), "implausibly large input"));
         }
