@@ -172,7 +172,7 @@ def peer_osqp(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
             s = osqp.OSQP()
             pu = sp.csc_matrix((px, (rows, cols)), shape=p.shape)
             s.setup(P=pu, q=q, A=sp.csc_matrix(a), l=np.full(len(b), -np.inf), u=b,
-                    warm_starting=True, polishing=True, verbose=False,
+                    warm_starting=True, polishing=False, verbose=False,
                     eps_abs=1e-9, eps_rel=1e-9, max_iter=20000)
             state["solver"] = s
         else:
@@ -263,7 +263,7 @@ def peer_do_mpc(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
     template = mpc.get_tvp_template()
 
     def tvp(t_now: float) -> object:
-        k = int(round(t_now / qp.t))
+        k = round(float(np.asarray(t_now).reshape(-1)[0]) / qp.t)
         for j in range(qp.n + 1):
             kk = k + j
             al, v = qp.pose[kk, 2], qp.vel[kk, 0]
