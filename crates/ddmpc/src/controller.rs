@@ -301,25 +301,11 @@ impl Controller {
         let solve_time_us = t_solve.elapsed().as_secs_f64() * 1e6;
         let u_r = self.reference.u_d[k];
         let prev_u = prev.map(|m| m.u);
-        let (u, status, iterations) = match sol {
-            Ok(s) => {
-                let mut status = StepStatus::from_solver(s.status);
-                if status.is_solved() && !(s.du0[0].is_finite() && s.du0[1].is_finite()) {
-                    status = StepStatus::NonFiniteSolution;
-                }
-                let u = if status.is_solved() {
-                    [
-                        u_r[0] + du_prev[0] + s.du0[0],
-                        u_r[1] + du_prev[1] + s.du0[1],
-                    ]
-                } else {
-                    [u_r[0], u_r[1]]
-                };
-                (u, status, s.iterations)
-            }
-            Err(_) => ([u_r[0], u_r[1]], StepStatus::NumericalError, 0),
+        let (status, du0, iterations) = match sol {
+            Ok(s) => (StepStatus::from_solver(s.status), s.du0, s.iterations),
+            Err(_) => (StepStatus::NumericalError, [f64::NAN; 2], 0),
         };
-        let u = self.clamp_input(u, prev_u);
+        let (u, status) = self.choose_input(status, du0, [u_r[0], u_r[1]], du_prev, prev_u);
         let du = [u[0] - u_r[0], u[1] - u_r[1]];
         self.before_last = prev;
         self.last = Some(Memory {
