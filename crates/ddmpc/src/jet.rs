@@ -140,13 +140,10 @@ mod tests {
         let g = |t: f64| (2.0 * t).sin() / (1.0 + t * t);
         assert!((d[0] - g(t)).abs() < 1e-15);
         let h = 1e-3;
-        for k in 1..5 {
-            let fd = (f(t + h).derivatives()[k - 1] - f(t - h).derivatives()[k - 1]) / (2.0 * h);
-            assert!(
-                (fd - d[k]).abs() < 1e-4 * (1.0 + d[k].abs()),
-                "order {k}: {fd} vs {}",
-                d[k]
-            );
+        let (up, down) = (f(t + h).derivatives(), f(t - h).derivatives());
+        for (k, &dk) in d.iter().enumerate().skip(1) {
+            let fd = (up[k - 1] - down[k - 1]) / (2.0 * h);
+            assert!((fd - dk).abs() < 1e-4 * (1.0 + dk.abs()), "order {k}: {fd} vs {dk}");
         }
     }
 }

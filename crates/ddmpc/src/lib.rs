@@ -26,6 +26,7 @@ pub mod plant;
 pub mod prediction;
 pub mod qp;
 pub mod reference;
+pub mod robustness;
 pub mod simulation;
 pub mod trajectory;
 

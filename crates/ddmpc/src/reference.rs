@@ -207,7 +207,7 @@ fn check_zero_dynamics(z: &Matrix4<f64>) -> Result<()> {
         .iter()
         .map(|e| e.norm())
         .fold(0.0f64, f64::max);
-    if !(rho < 1.0 - 1e-9) {
+    if rho.is_nan() || rho >= 1.0 - 1e-9 {
         return Err(Error::Reference(format!(
             "zero dynamics of the discrete inversion are unstable (spectral radius {rho:.6}); \
              this robot and sample time cannot follow the reference exactly"

@@ -1,5 +1,6 @@
 //! Bad input gets an error naming the field and value and leaves the controller as it was;
 //! solver trouble gives a bounded fallback, never NaN.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use ddmpc::{
     simulate, Circle, Controller, Error, MpcConfig, PaperSCurve, PiecewisePolynomial, RobotParams,

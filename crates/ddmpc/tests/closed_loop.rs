@@ -1,6 +1,7 @@
 //! The paper scenario in closed loop on the nonlinear plant: the accuracy figures of the core
 //! issue (an independent implementation reaches 0.0125 / 0.0188 m at N = 5, 0.0068 m at N = 20,
 //! 0.035 m with a 4 A limit).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use ddmpc::{simulate, MpcConfig, PaperSCurve, RobotParams, SimulationOptions, SimulationResult};
 

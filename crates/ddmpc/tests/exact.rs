@@ -1,5 +1,6 @@
 //! The exact model against central differences of the nonlinear plant, and its closed-loop
 //! figures (an independent implementation: 0.00085 m at N = 5, 0.00048 m at N = 20).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use ddmpc::{
     simulate, Controller, ModelKind, MpcConfig, PaperSCurve, Plant, RobotParams, SimulationOptions,

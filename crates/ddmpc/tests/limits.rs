@@ -1,4 +1,5 @@
 //! Physical limits beyond the paper: currents between samples, voltage rate, wheel speeds.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use ddmpc::{
     simulate, ModelKind, MpcConfig, PaperSCurve, RobotParams, SimulationOptions, SimulationResult,

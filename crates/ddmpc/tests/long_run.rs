@@ -1,5 +1,6 @@
 //! 10⁶ steps: no growth in heap use and no drift in the answer for a repeated state.
 #![allow(unsafe_code)] // a counting global allocator needs an `unsafe impl`
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicI64, Ordering};

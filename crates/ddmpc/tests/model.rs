@@ -1,5 +1,6 @@
 //! The closed-form model against independent computations: eqs (1)–(8) solved numerically,
 //! eq (9) solved as printed (row 6 corrected), the ZOH against fine RK4.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod common;
 

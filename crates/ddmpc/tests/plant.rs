@@ -1,5 +1,6 @@
 //! The plant against an independent integration of the full nonlinear model, eqs (10)–(11):
 //! plain RK4 on all seven states with a 10 µs step.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use ddmpc::{dynamics_matrices, Plant, RobotParams};
 use nalgebra::{SVector, Vector2, Vector4};

@@ -1,5 +1,6 @@
 //! LTV prediction (eq 24) against the incremental model (eq 23) simulated step by step, and
 //! against the explicit products of the time-varying `M(k+j)`.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod common;
 

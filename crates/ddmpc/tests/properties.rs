@@ -1,5 +1,6 @@
 //! Property tests over random valid and invalid inputs: finite outputs within bounds,
 //! bit-for-bit determinism, and no panics.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use ddmpc::{Circle, Controller, ModelKind, MpcConfig, PaperSCurve, RobotParams, Trajectory};
 use proptest::prelude::*;

@@ -1,4 +1,5 @@
 //! The reference robot, eqs (14)–(16), and the dynamic reference by discrete inversion.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod common;
 

@@ -1,0 +1,58 @@
+//! Prints the robustness table of the README:
+//! `cargo run --release --example robustness [-- --qy 1,10,10 --rdu 10,10 --horizon 5]`.
+
+use ddmpc::robustness::{run_scenarios, standard_scenarios};
+use ddmpc::{ModelKind, MpcConfig, PaperSCurve, RobotParams};
+
+fn list<const M: usize>(v: Option<String>) -> [f64; M] {
+    let vals: Vec<f64> = v
+        .unwrap_or_default()
+        .split(',')
+        .filter_map(|x| x.trim().parse().ok())
+        .collect();
+    let mut out = [0.0; M];
+    if vals.len() != M {
+        eprintln!("expected {M} comma-separated numbers");
+        std::process::exit(2);
+    }
+    out.copy_from_slice(&vals);
+    out
+}
+
+fn main() -> Result<(), ddmpc::Error> {
+    let p = RobotParams::default();
+    let mut base = MpcConfig::default();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--qy" => base.qy = list(args.next()),
+            "--rdu" => base.rdu = list(args.next()),
+            "--horizon" => base.horizon = list::<1>(args.next())[0] as usize,
+            _ => {
+                eprintln!("unknown argument {a:?}");
+                std::process::exit(2);
+            }
+        }
+    }
+    println!("| model | scenario | RMS error [m] | max error [m] | u range | max current [A] | fallbacks |");
+    println!("|---|---|---|---|---|---|---|");
+    for model in [ModelKind::Paper, ModelKind::Exact] {
+        let cfg = MpcConfig {
+            model,
+            ..base.clone()
+        };
+        for (name, r) in run_scenarios(&p, &cfg, &PaperSCurve, &standard_scenarios(&p))? {
+            println!(
+                "| {} | {name} | {:.4} | {:.4} | [{:.3}, {:.3}] | {:.2} | {} |",
+                model.as_str(),
+                r.rms_position_error(),
+                r.max_position_error(),
+                r.u_min(),
+                r.u_max(),
+                r.max_current_between_samples_a,
+                r.fallback_steps()
+            );
+        }
+    }
+    Ok(())
+}
