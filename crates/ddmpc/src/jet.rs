@@ -143,7 +143,10 @@ mod tests {
         let (up, down) = (f(t + h).derivatives(), f(t - h).derivatives());
         for (k, &dk) in d.iter().enumerate().skip(1) {
             let fd = (up[k - 1] - down[k - 1]) / (2.0 * h);
-            assert!((fd - dk).abs() < 1e-4 * (1.0 + dk.abs()), "order {k}: {fd} vs {dk}");
+            assert!(
+                (fd - dk).abs() < 1e-4 * (1.0 + dk.abs()),
+                "order {k}: {fd} vs {dk}"
+            );
         }
     }
 }
