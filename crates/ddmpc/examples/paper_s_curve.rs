@@ -19,6 +19,7 @@ fn run() -> Result<(), String> {
             "--max-du" => cfg.max_du = Some(parse(&a, args.next())?),
             "--max-wheel-speed" => cfg.max_wheel_speed_rad_s = Some(parse(&a, args.next())?),
             "--between-samples" => cfg.current_limit_between_samples = true,
+            "--intra-points" => cfg.intra_sample_points = parse(&a, args.next())?,
             "--model" => {
                 cfg.model = ModelKind::parse(&args.next().ok_or("--model needs a value")?)
                     .map_err(|e| e.to_string())?
@@ -36,7 +37,7 @@ fn run() -> Result<(), String> {
     println!(
         "{{\"model\": \"{}\", \"horizon\": {}, \"max_current_limit_a\": {}, \"rms_position_error_m\": {:.6}, \
          \"max_position_error_m\": {:.6}, \"u_min\": {:.6}, \"u_max\": {:.6}, \"max_current_a\": {:.4}, \
-         \"max_current_between_samples_a\": {:.4}, \"median_solve_time_us\": {:.1}, \"fallback_steps\": {}}}",
+         \"max_current_between_samples_a\": {:.4}, \"median_solve_time_us\": {:.1}, \"median_iterations\": {}, \"fallback_steps\": {}}}",
         cfg.model.as_str(),
         cfg.horizon,
         cfg.max_current_a.map_or("null".to_string(), |v| v.to_string()),
@@ -47,6 +48,11 @@ fn run() -> Result<(), String> {
         res.max_current_at_samples_a(),
         res.max_current_between_samples_a,
         res.median_solve_time_us(),
+        {
+            let mut it = res.iterations.clone();
+            it.sort_unstable();
+            it[it.len() / 2]
+        },
         res.fallback_steps(),
     );
     Ok(())

@@ -86,7 +86,7 @@ impl Default for MpcConfig {
             max_du: None,
             max_current_a: None,
             current_limit_between_samples: false,
-            intra_sample_points: 8,
+            intra_sample_points: 4,
             max_wheel_speed_rad_s: None,
             output_min: [f64::NEG_INFINITY; 3],
             output_max: [f64::INFINITY; 3],
