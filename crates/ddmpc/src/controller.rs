@@ -18,6 +18,9 @@ use crate::qp::{CondensedQp, SoftFamily};
 use crate::reference::{wrap_angle, Reference};
 use crate::trajectory::Trajectory;
 
+/// Most control steps one controller precomputes its reference for.
+pub const MAX_STEPS: usize = 100_000;
+
 /// Length of the measured state `[i_L, i_R, ω_L, ω_R, x, y, α]`.
 pub const STATE_LEN: usize = 7;
 
@@ -135,11 +138,12 @@ impl Controller {
         }
         let t_s = config.sample_time_s;
         let steps_f = (duration / t_s + 1e-9).floor() + 1.0;
-        if steps_f > 10_000_000.0 {
+        // Stage models are stored per step (~1 kB each): bound the memory a reference may take.
+        if steps_f > MAX_STEPS as f64 {
             return Err(Error::invalid(
                 "trajectory duration",
                 duration,
-                &format!("needs {steps_f} steps at T = {t_s}; at most 1e7"),
+                &format!("needs {steps_f} steps at T = {t_s}; at most {MAX_STEPS}"),
             ));
         }
         let n_steps = steps_f as usize;
