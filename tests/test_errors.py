@@ -169,3 +169,22 @@ def test_toml_errors(tmp_path) -> None:  # type: ignore[no-untyped-def]
     p.write_text("m = -2\n")
     with pytest.raises(dd.InvalidValueError, match="`m` = -2"):
         dd.RobotParams.from_toml(p)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.sampled_from(list(dd.RobotParams.__dataclass_fields__)),
+    st.floats(allow_nan=True, allow_infinity=True),
+)
+def test_any_param_value_is_accepted_or_rejected_cleanly(field: str, value: float) -> None:
+    try:
+        p = dd.RobotParams(**{field: value})
+    except dd.InvalidValueError as e:
+        assert f"`{field}`" in str(e)
+        return
+    try:
+        a, b, c = dd.dynamics_matrices(p)
+        dd.steady_state(p, 0.5, 0.4)
+    except dd.InvalidValueError:
+        return  # e.g. a lossless robot has no steady state
+    assert a.shape == (4, 4) and b.shape == (4, 2) and c.shape == (2, 4)
