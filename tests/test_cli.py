@@ -199,3 +199,15 @@ def test_bad_options_exit_2_with_message(args: list[str], text: str, tmp_path: P
     p = ddmpc("simulate", "--out", "o", *args, cwd=tmp_path)
     assert p.returncode == 2
     assert text in p.stderr and "Traceback" not in p.stderr
+
+
+def test_long_run_shows_progress(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(cli, "PROGRESS_AFTER_S", 0.0)  # every run counts as long
+    args = ["simulate", "--trajectory", "circle", "--t-end", "30", "--horizon", "20"]
+    assert cli.main([*args, "--no-figures", "--json", "--out", str(tmp_path)]) == 0
+    captured = capsys.readouterr()
+    assert "simulating 301 steps" in captured.err
+    assert "simulated 301 steps" in captured.err
+    assert json.loads(captured.out)["steps"] == 301  # stdout stays one JSON object

@@ -87,19 +87,23 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _wait_with_progress(worker: threading.Thread, steps: int) -> None:
-    """Joins ``worker``; past :data:`PROGRESS_AFTER_S` prints the elapsed time on stderr."""
+    """Joins ``worker``; past :data:`PROGRESS_AFTER_S` reports the elapsed time on stderr
+    (one updating line on a terminal, a line every 10 s in a log)."""
     start = time.monotonic()
+    tty = sys.stderr.isatty()
     shown = False
     worker.join(timeout=PROGRESS_AFTER_S)
     while worker.is_alive():
         elapsed = time.monotonic() - start
+        end = "" if tty else "\n"
         print(
-            f"\rsimulating {steps} steps ... {elapsed:.0f} s", end="", file=sys.stderr, flush=True
+            f"\rsimulating {steps} steps ... {elapsed:.0f} s", end=end, file=sys.stderr, flush=True
         )
         shown = True
-        worker.join(timeout=1.0)
+        worker.join(timeout=1.0 if tty else 10.0)
     if shown:
-        print(f"\rsimulated {steps} steps in {time.monotonic() - start:.1f} s", file=sys.stderr)
+        lead = "\r" if tty else ""
+        print(f"{lead}simulated {steps} steps in {time.monotonic() - start:.1f} s", file=sys.stderr)
 
 
 def _run(args: argparse.Namespace) -> SimulationResult:
