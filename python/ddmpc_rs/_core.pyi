@@ -8,6 +8,7 @@ from numpy.typing import NDArray
 _F = NDArray[np.float64]
 
 __all__ = [
+    "DEFAULT_CONFIG",
     "DEFAULT_PARAMS",
     "PARAM_FIELDS",
     "Controller",
@@ -29,6 +30,7 @@ __all__ = [
 __version__: str
 PARAM_FIELDS: tuple[str, ...]
 DEFAULT_PARAMS: dict[str, float]
+DEFAULT_CONFIG: dict[str, Any]
 
 class InvalidValueError(ValueError): ...
 class DdmpcError(RuntimeError): ...

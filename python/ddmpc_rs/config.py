@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 from typing import Any, Literal
 
 from . import _core
 
-_INF3 = (math.inf, math.inf, math.inf)
-_NEG_INF3 = (-math.inf, -math.inf, -math.inf)
+# Defaults come from the Rust core, so the two cannot drift apart.
+_D = _core.DEFAULT_CONFIG
 
 
 def _floats(name: str, value: Any, n: int) -> tuple[float, ...]:
@@ -45,37 +44,37 @@ class MpcConfig:
     the predicted states; ``u_min``, ``u_max`` and ``max_du`` are hard.
     """
 
-    T: float = 0.1
+    T: float = _D["T"]
     """Sample time [s]."""
-    N: int = 5
+    N: int = _D["N"]
     """Prediction and control horizon [samples]."""
-    Qy: Sequence[float] = (1.0, 10.0, 10.0)
+    Qy: Sequence[float] = tuple(_D["Qy"])
     """Weights of the output errors ``[x̄, ȳ, ᾱ]``."""
-    Rdu: Sequence[float] = (10.0, 10.0)
+    Rdu: Sequence[float] = tuple(_D["Rdu"])
     """Weights of the input increments ``Δu``."""
-    u_min: float = 0.0
+    u_min: float = _D["u_min"]
     """Lower bound of both inputs (fraction of ``U0``)."""
-    u_max: float = 1.0
+    u_max: float = _D["u_max"]
     """Upper bound of both inputs (fraction of ``U0``)."""
-    max_current: float | None = None
+    max_current: float | None = _D["max_current"]
     """Soft bound on ``|i_L|, |i_R|`` [A] at the predicted samples."""
-    max_wheel_speed: float | None = None
+    max_wheel_speed: float | None = _D["max_wheel_speed"]
     """Soft bound on ``|ω_L|, |ω_R|`` [rad/s] (motor shaft speeds)."""
-    max_du: float | None = None
+    max_du: float | None = _D["max_du"]
     """Hard bound on ``|Δu|`` per step."""
-    current_limit_between_samples: bool = False
+    current_limit_between_samples: bool = _D["current_limit_between_samples"]
     """Also bound the current at instants inside each sample (needs ``max_current``)."""
-    model: Literal["paper", "exact"] = "paper"
+    model: Literal["paper", "exact"] = _D["model"]
     """Prediction model: the paper's eqs (19)–(20), or the exactly discretised error model."""
-    intra_sample_points: int = 8
+    intra_sample_points: int = _D["intra_sample_points"]
     """Instants per sample used by ``current_limit_between_samples``."""
-    output_min: Sequence[float] = _NEG_INF3
+    output_min: Sequence[float] = tuple(_D["output_min"])
     """Soft lower bounds on the predicted ``[x, y, α]`` (eq 26)."""
-    output_max: Sequence[float] = _INF3
+    output_max: Sequence[float] = tuple(_D["output_max"])
     """Soft upper bounds on the predicted ``[x, y, α]`` (eq 26)."""
-    soft_constraint_weight: float = 1e4
+    soft_constraint_weight: float = _D["soft_constraint_weight"]
     """Linear penalty weight of each soft-constraint slack."""
-    max_iterations: int = 100
+    max_iterations: int = _D["max_iterations"]
     """Iteration limit of the interior-point solver."""
 
     def __post_init__(self) -> None:

@@ -137,6 +137,31 @@ pub fn config(d: &Bound<'_, PyDict>) -> PyResult<MpcConfig> {
     Ok(c)
 }
 
+/// The config under the Python names, the inverse of [`config`].
+pub fn config_dict<'py>(py: Python<'py>, c: &MpcConfig) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("T", c.sample_time_s)?;
+    d.set_item("N", c.horizon)?;
+    d.set_item("Qy", c.qy.to_vec())?;
+    d.set_item("Rdu", c.rdu.to_vec())?;
+    d.set_item("u_min", c.u_min)?;
+    d.set_item("u_max", c.u_max)?;
+    d.set_item("max_du", c.max_du)?;
+    d.set_item("max_current", c.max_current_a)?;
+    d.set_item(
+        "current_limit_between_samples",
+        c.current_limit_between_samples,
+    )?;
+    d.set_item("intra_sample_points", c.intra_sample_points)?;
+    d.set_item("max_wheel_speed", c.max_wheel_speed_rad_s)?;
+    d.set_item("output_min", c.output_min.to_vec())?;
+    d.set_item("output_max", c.output_max.to_vec())?;
+    d.set_item("soft_constraint_weight", c.soft_constraint_weight)?;
+    d.set_item("model", c.model.as_str())?;
+    d.set_item("max_iterations", c.max_iterations)?;
+    Ok(d)
+}
+
 /// An integer index `>= 0`; anything else is an error naming `field`.
 pub fn index(field: &str, v: &Bound<'_, PyAny>) -> PyResult<usize> {
     count(field, v)

@@ -24,6 +24,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     }
     m.add("DEFAULT_PARAMS", defaults)?;
     m.add(
+        "DEFAULT_CONFIG",
+        convert::config_dict(py, &ddmpc::MpcConfig::default())?,
+    )?;
+    m.add(
         "InvalidValueError",
         py.get_type::<errors::InvalidValueError>(),
     )?;
