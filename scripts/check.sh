@@ -15,6 +15,9 @@ step "install the package and its test needs"
 step "cargo fmt";      cargo fmt --all --check
 step "cargo clippy";   cargo clippy --workspace --all-targets -- -D warnings
 step "cargo test";     cargo test --workspace
+# The million-step memory and drift test runs its full length in release only.
+step "cargo test --release long_run"
+cargo test --release -p ddmpc --test long_run
 step "ruff check";     "$PY" -m ruff check .
 step "ruff format";    "$PY" -m ruff format --check .
 step "mypy";           "$PY" -m mypy
