@@ -160,3 +160,29 @@ def test_to_pandas_matches_arrays(paper_run: dd.SimulationResult) -> None:
     np.testing.assert_array_equal(df[["iL", "iR", "wL", "wR", "x", "y", "alpha"]], paper_run.state)
     np.testing.assert_array_equal(df[["uL", "uR"]], paper_run.u)
     assert list(df["status"]) == list(paper_run.status)
+
+
+def test_simulation_releases_the_gil(params: dd.RobotParams) -> None:
+    # A Python thread can only run inside the native call if the GIL is released there.
+    import threading
+    import time
+
+    ticks: list[int] = []
+    stop = threading.Event()
+
+    def ticker() -> None:
+        while not stop.is_set():
+            ticks.append(time.monotonic_ns())
+            time.sleep(0.001)
+
+    th = threading.Thread(target=ticker)
+    th.start()
+    try:
+        t0 = time.monotonic_ns()
+        dd.simulate(params, dd.MpcConfig(N=20), dd.trajectory.circle(duration=40.0))
+        t1 = time.monotonic_ns()
+    finally:
+        stop.set()
+        th.join()
+    lo, hi = t0 + (t1 - t0) // 4, t1 - (t1 - t0) // 4
+    assert sum(lo < t < hi for t in ticks) >= 3
