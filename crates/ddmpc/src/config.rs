@@ -119,6 +119,9 @@ pub struct MpcConfig {
     pub max_iterations: u32,
     /// Wall-time limit of one solve [s]; `None` for none. A solve that hits it falls back.
     pub time_limit_s: Option<f64>,
+    /// Try the unconstrained optimum (Riccati recursion, O(N)) first and skip the interior-point
+    /// solve when it satisfies every constraint (it is then the QP's optimum).
+    pub fast_path: bool,
     /// Condensed or sparse QP; `Auto` picks by the horizon.
     pub formulation: Formulation,
 }
@@ -143,6 +146,7 @@ impl Default for MpcConfig {
             model: ModelKind::Paper,
             max_iterations: 100,
             time_limit_s: None,
+            fast_path: true,
             formulation: Formulation::Auto,
         }
     }

@@ -14,8 +14,9 @@ use crate::exact;
 use crate::ltv::{LtvModel, NU};
 use crate::params::RobotParams;
 use crate::prediction::Prediction;
-use crate::qp::{CondensedQp, SoftFamily};
+use crate::qp::{CondensedQp, QpSolution, SoftFamily};
 use crate::reference::{wrap_angle, Reference};
+use crate::riccati::RiccatiPath;
 use crate::sparse_qp::SparseQp;
 use crate::trajectory::Trajectory;
 
@@ -78,6 +79,27 @@ impl StepStatus {
     }
 }
 
+/// Which solver produced the step's input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolvePath {
+    /// The unconstrained optimum (Riccati) satisfied every constraint: no QP solve was needed.
+    Unconstrained,
+    /// Clarabel on the condensed QP.
+    Condensed,
+    /// Clarabel on the sparse QP.
+    Sparse,
+}
+
+impl SolvePath {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SolvePath::Unconstrained => "unconstrained",
+            SolvePath::Condensed => "condensed",
+            SolvePath::Sparse => "sparse",
+        }
+    }
+}
+
 /// Result of one control step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepOutput {
@@ -89,6 +111,7 @@ pub struct StepOutput {
     pub solve_time_us: f64,
     /// Wall time of the whole step [µs].
     pub step_time_us: f64,
+    pub path: SolvePath,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -115,6 +138,8 @@ pub struct Controller {
     qp: CondensedQp,
     /// Set when the config picks the sparse formulation; then `qp` has no solver.
     sparse: Option<SparseQp>,
+    /// Set when `config.fast_path`.
+    fast: Option<RiccatiPath>,
     n_steps: usize,
     xp0: Vec<f64>,
     last: Option<Memory>,
@@ -163,6 +188,9 @@ impl Controller {
         };
         let np = model.np();
         let families = soft_families(&config, &model, &reference, &continuous)?;
+        let fast = config
+            .fast_path
+            .then(|| RiccatiPath::new(&config, &model, families.clone()));
         let mut qp = CondensedQp::new(&config, families.clone(), model.pose_offset);
         let mut prediction = Prediction::new(np, n);
         let xp0 = vec![0.0; np];
@@ -187,6 +215,7 @@ impl Controller {
             prediction,
             qp,
             sparse,
+            fast,
             n_steps,
             xp0,
             last: None,
@@ -316,11 +345,28 @@ impl Controller {
         xp[nx + 1] = du_prev[1];
 
         let t_solve;
-        let sol = if let Some(sp) = self.sparse.as_mut() {
+        let t_fast = Instant::now();
+        let fast = self
+            .fast
+            .as_mut()
+            .and_then(|f| f.solve(&self.model, k, &self.xp0, &self.reference.u_d));
+        let path;
+        let sol = if let Some(du0) = fast {
+            t_solve = t_fast;
+            path = SolvePath::Unconstrained;
+            Ok(QpSolution {
+                status: SolverStatus::Solved,
+                iterations: 0,
+                du0,
+                objective: f64::NAN,
+            })
+        } else if let Some(sp) = self.sparse.as_mut() {
+            path = SolvePath::Sparse;
             sp.fill(&self.model, k, &self.xp0, &self.reference.u_d);
             t_solve = Instant::now();
             sp.solve()
         } else {
+            path = SolvePath::Condensed;
             self.prediction.build(&self.model, k, &self.xp0);
             self.qp
                 .fill(&self.prediction, k, &self.reference.u_d, du_prev);
@@ -349,6 +395,7 @@ impl Controller {
             iterations,
             solve_time_us,
             step_time_us: start.elapsed().as_secs_f64() * 1e6,
+            path,
         })
     }
 

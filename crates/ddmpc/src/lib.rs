@@ -26,13 +26,14 @@ pub mod plant;
 pub mod prediction;
 pub mod qp;
 pub mod reference;
+pub mod riccati;
 pub mod robustness;
 pub mod simulation;
 pub mod sparse_qp;
 pub mod trajectory;
 
 pub use config::{Formulation, ModelKind, MpcConfig};
-pub use controller::{Controller, StepOutput, StepStatus, STATE_LEN};
+pub use controller::{Controller, SolvePath, StepOutput, StepStatus, STATE_LEN};
 pub use discretize::{zoh, DiscreteModel};
 pub use dynamics::{dynamics_matrices, steady_state, ContinuousModel};
 pub use error::{Error, Result};

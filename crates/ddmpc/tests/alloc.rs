@@ -14,7 +14,7 @@ use std::cell::Cell;
 
 use ddmpc::prediction::Prediction;
 use ddmpc::qp::CondensedQp;
-use ddmpc::{Controller, Formulation, MpcConfig, PaperSCurve, Plant, RobotParams};
+use ddmpc::{Controller, Formulation, MpcConfig, PaperSCurve, Plant, RobotParams, SolvePath};
 
 struct Counting;
 
@@ -51,8 +51,8 @@ fn count<R>(f: impl FnOnce() -> R) -> (usize, R) {
     (allocs() - before, r)
 }
 
-/// Allocations of each `step` in the closed loop on the plant.
-fn closed_loop_counts(cfg: MpcConfig) -> Vec<usize> {
+/// Allocations of each `step` in the closed loop on the plant, with the path it took.
+fn closed_loop_counts(cfg: MpcConfig) -> Vec<(usize, SolvePath)> {
     let params = RobotParams::default();
     let mut ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
     let plant = Plant::new(&params, cfg.sample_time_s, 1e-3).unwrap();
@@ -63,7 +63,7 @@ fn closed_loop_counts(cfg: MpcConfig) -> Vec<usize> {
         let (n, out) = count(|| ctrl.step(k, &state));
         let out = out.unwrap();
         assert!(out.status.is_solved(), "k = {k}: {:?}", out.status);
-        per_step.push(n);
+        per_step.push((n, out.path));
         plant.advance(&mut state, out.u);
     }
     per_step
@@ -125,6 +125,7 @@ fn ddmpc_stages_allocate_nothing_per_step() {
 
 #[test]
 fn steady_state_step_allocates_only_what_clarabel_does() {
+    // Clarabel on every step here; the fast path is counted below.
     let configs = [
         MpcConfig::default(),
         MpcConfig {
@@ -154,20 +155,62 @@ fn steady_state_step_allocates_only_what_clarabel_does() {
             ..Default::default()
         },
     ];
-    for cfg in configs {
+    for cfg in configs.map(|c| MpcConfig {
+        fast_path: false,
+        ..c
+    }) {
         let counts = closed_loop_counts(cfg.clone());
         eprintln!(
             "N = {} ({}): allocations per step {counts:?}",
             cfg.horizon,
             cfg.formulation.as_str()
         );
-        for (k, &c) in counts.iter().enumerate().skip(WARM_UP) {
+        for (k, &(c, _)) in counts.iter().enumerate().skip(WARM_UP) {
             assert_eq!(
                 c,
                 CLARABEL_ALLOCS_PER_SOLVE,
                 "N = {}, k = {k}: ddmpc allocated {} times besides Clarabel",
                 cfg.horizon,
                 c as isize - CLARABEL_ALLOCS_PER_SOLVE as isize
+            );
+        }
+    }
+}
+
+#[test]
+fn fast_path_steps_allocate_nothing_at_all() {
+    for cfg in [
+        MpcConfig::default(),
+        MpcConfig {
+            horizon: 50,
+            ..Default::default()
+        },
+        MpcConfig {
+            u_max: 0.8,
+            max_du: Some(0.3),
+            ..Default::default()
+        },
+    ] {
+        let counts = closed_loop_counts(cfg.clone());
+        eprintln!(
+            "N = {} with the fast path: (allocations, path) per step {counts:?}",
+            cfg.horizon
+        );
+        assert!(counts.iter().any(|&(_, p)| p == SolvePath::Unconstrained));
+        // the first Clarabel solve of a run also fills its timer maps
+        let first_qp = counts
+            .iter()
+            .position(|&(_, p)| p != SolvePath::Unconstrained);
+        for (k, &(c, path)) in counts.iter().enumerate() {
+            let expected = match path {
+                SolvePath::Unconstrained => 0,
+                _ if Some(k) == first_qp => 2,
+                _ => CLARABEL_ALLOCS_PER_SOLVE,
+            };
+            assert!(
+                c <= expected,
+                "N = {}, k = {k} ({path:?}): {c} allocations",
+                cfg.horizon
             );
         }
     }

@@ -174,6 +174,8 @@ fn bad_parameters_configs_and_trajectories_are_named() {
 fn iteration_limit_falls_back_to_the_clamped_feedforward() {
     let cfg = MpcConfig {
         max_iterations: 1,
+        // force the interior-point solve on every step
+        fast_path: false,
         u_max: 0.8,
         ..Default::default()
     };
@@ -191,6 +193,7 @@ fn iteration_limit_falls_back_to_the_clamped_feedforward() {
 fn time_limit_falls_back() {
     let cfg = MpcConfig {
         time_limit_s: Some(1e-12),
+        fast_path: false,
         horizon: 20,
         ..Default::default()
     };

@@ -29,8 +29,12 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn a_million_steps_neither_grow_memory_nor_drift() {
-    let mut ctrl =
-        Controller::new(RobotParams::default(), MpcConfig::default(), &PaperSCurve).unwrap();
+    // u <= 0.8 binds at the S's bends: the fast path and Clarabel both run in the loop
+    let cfg = MpcConfig {
+        u_max: 0.8,
+        ..Default::default()
+    };
+    let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
     let n = ctrl.n_steps();
     let states: Vec<[f64; 7]> = (0..n)
         .map(|k| {
@@ -50,6 +54,14 @@ fn a_million_steps_neither_grow_memory_nor_drift() {
     let first: Vec<[f64; 2]> = (0..n)
         .map(|k| ctrl.step(k, &states[k]).unwrap().u)
         .collect();
+    let qp_steps = (0..n)
+        .filter(|&k| ctrl.step(k, &states[k]).unwrap().path != ddmpc::SolvePath::Unconstrained)
+        .count();
+    assert!(
+        qp_steps > 0 && qp_steps < n,
+        "{qp_steps} of {n} steps solve the QP"
+    );
+    ctrl.reset();
     // 10⁶ in release builds (the CI command runs this file with --release); fewer in debug.
     let default_steps = if cfg!(debug_assertions) {
         20_000

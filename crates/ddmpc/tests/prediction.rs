@@ -11,6 +11,8 @@ use nalgebra::{DMatrix, DVector};
 fn controller(n: usize) -> Controller {
     let cfg = MpcConfig {
         horizon: n,
+        // the fast path skips the condensed build this test inspects
+        fast_path: false,
         ..Default::default()
     };
     Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap()

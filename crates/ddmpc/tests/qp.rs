@@ -34,6 +34,8 @@ fn clarabel_agrees_with_an_independent_admm_on_active_constraints() {
             max_current_a: Some(4.0),
             u_max: 0.75,
             model,
+            // Clarabel on every step: the fast path leaves the inspected QP data unfilled
+            fast_path: false,
             ..Default::default()
         };
         let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();

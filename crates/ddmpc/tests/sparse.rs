@@ -24,6 +24,8 @@ fn same_control_on_the_same_states(cfg: MpcConfig, tol: f64) {
             params,
             MpcConfig {
                 formulation,
+                // both must solve their QP, not take the unconstrained shortcut
+                fast_path: false,
                 ..cfg.clone()
             },
             &PaperSCurve,
