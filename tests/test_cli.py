@@ -205,9 +205,10 @@ def test_long_run_shows_progress(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setattr(cli, "PROGRESS_AFTER_S", 0.0)  # every run counts as long
-    args = ["simulate", "--trajectory", "circle", "--t-end", "30", "--horizon", "20"]
+    # Long enough (3001 steps, N = 40) that the worker is still running when first checked.
+    args = ["simulate", "--trajectory", "circle", "--t-end", "300", "--horizon", "40"]
     assert cli.main([*args, "--no-figures", "--json", "--out", str(tmp_path)]) == 0
     captured = capsys.readouterr()
-    assert "simulating 301 steps" in captured.err
-    assert "simulated 301 steps" in captured.err
-    assert json.loads(captured.out)["steps"] == 301  # stdout stays one JSON object
+    assert "simulating 3001 steps" in captured.err
+    assert "simulated 3001 steps" in captured.err
+    assert json.loads(captured.out)["steps"] == 3001  # stdout stays one JSON object

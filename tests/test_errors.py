@@ -54,6 +54,8 @@ def test_bad_params(kwargs: dict[str, float], text: str) -> None:
         ({"current_limit_between_samples": True}, "`current_limit_between_samples` = true"),
         ({"max_iterations": 0}, "`max_iterations` = 0"),
         ({"soft_constraint_weight": -1.0}, "`soft_constraint_weight` = -1"),
+        ({"time_limit": 0.0}, "`time_limit` = 0"),
+        ({"formulation": "dense"}, "`formulation` = dense"),
     ],
 )
 def test_bad_config(kwargs: dict[str, object], text: str) -> None:

@@ -114,8 +114,9 @@ def test_users_loop_reproduces_simulate(
     states, inputs = [], []
     for k in range(ctrl.n_steps):
         out = ctrl.step(k, state)
-        assert out.u.shape == (2,) and out.status == "solved" and out.iterations > 0
-        assert out.solve_time_us > 0
+        assert out.u.shape == (2,) and out.status == "solved"
+        # The unconstrained (Riccati) optimum needs no interior-point iterations.
+        assert (out.iterations == 0) == (out.path == "unconstrained")
         states.append(state)
         inputs.append(out.u)
         state, _ = plant.advance(state, out.u)
@@ -179,10 +180,40 @@ def test_simulation_releases_the_gil(params: dd.RobotParams) -> None:
     th.start()
     try:
         t0 = time.monotonic_ns()
-        dd.simulate(params, dd.MpcConfig(N=20), dd.trajectory.circle(duration=40.0))
+        cfg = dd.MpcConfig(N=20, fast_path=False)  # every step solves a QP: a long call
+        dd.simulate(params, cfg, dd.trajectory.circle(duration=60.0))
         t1 = time.monotonic_ns()
     finally:
         stop.set()
         th.join()
     lo, hi = t0 + (t1 - t0) // 4, t1 - (t1 - t0) // 4
     assert sum(lo < t < hi for t in ticks) >= 3
+
+
+@pytest.mark.parametrize(
+    ("cfg", "paths", "fast_paths"),
+    [
+        (dd.MpcConfig(fast_path=False), {"condensed"}, {"unconstrained"}),
+        (dd.MpcConfig(fast_path=False, formulation="sparse"), {"sparse"}, {"unconstrained"}),
+        # With the current limit active some steps need the QP even on the fast path.
+        (dd.MpcConfig(max_current=4.0, fast_path=False), {"condensed"},
+         {"unconstrained", "condensed"}),
+    ],
+)  # fmt: skip
+def test_solver_paths_agree(
+    params: dd.RobotParams, cfg: dd.MpcConfig, paths: set[str], fast_paths: set[str]
+) -> None:
+    fast = dd.Controller(params, cfg.replace(fast_path=True), S)
+    other = dd.Controller(params, cfg, S)
+    seen, seen_fast = set(), set()
+    state = fast.initial_state()
+    plant = dd.Plant(params, 0.1)
+    for k in range(fast.n_steps):
+        a, b = fast.step(k, state), other.step(k, state)
+        seen.add(b.path)
+        seen_fast.add(a.path)
+        # Both optimise the same QP; the interior point stops at its tolerance.
+        np.testing.assert_allclose(a.u, b.u, atol=1e-5)
+        state, _ = plant.advance(state, a.u)
+    assert seen == paths
+    assert seen_fast == fast_paths

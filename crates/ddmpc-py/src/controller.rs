@@ -31,6 +31,12 @@ impl PyStepOutput {
     fn solved(&self) -> bool {
         self.inner.status.is_solved()
     }
+    /// Which solver produced the input: `"unconstrained"` (Riccati, no QP solve),
+    /// `"condensed"` or `"sparse"` (Clarabel).
+    #[getter]
+    fn path(&self) -> &'static str {
+        self.inner.path.as_str()
+    }
     #[getter]
     fn iterations(&self) -> u32 {
         self.inner.iterations
@@ -45,9 +51,10 @@ impl PyStepOutput {
     }
     fn __repr__(&self) -> String {
         format!(
-            "StepOutput(u={:?}, status={:?}, iterations={}, solve_time_us={:.1})",
+            "StepOutput(u={:?}, status={:?}, path={:?}, iterations={}, solve_time_us={:.1})",
             self.inner.u,
             self.inner.status.as_str(),
+            self.inner.path.as_str(),
             self.inner.iterations,
             self.inner.solve_time_us
         )

@@ -125,6 +125,26 @@ pub fn config(d: &Bound<'_, PyDict>) -> PyResult<MpcConfig> {
                 })?;
                 c.model = ModelKind::parse(&s).map_err(CoreError)?;
             }
+            "time_limit" => c.time_limit_s = optional_float(&key, v)?,
+            "fast_path" => {
+                c.fast_path = v.extract::<bool>().map_err(|_| {
+                    invalid(
+                        &key,
+                        v.repr().map_or("?".into(), |r| r.to_string()),
+                        "expected a bool",
+                    )
+                })?
+            }
+            "formulation" => {
+                let s: String = v.extract().map_err(|_| {
+                    invalid(
+                        "formulation",
+                        v.repr().map_or("?".into(), |r| r.to_string()),
+                        "expected \"auto\", \"condensed\" or \"sparse\"",
+                    )
+                })?;
+                c.formulation = ddmpc::Formulation::parse(&s).map_err(CoreError)?;
+            }
             "max_iterations" => {
                 let n = count(&key, v)?;
                 c.max_iterations =
@@ -159,6 +179,9 @@ pub fn config_dict<'py>(py: Python<'py>, c: &MpcConfig) -> PyResult<Bound<'py, P
     d.set_item("soft_constraint_weight", c.soft_constraint_weight)?;
     d.set_item("model", c.model.as_str())?;
     d.set_item("max_iterations", c.max_iterations)?;
+    d.set_item("time_limit", c.time_limit_s)?;
+    d.set_item("fast_path", c.fast_path)?;
+    d.set_item("formulation", c.formulation.as_str())?;
     Ok(d)
 }
 
