@@ -150,7 +150,7 @@ def _print_metrics(m: dict[str, Any], files: Sequence[Path]) -> None:
     print(f"input range                    [{m['u_min']:.3f}, {m['u_max']:.3f}]")
     print(f"max current at samples         {m['max_current_a']:.3f} A")
     print(f"max current between samples    {m['max_current_between_samples_a']:.3f} A")
-    print(f"median QP solve time           {m['median_solve_time_us']:.0f} us")
+    print(f"median solve time              {m['median_solve_time_us']:.0f} us")
     print(f"fallback steps                 {m['fallback_steps']}")
     for f in files:
         print(f"wrote {f}")
