@@ -20,6 +20,13 @@ fn run() -> Result<(), String> {
             "--max-wheel-speed" => cfg.max_wheel_speed_rad_s = Some(parse(&a, args.next())?),
             "--between-samples" => cfg.current_limit_between_samples = true,
             "--intra-points" => cfg.intra_sample_points = parse(&a, args.next())?,
+            "--formulation" => {
+                cfg.formulation = ddmpc::config::Formulation::parse(
+                    &args.next().ok_or("--formulation needs a value")?,
+                )
+                .map_err(|e| e.to_string())?
+            }
+            "--no-fast-path" => cfg.fast_path = false,
             "--model" => {
                 cfg.model = ModelKind::parse(&args.next().ok_or("--model needs a value")?)
                     .map_err(|e| e.to_string())?
