@@ -4,7 +4,11 @@ ddmpc_rs run and must reach the same control (to its solver's tolerance); then e
 per step in this one process, so the ratios come from the same run.
 
     pip install -e .[bench]        # or: maturin develop --release; pip install clarabel osqp ...
-    python benches/compare.py      # --horizons 5 20 50 --passes 30 --peers ...
+    python benches/compare.py      # --horizons 5 20 50 --passes 30 --peers ... --u-max 0.8
+
+ddmpc_rs runs twice: its default (the unconstrained Riccati optimum first, Clarabel only when
+that violates a row of the QP) and `fast_path=False` (Clarabel at every step, as the peers).
+The peers only condense and call their QP solver; none takes such a shortcut.
 
 Peers rebuild the QP in numpy from the paper's model (SPEC §1, eq 20) with the controller's own
 `A_d, B_d, C_D` and reference; that is an independent check of the Rust condensing too.
@@ -44,7 +48,12 @@ class PaperQp:
         self.ad, self.bd = dd.discretize(a, b, cfg.T)
         self.cd = c
         ref = ctrl.reference()
-        self.pose, self.vel, self.xdr, self.udr = ref["pose"], ref["velocity"], ref["x_d"], ref["u_d"]
+        self.pose, self.vel, self.xdr, self.udr = (
+            ref["pose"],
+            ref["velocity"],
+            ref["x_d"],
+            ref["u_d"],
+        )
         self.n, self.t = cfg.N, cfg.T
         self.qy = np.array(cfg.Qy, dtype=float)
         self.rdu = np.array(cfg.Rdu, dtype=float)
@@ -75,7 +84,9 @@ class PaperQp:
         m[:9, :9], m[:9, 9:], m[9:, 9:] = a, b, np.eye(2)
         return m, np.vstack([b, np.eye(2)])
 
-    def build(self, k: int, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def build(
+        self, k: int, state: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(P, q, A, b) of `min ½UᵀPU + qᵀU s.t. AU ≤ b` at step k from the measured state."""
         n = self.n
         prev = self.last if self.last is not None and self.last[0] + 1 == k else None
@@ -109,7 +120,7 @@ class PaperQp:
         return p, q, self.a_in, b
 
     def apply(self, du0: np.ndarray) -> np.ndarray:
-        """The input `u_r(k) + ū(k−1) + Δu*(k)`, clamped, and the memory for the next step."""
+        """The input `u_r(k) + ū(k-1) + Δu*(k)`, clamped, and the memory for the next step."""
         k, du_prev, vel_now = self._pending
         u = np.clip(self.udr[k] + du_prev + du0, self.u_min, self.u_max)
         self.last = (k, u - self.udr[k], vel_now)
@@ -119,7 +130,9 @@ class PaperQp:
 # ---- peers: each makes a `step(k, state) -> u` -------------------------------------------
 
 
-def peer_ddmpc(ctrl_factory: Callable[[], dd.Controller]) -> Callable[[int, np.ndarray], np.ndarray]:
+def peer_ddmpc(
+    ctrl_factory: Callable[[], dd.Controller],
+) -> Callable[[int, np.ndarray], np.ndarray]:
     ctrl = ctrl_factory()
 
     def step(k: int, x: np.ndarray) -> np.ndarray:
@@ -127,9 +140,11 @@ def peer_ddmpc(ctrl_factory: Callable[[], dd.Controller]) -> Callable[[int, np.n
             ctrl.reset()
         out = ctrl.step(k, x)
         step.rust_us.append(out.step_time_us)  # type: ignore[attr-defined]
+        step.paths.append(out.path)  # type: ignore[attr-defined]
         return out.u
 
     step.rust_us = []  # type: ignore[attr-defined]
+    step.paths = []  # type: ignore[attr-defined]
     return step
 
 
@@ -171,9 +186,19 @@ def peer_osqp(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
         if state["solver"] is None:
             s = osqp.OSQP()
             pu = sp.csc_matrix((px, (rows, cols)), shape=p.shape)
-            s.setup(P=pu, q=q, A=sp.csc_matrix(a), l=np.full(len(b), -np.inf), u=b,
-                    warm_starting=True, polishing=False, verbose=False,
-                    eps_abs=1e-9, eps_rel=1e-9, max_iter=20000)
+            s.setup(
+                P=pu,
+                q=q,
+                A=sp.csc_matrix(a),
+                l=np.full(len(b), -np.inf),
+                u=b,
+                warm_starting=True,
+                polishing=False,
+                verbose=False,
+                eps_abs=1e-9,
+                eps_rel=1e-9,
+                max_iter=20000,
+            )
             state["solver"] = s
         else:
             state["solver"].update(Px=px, q=q, u=b)
@@ -254,8 +279,12 @@ def peer_do_mpc(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
     mpc.settings.n_horizon = qp.n
     mpc.settings.t_step = qp.t
     mpc.settings.store_full_solution = False
-    mpc.settings.nlpsol_opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0,
-                                "ipopt.tol": 1e-10}
+    mpc.settings.nlpsol_opts = {
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "print_time": 0,
+        "ipopt.tol": 1e-10,
+    }
     mpc.set_objective(lterm=model.aux["cost"], mterm=model.aux["cost"])
     mpc.set_rterm(ubar=np.array(qp.rdu))
     mpc.set_nl_cons("u_hi", ub - (qp.u_max - ur), ub=0.0)
@@ -279,7 +308,7 @@ def peer_do_mpc(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
     mpc.setup()
 
     def step(k: int, x: np.ndarray) -> np.ndarray:
-        # the same measurement as the condensed peers; do-mpc keeps ū(k−1) as its u0
+        # the same measurement as the condensed peers; do-mpc keeps ū(k-1) as its u0
         qp.build(k, x)
         _, du_prev, _ = qp._pending
         xp = qp.last_xp
@@ -326,22 +355,34 @@ def time_peer(step: Callable, xs: np.ndarray, passes: int) -> np.ndarray:
     return np.array(times)
 
 
+def stats(t: np.ndarray) -> tuple[float, float, float]:
+    """Median, mean (the cost of a loop that mixes paths) and p99 [µs]."""
+    return float(np.median(t)), float(np.mean(t)), float(np.percentile(t, 99))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--horizons", type=int, nargs="+", default=[5, 20, 50])
     ap.add_argument("--passes", type=int, default=30, help="timed runs of the 32-step loop")
-    ap.add_argument("--peers", nargs="+",
-                    default=["clarabel", "osqp", "daqp", "cvxpy", "do-mpc"])
+    ap.add_argument("--peers", nargs="+", default=["clarabel", "osqp", "daqp", "cvxpy", "do-mpc"])
     ap.add_argument("--cvxpy-solver", default="CLARABEL")
     ap.add_argument("--do-mpc-passes", type=int, default=3)
+    ap.add_argument(
+        "--u-max",
+        type=float,
+        default=1.0,
+        help="input bound; 0.8 binds on part of the loop (QP path)",
+    )
     args = ap.parse_args()
     warnings.filterwarnings("ignore")
 
     p = dd.RobotParams()
     traj = dd.trajectory.paper_s_curve()
     rows = []
+    shares: list[tuple[int, str, dict[str, float]]] = []
     for n in args.horizons:
-        cfg = dd.MpcConfig(T=0.1, N=n, Qy=(1, 10, 10), Rdu=(10, 10), u_min=0.0, u_max=1.0)
+        cfg = dd.MpcConfig(T=0.1, N=n, Qy=(1, 10, 10), Rdu=(10, 10), u_min=0.0, u_max=args.u_max)
+        cfg_qp = cfg.replace(fast_path=False)
         xs, us = closed_loop_states(p, cfg, traj)
         make = {
             "clarabel": lambda q: peer_clarabel(q),
@@ -358,8 +399,13 @@ def main() -> int:
             return c.step(k, x).u
 
         peers: list[tuple[str, Callable, PaperQp | None]] = [
-            ("ddmpc_rs Controller.step", peer_ddmpc(lambda: dd.Controller(p, cfg, traj)), None),
+            ("ddmpc_rs Controller.step", peer_ddmpc(lambda c=cfg: dd.Controller(p, c, traj)), None),
             ("ddmpc_rs _core.step", core_step, None),
+            (
+                "ddmpc_rs Controller.step fast_path=False",
+                peer_ddmpc(lambda c=cfg_qp: dd.Controller(p, c, traj)),
+                None,
+            ),
         ]
         for name in args.peers:
             qp = PaperQp(dd.Controller(p, cfg, traj), cfg, p)
@@ -368,7 +414,6 @@ def main() -> int:
             except Exception as e:  # a peer that cannot be set up is reported, not fatal
                 print(f"N = {n}: {name} not set up: {type(e).__name__}: {e}", file=sys.stderr)
 
-        base = None
         for name, step, qp in peers:
             if qp is not None:
                 qp.reset()
@@ -383,20 +428,42 @@ def main() -> int:
                 qp.reset()
             t = time_peer(step, xs, passes)
             rust = getattr(step, "rust_us", None)
-            med, p99 = float(np.median(t)), float(np.percentile(t, 99))
-            if base is None:
-                base = med
-                # Rust-side step time of the same calls (StepOutput.step_time_us)
-                r = np.array(rust[len(xs):])
-                rows.append((n, "ddmpc_rs Rust step (inside the call)", float(np.median(r)),
-                             float(np.percentile(r, 99)), 0.0))
-            rows.append((n, name, med, p99, err))
-    rust_med = {r[0]: r[2] for r in rows if r[1].startswith("ddmpc_rs Rust")}
-    print(f"\n{'N':>3}  {'solver':<38} {'median µs':>10} {'p99 µs':>10} "
-          f"{'× Rust step':>12} {'max |Δu| vs ddmpc':>18}")
-    for n, name, med, p99, err in rows:
-        print(f"{n:>3}  {name:<38} {med:>10.1f} {p99:>10.1f} {med / rust_med[n]:>12.1f} "
-              f"{err:>18.1e}")
+            if rust is not None:
+                # Rust-side step time of the same calls (StepOutput.step_time_us), warm-up
+                # (the check pass and the first timed pass) left out
+                r = np.array(rust[2 * len(xs) :])
+                label = "ddmpc_rs Rust step" + name.removeprefix("ddmpc_rs Controller.step")
+                rows.append((n, label, *stats(r), 0.0))
+                paths = step.paths[2 * len(xs) :]
+                shares.append(
+                    (
+                        n,
+                        label,
+                        {
+                            k: paths.count(k) / len(paths)
+                            for k in ("unconstrained", "condensed", "sparse")
+                        },
+                    )
+                )
+            rows.append((n, name, *stats(t), err))
+    fast = {r[0]: r[2] for r in rows if r[1] == "ddmpc_rs Rust step"}
+    slow = {r[0]: r[2] for r in rows if r[1] == "ddmpc_rs Rust step fast_path=False"}
+    print(
+        f"\nu_max = {args.u_max}; ratios: each median over the Rust step's median at that N, "
+        "default (fast path) and fast_path=False"
+    )
+    print(
+        f"{'N':>3}  {'solver':<42} {'median µs':>10} {'mean µs':>10} {'p99 µs':>10} "
+        f"{'x Rust fast':>12} {'x Rust QP':>10} {'max |Δu| vs ddmpc':>18}"
+    )
+    for n, name, med, mean, p99, err in rows:
+        print(
+            f"{n:>3}  {name:<42} {med:>10.1f} {mean:>10.1f} {p99:>10.1f} {med / fast[n]:>12.2f} "
+            f"{med / slow[n]:>10.2f} {err:>18.1e}"
+        )
+    print("\nshare of timed steps per solver path")
+    for n, label, sh in shares:
+        print(f"{n:>3}  {label:<42} " + ", ".join(f"{k} {100 * v:.0f}%" for k, v in sh.items()))
     return 0
 
 

@@ -3,6 +3,8 @@
 //! paper scenario's closed loop (next sample `k`, the plant's state there), so no stage is
 //! timed on a cached answer.
 //!
+//! `step*` groups print the share of the loop's steps that took each solver path.
+//!
 //! `cargo bench -p ddmpc --bench step`; one group: `cargo bench -p ddmpc --bench step -- step/`.
 
 use std::hint::black_box;
@@ -12,8 +14,8 @@ use ddmpc::ltv::LtvModel;
 use ddmpc::prediction::Prediction;
 use ddmpc::qp::CondensedQp;
 use ddmpc::{
-    dynamics_matrices, simulate, Controller, DiscreteModel, Formulation, MpcConfig, PaperSCurve,
-    PathPoint, Reference, RobotParams, SimulationOptions, Trajectory,
+    dynamics_matrices, simulate, Controller, DiscreteModel, Formulation, ModelKind, MpcConfig,
+    PaperSCurve, PathPoint, Reference, RobotParams, SimulationOptions, SolvePath, Trajectory,
 };
 
 const HORIZONS: [usize; 4] = [5, 10, 20, 50];
@@ -158,31 +160,99 @@ fn qp_update_solve(c: &mut Criterion) {
     g.finish();
 }
 
-/// The whole `Controller::step` on the closed loop's states, for each formulation.
-fn whole_step(c: &mut Criterion) {
-    for (name, formulation) in [
-        ("step", Formulation::Condensed),
-        ("step_sparse", Formulation::Sparse),
-    ] {
-        let mut g = c.benchmark_group(name);
-        for n in HORIZONS {
-            let cfg = config(n, formulation);
-            let states = closed_loop_states(&cfg);
-            let mut ctrl =
-                Controller::new(RobotParams::default(), cfg, &PaperSCurve).expect("ctrl");
-            let mut k = 0usize;
-            g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
-                b.iter(|| {
-                    k += 1;
-                    if k >= states.len() {
-                        k = 0;
-                        ctrl.reset();
-                    }
-                    black_box(ctrl.step(black_box(k), black_box(&states[k])).map(|o| o.u))
-                })
-            });
+/// Share of the loop's steps that took each path, printed with the group so a mixed cost can
+/// be read against it.
+fn path_shares(cfg: &MpcConfig, states: &[[f64; 7]]) -> String {
+    let mut ctrl =
+        Controller::new(RobotParams::default(), cfg.clone(), &PaperSCurve).expect("ctrl");
+    let [mut unconstrained, mut condensed, mut sparse] = [0usize; 3];
+    for (k, x) in states.iter().enumerate() {
+        match ctrl.step(k, x).expect("step").path {
+            SolvePath::Unconstrained => unconstrained += 1,
+            SolvePath::Condensed => condensed += 1,
+            SolvePath::Sparse => sparse += 1,
         }
-        g.finish();
+    }
+    let pct = |c: usize| 100.0 * c as f64 / states.len().max(1) as f64;
+    format!(
+        "paths: unconstrained {:.0}%, condensed {:.0}%, sparse {:.0}%",
+        pct(unconstrained),
+        pct(condensed),
+        pct(sparse)
+    )
+}
+
+/// Times the whole `Controller::step` at each horizon, moving along the closed loop's states
+/// of that same config (the controller's memory then matches the state it is given).
+fn bench_step(
+    c: &mut Criterion,
+    name: &str,
+    horizons: &[usize],
+    make: impl Fn(usize) -> MpcConfig,
+) {
+    let mut g = c.benchmark_group(name);
+    for &n in horizons {
+        let cfg = make(n);
+        let states = closed_loop_states(&cfg);
+        eprintln!("{name}/{n}: {}", path_shares(&cfg, &states));
+        let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).expect("ctrl");
+        let mut k = 0usize;
+        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter(|| {
+                k += 1;
+                if k >= states.len() {
+                    k = 0;
+                    ctrl.reset();
+                }
+                black_box(ctrl.step(black_box(k), black_box(&states[k])).map(|o| o.u))
+            })
+        });
+    }
+    g.finish();
+}
+
+/// The whole step: the default (fast path first, QP by `Auto`), and Clarabel at every step in
+/// each formulation (`fast_path: false`).
+fn whole_step(c: &mut Criterion) {
+    bench_step(c, "step", &HORIZONS, |n| config(n, Formulation::Auto));
+    for (name, formulation) in [
+        ("step_qp", Formulation::Auto),
+        ("step_qp_condensed", Formulation::Condensed),
+        ("step_qp_sparse", Formulation::Sparse),
+    ] {
+        bench_step(c, name, &HORIZONS, |n| MpcConfig {
+            fast_path: false,
+            ..config(n, formulation)
+        });
+    }
+}
+
+/// A binding input bound (`u_max = 0.8`), so part of the loop falls back to the QP: the mixed
+/// cost of the default config, and Clarabel at every step for comparison.
+fn binding_step(c: &mut Criterion) {
+    for (name, fast_path) in [("step_binding", true), ("step_binding_qp", false)] {
+        bench_step(c, name, &HORIZONS, |n| MpcConfig {
+            u_max: 0.8,
+            fast_path,
+            ..config(n, Formulation::Auto)
+        });
+    }
+}
+
+/// Paper against exact model, whole step, with and without the fast path (issue 6: the exact
+/// model's step within 1.5× of the paper model's).
+fn model_step(c: &mut Criterion) {
+    for (name, model, fast_path) in [
+        ("step_model_paper", ModelKind::Paper, true),
+        ("step_model_exact", ModelKind::Exact, true),
+        ("step_model_paper_qp", ModelKind::Paper, false),
+        ("step_model_exact_qp", ModelKind::Exact, false),
+    ] {
+        bench_step(c, name, &[5, 20], |n| MpcConfig {
+            model,
+            fast_path,
+            ..config(n, Formulation::Auto)
+        });
     }
 }
 
@@ -192,6 +262,8 @@ criterion_group!(
     reference_update,
     prediction_build,
     qp_update_solve,
-    whole_step
+    whole_step,
+    binding_step,
+    model_step
 );
 criterion_main!(benches);
