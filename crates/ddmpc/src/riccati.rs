@@ -224,6 +224,14 @@ impl RiccatiPath {
             for r in 0..3 {
                 self.s_mat[(po + r) * np + po + r] += self.qy[r];
             }
+            // rounding makes S drift from symmetric, and the drift grows along the horizon
+            for col in 0..np {
+                for r in 0..col {
+                    let v = 0.5 * (self.s_mat[col * np + r] + self.s_mat[r * np + col]);
+                    self.s_mat[col * np + r] = v;
+                    self.s_mat[r * np + col] = v;
+                }
+            }
         }
         // Rollout: Δu_j = −K_j z_j − κ_j, z_{j+1} = M z_j + P Δu_j + c̃.
         self.z[..np].copy_from_slice(xp0);

@@ -13,7 +13,7 @@ use nalgebra::DVector;
 #[test]
 fn riccati_equals_the_dense_unconstrained_minimiser() {
     for model in [ModelKind::Paper, ModelKind::Exact] {
-        for n in [1, 5, 17] {
+        for n in [1, 5, 17, 30, 40, 50] {
             let cfg = MpcConfig {
                 horizon: n,
                 model,
@@ -68,6 +68,16 @@ fn closed_loops_with_and_without_the_fast_path_agree() {
         MpcConfig::default(),
         MpcConfig {
             horizon: 20,
+            ..Default::default()
+        },
+        // long horizons: an unsymmetrised Riccati recursion drifted here (1e-2 at N = 50)
+        MpcConfig {
+            horizon: 50,
+            ..Default::default()
+        },
+        MpcConfig {
+            horizon: 45,
+            model: ModelKind::Exact,
             ..Default::default()
         },
         MpcConfig {
