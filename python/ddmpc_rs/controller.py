@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
+from ._arrays import float_array
 from .config import MpcConfig
 from .params import RobotParams
 from .trajectory import Trajectory
@@ -30,7 +31,7 @@ class Controller:
 
     def step(self, k: int, state: ArrayLike) -> StepOutput:
         """One control step; ``out.u`` (2,), ``out.status``, ``out.solve_time_us``."""
-        return self._inner.step(_index(k), np.asarray(state, dtype=np.float64))
+        return self._inner.step(_index(k), float_array("state", state))
 
     @property
     def n_steps(self) -> int:

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
+from ._arrays import float_array
 from .params import RobotParams
 
 FloatArray = NDArray[np.float64]
@@ -25,7 +26,7 @@ def steady_state(params: RobotParams, u_l: float, u_r: float) -> FloatArray:
 
 
 def _matrix(name: str, m: ArrayLike) -> FloatArray:
-    a = np.asarray(m, dtype=np.float64)
+    a = float_array(name, m)
     if a.ndim != 2:
         raise _core.InvalidValueError(f"`{name}` has shape {a.shape}, expected a 2-D array")
     return a
@@ -48,8 +49,4 @@ class Plant:
         self._inner = _core.Plant(params.to_dict(), float(T), float(substep))
 
     def advance(self, state: ArrayLike, u: ArrayLike) -> tuple[FloatArray, float]:
-        return self._inner.advance(_vector(state), _vector(u))
-
-
-def _vector(v: ArrayLike) -> FloatArray:
-    return np.asarray(v, dtype=np.float64)
+        return self._inner.advance(float_array("state", state), float_array("u", u))

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
+from ._arrays import float_array
 
 Trajectory = _core.Trajectory
 
@@ -57,7 +58,7 @@ def lemniscate(half_width: float = 2.0, angular_rate: float = 0.8) -> Trajectory
 
 
 def _as_vector(name: str, v: ArrayLike) -> NDArray[np.float64]:
-    a = np.asarray(v, dtype=np.float64)
+    a = float_array(name, v)
     if a.ndim != 1:
         raise _core.InvalidValueError(f"`{name}` has shape {a.shape}, expected (n,)")
     bad = np.flatnonzero(~np.isfinite(a))
