@@ -18,8 +18,8 @@ step "cargo test";     cargo test --workspace
 # The million-step memory and drift test runs its full length in release only.
 step "cargo test --release long_run"
 cargo test --release -p ddmpc --test long_run
-step "ruff check";     "$PY" -m ruff check python tests
-step "ruff format";    "$PY" -m ruff format --check python tests
+step "ruff check";     "$PY" -m ruff check python tests benches docs
+step "ruff format";    "$PY" -m ruff format --check python tests benches docs
 step "mypy";           "$PY" -m mypy
 step "stubtest";       "$PY" -m mypy.stubtest ddmpc_rs._core
 # pytest exits 5 when it collects nothing, which fails this script too.

@@ -76,3 +76,18 @@ def test_draw_into_given_figure_and_save(paper_run: dd.SimulationResult, tmp_pat
     assert [p.name for p in paths] == list(plotting.FILENAMES)
     assert all(p.stat().st_size > 10_000 for p in paths)
     assert plt.get_fignums() == before  # the writer leaves no pyplot figures open
+
+
+def test_model_comparison_plots_each_runs_error(paper_run: dd.SimulationResult) -> None:
+    s_curve = dd.trajectory.paper_s_curve()
+    exact = dd.simulate(dd.RobotParams(), dd.MpcConfig(model="exact"), s_curve)
+    fig, ax = plotting.plot_model_comparison({"paper": paper_run, "exact": exact})
+    got = {k.split(" (")[0]: v for k, v in lines(ax).items()}
+    assert set(got) == {"paper", "exact"}
+    for name, run in (("paper", paper_run), ("exact", exact)):
+        err = np.hypot(run.state[:, 4] - run.reference[:, 0], run.state[:, 5] - run.reference[:, 1])
+        np.testing.assert_allclose(got[name][1:, 1], err[1:], rtol=1e-12)
+    assert ax.get_yscale() == "log"
+    # the exact model's error is well below the paper model's over the run
+    assert np.median(got["exact"][1:, 1]) < 0.2 * np.median(got["paper"][1:, 1])
+    plt.close(fig)

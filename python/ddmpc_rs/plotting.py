@@ -7,6 +7,7 @@ draw into an existing figure. :func:`save_figures` writes all four as PNG.
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -132,6 +133,25 @@ def plot_orientation(res: SimulationResult, fig: Figure | None = None) -> tuple[
     ax.set_xlabel("t [s]")
     _finish(ax, r"$\alpha$ [rad]")
     ax.set_title("Reference and simulated orientation")
+    fig.tight_layout()
+    return fig, ax
+
+
+def plot_model_comparison(
+    runs: Mapping[str, SimulationResult], fig: Figure | None = None
+) -> tuple[Figure, Axes]:
+    """Position error over time of several runs (e.g. the paper and the exact model), on a
+    log scale so millimetres and centimetres show on one plot."""
+    fig = _figure(fig, figsize=(7.0, 3.8))
+    ax = fig.add_subplot(1, 1, 1)
+    for name, res in runs.items():
+        label = f"{name} (RMS {res.rms_position_error * 1e3:.2f} mm)"
+        # an error of exactly zero (the start on the reference) has no place on a log axis
+        err = res.position_error
+        ax.semilogy(res.t, np.where(err > 0, err, np.nan), label=label)
+    ax.set_xlabel("t [s]")
+    _finish(ax, "position error [m]")
+    ax.set_title("Tracking error of the prediction models")
     fig.tight_layout()
     return fig, ax
 
