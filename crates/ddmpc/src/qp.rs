@@ -17,6 +17,53 @@ use crate::prediction::Prediction;
 /// Quadratic weight on each slack, so `P` stays positive definite in the slack block.
 pub(crate) const SLACK_QUADRATIC: f64 = 1e-6;
 
+/// Builds a resident solver; `what` names the problem in the error.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn new_solver(
+    p: &CscMatrix<f64>,
+    q: &[f64],
+    a: &CscMatrix<f64>,
+    b: &[f64],
+    cones: &[SupportedConeT<f64>],
+    max_iter: u32,
+    time_limit_s: Option<f64>,
+    what: &str,
+) -> Result<DefaultSolver<f64>> {
+    DefaultSolver::new(p, q, a, b, cones, settings(max_iter, time_limit_s)?)
+        .map_err(|e| Error::Solver(format!("setup of a {what} failed: {e}")))
+}
+
+/// Overwrites the solver's data (`P`, `q` only when given: they may be constant) and solves.
+pub(crate) fn update_and_solve(
+    solver: Option<&mut DefaultSolver<f64>>,
+    p_q: Option<(&Vec<f64>, &Vec<f64>)>,
+    a: &Vec<f64>,
+    b: &Vec<f64>,
+) -> Result<QpSolution> {
+    let solver = solver.ok_or_else(|| Error::Solver("solver not initialised".into()))?;
+    let upd =
+        |e: clarabel::solver::DataUpdateError| Error::Solver(format!("data update refused: {e}"));
+    if let Some((p, q)) = p_q {
+        solver.update_P(p).map_err(upd)?;
+        solver.update_q(q).map_err(upd)?;
+    }
+    solver.update_A(a).map_err(upd)?;
+    solver.update_b(b).map_err(upd)?;
+    solver.solve();
+    let sol = &solver.solution;
+    Ok(QpSolution {
+        status: sol.status,
+        iterations: sol.iterations,
+        du0: [sol.x[0], sol.x[1]],
+        objective: sol.obj_val,
+    })
+}
+
+/// The primal solution of a solver's last solve (empty before one exists).
+pub(crate) fn primal(solver: Option<&DefaultSolver<f64>>) -> &[f64] {
+    solver.map_or(&[], |s| s.solution.x.as_slice())
+}
+
 /// A soft-constrained linear function of the prediction:
 /// `z_ρ(k+j) = c_ρ · x_p(k+j) + d_ρ · Δu(k+j) + offset_ρ(k+j)`, `lower_ρ ≤ z_ρ ≤ upper_ρ`,
 /// for stages `j ∈ first_stage..=last_stage`. Each row `ρ` has one slack shared over the horizon.
@@ -371,15 +418,17 @@ impl CondensedQp {
         let p = self.p_matrix();
         let a = self.a_matrix();
         let cones = [SupportedConeT::NonnegativeConeT(m)];
-        let solver = DefaultSolver::new(
+        let what = format!("{m}×{n} QP");
+        let solver = new_solver(
             &p,
             &self.q,
             &a,
             &self.b,
             &cones,
-            settings(max_iter, time_limit_s)?,
-        )
-        .map_err(|e| Error::Solver(format!("setup of a {m}×{n} QP failed: {e}")))?;
+            max_iter,
+            time_limit_s,
+            &what,
+        )?;
         self.solver = Some(solver);
         Ok(())
     }
@@ -422,32 +471,17 @@ impl CondensedQp {
 
     /// Pushes the filled data into the resident solver and solves.
     pub fn solve(&mut self) -> Result<QpSolution> {
-        let solver = self
-            .solver
-            .as_mut()
-            .ok_or_else(|| Error::Solver("solver not initialised".into()))?;
-        let upd = |e: clarabel::solver::DataUpdateError| {
-            Error::Solver(format!("data update refused: {e}"))
-        };
-        solver.update_P(&self.p_nz).map_err(upd)?;
-        solver.update_q(&self.q).map_err(upd)?;
-        solver.update_A(&self.a_nz).map_err(upd)?;
-        solver.update_b(&self.b).map_err(upd)?;
-        solver.solve();
-        let sol = &solver.solution;
-        Ok(QpSolution {
-            status: sol.status,
-            iterations: sol.iterations,
-            du0: [sol.x[0], sol.x[1]],
-            objective: sol.obj_val,
-        })
+        update_and_solve(
+            self.solver.as_mut(),
+            Some((&self.p_nz, &self.q)),
+            &self.a_nz,
+            &self.b,
+        )
     }
 
     /// The full primal solution of the last solve (`[U; slacks]`).
     pub fn solution(&self) -> &[f64] {
-        self.solver
-            .as_ref()
-            .map_or(&[], |s| s.solution.x.as_slice())
+        primal(self.solver.as_ref())
     }
 
     /// Dense copies of the current data (for checks with another solver).

@@ -4,13 +4,13 @@
 //! Its optimum in `Δu` is the condensed one; only `A`'s model entries and `b` change per step.
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSolver, IPSolver, SupportedConeT};
+use clarabel::solver::{DefaultSolver, SupportedConeT};
 use nalgebra::Vector2;
 
 use crate::config::MpcConfig;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::ltv::{LtvModel, NU};
-use crate::qp::{settings, QpSolution, SoftFamily, SLACK_QUADRATIC};
+use crate::qp::{new_solver, primal, update_and_solve, QpSolution, SoftFamily, SLACK_QUADRATIC};
 
 /// Where a constraint-matrix entry comes from each step.
 #[derive(Debug, Clone, Copy)]
@@ -378,44 +378,28 @@ impl SparseQp {
             SupportedConeT::ZeroConeT(self.n_eq),
             SupportedConeT::NonnegativeConeT(m - self.n_eq),
         ];
-        let solver = DefaultSolver::new(
+        let what = format!("sparse {m}×{n} QP");
+        let solver = new_solver(
             &p,
             &self.q,
             &a,
             &self.b,
             &cones,
-            settings(max_iter, time_limit_s)?,
-        )
-        .map_err(|e| Error::Solver(format!("setup of a sparse {m}×{n} QP failed: {e}")))?;
+            max_iter,
+            time_limit_s,
+            &what,
+        )?;
         self.solver = Some(solver);
         Ok(())
     }
 
     /// Pushes `A` and `b` into the resident solver (`P`, `q` are constant) and solves.
     pub fn solve(&mut self) -> Result<QpSolution> {
-        let solver = self
-            .solver
-            .as_mut()
-            .ok_or_else(|| Error::Solver("solver not initialised".into()))?;
-        let upd = |e: clarabel::solver::DataUpdateError| {
-            Error::Solver(format!("data update refused: {e}"))
-        };
-        solver.update_A(&self.a_nz).map_err(upd)?;
-        solver.update_b(&self.b).map_err(upd)?;
-        solver.solve();
-        let sol = &solver.solution;
-        Ok(QpSolution {
-            status: sol.status,
-            iterations: sol.iterations,
-            du0: [sol.x[0], sol.x[1]],
-            objective: sol.obj_val,
-        })
+        update_and_solve(self.solver.as_mut(), None, &self.a_nz, &self.b)
     }
 
     /// The full primal solution of the last solve.
     pub fn solution(&self) -> &[f64] {
-        self.solver
-            .as_ref()
-            .map_or(&[], |s| s.solution.x.as_slice())
+        primal(self.solver.as_ref())
     }
 }
