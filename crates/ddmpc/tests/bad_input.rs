@@ -251,3 +251,46 @@ fn far_off_states_stay_bounded_and_finite() {
         );
     }
 }
+
+#[test]
+fn numerical_trouble_from_extreme_weights_is_reported_and_bounded() {
+    // Valid but absurd weights drive Clarabel itself into trouble; each status is forced here
+    // by real solves, not mocked.
+    let cases = [
+        ([1.0; 3], [1e-300; 2], 1e300, StepStatus::NumericalError),
+        (
+            [1e150; 3],
+            [1e-150; 2],
+            1e4,
+            StepStatus::InsufficientProgress,
+        ),
+    ];
+    for (qy, rdu, w, expected) in cases {
+        let cfg = MpcConfig {
+            qy,
+            rdu,
+            soft_constraint_weight: w,
+            max_current_a: Some(4.0),
+            fast_path: false,
+            ..Default::default()
+        };
+        let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
+        let mut seen = 0;
+        for k in 0..ctrl.n_steps() {
+            let s = on_reference(&ctrl, k);
+            let out = ctrl.step(k, &s).unwrap();
+            assert!(
+                out.u
+                    .iter()
+                    .all(|v| v.is_finite() && (0.0..=1.0).contains(v)),
+                "{out:?}"
+            );
+            if out.status == expected {
+                seen += 1;
+                let ff = ctrl.feedforward(k).unwrap();
+                assert_eq!(out.u, [ff[0].clamp(0.0, 1.0), ff[1].clamp(0.0, 1.0)]);
+            }
+        }
+        assert!(seen > 0, "{expected:?} never occurred");
+    }
+}
