@@ -181,3 +181,29 @@ def test_no_panic_reaches_python_on_extreme_states() -> None:
     ):
         out = ctrl.step(k, state)
         assert np.all(np.isfinite(out.u)) and np.all((out.u >= 0) & (out.u <= 1)), (state, out)
+
+
+@pytest.mark.parametrize(
+    ("cfg", "status"),
+    [
+        (dd.MpcConfig(max_iterations=1, fast_path=False), "fallback:max_iterations"),
+        (dd.MpcConfig(time_limit=1e-12, N=20, fast_path=False), "fallback:max_time"),
+        (dd.MpcConfig(u_min=0.9, u_max=0.9, max_du=0.01), "fallback:infeasible"),
+        (
+            dd.MpcConfig(
+                Qy=(1, 1, 1),
+                Rdu=(1e-300, 1e-300),
+                soft_constraint_weight=1e300,
+                max_current=4.0,
+                fast_path=False,
+            ),
+            "fallback:numerical_error",
+        ),
+    ],
+)
+def test_solver_trouble_gives_a_bounded_fallback(cfg: dd.MpcConfig, status: str) -> None:
+    ctrl = dd.Controller(dd.RobotParams(), cfg, S)
+    out = ctrl.step(0, ctrl.initial_state())
+    assert out.status == status
+    ff = np.clip(ctrl.feedforward(0), cfg.u_min, cfg.u_max)
+    np.testing.assert_array_equal(out.u, ff)
