@@ -217,3 +217,14 @@ def test_solver_paths_agree(
         state, _ = plant.advance(state, a.u)
     assert seen == paths
     assert seen_fast == fast_paths
+
+
+def test_result_records_the_solver_path_of_every_step(params: dd.RobotParams) -> None:
+    free = dd.simulate(params, dd.MpcConfig(), dd.trajectory.paper_s_curve())
+    assert set(free.path) == {"unconstrained"}
+    bound = dd.simulate(params, dd.MpcConfig(u_max=0.8), dd.trajectory.paper_s_curve())
+    assert len(bound.path) == len(bound.t)
+    assert set(bound.path) == {"unconstrained", "condensed"}
+    # a QP step reports its iterations, a fast-path step none
+    for p, it in zip(bound.path, bound.iterations, strict=True):
+        assert (it == 0) == (p == "unconstrained")

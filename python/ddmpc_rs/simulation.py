@@ -45,6 +45,7 @@ CSV_COLUMNS = (
     "solve_time_us",
     "iterations",
     "status",
+    "path",
 )
 
 
@@ -87,6 +88,8 @@ class SimulationResult:
     """(n,) solver iterations per step."""
     status: tuple[str, ...]
     """Solver status per step (``"solved"``, ``"almost_solved"`` or ``"fallback:…"``)."""
+    path: tuple[str, ...]
+    """Solver per step: ``"unconstrained"`` (the fast path), ``"condensed"`` or ``"sparse"``."""
     rms_position_error: float
     """[m]"""
     max_position_error: float
@@ -142,6 +145,7 @@ class SimulationResult:
             self.solve_time_us,
             self.iterations,
             self.status,
+            self.path,
         ]
 
     def to_csv(self, path: str | os.PathLike[str]) -> None:
@@ -216,6 +220,7 @@ def simulate(
         step_time_us=raw["step_time_us"],
         iterations=raw["iterations"],
         status=tuple(raw["status"]),
+        path=tuple(raw["path"]),
         rms_position_error=raw["rms_position_error"],
         max_position_error=raw["max_position_error"],
         max_current=raw["max_current"],

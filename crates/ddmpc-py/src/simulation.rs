@@ -80,6 +80,8 @@ pub fn simulate<'py>(
     d.set_item("iterations", PyArray1::from_slice(py, &iterations))?;
     let status: Vec<&str> = r.status.iter().map(|s| s.as_str()).collect();
     d.set_item("status", status)?;
+    let path: Vec<&str> = r.path.iter().map(|p| p.as_str()).collect();
+    d.set_item("path", path)?;
     d.set_item(
         "max_current_between_samples",
         r.max_current_between_samples_a,

@@ -2,7 +2,7 @@
 //! held input. Logs every sample.
 
 use crate::config::MpcConfig;
-use crate::controller::{Controller, StepStatus};
+use crate::controller::{Controller, SolvePath, StepStatus};
 use crate::error::{finite, non_negative, positive, Error, Result};
 use crate::params::RobotParams;
 use crate::plant::{Plant, PlantState};
@@ -62,6 +62,8 @@ pub struct SimulationResult {
     pub step_time_us: Vec<f64>,
     pub iterations: Vec<u32>,
     pub status: Vec<StepStatus>,
+    /// Which solver produced each step's input.
+    pub path: Vec<SolvePath>,
     /// Largest `|i|` of the plant on its sub-step grid over the whole run [A].
     pub max_current_between_samples_a: f64,
 }
@@ -242,6 +244,7 @@ pub fn simulate(
         step_time_us: Vec::with_capacity(n_rows),
         iterations: Vec::with_capacity(n_rows),
         status: Vec::with_capacity(n_rows),
+        path: Vec::with_capacity(n_rows),
         max_current_between_samples_a: x0[0].abs().max(x0[1].abs()),
     };
     for k in 0..n_rows {
@@ -268,6 +271,7 @@ pub fn simulate(
         out.step_time_us.push(step.step_time_us);
         out.iterations.push(step.iterations);
         out.status.push(step.status);
+        out.path.push(step.path);
         let ext = plant.advance(&mut state, step.u);
         if k + 1 < n_rows {
             out.max_current_between_samples_a =
