@@ -17,6 +17,16 @@ use crate::prediction::Prediction;
 /// Quadratic weight on each slack, so `P` stays positive definite in the slack block.
 pub(crate) const SLACK_QUADRATIC: f64 = 1e-6;
 
+/// `u_r(k) − u_r(k−1)` for input `i`, the reference's part of a voltage change; none is known
+/// before `k = 0`. The rate rows of both QPs and the fast path's check use it.
+pub(crate) fn reference_input_change(u_ref: &[Vector2<f64>], k: usize, i: usize) -> f64 {
+    if k >= 1 {
+        u_ref[k][i] - u_ref[k - 1][i]
+    } else {
+        0.0
+    }
+}
+
 /// Builds a resident solver; `what` names the problem in the error.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn new_solver(
@@ -369,11 +379,7 @@ impl CondensedQp {
                 }
                 RowKind::DuUpper { j, i } | RowKind::DuLower { j, i } => {
                     // reference change over the step; none is known before k = 0
-                    let dr = if k + j >= 1 {
-                        u_ref[k + j][i] - u_ref[k + j - 1][i]
-                    } else {
-                        0.0
-                    };
+                    let dr = reference_input_change(u_ref, k + j, i);
                     let upper = matches!(kind, RowKind::DuUpper { .. });
                     self.b[ri] = if upper {
                         self.max_du - dr

@@ -8,7 +8,7 @@ use nalgebra::Vector2;
 
 use crate::config::MpcConfig;
 use crate::ltv::{LtvModel, NU};
-use crate::qp::SoftFamily;
+use crate::qp::{reference_input_change, SoftFamily};
 
 /// Slack in the feasibility check: a row violated by less than this counts as satisfied.
 const FEASIBILITY_TOL: f64 = 1e-9;
@@ -286,11 +286,7 @@ impl RiccatiPath {
                     return false;
                 }
                 if self.max_du.is_finite() {
-                    let dr = if k + j >= 1 {
-                        u_ref[k + j][i] - u_ref[k + j - 1][i]
-                    } else {
-                        0.0
-                    };
+                    let dr = reference_input_change(u_ref, k + j, i);
                     if (self.du[j * NU + i] + dr).abs() > self.max_du + tol {
                         return false;
                     }

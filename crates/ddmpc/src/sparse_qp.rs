@@ -10,7 +10,10 @@ use nalgebra::Vector2;
 use crate::config::MpcConfig;
 use crate::error::Result;
 use crate::ltv::{LtvModel, NU};
-use crate::qp::{new_solver, primal, update_and_solve, QpSolution, SoftFamily, SLACK_QUADRATIC};
+use crate::qp::{
+    new_solver, primal, reference_input_change, update_and_solve, QpSolution, SoftFamily,
+    SLACK_QUADRATIC,
+};
 
 /// Where a constraint-matrix entry comes from each step.
 #[derive(Debug, Clone, Copy)]
@@ -324,11 +327,7 @@ impl SparseQp {
                 Rhs::InputLower { j, i } => -self.u_min + u_ref[k + j][i],
                 Rhs::DuUpper { j, i } | Rhs::DuLower { j, i } => {
                     // reference change over the step; none is known before k = 0
-                    let dr = if k + j >= 1 {
-                        u_ref[k + j][i] - u_ref[k + j - 1][i]
-                    } else {
-                        0.0
-                    };
+                    let dr = reference_input_change(u_ref, k + j, i);
                     if matches!(rhs, Rhs::DuUpper { .. }) {
                         self.max_du - dr
                     } else {
