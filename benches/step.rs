@@ -10,12 +10,14 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use ddmpc::internals;
 use ddmpc::ltv::LtvModel;
 use ddmpc::prediction::Prediction;
 use ddmpc::qp::CondensedQp;
 use ddmpc::{
     dynamics_matrices, simulate, Controller, DiscreteModel, Formulation, ModelKind, MpcConfig,
-    PaperSCurve, PathPoint, Reference, RobotParams, SimulationOptions, SolvePath, Trajectory,
+    MpcSettings, PaperSCurve, PathPoint, Reference, RobotParams, SimulationOptions, SolvePath,
+    Trajectory,
 };
 
 const HORIZONS: [usize; 4] = [5, 10, 20, 50];
@@ -36,11 +38,12 @@ impl Trajectory for Shifted {
 }
 
 fn config(n: usize, formulation: Formulation) -> MpcConfig {
-    MpcConfig {
-        horizon: n,
+    MpcConfig::new(MpcSettings {
+        N: n,
         formulation,
         ..Default::default()
-    }
+    })
+    .unwrap()
 }
 
 /// Plant states of the closed loop at every sample.
@@ -109,7 +112,7 @@ fn prediction_build(c: &mut Criterion) {
     for n in HORIZONS {
         let cfg = config(n, Formulation::Condensed);
         let ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).expect("ctrl");
-        let model = ctrl.model();
+        let model = internals::model(&ctrl);
         let mut pred = Prediction::new(model.np(), n);
         let mut xp = vec![0.0; model.np()];
         let mut k = 0usize;
@@ -132,7 +135,7 @@ fn qp_update_solve(c: &mut Criterion) {
         let cfg = config(n, Formulation::Condensed);
         let ctrl =
             Controller::new(RobotParams::default(), cfg.clone(), &PaperSCurve).expect("ctrl");
-        let (model, reference) = (ctrl.model(), ctrl.reference());
+        let (model, reference) = (internals::model(&ctrl), ctrl.reference());
         let mut pred = Prediction::new(model.np(), n);
         let mut qp = CondensedQp::new(&cfg, Vec::new(), model.pose_offset);
         let mut xp = vec![0.0; model.np()];
@@ -220,9 +223,12 @@ fn whole_step(c: &mut Criterion) {
         ("step_qp_condensed", Formulation::Condensed),
         ("step_qp_sparse", Formulation::Sparse),
     ] {
-        bench_step(c, name, &HORIZONS, |n| MpcConfig {
-            fast_path: false,
-            ..config(n, formulation)
+        bench_step(c, name, &HORIZONS, |n| {
+            MpcConfig::new(MpcSettings {
+                fast_path: false,
+                ..config(n, formulation)
+            })
+            .unwrap()
         });
     }
 }
@@ -231,10 +237,13 @@ fn whole_step(c: &mut Criterion) {
 /// cost of the default config, and Clarabel at every step for comparison.
 fn binding_step(c: &mut Criterion) {
     for (name, fast_path) in [("step_binding", true), ("step_binding_qp", false)] {
-        bench_step(c, name, &HORIZONS, |n| MpcConfig {
-            u_max: 0.8,
-            fast_path,
-            ..config(n, Formulation::Auto)
+        bench_step(c, name, &HORIZONS, |n| {
+            MpcConfig::new(MpcSettings {
+                u_max: 0.8,
+                fast_path,
+                ..config(n, Formulation::Auto)
+            })
+            .unwrap()
         });
     }
 }
@@ -248,10 +257,13 @@ fn model_step(c: &mut Criterion) {
         ("step_model_paper_qp", ModelKind::Paper, false),
         ("step_model_exact_qp", ModelKind::Exact, false),
     ] {
-        bench_step(c, name, &[5, 20], |n| MpcConfig {
-            model,
-            fast_path,
-            ..config(n, Formulation::Auto)
+        bench_step(c, name, &[5, 20], |n| {
+            MpcConfig::new(MpcSettings {
+                model,
+                fast_path,
+                ..config(n, Formulation::Auto)
+            })
+            .unwrap()
         });
     }
 }

@@ -18,7 +18,7 @@ fn main() -> Result<(), ddmpc::Error> {
         .max(1e-3);
     let params = RobotParams::default();
     let config = MpcConfig::default();
-    let t_s = config.sample_time_s;
+    let t_s = config.T;
     let mut ctrl = Controller::new(params, config, &PaperSCurve)?;
     let plant = Plant::new(&params, t_s, 1e-4)?;
     let (x0, p0) = (ctrl.reference().x_d[0], ctrl.reference().pose[0]);

@@ -2,7 +2,10 @@
 //! `cargo run --release --example paper_s_curve -- [--horizon N] [--max-current A]
 //!  [--model paper|exact] [--between-samples] [--max-du D] [--max-wheel-speed W]`
 
-use ddmpc::{simulate, ModelKind, MpcConfig, PaperSCurve, RobotParams, SimulationOptions};
+use ddmpc::{
+    simulate, Formulation, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams,
+    SimulationOptions,
+};
 
 fn parse<T: std::str::FromStr>(flag: &str, v: Option<String>) -> Result<T, String> {
     let v = v.ok_or(format!("{flag} needs a value"))?;
@@ -10,21 +13,20 @@ fn parse<T: std::str::FromStr>(flag: &str, v: Option<String>) -> Result<T, Strin
 }
 
 fn run() -> Result<(), String> {
-    let mut cfg = MpcConfig::default();
+    let mut cfg = MpcSettings::default();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
-            "--horizon" => cfg.horizon = parse(&a, args.next())?,
-            "--max-current" => cfg.max_current_a = Some(parse(&a, args.next())?),
+            "--horizon" => cfg.N = parse(&a, args.next())?,
+            "--max-current" => cfg.max_current = Some(parse(&a, args.next())?),
             "--max-du" => cfg.max_du = Some(parse(&a, args.next())?),
-            "--max-wheel-speed" => cfg.max_wheel_speed_rad_s = Some(parse(&a, args.next())?),
+            "--max-wheel-speed" => cfg.max_wheel_speed = Some(parse(&a, args.next())?),
             "--between-samples" => cfg.current_limit_between_samples = true,
             "--intra-points" => cfg.intra_sample_points = parse(&a, args.next())?,
             "--formulation" => {
-                cfg.formulation = ddmpc::config::Formulation::parse(
-                    &args.next().ok_or("--formulation needs a value")?,
-                )
-                .map_err(|e| e.to_string())?
+                cfg.formulation =
+                    Formulation::parse(&args.next().ok_or("--formulation needs a value")?)
+                        .map_err(|e| e.to_string())?
             }
             "--no-fast-path" => cfg.fast_path = false,
             "--model" => {
@@ -34,6 +36,7 @@ fn run() -> Result<(), String> {
             _ => return Err(format!("unknown argument {a:?}")),
         }
     }
+    let cfg = MpcConfig::new(cfg).map_err(|e| e.to_string())?;
     let res = simulate(
         RobotParams::default(),
         cfg.clone(),
@@ -42,18 +45,18 @@ fn run() -> Result<(), String> {
     )
     .map_err(|e| e.to_string())?;
     println!(
-        "{{\"model\": \"{}\", \"horizon\": {}, \"max_current_limit_a\": {}, \"rms_position_error_m\": {:.6}, \
-         \"max_position_error_m\": {:.6}, \"u_min\": {:.6}, \"u_max\": {:.6}, \"max_current_a\": {:.4}, \
-         \"max_current_between_samples_a\": {:.4}, \"median_solve_time_us\": {:.1}, \"median_iterations\": {}, \"fallback_steps\": {}}}",
+        "{{\"model\": \"{}\", \"horizon\": {}, \"max_current\": {}, \"rms_position_error_m\": {:.6}, \
+         \"max_position_error_m\": {:.6}, \"u_min\": {:.6}, \"u_max\": {:.6}, \"peak_current_a\": {:.4}, \
+         \"peak_current_between_samples_a\": {:.4}, \"median_solve_time_us\": {:.1}, \"median_iterations\": {}, \"fallback_steps\": {}}}",
         cfg.model.as_str(),
-        cfg.horizon,
-        cfg.max_current_a.map_or("null".to_string(), |v| v.to_string()),
+        cfg.N,
+        cfg.max_current.map_or("null".to_string(), |v| v.to_string()),
         res.rms_position_error(),
         res.max_position_error(),
         res.u_min(),
         res.u_max(),
-        res.max_current_at_samples_a(),
-        res.max_current_between_samples_a,
+        res.peak_current_at_samples_a(),
+        res.peak_current_between_samples_a,
         res.median_solve_time_us(),
         {
             let mut it = res.iterations.clone();

@@ -2,7 +2,7 @@
 //! `cargo run --release --example robustness [-- --qy 1,10,10 --rdu 10,10 --horizon 5]`.
 
 use ddmpc::robustness::{run_scenarios, standard_scenarios};
-use ddmpc::{ModelKind, MpcConfig, PaperSCurve, RobotParams};
+use ddmpc::{ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams};
 
 fn list<const M: usize>(v: Option<String>) -> [f64; M] {
     let vals: Vec<f64> = v
@@ -21,26 +21,26 @@ fn list<const M: usize>(v: Option<String>) -> [f64; M] {
 
 fn main() -> Result<(), ddmpc::Error> {
     let p = RobotParams::default();
-    let mut base = MpcConfig::default();
+    let mut base = MpcSettings::default();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
-            "--qy" => base.qy = list(args.next()),
-            "--rdu" => base.rdu = list(args.next()),
-            "--horizon" => base.horizon = list::<1>(args.next())[0] as usize,
+            "--qy" => base.Qy = list(args.next()),
+            "--rdu" => base.Rdu = list(args.next()),
+            "--horizon" => base.N = list::<1>(args.next())[0] as usize,
             _ => {
                 eprintln!("unknown argument {a:?}");
                 std::process::exit(2);
             }
         }
     }
-    println!("| model | scenario | RMS error [m] | max error [m] | u range | max current [A] | fallbacks |");
+    println!("| model | scenario | RMS error [m] | max error [m] | u range | peak current between samples [A] | fallbacks |");
     println!("|---|---|---|---|---|---|---|");
     for model in [ModelKind::Paper, ModelKind::Exact] {
-        let cfg = MpcConfig {
+        let cfg = MpcConfig::new(MpcSettings {
             model,
             ..base.clone()
-        };
+        })?;
         for (name, r) in run_scenarios(&p, &cfg, &PaperSCurve, &standard_scenarios(&p))? {
             println!(
                 "| {} | {name} | {:.4} | {:.4} | [{:.3}, {:.3}] | {:.2} | {} |",
@@ -49,7 +49,7 @@ fn main() -> Result<(), ddmpc::Error> {
                 r.max_position_error(),
                 r.u_min(),
                 r.u_max(),
-                r.max_current_between_samples_a,
+                r.peak_current_between_samples_a,
                 r.fallback_steps()
             );
         }

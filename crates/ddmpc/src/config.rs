@@ -1,4 +1,11 @@
-//! Controller configuration and its validation.
+//! Controller configuration: one schema for Rust, Python, the command line and TOML files.
+//!
+//! [`MpcSettings`] is the plain data (every field public, possibly invalid); [`MpcConfig`] is a
+//! validated, immutable copy and the only thing a [`crate::Controller`] accepts, so an invalid
+//! configuration cannot reach it. Field names are the same everywhere (the paper's `T`, `N`,
+//! `Qy`, `Rdu`), and [`MpcSettings::FIELDS`] lists them with their kind, unit and meaning so the
+//! binding, the command line and TOML parsing read one table.
+#![allow(non_snake_case)] // paper symbols: T, N, Qy, Rdu
 
 use crate::error::{finite, non_negative, positive, Error, Result};
 
@@ -16,27 +23,6 @@ pub enum ModelKind {
     Exact,
 }
 
-impl ModelKind {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ModelKind::Paper => "paper",
-            ModelKind::Exact => "exact",
-        }
-    }
-
-    pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "paper" => Ok(ModelKind::Paper),
-            "exact" => Ok(ModelKind::Exact),
-            _ => Err(Error::invalid(
-                "model",
-                s,
-                "expected \"paper\" or \"exact\"",
-            )),
-        }
-    }
-}
-
 /// How the QP is posed for Clarabel. Both give the same optimum.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Formulation {
@@ -47,6 +33,58 @@ pub enum Formulation {
     Condensed,
     /// States kept as variables with the stage models as equalities: a solve grows like N.
     Sparse,
+}
+
+/// A setting with a fixed set of names.
+trait Choice: Sized + Copy + 'static {
+    const FIELD: &'static str;
+    const ALL: &'static [(Self, &'static str)];
+}
+
+fn choice_name<C: Choice + PartialEq>(c: C) -> &'static str {
+    C::ALL.iter().find(|(v, _)| *v == c).map_or("?", |(_, s)| s)
+}
+
+fn parse_choice<C: Choice>(s: &str) -> Result<C> {
+    C::ALL
+        .iter()
+        .find(|(_, n)| *n == s)
+        .map(|(v, _)| *v)
+        .ok_or_else(|| {
+            let names: Vec<String> = C::ALL.iter().map(|(_, n)| format!("\"{n}\"")).collect();
+            Error::invalid(
+                C::FIELD,
+                s,
+                &format!("expected one of {}", names.join(", ")),
+            )
+        })
+}
+
+impl Choice for ModelKind {
+    const FIELD: &'static str = "model";
+    const ALL: &'static [(Self, &'static str)] =
+        &[(ModelKind::Paper, "paper"), (ModelKind::Exact, "exact")];
+}
+
+impl Choice for Formulation {
+    const FIELD: &'static str = "formulation";
+    const ALL: &'static [(Self, &'static str)] = &[
+        (Formulation::Auto, "auto"),
+        (Formulation::Condensed, "condensed"),
+        (Formulation::Sparse, "sparse"),
+    ];
+}
+
+impl ModelKind {
+    /// The setting's name: `"paper"` or `"exact"`.
+    pub fn as_str(self) -> &'static str {
+        choice_name(self)
+    }
+
+    /// The model named `s`; anything else is an error naming the field `model`.
+    pub fn parse(s: &str) -> Result<Self> {
+        parse_choice(s)
+    }
 }
 
 impl Formulation {
@@ -62,117 +100,345 @@ impl Formulation {
         }
     }
 
+    /// The setting's name: `"auto"`, `"condensed"` or `"sparse"`.
     pub fn as_str(self) -> &'static str {
-        match self {
-            Formulation::Auto => "auto",
-            Formulation::Condensed => "condensed",
-            Formulation::Sparse => "sparse",
-        }
+        choice_name(self)
     }
 
+    /// The formulation named `s`; anything else is an error naming the field `formulation`.
     pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "auto" => Ok(Formulation::Auto),
-            "condensed" => Ok(Formulation::Condensed),
-            "sparse" => Ok(Formulation::Sparse),
-            _ => Err(Error::invalid(
-                "formulation",
-                s,
-                "expected \"auto\", \"condensed\" or \"sparse\"",
-            )),
-        }
+        parse_choice(s)
     }
 }
 
-/// MPC settings. Defaults are the paper scenario: `T = 0.1 s`, `N = 5`, `Qy = diag(1, 10, 10)`,
-/// `Rdu = diag(10, 10)`, `u ∈ [0, 1]`.
+/// MPC settings as plain data. Defaults are the paper scenario: `T = 0.1 s`, `N = 5`,
+/// `Qy = diag(1, 10, 10)`, `Rdu = diag(10, 10)`, `u ∈ [0, 1]`. Turn them into an
+/// [`MpcConfig`] with [`MpcConfig::new`], which checks them.
 #[derive(Debug, Clone, PartialEq)]
-pub struct MpcConfig {
-    /// Sample time `T` [s].
-    pub sample_time_s: f64,
-    /// Prediction and control horizon `N` (eq 21 with `N₂ = N₃ = N`).
-    pub horizon: usize,
+pub struct MpcSettings {
+    /// Sample time [s].
+    pub T: f64,
+    /// Prediction and control horizon [samples] (eq 21 with `N₂ = N₃ = N`).
+    pub N: usize,
     /// Weights of the output errors `[x̄, ȳ, ᾱ]`.
-    pub qy: [f64; 3],
+    pub Qy: [f64; 3],
     /// Weights of the input increments `Δu`.
-    pub rdu: [f64; 2],
-    /// Hard bounds on both absolute inputs (fractions of `U0`), eq (26).
+    pub Rdu: [f64; 2],
+    /// Hard lower bound of both inputs (fraction of `U0`), eq (26).
     pub u_min: f64,
+    /// Hard upper bound of both inputs (fraction of `U0`), eq (26).
     pub u_max: f64,
-    /// Hard bound on `|Δu|` per step.
+    /// Hard bound on `|Δu|` per step; `None` for none.
     pub max_du: Option<f64>,
-    /// Soft bound on `|i_L|, |i_R|` [A] at the predicted samples.
-    pub max_current_a: Option<f64>,
-    /// Also bound the current at instants inside each sample (exact intra-sample response).
+    /// Soft limit on `|i_L|, |i_R|` [A] at the predicted samples; `None` for none.
+    pub max_current: Option<f64>,
+    /// Also limit the current at instants inside each sample (exact intra-sample response).
     pub current_limit_between_samples: bool,
     /// How many instants per sample the between-samples current limit uses.
     pub intra_sample_points: usize,
-    /// Soft bound on `|ω_L|, |ω_R|` [rad/s] (motor shaft speeds).
-    pub max_wheel_speed_rad_s: Option<f64>,
-    /// Soft bounds on the absolute predicted outputs `[x, y, α]` (eq 26); ±∞ for none.
+    /// Soft limit on `|ω_L|, |ω_R|` [rad/s] (motor shaft speeds); `None` for none.
+    pub max_wheel_speed: Option<f64>,
+    /// Soft lower bounds on the absolute predicted outputs `[x, y, α]` (eq 26); −∞ for none.
     pub output_min: [f64; 3],
+    /// Soft upper bounds on the absolute predicted outputs `[x, y, α]` (eq 26); +∞ for none.
     pub output_max: [f64; 3],
     /// Linear (exact-penalty) weight of each soft-constraint slack.
     pub soft_constraint_weight: f64,
+    /// Prediction model.
     pub model: ModelKind,
-    /// Iteration limit of the interior-point solver.
+    /// Iteration limit of the QP solver.
     pub max_iterations: u32,
     /// Wall-time limit of one solve [s]; `None` for none. A solve that hits it falls back.
-    pub time_limit_s: Option<f64>,
-    /// Try the unconstrained optimum (Riccati recursion, O(N)) first and skip the interior-point
-    /// solve when it satisfies every constraint (it is then the QP's optimum).
+    pub time_limit: Option<f64>,
+    /// Try the unconstrained optimum (Riccati recursion, O(N)) first and skip the QP solve
+    /// when it satisfies every constraint (it is then the QP's optimum).
     pub fast_path: bool,
     /// Condensed or sparse QP; `Auto` picks by the horizon.
     pub formulation: Formulation,
 }
 
-impl Default for MpcConfig {
+impl Default for MpcSettings {
     fn default() -> Self {
         Self {
-            sample_time_s: 0.1,
-            horizon: 5,
-            qy: [1.0, 10.0, 10.0],
-            rdu: [10.0, 10.0],
+            T: 0.1,
+            N: 5,
+            Qy: [1.0, 10.0, 10.0],
+            Rdu: [10.0, 10.0],
             u_min: 0.0,
             u_max: 1.0,
             max_du: None,
-            max_current_a: None,
+            max_current: None,
             current_limit_between_samples: false,
             intra_sample_points: 4,
-            max_wheel_speed_rad_s: None,
+            max_wheel_speed: None,
             output_min: [f64::NEG_INFINITY; 3],
             output_max: [f64::INFINITY; 3],
             soft_constraint_weight: 1e4,
             model: ModelKind::Paper,
             max_iterations: 100,
-            time_limit_s: None,
+            time_limit: None,
             fast_path: true,
             formulation: Formulation::Auto,
         }
     }
 }
 
-impl MpcConfig {
-    pub fn validate(&self) -> Result<()> {
-        positive("T", self.sample_time_s)?;
-        if self.sample_time_s > 10.0 {
-            return Err(Error::invalid(
-                "T",
-                self.sample_time_s,
-                "sample time above 10 s",
-            ));
+/// The type of a setting, for readers that go by name (the binding, TOML, the command line).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FieldKind {
+    /// A number.
+    Float,
+    /// A number or none.
+    OptionalFloat,
+    /// A non-negative integer.
+    Count,
+    /// True or false.
+    Flag,
+    /// A fixed number of numbers.
+    Floats(usize),
+    /// One of the listed names.
+    Choice(&'static [&'static str]),
+}
+
+/// One row of the schema.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FieldInfo {
+    /// The name in Rust, Python, TOML and on the command line (`--max-current` for
+    /// `max_current`).
+    pub name: &'static str,
+    /// Its type.
+    pub kind: FieldKind,
+    /// Unit, empty where there is none.
+    pub unit: &'static str,
+    /// One line on what it sets.
+    pub doc: &'static str,
+}
+
+/// A setting's value, read or written by name.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FieldValue {
+    /// For [`FieldKind::Float`].
+    Float(f64),
+    /// For [`FieldKind::OptionalFloat`].
+    OptionalFloat(Option<f64>),
+    /// For [`FieldKind::Count`].
+    Count(usize),
+    /// For [`FieldKind::Flag`].
+    Flag(bool),
+    /// For [`FieldKind::Floats`].
+    Floats(Vec<f64>),
+    /// For [`FieldKind::Choice`].
+    Choice(String),
+}
+
+const fn field(
+    name: &'static str,
+    kind: FieldKind,
+    unit: &'static str,
+    doc: &'static str,
+) -> FieldInfo {
+    FieldInfo {
+        name,
+        kind,
+        unit,
+        doc,
+    }
+}
+
+const MODELS: &[&str] = &["paper", "exact"];
+const FORMULATIONS: &[&str] = &["auto", "condensed", "sparse"];
+
+impl MpcSettings {
+    /// Every setting in declaration order.
+    pub const FIELDS: &'static [FieldInfo] = &[
+        field("T", FieldKind::Float, "s", "sample time"),
+        field(
+            "N",
+            FieldKind::Count,
+            "samples",
+            "prediction and control horizon",
+        ),
+        field(
+            "Qy",
+            FieldKind::Floats(3),
+            "",
+            "weights of the output errors [x, y, alpha]",
+        ),
+        field(
+            "Rdu",
+            FieldKind::Floats(2),
+            "",
+            "weights of the input increments",
+        ),
+        field(
+            "u_min",
+            FieldKind::Float,
+            "fraction of U0",
+            "hard lower bound of both inputs",
+        ),
+        field(
+            "u_max",
+            FieldKind::Float,
+            "fraction of U0",
+            "hard upper bound of both inputs",
+        ),
+        field(
+            "max_du",
+            FieldKind::OptionalFloat,
+            "fraction of U0",
+            "hard bound on |du| per step",
+        ),
+        field(
+            "max_current",
+            FieldKind::OptionalFloat,
+            "A",
+            "soft limit on |iL|, |iR|",
+        ),
+        field(
+            "current_limit_between_samples",
+            FieldKind::Flag,
+            "",
+            "also limit the current inside each sample (needs max_current)",
+        ),
+        field(
+            "intra_sample_points",
+            FieldKind::Count,
+            "",
+            "instants per sample of the between-samples current limit",
+        ),
+        field(
+            "max_wheel_speed",
+            FieldKind::OptionalFloat,
+            "rad/s",
+            "soft limit on |wL|, |wR|",
+        ),
+        field(
+            "output_min",
+            FieldKind::Floats(3),
+            "m, m, rad",
+            "soft lower bounds on [x, y, alpha]",
+        ),
+        field(
+            "output_max",
+            FieldKind::Floats(3),
+            "m, m, rad",
+            "soft upper bounds on [x, y, alpha]",
+        ),
+        field(
+            "soft_constraint_weight",
+            FieldKind::Float,
+            "",
+            "linear penalty weight of each soft-constraint slack",
+        ),
+        field("model", FieldKind::Choice(MODELS), "", "prediction model"),
+        field(
+            "max_iterations",
+            FieldKind::Count,
+            "",
+            "iteration limit of the QP solver",
+        ),
+        field(
+            "time_limit",
+            FieldKind::OptionalFloat,
+            "s",
+            "wall-time limit of one solve",
+        ),
+        field(
+            "fast_path",
+            FieldKind::Flag,
+            "",
+            "try the unconstrained optimum first, solve the QP only when it violates a limit",
+        ),
+        field(
+            "formulation",
+            FieldKind::Choice(FORMULATIONS),
+            "",
+            "condensed or sparse QP",
+        ),
+    ];
+
+    /// The setting called `name`.
+    pub fn get(&self, name: &str) -> Result<FieldValue> {
+        use FieldValue as V;
+        Ok(match name {
+            "T" => V::Float(self.T),
+            "N" => V::Count(self.N),
+            "Qy" => V::Floats(self.Qy.to_vec()),
+            "Rdu" => V::Floats(self.Rdu.to_vec()),
+            "u_min" => V::Float(self.u_min),
+            "u_max" => V::Float(self.u_max),
+            "max_du" => V::OptionalFloat(self.max_du),
+            "max_current" => V::OptionalFloat(self.max_current),
+            "current_limit_between_samples" => V::Flag(self.current_limit_between_samples),
+            "intra_sample_points" => V::Count(self.intra_sample_points),
+            "max_wheel_speed" => V::OptionalFloat(self.max_wheel_speed),
+            "output_min" => V::Floats(self.output_min.to_vec()),
+            "output_max" => V::Floats(self.output_max.to_vec()),
+            "soft_constraint_weight" => V::Float(self.soft_constraint_weight),
+            "model" => V::Choice(self.model.as_str().into()),
+            "max_iterations" => V::Count(self.max_iterations as usize),
+            "time_limit" => V::OptionalFloat(self.time_limit),
+            "fast_path" => V::Flag(self.fast_path),
+            "formulation" => V::Choice(self.formulation.as_str().into()),
+            _ => return Err(unknown(name)),
+        })
+    }
+
+    /// Sets the setting called `name`; a value of the wrong kind is an error naming the field.
+    /// The result is checked by [`MpcConfig::new`], not here.
+    pub fn set(&mut self, name: &str, value: FieldValue) -> Result<()> {
+        use FieldValue as V;
+        let wrong = |v: &FieldValue| {
+            let info = Self::FIELDS.iter().find(|f| f.name == name);
+            let expected = info.map_or("?".to_string(), |f| format!("{:?}", f.kind));
+            Error::invalid(name, format!("{v:?}"), &format!("expected {expected}"))
+        };
+        match (name, value) {
+            ("T", V::Float(v)) => self.T = v,
+            ("N", V::Count(v)) => self.N = v,
+            ("Qy", V::Floats(v)) => self.Qy = array(name, &v)?,
+            ("Rdu", V::Floats(v)) => self.Rdu = array(name, &v)?,
+            ("u_min", V::Float(v)) => self.u_min = v,
+            ("u_max", V::Float(v)) => self.u_max = v,
+            ("max_du", V::OptionalFloat(v)) => self.max_du = v,
+            ("max_current", V::OptionalFloat(v)) => self.max_current = v,
+            ("current_limit_between_samples", V::Flag(v)) => self.current_limit_between_samples = v,
+            ("intra_sample_points", V::Count(v)) => self.intra_sample_points = v,
+            ("max_wheel_speed", V::OptionalFloat(v)) => self.max_wheel_speed = v,
+            ("output_min", V::Floats(v)) => self.output_min = array(name, &v)?,
+            ("output_max", V::Floats(v)) => self.output_max = array(name, &v)?,
+            ("soft_constraint_weight", V::Float(v)) => self.soft_constraint_weight = v,
+            ("model", V::Choice(s)) => self.model = ModelKind::parse(&s)?,
+            ("max_iterations", V::Count(v)) => {
+                self.max_iterations = u32::try_from(v)
+                    .map_err(|_| Error::invalid(name, v, "must be in 1..=4294967295"))?
+            }
+            ("time_limit", V::OptionalFloat(v)) => self.time_limit = v,
+            ("fast_path", V::Flag(v)) => self.fast_path = v,
+            ("formulation", V::Choice(s)) => self.formulation = Formulation::parse(&s)?,
+            (n, v) if Self::FIELDS.iter().any(|f| f.name == n) => return Err(wrong(&v)),
+            (n, _) => return Err(unknown(n)),
         }
-        if self.horizon == 0 || self.horizon > MAX_HORIZON {
+        Ok(())
+    }
+
+    /// Checks every setting; the error names the first bad field and its value.
+    pub fn validate(&self) -> Result<()> {
+        positive("T", self.T)?;
+        if self.T > 10.0 {
+            return Err(Error::invalid("T", self.T, "sample time above 10 s"));
+        }
+        if self.N == 0 || self.N > MAX_HORIZON {
             return Err(Error::invalid(
                 "N",
-                self.horizon,
+                self.N,
                 &format!("horizon must be in 1..={MAX_HORIZON}"),
             ));
         }
-        for (i, &q) in self.qy.iter().enumerate() {
+        for (i, &q) in self.Qy.iter().enumerate() {
             non_negative(&format!("Qy[{i}]"), q)?;
         }
-        for (i, &r) in self.rdu.iter().enumerate() {
+        for (i, &r) in self.Rdu.iter().enumerate() {
             positive(&format!("Rdu[{i}]"), r)?;
         }
         finite("u_min", self.u_min)?;
@@ -187,14 +453,14 @@ impl MpcConfig {
         if let Some(d) = self.max_du {
             positive("max_du", d)?;
         }
-        if let Some(i) = self.max_current_a {
+        if let Some(i) = self.max_current {
             positive("max_current", i)?;
         }
-        if let Some(w) = self.max_wheel_speed_rad_s {
+        if let Some(w) = self.max_wheel_speed {
             positive("max_wheel_speed", w)?;
         }
         if self.current_limit_between_samples {
-            if self.max_current_a.is_none() {
+            if self.max_current.is_none() {
                 return Err(Error::invalid(
                     "current_limit_between_samples",
                     true,
@@ -225,13 +491,70 @@ impl MpcConfig {
             }
         }
         positive("soft_constraint_weight", self.soft_constraint_weight)?;
-        if let Some(t) = self.time_limit_s {
+        if let Some(t) = self.time_limit {
             positive("time_limit", t)?;
         }
         if self.max_iterations == 0 {
-            return Err(Error::invalid("max_iterations", 0, "must be >= 1"));
+            return Err(Error::invalid(
+                "max_iterations",
+                0,
+                "must be in 1..=4294967295",
+            ));
         }
         Ok(())
+    }
+}
+
+fn unknown(name: &str) -> Error {
+    let names: Vec<&str> = MpcSettings::FIELDS.iter().map(|f| f.name).collect();
+    Error::invalid(
+        "MpcConfig field",
+        name,
+        &format!("unknown name (known: {})", names.join(", ")),
+    )
+}
+
+fn array<const K: usize>(name: &str, v: &[f64]) -> Result<[f64; K]> {
+    v.try_into()
+        .map_err(|_| Error::shape(name, format!("({K},)"), format!("({},)", v.len())))
+}
+
+/// Validated MPC settings: the only configuration a [`crate::Controller`] accepts. Read the
+/// settings through `Deref` (`config.N`); change them with [`MpcConfig::with`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MpcConfig(MpcSettings);
+
+impl MpcConfig {
+    /// Checks the settings; the error names the first bad field and its value.
+    pub fn new(settings: MpcSettings) -> Result<Self> {
+        settings.validate()?;
+        Ok(Self(settings))
+    }
+
+    /// A copy with `change` applied, checked again.
+    pub fn with(&self, change: impl FnOnce(&mut MpcSettings)) -> Result<Self> {
+        let mut s = self.0.clone();
+        change(&mut s);
+        Self::new(s)
+    }
+
+    /// The settings as plain data.
+    pub fn settings(&self) -> &MpcSettings {
+        &self.0
+    }
+}
+
+impl std::ops::Deref for MpcConfig {
+    type Target = MpcSettings;
+    fn deref(&self) -> &MpcSettings {
+        &self.0
+    }
+}
+
+impl TryFrom<MpcSettings> for MpcConfig {
+    type Error = Error;
+    fn try_from(s: MpcSettings) -> Result<Self> {
+        Self::new(s)
     }
 }
 
@@ -241,76 +564,84 @@ mod tests {
 
     #[test]
     fn default_is_valid_and_bad_fields_are_named() {
-        assert!(MpcConfig::default().validate().is_ok());
-        let cases: Vec<(MpcConfig, &str)> = vec![
+        assert!(MpcSettings::default().validate().is_ok());
+        let d = MpcSettings::default;
+        let cases: Vec<(MpcSettings, &str)> = vec![
+            (MpcSettings { T: 0.0, ..d() }, "`T`"),
+            (MpcSettings { N: 0, ..d() }, "`N`"),
+            (MpcSettings { N: 100_000, ..d() }, "`N`"),
             (
-                MpcConfig {
-                    sample_time_s: 0.0,
-                    ..Default::default()
-                },
-                "`T`",
-            ),
-            (
-                MpcConfig {
-                    horizon: 0,
-                    ..Default::default()
-                },
-                "`N`",
-            ),
-            (
-                MpcConfig {
-                    horizon: 100_000,
-                    ..Default::default()
-                },
-                "`N`",
-            ),
-            (
-                MpcConfig {
-                    qy: [1.0, -1.0, 1.0],
-                    ..Default::default()
+                MpcSettings {
+                    Qy: [1.0, -1.0, 1.0],
+                    ..d()
                 },
                 "`Qy[1]`",
             ),
             (
-                MpcConfig {
-                    rdu: [f64::NAN, 1.0],
-                    ..Default::default()
+                MpcSettings {
+                    Rdu: [f64::NAN, 1.0],
+                    ..d()
                 },
                 "`Rdu[0]`",
             ),
             (
-                MpcConfig {
+                MpcSettings {
                     u_min: 1.0,
                     u_max: 0.0,
-                    ..Default::default()
+                    ..d()
                 },
                 "`u_min`",
             ),
             (
-                MpcConfig {
-                    max_current_a: Some(-4.0),
-                    ..Default::default()
+                MpcSettings {
+                    max_current: Some(-4.0),
+                    ..d()
                 },
                 "`max_current`",
             ),
             (
-                MpcConfig {
+                MpcSettings {
                     max_du: Some(0.0),
-                    ..Default::default()
+                    ..d()
                 },
                 "`max_du`",
             ),
             (
-                MpcConfig {
+                MpcSettings {
                     current_limit_between_samples: true,
-                    ..Default::default()
+                    ..d()
                 },
                 "`current_limit_between_samples`",
             ),
         ];
-        for (cfg, field) in cases {
-            let msg = cfg.validate().unwrap_err().to_string();
+        for (s, field) in cases {
+            let msg = MpcConfig::new(s).unwrap_err().to_string();
             assert!(msg.contains(field), "{msg} lacks {field}");
         }
+    }
+
+    #[test]
+    fn every_schema_field_reads_and_writes_back_by_name() {
+        let mut s = MpcSettings::default();
+        for f in MpcSettings::FIELDS {
+            let v = s.get(f.name).unwrap();
+            s.set(f.name, v.clone()).unwrap();
+            assert_eq!(s.get(f.name).unwrap(), v, "{}", f.name);
+        }
+        assert_eq!(s, MpcSettings::default());
+        s.set("N", FieldValue::Count(17)).unwrap();
+        assert_eq!(s.N, 17);
+        let wrong = s.set("N", FieldValue::Float(1.0)).unwrap_err().to_string();
+        assert!(wrong.contains("`N`"), "{wrong}");
+        let unknown = s
+            .set("horizon", FieldValue::Count(3))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            unknown.contains("horizon") && unknown.contains("known: T, N"),
+            "{unknown}"
+        );
+        let model = s.set("model", FieldValue::Choice("linear".into()));
+        assert!(model.unwrap_err().to_string().contains("`model` = linear"));
     }
 }

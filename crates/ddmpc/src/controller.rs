@@ -3,22 +3,20 @@
 
 use std::time::Instant;
 
-use clarabel::solver::SolverStatus;
 use nalgebra::Vector4;
 
 use crate::config::{ModelKind, MpcConfig};
-use crate::discretize::DiscreteModel;
-use crate::dynamics::{dynamics_matrices, ContinuousModel};
 use crate::error::{Error, Result};
-use crate::exact;
-use crate::ltv::{LtvModel, NU};
-use crate::params::RobotParams;
-use crate::prediction::Prediction;
-use crate::qp::{CondensedQp, QpSolution, SoftFamily};
-use crate::reference::{wrap_angle, Reference};
-use crate::riccati::RiccatiPath;
-use crate::sparse_qp::SparseQp;
-use crate::trajectory::Trajectory;
+use crate::model::discretize::DiscreteModel;
+use crate::model::dynamics::dynamics_matrices;
+use crate::model::exact;
+use crate::model::params::RobotParams;
+use crate::model::stage::{LtvModel, NU};
+use crate::problem::constraints::ConstraintSet;
+use crate::reference::robot::{wrap_angle, Reference};
+use crate::reference::trajectory::Trajectory;
+use crate::solvers::riccati::RiccatiPath;
+use crate::solvers::{QpSolution, QpSolver, SolvePath, StepStatus};
 
 /// Most control steps one controller precomputes its reference for.
 pub const MAX_STEPS: usize = 100_000;
@@ -26,92 +24,23 @@ pub const MAX_STEPS: usize = 100_000;
 /// Length of the measured state `[i_L, i_R, ω_L, ω_R, x, y, α]`.
 pub const STATE_LEN: usize = 7;
 
-/// What a step reports about its solve.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum StepStatus {
-    Solved,
-    AlmostSolved,
-    /// The following are solver failures: the applied input is the feed-forward, clamped.
-    MaxIterations,
-    MaxTime,
-    NumericalError,
-    Infeasible,
-    InsufficientProgress,
-    /// The solver returned a solution with non-finite entries.
-    NonFiniteSolution,
-    Unsolved,
-}
-
-impl StepStatus {
-    pub fn from_solver(s: SolverStatus) -> Self {
-        match s {
-            SolverStatus::Solved => StepStatus::Solved,
-            SolverStatus::AlmostSolved => StepStatus::AlmostSolved,
-            SolverStatus::MaxIterations => StepStatus::MaxIterations,
-            SolverStatus::MaxTime => StepStatus::MaxTime,
-            SolverStatus::NumericalError => StepStatus::NumericalError,
-            SolverStatus::PrimalInfeasible
-            | SolverStatus::DualInfeasible
-            | SolverStatus::AlmostPrimalInfeasible
-            | SolverStatus::AlmostDualInfeasible => StepStatus::Infeasible,
-            SolverStatus::InsufficientProgress => StepStatus::InsufficientProgress,
-            SolverStatus::Unsolved | SolverStatus::CallbackTerminated => StepStatus::Unsolved,
-        }
-    }
-
-    /// True when the QP solution was applied, false when the fallback input was.
-    pub fn is_solved(self) -> bool {
-        matches!(self, StepStatus::Solved | StepStatus::AlmostSolved)
-    }
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            StepStatus::Solved => "solved",
-            StepStatus::AlmostSolved => "almost_solved",
-            StepStatus::MaxIterations => "fallback:max_iterations",
-            StepStatus::MaxTime => "fallback:max_time",
-            StepStatus::NumericalError => "fallback:numerical_error",
-            StepStatus::Infeasible => "fallback:infeasible",
-            StepStatus::InsufficientProgress => "fallback:insufficient_progress",
-            StepStatus::NonFiniteSolution => "fallback:non_finite_solution",
-            StepStatus::Unsolved => "fallback:unsolved",
-        }
-    }
-}
-
-/// Which solver produced the step's input.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SolvePath {
-    /// The unconstrained optimum (Riccati) satisfied every constraint: no QP solve was needed.
-    Unconstrained,
-    /// Clarabel on the condensed QP.
-    Condensed,
-    /// Clarabel on the sparse QP.
-    Sparse,
-}
-
-impl SolvePath {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            SolvePath::Unconstrained => "unconstrained",
-            SolvePath::Condensed => "condensed",
-            SolvePath::Sparse => "sparse",
-        }
-    }
-}
-
 /// Result of one control step.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct StepOutput {
     /// Applied input `[u_L, u_R]` (fractions of `U0`), always within `[u_min, u_max]`.
     pub u: [f64; 2],
+    /// How the solve went; on a fallback the clamped feed-forward is applied.
     pub status: StepStatus,
+    /// Iterations of the QP solver (0 on the fast path).
     pub iterations: u32,
     /// Wall time of the QP data update and solve [µs].
     pub solve_time_us: f64,
     /// Wall time of the whole step [µs].
     pub step_time_us: f64,
+    /// Which solver produced the input.
     pub path: SolvePath,
+    /// The solver's error behind a [`StepStatus::SolverError`] fallback.
+    pub error: Option<Error>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -130,14 +59,11 @@ struct Memory {
 pub struct Controller {
     params: RobotParams,
     config: MpcConfig,
-    continuous: ContinuousModel,
     discrete: DiscreteModel,
     reference: Reference,
     model: LtvModel,
-    prediction: Prediction,
-    qp: CondensedQp,
-    /// Set when the config picks the sparse formulation; then `qp` has no solver.
-    sparse: Option<SparseQp>,
+    constraints: ConstraintSet,
+    solver: QpSolver,
     /// Set when `config.fast_path`.
     fast: Option<RiccatiPath>,
     n_steps: usize,
@@ -164,7 +90,7 @@ impl Controller {
                 "must be finite and > 0",
             ));
         }
-        let t_s = config.sample_time_s;
+        let t_s = config.T;
         let steps_f = (duration / t_s + 1e-9).floor() + 1.0;
         // Stage models are stored per step (~1 kB each): bound the memory a reference may take.
         if steps_f > MAX_STEPS as f64 {
@@ -175,7 +101,7 @@ impl Controller {
             ));
         }
         let n_steps = steps_f as usize;
-        let n = config.horizon;
+        let n = config.N;
         let continuous = dynamics_matrices(&params)?;
         let discrete = DiscreteModel::new(&continuous, t_s)?;
         let reference =
@@ -186,35 +112,18 @@ impl Controller {
                 exact::exact_model(&reference, &continuous, &discrete.a_d, &discrete.b_d)?
             }
         };
-        let np = model.np();
-        let families = soft_families(&config, &model, &reference, &continuous)?;
-        let fast = config
-            .fast_path
-            .then(|| RiccatiPath::new(&config, &model, families.clone()));
-        let mut qp = CondensedQp::new(&config, families.clone(), model.pose_offset);
-        let mut prediction = Prediction::new(np, n);
-        let xp0 = vec![0.0; np];
-        prediction.build(&model, 0, &xp0);
-        qp.fill(&prediction, 0, &reference.u_d, [0.0; 2]);
-        let sparse = if config.formulation.is_sparse(n) {
-            let mut sp = SparseQp::new(&config, &model, families);
-            sp.fill(&model, 0, &xp0, &reference.u_d);
-            sp.init_solver(config.max_iterations, config.time_limit_s)?;
-            Some(sp)
-        } else {
-            qp.init_solver(config.max_iterations, config.time_limit_s)?;
-            None
-        };
+        let constraints = ConstraintSet::new(&config, &model, &continuous)?;
+        let fast = config.fast_path.then(|| RiccatiPath::new(&config, &model));
+        let solver = QpSolver::new(&config, &model, &constraints, &reference)?;
+        let xp0 = vec![0.0; model.np()];
         Ok(Self {
             params,
             config,
-            continuous,
             discrete,
             reference,
             model,
-            prediction,
-            qp,
-            sparse,
+            constraints,
+            solver,
             fast,
             n_steps,
             xp0,
@@ -228,42 +137,36 @@ impl Controller {
         self.n_steps
     }
 
+    /// The configuration it was built with.
     pub fn config(&self) -> &MpcConfig {
         &self.config
     }
 
+    /// The robot it was built for.
     pub fn params(&self) -> &RobotParams {
         &self.params
     }
 
+    /// The reference sampled at every step plus one horizon.
     pub fn reference(&self) -> &Reference {
         &self.reference
     }
 
-    pub fn model(&self) -> &LtvModel {
+    pub(crate) fn model(&self) -> &LtvModel {
         &self.model
     }
 
-    pub fn continuous_model(&self) -> &ContinuousModel {
-        &self.continuous
+    pub(crate) fn constraints(&self) -> &ConstraintSet {
+        &self.constraints
     }
 
-    pub fn discrete_model(&self) -> &DiscreteModel {
-        &self.discrete
+    pub(crate) fn solver(&self) -> &QpSolver {
+        &self.solver
     }
 
-    pub fn prediction(&self) -> &Prediction {
-        &self.prediction
-    }
-
-    /// The condensed QP (its data are those of the last step only when it is the one solved).
-    pub fn qp(&self) -> &CondensedQp {
-        &self.qp
-    }
-
-    /// The sparse QP, when the config's formulation picked it for this horizon.
-    pub fn sparse_qp(&self) -> Option<&SparseQp> {
-        self.sparse.as_ref()
+    /// The incremental state `x_p(k)` measured by the last step.
+    pub(crate) fn measured_xp(&self) -> &[f64] {
+        &self.xp0
     }
 
     /// Forgets the previous step (the next step assumes it follows the feed-forward).
@@ -346,39 +249,42 @@ impl Controller {
 
         let t_solve;
         let t_fast = Instant::now();
-        let fast = self
-            .fast
-            .as_mut()
-            .and_then(|f| f.solve(&self.model, k, &self.xp0, &self.reference.u_d));
+        let fast = self.fast.as_mut().and_then(|f| {
+            f.solve(
+                &self.model,
+                &self.constraints,
+                &self.reference,
+                k,
+                &self.xp0,
+            )
+        });
         let path;
         let sol = if let Some(du0) = fast {
             t_solve = t_fast;
             path = SolvePath::Unconstrained;
             Ok(QpSolution {
-                status: SolverStatus::Solved,
+                status: StepStatus::Solved,
                 iterations: 0,
                 du0,
-                objective: f64::NAN,
             })
-        } else if let Some(sp) = self.sparse.as_mut() {
-            path = SolvePath::Sparse;
-            sp.fill(&self.model, k, &self.xp0, &self.reference.u_d);
-            t_solve = Instant::now();
-            sp.solve()
         } else {
-            path = SolvePath::Condensed;
-            self.prediction.build(&self.model, k, &self.xp0);
-            self.qp
-                .fill(&self.prediction, k, &self.reference.u_d, du_prev);
+            path = self.solver.path();
+            self.solver.fill(
+                &self.model,
+                &self.constraints,
+                &self.reference,
+                k,
+                &self.xp0,
+            );
             t_solve = Instant::now();
-            self.qp.solve()
+            self.solver.solve()
         };
         let solve_time_us = t_solve.elapsed().as_secs_f64() * 1e6;
         let u_r = self.reference.u_d[k];
         let prev_u = prev.map(|m| m.u);
-        let (status, du0, iterations) = match sol {
-            Ok(s) => (StepStatus::from_solver(s.status), s.du0, s.iterations),
-            Err(_) => (StepStatus::NumericalError, [f64::NAN; 2], 0),
+        let (status, du0, iterations, error) = match sol {
+            Ok(s) => (s.status, s.du0, s.iterations, None),
+            Err(e) => (StepStatus::SolverError, [f64::NAN; 2], 0, Some(e)),
         };
         let (u, status) = self.choose_input(status, du0, [u_r[0], u_r[1]], du_prev, prev_u);
         let du = [u[0] - u_r[0], u[1] - u_r[1]];
@@ -396,6 +302,7 @@ impl Controller {
             solve_time_us,
             step_time_us: start.elapsed().as_secs_f64() * 1e6,
             path,
+            error,
         })
     }
 
@@ -445,90 +352,23 @@ impl Controller {
     }
 }
 
-/// Soft constraints from the config: currents and wheel speeds at the samples, the outputs of
-/// eq (26), and currents inside the samples.
-fn soft_families(
-    config: &MpcConfig,
-    model: &LtvModel,
-    reference: &Reference,
-    continuous: &ContinuousModel,
-) -> Result<Vec<SoftFamily>> {
-    let np = model.np();
-    let n = config.horizon;
-    let n_ref = reference.len();
-    let mut fams = Vec::new();
-    let state_rows = |name: &'static str, first: usize, limit: f64| {
-        let mut coeffs = vec![0.0; 2 * np];
-        coeffs[first] = 1.0;
-        coeffs[np + first + 1] = 1.0;
-        let offsets = reference
-            .x_d
-            .iter()
-            .flat_map(|x| [x[first], x[first + 1]])
-            .collect();
-        SoftFamily {
-            name,
-            n_rows: 2,
-            coeffs,
-            du_coeffs: vec![[0.0; 2]; 2],
-            offsets,
-            lower: vec![-limit; 2],
-            upper: vec![limit; 2],
-            first_stage: 1,
-            last_stage: n,
-        }
-    };
-    if let Some(i_max) = config.max_current_a {
-        fams.push(state_rows("current", 0, i_max));
-        if config.current_limit_between_samples {
-            fams.push(exact::intra_sample_current_family(
-                config, model, reference, continuous, i_max,
-            )?);
-        }
-    }
-    if let Some(w_max) = config.max_wheel_speed_rad_s {
-        fams.push(state_rows("wheel_speed", 2, w_max));
-    }
-    if config
-        .output_min
-        .iter()
-        .chain(&config.output_max)
-        .any(|v| v.is_finite())
-    {
-        let po = model.pose_offset;
-        let mut coeffs = vec![0.0; 3 * np];
-        for r in 0..3 {
-            coeffs[r * np + po + r] = 1.0;
-        }
-        fams.push(SoftFamily {
-            name: "output",
-            n_rows: 3,
-            coeffs,
-            du_coeffs: vec![[0.0; 2]; 3],
-            offsets: reference.pose.iter().flatten().copied().collect(),
-            lower: config.output_min.to_vec(),
-            upper: config.output_max.to_vec(),
-            first_stage: 1,
-            last_stage: n,
-        });
-    }
-    debug_assert!(fams.iter().all(|f| f.offsets.len() == n_ref * f.n_rows));
-    Ok(fams)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::trajectory::PaperSCurve;
+    use crate::config::MpcSettings;
+    use crate::reference::trajectory::PaperSCurve;
+    use crate::solvers::clarabel::status;
+    use clarabel::solver::SolverStatus;
 
     #[test]
     fn every_solver_status_gives_a_bounded_finite_input() {
-        let cfg = MpcConfig {
+        let cfg = MpcConfig::new(MpcSettings {
             u_min: 0.2,
             u_max: 0.7,
             max_du: Some(0.05),
             ..Default::default()
-        };
+        })
+        .unwrap();
         let ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
         let all = [
             SolverStatus::Unsolved,
@@ -552,7 +392,7 @@ mod tests {
                 [5.0, -5.0],
             ] {
                 for prev in [None, Some([0.6, 0.25])] {
-                    let st = StepStatus::from_solver(s);
+                    let st = status(s);
                     let (u, status) = ctrl.choose_input(st, du0, [0.9, 0.1], [0.0, 0.0], prev);
                     assert!(
                         u.iter().all(|v| v.is_finite() && (0.2..=0.7).contains(v)),
@@ -577,5 +417,47 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_solver_that_refuses_its_data_falls_back_and_says_why() {
+        let settings = MpcSettings {
+            fast_path: false,
+            ..Default::default()
+        };
+        let cfg = MpcConfig::new(settings.clone()).unwrap();
+        let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
+        // a resident solver of another size refuses this controller's data
+        let other = MpcConfig::new(MpcSettings { N: 6, ..settings }).unwrap();
+        let other = Controller::new(RobotParams::default(), other, &PaperSCurve).unwrap();
+        match (&mut ctrl.solver, other.solver) {
+            (QpSolver::Condensed { clarabel, .. }, QpSolver::Condensed { clarabel: c6, .. }) => {
+                *clarabel = c6
+            }
+            _ => panic!("both controllers solve the condensed form"),
+        }
+        let r = ctrl.reference().clone();
+        let (x, p) = (r.x_d[3], r.pose[3]);
+        let out = ctrl
+            .step(3, &[x[0], x[1], x[2], x[3], p[0] + 0.1, p[1], p[2]])
+            .unwrap();
+        assert_eq!(out.status, StepStatus::SolverError);
+        assert_eq!(
+            out.u,
+            [r.u_d[3][0], r.u_d[3][1]],
+            "the feed-forward is applied"
+        );
+        match out.error {
+            Some(Error::DataUpdate { data, ref reason }) => {
+                assert_eq!(data, "P");
+                assert!(!reason.is_empty());
+            }
+            ref e => panic!("expected a refused data update, got {e:?}"),
+        }
+        assert!(out
+            .error
+            .unwrap()
+            .to_string()
+            .contains("refused the new `P`"));
     }
 }

@@ -17,12 +17,37 @@ pub enum Error {
         expected: String,
         got: String,
     },
-    /// The reference cannot be followed (a stopping trajectory, unstable zero dynamics, ...).
-    #[error("reference: {0}")]
-    Reference(String),
-    /// The QP solver could not be set up or its data update was refused.
-    #[error("solver: {0}")]
-    Solver(String),
+    /// The reference cannot be followed: a stopping trajectory, unstable zero dynamics, a
+    /// model that is not finite along it.
+    #[error("reference: {reason}")]
+    Reference {
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A QP solver could not be built for the problem.
+    #[error("solver set-up of the {problem} failed: {reason}")]
+    SolverSetup {
+        /// Which problem (form and dimensions).
+        problem: String,
+        /// The solver's own message.
+        reason: String,
+    },
+    /// A resident solver refused a step's data (`P`, `q`, `A` or `b`).
+    #[error("the solver refused the new `{data}`: {reason}")]
+    DataUpdate {
+        /// Which data block.
+        data: &'static str,
+        /// The solver's own message.
+        reason: String,
+    },
+    /// The simulated plant's state left the finite numbers.
+    #[error("plant diverged: its state became non-finite at t = {t_s} s (step {step})")]
+    PlantDiverged {
+        /// The step after which it happened.
+        step: usize,
+        /// The time it happened [s].
+        t_s: f64,
+    },
 }
 
 impl Error {
@@ -31,6 +56,12 @@ impl Error {
             field: field.to_string(),
             value: value.to_string(),
             reason: reason.to_string(),
+        }
+    }
+
+    pub(crate) fn reference(reason: impl Into<String>) -> Self {
+        Error::Reference {
+            reason: reason.into(),
         }
     }
 

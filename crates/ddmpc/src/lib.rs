@@ -5,6 +5,15 @@
 //! drive mobile robot considering dynamics and kinematics*). The model includes the DC motors'
 //! electrical dynamics, the chassis dynamics and the kinematics; the QP is solved by Clarabel.
 //!
+//! The crate is layered, and data flows down the list only:
+//! - [`model`](crate::RobotParams): parameters, dynamics (eqs 1–10), discretisation, the stage
+//!   models along the reference (eqs 19–20 or the exact error model) and the simulated plant;
+//! - reference: trajectories and the reference robot (eqs 14–16) with its dynamic states;
+//! - problem: the prediction (eq 24), one constraint set (eq 26 and the physical limits) and
+//!   the QP forms built from it;
+//! - solvers: the Riccati fast path and Clarabel, behind one interface;
+//! - [`Controller`], then [`simulate`].
+//!
 //! ```no_run
 //! use ddmpc::{Controller, MpcConfig, PaperSCurve, RobotParams};
 //! let mut ctrl = Controller::new(RobotParams::default(), MpcConfig::default(), &PaperSCurve)?;
@@ -13,34 +22,81 @@
 //! # Ok::<(), ddmpc::Error>(())
 //! ```
 
-pub mod config;
-pub mod controller;
-pub mod discretize;
-pub mod dynamics;
-pub mod error;
-pub mod exact;
-pub mod jet;
-pub mod ltv;
-pub mod params;
-pub mod plant;
-pub mod prediction;
-pub mod qp;
-pub mod reference;
-pub mod riccati;
+mod config;
+mod controller;
+mod error;
+mod model;
+mod problem;
+mod reference;
 pub mod robustness;
-pub mod simulation;
-pub mod sparse_qp;
-pub mod trajectory;
+mod simulation;
+mod solvers;
 
-pub use config::{Formulation, ModelKind, MpcConfig};
-pub use controller::{Controller, SolvePath, StepOutput, StepStatus, STATE_LEN};
-pub use discretize::{zoh, DiscreteModel};
-pub use dynamics::{dynamics_matrices, steady_state, ContinuousModel};
+pub use config::{
+    FieldInfo, FieldKind, FieldValue, Formulation, ModelKind, MpcConfig, MpcSettings, MAX_HORIZON,
+};
+pub use controller::{Controller, StepOutput, MAX_STEPS, STATE_LEN};
 pub use error::{Error, Result};
-pub use params::RobotParams;
-pub use plant::Plant;
-pub use reference::{Reference, ReferencePoint};
-pub use simulation::{simulate, MeasurementNoise, SimulationOptions, SimulationResult};
-pub use trajectory::{
+pub use model::discretize::{zoh, DiscreteModel};
+pub use model::dynamics::{dynamics_matrices, steady_state, ContinuousModel};
+pub use model::params::RobotParams;
+pub use model::plant::{Plant, PlantState, SampleExtremes};
+pub use reference::robot::{reference_point, wrap_angle, Reference, ReferencePoint};
+pub use reference::trajectory::{
     Circle, FigureEight, Lemniscate, PaperSCurve, PathPoint, PiecewisePolynomial, Trajectory,
 };
+pub use simulation::{simulate, MeasurementNoise, SimulationOptions, SimulationResult};
+pub use solvers::{SolvePath, StepStatus};
+
+/// The engine's inner pieces, for the crate's own tests and benchmarks only: no stability
+/// promise, not part of the API.
+#[doc(hidden)]
+pub mod internals {
+    pub use crate::model::stage::{LtvModel, NU};
+    pub use crate::problem::condensed::CondensedQp;
+    pub use crate::problem::constraints::{Bounded, ConstraintSet};
+    pub use crate::problem::prediction::Prediction;
+    pub use crate::problem::sparse::SparseQp;
+    pub use crate::problem::QpData;
+    pub use crate::reference::robot::zero_dynamics_radius;
+    pub use crate::simulation::median;
+    pub use crate::solvers::clarabel::ClarabelQp;
+    pub use crate::solvers::riccati::RiccatiPath;
+    pub use crate::solvers::QpSolution;
+    use crate::Controller;
+
+    /// The controller's stage models.
+    pub fn model(ctrl: &Controller) -> &LtvModel {
+        ctrl.model()
+    }
+
+    /// The controller's constraint set.
+    pub fn constraints(ctrl: &Controller) -> &ConstraintSet {
+        ctrl.constraints()
+    }
+
+    /// The data of the QP the controller last filled (any form).
+    pub fn qp_data(ctrl: &Controller) -> &QpData {
+        ctrl.solver().data()
+    }
+
+    /// The primal solution of the controller's last QP solve.
+    pub fn qp_solution(ctrl: &Controller) -> &[f64] {
+        ctrl.solver().solution()
+    }
+
+    /// The prediction of the last condensed fill (`None` for the sparse form).
+    pub fn prediction(ctrl: &Controller) -> Option<&Prediction> {
+        ctrl.solver().prediction()
+    }
+
+    /// `x_p(k)` as measured by the last step.
+    pub fn measured_xp(ctrl: &Controller) -> &[f64] {
+        ctrl.measured_xp()
+    }
+
+    /// Whether the controller solves the sparse form.
+    pub fn is_sparse(ctrl: &Controller) -> bool {
+        ctrl.solver().path() == crate::SolvePath::Sparse
+    }
+}

@@ -3,9 +3,9 @@
 
 use crate::config::MpcConfig;
 use crate::error::Result;
-use crate::params::RobotParams;
+use crate::model::params::RobotParams;
+use crate::reference::trajectory::Trajectory;
 use crate::simulation::{simulate, MeasurementNoise, SimulationOptions, SimulationResult};
-use crate::trajectory::Trajectory;
 
 /// One perturbed run.
 #[derive(Debug, Clone)]

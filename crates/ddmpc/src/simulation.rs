@@ -2,11 +2,12 @@
 //! held input. Logs every sample.
 
 use crate::config::MpcConfig;
-use crate::controller::{Controller, SolvePath, StepStatus};
+use crate::controller::Controller;
 use crate::error::{finite, non_negative, positive, Error, Result};
-use crate::params::RobotParams;
-use crate::plant::{Plant, PlantState};
-use crate::trajectory::Trajectory;
+use crate::model::params::RobotParams;
+use crate::model::plant::{Plant, PlantState};
+use crate::reference::trajectory::Trajectory;
+use crate::solvers::{SolvePath, StepStatus};
 
 /// Gaussian measurement noise (standard deviations); speeds and currents relative to their value.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,7 +66,7 @@ pub struct SimulationResult {
     /// Which solver produced each step's input.
     pub path: Vec<SolvePath>,
     /// Largest `|i|` of the plant on its sub-step grid over the whole run [A].
-    pub max_current_between_samples_a: f64,
+    pub peak_current_between_samples_a: f64,
 }
 
 impl SimulationResult {
@@ -86,7 +87,7 @@ impl SimulationResult {
     }
 
     /// Largest `|i_L|, |i_R|` at the samples.
-    pub fn max_current_at_samples_a(&self) -> f64 {
+    pub fn peak_current_at_samples_a(&self) -> f64 {
         self.state
             .iter()
             .map(|s| s[0].abs().max(s[1].abs()))
@@ -196,7 +197,7 @@ pub fn simulate(
     options: &SimulationOptions,
 ) -> Result<SimulationResult> {
     validate_options(options)?;
-    let t_s = config.sample_time_s;
+    let t_s = config.T;
     let mut ctrl = Controller::new(params, config, trajectory)?;
     let n_rows = match options.t_end_s {
         None => ctrl.n_steps(),
@@ -245,7 +246,7 @@ pub fn simulate(
         iterations: Vec::with_capacity(n_rows),
         status: Vec::with_capacity(n_rows),
         path: Vec::with_capacity(n_rows),
-        max_current_between_samples_a: x0[0].abs().max(x0[1].abs()),
+        peak_current_between_samples_a: x0[0].abs().max(x0[1].abs()),
     };
     for k in 0..n_rows {
         let mut measured = state;
@@ -274,14 +275,15 @@ pub fn simulate(
         out.path.push(step.path);
         let ext = plant.advance(&mut state, step.u);
         if k + 1 < n_rows {
-            out.max_current_between_samples_a =
-                out.max_current_between_samples_a.max(ext.max_abs_current_a);
+            out.peak_current_between_samples_a = out
+                .peak_current_between_samples_a
+                .max(ext.max_abs_current_a);
         }
         if state.iter().any(|v| !v.is_finite()) {
-            return Err(Error::Reference(format!(
-                "plant state became non-finite at t = {}",
-                (k + 1) as f64 * t_s
-            )));
+            return Err(Error::PlantDiverged {
+                step: k,
+                t_s: (k + 1) as f64 * t_s,
+            });
         }
     }
     Ok(out)

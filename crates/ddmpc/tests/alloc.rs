@@ -12,9 +12,12 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use ddmpc::prediction::Prediction;
-use ddmpc::qp::CondensedQp;
-use ddmpc::{Controller, Formulation, MpcConfig, PaperSCurve, Plant, RobotParams, SolvePath};
+use ddmpc::internals;
+use ddmpc::internals::{ClarabelQp, CondensedQp, Prediction};
+use ddmpc::{
+    Controller, Formulation, MpcConfig, MpcSettings, PaperSCurve, Plant, RobotParams, SolvePath,
+    StepStatus,
+};
 
 struct Counting;
 
@@ -55,7 +58,7 @@ fn count<R>(f: impl FnOnce() -> R) -> (usize, R) {
 fn closed_loop_counts(cfg: MpcConfig) -> Vec<(usize, SolvePath)> {
     let params = RobotParams::default();
     let mut ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
-    let plant = Plant::new(&params, cfg.sample_time_s, 1e-3).unwrap();
+    let plant = Plant::new(&params, cfg.T, 1e-3).unwrap();
     let (x0, p0) = (ctrl.reference().x_d[0], ctrl.reference().pose[0]);
     let mut state = [x0[0], x0[1], x0[2], x0[3], p0[0], p0[1], p0[2]];
     let mut per_step = Vec::new();
@@ -73,14 +76,15 @@ fn closed_loop_counts(cfg: MpcConfig) -> Vec<(usize, SolvePath)> {
 /// `(prediction build, QP fill, Clarabel update + solve)` per step after the first.
 fn stage_counts(cfg: MpcConfig) -> Vec<(usize, usize, usize)> {
     let ctrl = Controller::new(RobotParams::default(), cfg.clone(), &PaperSCurve).unwrap();
-    let model = ctrl.model();
+    let model = internals::model(&ctrl);
     let reference = ctrl.reference();
-    let mut pred = Prediction::new(model.np(), cfg.horizon);
-    let mut qp = CondensedQp::new(&cfg, Vec::new(), model.pose_offset);
+    let constraints = internals::constraints(&ctrl);
+    let mut pred = Prediction::new(model.np(), cfg.N);
+    let mut qp = CondensedQp::new(&cfg, constraints, model.pose_offset);
     let mut xp = vec![0.0; model.np()];
     pred.build(model, 0, &xp);
-    qp.fill(&pred, 0, &reference.u_d, [0.0; 2]);
-    qp.init_solver(cfg.max_iterations, None).unwrap();
+    qp.fill(&pred, constraints, reference, 0);
+    let mut solver = ClarabelQp::new(qp.data(), &cfg, "condensed", true).unwrap();
     let mut out = Vec::new();
     for k in 0..ctrl.n_steps() {
         // a state off the reference that moves with k, so every QP differs
@@ -88,11 +92,13 @@ fn stage_counts(cfg: MpcConfig) -> Vec<(usize, usize, usize)> {
         xp[0] = 0.1 * d;
         xp[model.pose_offset] = d;
         xp[model.pose_offset + 2] = -d;
-        let du = [0.01 * d, -0.01 * d];
+        // ū(k−1), the last block of x_p
+        xp[model.nx] = 0.01 * d;
+        xp[model.nx + 1] = -0.01 * d;
         let (nb, ()) = count(|| pred.build(model, k, &xp));
-        let (nf, ()) = count(|| qp.fill(&pred, k, &reference.u_d, du));
-        let (ns, sol) = count(|| qp.solve());
-        assert!(sol.unwrap().status == clarabel::solver::SolverStatus::Solved);
+        let (nf, ()) = count(|| qp.fill(&pred, constraints, reference, k));
+        let (ns, sol) = count(|| solver.solve(qp.data()));
+        assert_eq!(sol.unwrap().status, StepStatus::Solved);
         out.push((nb, nf, ns));
     }
     out
@@ -107,10 +113,13 @@ const WARM_UP: usize = 2;
 #[test]
 fn ddmpc_stages_allocate_nothing_per_step() {
     for n in [5, 10, 20, 50] {
-        let counts = stage_counts(MpcConfig {
-            horizon: n,
-            ..Default::default()
-        });
+        let counts = stage_counts(
+            MpcConfig::new(MpcSettings {
+                N: n,
+                ..Default::default()
+            })
+            .unwrap(),
+        );
         let solve: Vec<usize> = counts.iter().map(|c| c.2).collect();
         eprintln!("N = {n}: Clarabel update + solve allocations per step: {solve:?}");
         for (k, &(build, fill, solve)) in counts.iter().enumerate() {
@@ -128,41 +137,42 @@ fn steady_state_step_allocates_only_what_clarabel_does() {
     // Clarabel on every step here; the fast path is counted below.
     let configs = [
         MpcConfig::default(),
-        MpcConfig {
-            horizon: 50,
+        MpcConfig::new(MpcSettings {
+            N: 50,
             formulation: Formulation::Condensed,
             ..Default::default()
-        },
-        MpcConfig {
-            horizon: 50,
+        })
+        .unwrap(),
+        MpcConfig::new(MpcSettings {
+            N: 50,
             formulation: Formulation::Sparse,
             ..Default::default()
-        },
-        MpcConfig {
-            horizon: 10,
+        })
+        .unwrap(),
+        MpcConfig::new(MpcSettings {
+            N: 10,
             formulation: Formulation::Sparse,
-            max_current_a: Some(4.0),
+            max_current: Some(4.0),
             max_du: Some(0.3),
             ..Default::default()
-        },
+        })
+        .unwrap(),
         // soft current limits at and between the samples, and a rate bound
-        MpcConfig {
-            horizon: 10,
+        MpcConfig::new(MpcSettings {
+            N: 10,
             formulation: Formulation::Condensed,
-            max_current_a: Some(4.0),
+            max_current: Some(4.0),
             current_limit_between_samples: true,
             max_du: Some(0.3),
             ..Default::default()
-        },
+        })
+        .unwrap(),
     ];
-    for cfg in configs.map(|c| MpcConfig {
-        fast_path: false,
-        ..c
-    }) {
+    for cfg in configs.map(|c| c.with(|s| s.fast_path = false).unwrap()) {
         let counts = closed_loop_counts(cfg.clone());
         eprintln!(
             "N = {} ({}): allocations per step {counts:?}",
-            cfg.horizon,
+            cfg.N,
             cfg.formulation.as_str()
         );
         for (k, &(c, _)) in counts.iter().enumerate().skip(WARM_UP) {
@@ -170,7 +180,7 @@ fn steady_state_step_allocates_only_what_clarabel_does() {
                 c,
                 CLARABEL_ALLOCS_PER_SOLVE,
                 "N = {}, k = {k}: ddmpc allocated {} times besides Clarabel",
-                cfg.horizon,
+                cfg.N,
                 c as isize - CLARABEL_ALLOCS_PER_SOLVE as isize
             );
         }
@@ -181,20 +191,22 @@ fn steady_state_step_allocates_only_what_clarabel_does() {
 fn fast_path_steps_allocate_nothing_at_all() {
     for cfg in [
         MpcConfig::default(),
-        MpcConfig {
-            horizon: 50,
+        MpcConfig::new(MpcSettings {
+            N: 50,
             ..Default::default()
-        },
-        MpcConfig {
+        })
+        .unwrap(),
+        MpcConfig::new(MpcSettings {
             u_max: 0.8,
             max_du: Some(0.3),
             ..Default::default()
-        },
+        })
+        .unwrap(),
     ] {
         let counts = closed_loop_counts(cfg.clone());
         eprintln!(
             "N = {} with the fast path: (allocations, path) per step {counts:?}",
-            cfg.horizon
+            cfg.N
         );
         assert!(counts.iter().any(|&(_, p)| p == SolvePath::Unconstrained));
         // the first Clarabel solve of a run also fills its timer maps
@@ -210,7 +222,7 @@ fn fast_path_steps_allocate_nothing_at_all() {
             assert!(
                 c <= expected,
                 "N = {}, k = {k} ({path:?}): {c} allocations",
-                cfg.horizon
+                cfg.N
             );
         }
     }

@@ -3,8 +3,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use ddmpc::{
-    simulate, Circle, Controller, Error, MpcConfig, PaperSCurve, PiecewisePolynomial, RobotParams,
-    SimulationOptions, StepStatus,
+    simulate, Circle, Controller, Error, MpcConfig, MpcSettings, PaperSCurve, PiecewisePolynomial,
+    RobotParams, SimulationOptions, StepStatus,
 };
 
 fn on_reference(ctrl: &Controller, k: usize) -> [f64; 7] {
@@ -90,39 +90,35 @@ fn bad_parameters_configs_and_trajectories_are_named() {
         msg(Controller::new(p, MpcConfig::default(), &PaperSCurve).unwrap_err())
             .contains("`m` = NaN")
     );
-    let cfg = MpcConfig {
-        horizon: 0,
+    // an invalid config cannot be made, so no controller gets one
+    let e = MpcConfig::new(MpcSettings {
+        N: 0,
         ..Default::default()
-    };
-    assert!(
-        msg(Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap_err())
-            .contains("`N` = 0")
-    );
-    let cfg = MpcConfig {
+    })
+    .unwrap_err();
+    assert!(msg(e).contains("`N` = 0"));
+    // an invalid config cannot be made, so no controller gets one
+    let e = MpcConfig::new(MpcSettings {
         u_min: 0.8,
         u_max: 0.2,
         ..Default::default()
-    };
-    assert!(
-        msg(Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap_err())
-            .contains("`u_min` = 0.8")
-    );
-    let cfg = MpcConfig {
-        qy: [1.0, f64::INFINITY, 1.0],
+    })
+    .unwrap_err();
+    assert!(msg(e).contains("`u_min` = 0.8"));
+    // an invalid config cannot be made, so no controller gets one
+    let e = MpcConfig::new(MpcSettings {
+        Qy: [1.0, f64::INFINITY, 1.0],
         ..Default::default()
-    };
-    assert!(
-        msg(Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap_err())
-            .contains("`Qy[1]` = inf")
-    );
-    let cfg = MpcConfig {
-        sample_time_s: -0.1,
+    })
+    .unwrap_err();
+    assert!(msg(e).contains("`Qy[1]` = inf"));
+    // an invalid config cannot be made, so no controller gets one
+    let e = MpcConfig::new(MpcSettings {
+        T: -0.1,
         ..Default::default()
-    };
-    assert!(
-        msg(Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap_err())
-            .contains("`T` = -0.1")
-    );
+    })
+    .unwrap_err();
+    assert!(msg(e).contains("`T` = -0.1"));
     // non-increasing breakpoints, non-finite coefficients, a trajectory that stops
     let e = PiecewisePolynomial::new(vec![0.0, 1.0, 1.0], vec![[0.0; 6]; 2], vec![[0.0; 6]; 2])
         .unwrap_err();
@@ -172,13 +168,14 @@ fn bad_parameters_configs_and_trajectories_are_named() {
 
 #[test]
 fn iteration_limit_falls_back_to_the_clamped_feedforward() {
-    let cfg = MpcConfig {
+    let cfg = MpcConfig::new(MpcSettings {
         max_iterations: 1,
         // force the interior-point solve on every step
         fast_path: false,
         u_max: 0.8,
         ..Default::default()
-    };
+    })
+    .unwrap();
     let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
     for k in 0..ctrl.n_steps() {
         let s = on_reference(&ctrl, k);
@@ -191,12 +188,13 @@ fn iteration_limit_falls_back_to_the_clamped_feedforward() {
 
 #[test]
 fn time_limit_falls_back() {
-    let cfg = MpcConfig {
-        time_limit_s: Some(1e-12),
+    let cfg = MpcConfig::new(MpcSettings {
+        time_limit: Some(1e-12),
         fast_path: false,
-        horizon: 20,
+        N: 20,
         ..Default::default()
-    };
+    })
+    .unwrap();
     let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
     let s = on_reference(&ctrl, 3);
     let out = ctrl.step(3, &s).unwrap();
@@ -210,12 +208,13 @@ fn time_limit_falls_back() {
 #[test]
 fn infeasible_hard_constraints_fall_back() {
     // u fixed at 0.9 but the rate limit from the feed-forward (~0.5) forbids reaching it at k = 0
-    let cfg = MpcConfig {
+    let cfg = MpcConfig::new(MpcSettings {
         u_min: 0.9,
         u_max: 0.9,
         max_du: Some(0.01),
         ..Default::default()
-    };
+    })
+    .unwrap();
     let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
     let s = on_reference(&ctrl, 0);
     let out = ctrl.step(0, &s).unwrap();
@@ -230,10 +229,11 @@ fn infeasible_hard_constraints_fall_back() {
 fn far_off_states_stay_bounded_and_finite() {
     let mut ctrl = Controller::new(
         RobotParams::default(),
-        MpcConfig {
-            max_current_a: Some(4.0),
+        MpcConfig::new(MpcSettings {
+            max_current: Some(4.0),
             ..Default::default()
-        },
+        })
+        .unwrap(),
         &PaperSCurve,
     )
     .unwrap();
@@ -266,14 +266,15 @@ fn numerical_trouble_from_extreme_weights_is_reported_and_bounded() {
         ),
     ];
     for (qy, rdu, w, expected) in cases {
-        let cfg = MpcConfig {
-            qy,
-            rdu,
+        let cfg = MpcConfig::new(MpcSettings {
+            Qy: qy,
+            Rdu: rdu,
             soft_constraint_weight: w,
-            max_current_a: Some(4.0),
+            max_current: Some(4.0),
             fast_path: false,
             ..Default::default()
-        };
+        })
+        .unwrap();
         let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
         let mut seen = 0;
         for k in 0..ctrl.n_steps() {

@@ -3,7 +3,9 @@
 //! 0.035 m with a 4 A limit).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use ddmpc::{simulate, MpcConfig, PaperSCurve, RobotParams, SimulationOptions, SimulationResult};
+use ddmpc::{
+    simulate, MpcConfig, MpcSettings, PaperSCurve, RobotParams, SimulationOptions, SimulationResult,
+};
 
 fn run(cfg: MpcConfig) -> SimulationResult {
     simulate(
@@ -39,10 +41,11 @@ fn paper_scenario_n5_tracks_within_2_cm_rms() {
 
 #[test]
 fn paper_scenario_n20_tracks_within_1_cm_rms() {
-    let r = run(MpcConfig {
-        horizon: 20,
+    let r = run(MpcConfig::new(MpcSettings {
+        N: 20,
         ..Default::default()
-    });
+    })
+    .unwrap());
     assert_inputs_in_bounds(&r, 0.0, 1.0);
     assert!(
         r.rms_position_error() <= 0.01,
@@ -55,16 +58,17 @@ fn paper_scenario_n20_tracks_within_1_cm_rms() {
 fn a_4a_current_limit_holds_at_the_samples() {
     let free = run(MpcConfig::default());
     assert!(
-        free.max_current_at_samples_a() > 4.2,
+        free.peak_current_at_samples_a() > 4.2,
         "the limit must be active: {}",
-        free.max_current_at_samples_a()
+        free.peak_current_at_samples_a()
     );
-    let r = run(MpcConfig {
-        max_current_a: Some(4.0),
+    let r = run(MpcConfig::new(MpcSettings {
+        max_current: Some(4.0),
         ..Default::default()
-    });
+    })
+    .unwrap());
     assert_inputs_in_bounds(&r, 0.0, 1.0);
-    let i_max = r.max_current_at_samples_a();
+    let i_max = r.peak_current_at_samples_a();
     assert!(i_max <= 4.04, "sampled current {i_max}");
     assert!(
         r.rms_position_error() <= 0.06,
@@ -72,16 +76,17 @@ fn a_4a_current_limit_holds_at_the_samples() {
         r.rms_position_error()
     );
     // between the samples the limit is not imposed by this formulation
-    assert!(r.max_current_between_samples_a >= i_max);
+    assert!(r.peak_current_between_samples_a >= i_max);
 }
 
 #[test]
 fn tighter_input_bounds_are_respected() {
-    let r = run(MpcConfig {
+    let r = run(MpcConfig::new(MpcSettings {
         u_min: 0.15,
         u_max: 0.8,
         ..Default::default()
-    });
+    })
+    .unwrap());
     assert_inputs_in_bounds(&r, 0.15, 0.8);
     assert!(
         r.u_max() > 0.79,

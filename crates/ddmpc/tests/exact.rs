@@ -2,23 +2,26 @@
 //! figures (an independent implementation: 0.00085 m at N = 5, 0.00048 m at N = 20).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+use ddmpc::internals;
 use ddmpc::{
-    simulate, Controller, ModelKind, MpcConfig, PaperSCurve, Plant, RobotParams, SimulationOptions,
+    simulate, Controller, ModelKind, MpcConfig, MpcSettings, PaperSCurve, Plant, RobotParams,
+    SimulationOptions,
 };
 
 fn exact_cfg(n: usize) -> MpcConfig {
-    MpcConfig {
-        horizon: n,
+    MpcConfig::new(MpcSettings {
+        N: n,
         model: ModelKind::Exact,
         ..Default::default()
-    }
+    })
+    .unwrap()
 }
 
 #[test]
 fn stage_matrices_and_drift_match_the_nonlinear_plant() {
     let p = RobotParams::default();
     let ctrl = Controller::new(p, exact_cfg(5), &PaperSCurve).unwrap();
-    let model = ctrl.model();
+    let model = internals::model(&ctrl);
     let r = ctrl.reference();
     let plant = Plant::new(&p, 0.1, 2e-5).unwrap();
     assert_eq!(model.nx, 7);

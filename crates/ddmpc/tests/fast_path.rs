@@ -3,10 +3,10 @@
 //! is feasible, and closed loops with and without it agree.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use ddmpc::riccati::RiccatiPath;
+use ddmpc::internals::{self, RiccatiPath};
 use ddmpc::{
-    simulate, Controller, ModelKind, MpcConfig, PaperSCurve, RobotParams, SimulationOptions,
-    SolvePath,
+    simulate, Controller, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams,
+    SimulationOptions, SolvePath,
 };
 use nalgebra::DVector;
 
@@ -14,16 +14,17 @@ use nalgebra::DVector;
 fn riccati_equals_the_dense_unconstrained_minimiser() {
     for model in [ModelKind::Paper, ModelKind::Exact] {
         for n in [1, 5, 17, 30, 40, 50] {
-            let cfg = MpcConfig {
-                horizon: n,
+            let cfg = MpcConfig::new(MpcSettings {
+                N: n,
                 model,
                 fast_path: false,
-                formulation: ddmpc::config::Formulation::Condensed,
+                formulation: ddmpc::Formulation::Condensed,
                 ..Default::default()
-            };
+            })
+            .unwrap();
             let mut ctrl =
                 Controller::new(RobotParams::default(), cfg.clone(), &PaperSCurve).unwrap();
-            let mut fast = RiccatiPath::new(&cfg, ctrl.model(), Vec::new());
+            let mut fast = RiccatiPath::new(&cfg, internals::model(&ctrl));
             for k in [0, 6, 13] {
                 let r = ctrl.reference();
                 let (x, q) = (r.x_d[k], r.pose[k]);
@@ -38,8 +39,8 @@ fn riccati_equals_the_dense_unconstrained_minimiser() {
                 ];
                 ctrl.reset();
                 ctrl.step(k, &s).unwrap();
-                let xp0 = ctrl.prediction().f(0).to_vec();
-                let (p, q, _, _) = ctrl.qp().dense_data();
+                let xp0 = internals::prediction(&ctrl).unwrap().f(0).to_vec();
+                let (p, q, _, _) = internals::qp_data(&ctrl).dense();
                 let nu = 2 * n;
                 let puu = p.view((0, 0), (nu, nu)).into_owned();
                 let u_dense = -puu
@@ -47,7 +48,13 @@ fn riccati_equals_the_dense_unconstrained_minimiser() {
                     .unwrap()
                     .solve(&DVector::from_column_slice(&q[..nu]));
                 // accept or not, the recursion's sequence is computed
-                let _ = fast.solve(ctrl.model(), k, &xp0, &ctrl.reference().u_d);
+                let _ = fast.solve(
+                    internals::model(&ctrl),
+                    internals::constraints(&ctrl),
+                    ctrl.reference(),
+                    k,
+                    &xp0,
+                );
                 let u_ric = fast.increments();
                 for i in 0..nu {
                     assert!(
@@ -66,37 +73,43 @@ fn riccati_equals_the_dense_unconstrained_minimiser() {
 fn closed_loops_with_and_without_the_fast_path_agree() {
     for cfg in [
         MpcConfig::default(),
-        MpcConfig {
-            horizon: 20,
+        MpcConfig::new(MpcSettings {
+            N: 20,
             ..Default::default()
-        },
+        })
+        .unwrap(),
         // long horizons: an unsymmetrised Riccati recursion drifted here (1e-2 at N = 50)
-        MpcConfig {
-            horizon: 50,
+        MpcConfig::new(MpcSettings {
+            N: 50,
             ..Default::default()
-        },
-        MpcConfig {
-            horizon: 45,
+        })
+        .unwrap(),
+        MpcConfig::new(MpcSettings {
+            N: 45,
             model: ModelKind::Exact,
             ..Default::default()
-        },
-        MpcConfig {
-            max_current_a: Some(4.0),
+        })
+        .unwrap(),
+        MpcConfig::new(MpcSettings {
+            max_current: Some(4.0),
             ..Default::default()
-        },
-        MpcConfig {
+        })
+        .unwrap(),
+        MpcConfig::new(MpcSettings {
             u_max: 0.8,
             model: ModelKind::Exact,
             ..Default::default()
-        },
+        })
+        .unwrap(),
     ] {
         let run = |fast_path: bool| {
             simulate(
                 RobotParams::default(),
-                MpcConfig {
+                MpcConfig::new(MpcSettings {
                     fast_path,
-                    ..cfg.clone()
-                },
+                    ..cfg.settings().clone()
+                })
+                .unwrap(),
                 &PaperSCurve,
                 &SimulationOptions::default(),
             )
@@ -117,10 +130,11 @@ fn closed_loops_with_and_without_the_fast_path_agree() {
 fn active_constraints_go_to_clarabel() {
     let mut ctrl = Controller::new(
         RobotParams::default(),
-        MpcConfig {
+        MpcConfig::new(MpcSettings {
             u_max: 0.8,
             ..Default::default()
-        },
+        })
+        .unwrap(),
         &PaperSCurve,
     )
     .unwrap();

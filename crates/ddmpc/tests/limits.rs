@@ -2,7 +2,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use ddmpc::{
-    simulate, ModelKind, MpcConfig, PaperSCurve, RobotParams, SimulationOptions, SimulationResult,
+    simulate, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams, SimulationOptions,
+    SimulationResult,
 };
 
 fn run(cfg: MpcConfig) -> SimulationResult {
@@ -21,27 +22,29 @@ fn run(cfg: MpcConfig) -> SimulationResult {
 #[test]
 fn current_limit_between_samples_holds_on_the_plant_grid() {
     for model in [ModelKind::Paper, ModelKind::Exact] {
-        let at_samples = run(MpcConfig {
-            max_current_a: Some(4.0),
+        let at_samples = run(MpcConfig::new(MpcSettings {
+            max_current: Some(4.0),
             model,
             ..Default::default()
-        });
+        })
+        .unwrap());
         // the sample-instant limit lets the current overshoot in between
         assert!(
-            at_samples.max_current_between_samples_a > 4.3,
+            at_samples.peak_current_between_samples_a > 4.3,
             "{model:?}: {}",
-            at_samples.max_current_between_samples_a
+            at_samples.peak_current_between_samples_a
         );
-        let r = run(MpcConfig {
-            max_current_a: Some(4.0),
+        let r = run(MpcConfig::new(MpcSettings {
+            max_current: Some(4.0),
             current_limit_between_samples: true,
             model,
             ..Default::default()
-        });
+        })
+        .unwrap());
         assert!(
-            r.max_current_between_samples_a <= 4.04,
+            r.peak_current_between_samples_a <= 4.04,
             "{model:?}: {}",
-            r.max_current_between_samples_a
+            r.peak_current_between_samples_a
         );
         assert!(r.u_min() >= 0.0 && r.u_max() <= 1.0);
         assert!(
@@ -62,10 +65,11 @@ fn voltage_rate_limit_is_active_and_respected() {
     };
     let d_free = rate(&free);
     let limit = 0.5 * d_free;
-    let r = run(MpcConfig {
+    let r = run(MpcConfig::new(MpcSettings {
         max_du: Some(limit),
         ..Default::default()
-    });
+    })
+    .unwrap());
     let d = rate(&r);
     assert!(d <= limit + 1e-9, "max |Δu| {d} > {limit}");
     assert!(
@@ -86,10 +90,11 @@ fn wheel_speed_limit_is_active_and_respected() {
     };
     let w_free = w_max(&free);
     let limit = 0.9 * w_free;
-    let r = run(MpcConfig {
-        max_wheel_speed_rad_s: Some(limit),
+    let r = run(MpcConfig::new(MpcSettings {
+        max_wheel_speed: Some(limit),
         ..Default::default()
-    });
+    })
+    .unwrap());
     let w = w_max(&r);
     assert!(w <= limit * 1.01, "wheel speed {w} > {limit}");
     assert!(

@@ -5,7 +5,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicI64, Ordering};
 
-use ddmpc::{Controller, MpcConfig, PaperSCurve, RobotParams};
+use ddmpc::{Controller, MpcConfig, MpcSettings, PaperSCurve, RobotParams};
 
 struct Counting;
 
@@ -30,10 +30,11 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn a_million_steps_neither_grow_memory_nor_drift() {
     // u <= 0.8 binds at the S's bends: the fast path and Clarabel both run in the loop
-    let cfg = MpcConfig {
+    let cfg = MpcConfig::new(MpcSettings {
         u_max: 0.8,
         ..Default::default()
-    };
+    })
+    .unwrap();
     let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
     let n = ctrl.n_steps();
     let states: Vec<[f64; 7]> = (0..n)

@@ -5,16 +5,18 @@
 mod common;
 
 use common::Rng;
-use ddmpc::{Controller, MpcConfig, PaperSCurve, RobotParams};
+use ddmpc::internals;
+use ddmpc::{Controller, MpcConfig, MpcSettings, PaperSCurve, RobotParams};
 use nalgebra::{DMatrix, DVector};
 
 fn controller(n: usize) -> Controller {
-    let cfg = MpcConfig {
-        horizon: n,
+    let cfg = MpcConfig::new(MpcSettings {
+        N: n,
         // the fast path skips the condensed build this test inspects
         fast_path: false,
         ..Default::default()
-    };
+    })
+    .unwrap();
     Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap()
 }
 
@@ -26,8 +28,8 @@ fn g_and_f_match_step_by_step_simulation_for_random_increments() {
         for k in [0, 3, 17] {
             let state = [0.5, 1.0, 40.0, 60.0, 0.1, 4.9, 0.2];
             ctrl.step(k, &state).unwrap();
-            let model = ctrl.model();
-            let pred = ctrl.prediction();
+            let model = internals::model(&ctrl);
+            let pred = internals::prediction(&ctrl).unwrap();
             let np = model.np();
             let xp0 = DVector::from_column_slice(pred.f(0));
             let (g, f) = pred.output_matrices(model.pose_offset);
@@ -60,9 +62,11 @@ fn g_blocks_are_products_of_the_time_varying_m() {
     let k = 9;
     ctrl.step(k, &[0.0, 0.0, 50.0, 50.0, 0.0, 5.0, 0.0])
         .unwrap();
-    let model = ctrl.model();
-    let (g, f) = ctrl.prediction().output_matrices(model.pose_offset);
-    let xp0 = DVector::from_column_slice(ctrl.prediction().f(0));
+    let model = internals::model(&ctrl);
+    let (g, f) = internals::prediction(&ctrl)
+        .unwrap()
+        .output_matrices(model.pose_offset);
+    let xp0 = DVector::from_column_slice(internals::prediction(&ctrl).unwrap().f(0));
     let np = model.np();
     for j in 1..=n {
         let (_, _, o) = model.incremental_matrices(k);

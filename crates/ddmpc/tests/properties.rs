@@ -2,7 +2,9 @@
 //! bit-for-bit determinism, and no panics.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use ddmpc::{Circle, Controller, ModelKind, MpcConfig, PaperSCurve, RobotParams, Trajectory};
+use ddmpc::{
+    Circle, Controller, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams, Trajectory,
+};
 use proptest::prelude::*;
 
 fn params_strategy() -> impl Strategy<Value = RobotParams> {
@@ -26,20 +28,23 @@ fn config_strategy() -> impl Strategy<Value = MpcConfig> {
         prop::option::of(0.02f64..0.5),
         prop::bool::ANY,
     )
-        .prop_map(|(n, qy, rdu, lo, hi, i_max, du, exact)| MpcConfig {
-            horizon: n,
-            qy,
-            rdu,
-            u_min: lo,
-            u_max: hi,
-            max_current_a: i_max,
-            max_du: du,
-            model: if exact {
-                ModelKind::Exact
-            } else {
-                ModelKind::Paper
-            },
-            ..Default::default()
+        .prop_map(|(n, qy, rdu, lo, hi, i_max, du, exact)| {
+            MpcConfig::new(MpcSettings {
+                N: n,
+                Qy: qy,
+                Rdu: rdu,
+                u_min: lo,
+                u_max: hi,
+                max_current: i_max,
+                max_du: du,
+                model: if exact {
+                    ModelKind::Exact
+                } else {
+                    ModelKind::Paper
+                },
+                ..Default::default()
+            })
+            .unwrap()
         })
 }
 
@@ -114,8 +119,9 @@ proptest! {
             p.set(name, *v).unwrap();
         }
         let _ = Controller::new(p, MpcConfig::default(), &PaperSCurve);
-        let cfg = MpcConfig { horizon: n.min(40), sample_time_s: t, u_min: values[5], u_max: values[6], ..Default::default() };
-        let _ = Controller::new(RobotParams::default(), cfg, &PaperSCurve);
+        if let Ok(cfg) = MpcConfig::new(MpcSettings { N: n.min(40), T: t, u_min: values[5], u_max: values[6], ..Default::default() }) {
+            let _ = Controller::new(RobotParams::default(), cfg, &PaperSCurve);
+        }
         let mut ctrl = Controller::new(RobotParams::default(), MpcConfig::default(), &PaperSCurve).unwrap();
         if let Ok(out) = ctrl.step(k, &state) {
             prop_assert!(out.u.iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v)));

@@ -2,7 +2,8 @@
 //! here, run to high accuracy on the same data (`min ½xᵀPx + qᵀx  s.t.  Ax ≤ b`).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use ddmpc::{Controller, ModelKind, MpcConfig, PaperSCurve, RobotParams};
+use ddmpc::internals;
+use ddmpc::{Controller, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams};
 use nalgebra::{DMatrix, DVector};
 
 fn admm(p: &DMatrix<f64>, q: &[f64], a: &DMatrix<f64>, b: &[f64]) -> DVector<f64> {
@@ -30,14 +31,15 @@ fn admm(p: &DMatrix<f64>, q: &[f64], a: &DMatrix<f64>, b: &[f64]) -> DVector<f64
 #[test]
 fn clarabel_agrees_with_an_independent_admm_on_active_constraints() {
     for model in [ModelKind::Paper, ModelKind::Exact] {
-        let cfg = MpcConfig {
-            max_current_a: Some(4.0),
+        let cfg = MpcConfig::new(MpcSettings {
+            max_current: Some(4.0),
             u_max: 0.75,
             model,
             // Clarabel on every step: the fast path leaves the inspected QP data unfilled
             fast_path: false,
             ..Default::default()
-        };
+        })
+        .unwrap();
         let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
         let mut active_seen = 0;
         for (k, sg) in [
@@ -63,9 +65,9 @@ fn clarabel_agrees_with_an_independent_admm_on_active_constraints() {
             ctrl.reset();
             let out = ctrl.step(k, &s).unwrap();
             assert!(out.status.is_solved());
-            let (p, q, a, b) = ctrl.qp().dense_data();
+            let (p, q, a, b) = internals::qp_data(&ctrl).dense();
             let x_admm = admm(&p, &q, &a, &b);
-            let x_cl = DVector::from_column_slice(ctrl.qp().solution());
+            let x_cl = DVector::from_column_slice(internals::qp_solution(&ctrl));
             let obj =
                 |x: &DVector<f64>| 0.5 * x.dot(&(&p * x)) + DVector::from_column_slice(&q).dot(x);
             let (o_cl, o_admm) = (obj(&x_cl), obj(&x_admm));
@@ -73,7 +75,7 @@ fn clarabel_agrees_with_an_independent_admm_on_active_constraints() {
                 (o_cl - o_admm).abs() <= 1e-6 * (1.0 + o_admm.abs()),
                 "{model:?} k = {k}: objective {o_cl} vs {o_admm}"
             );
-            let n_u = 2 * ctrl.config().horizon;
+            let n_u = 2 * ctrl.config().N;
             for i in 0..n_u {
                 assert!(
                     (x_cl[i] - x_admm[i]).abs() < 1e-5,

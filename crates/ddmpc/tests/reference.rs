@@ -3,11 +3,11 @@
 
 mod common;
 
-use ddmpc::reference::{reference_point, wrap_angle, Reference};
 use ddmpc::{
     dynamics_matrices, Circle, DiscreteModel, FigureEight, Lemniscate, PaperSCurve, Plant,
     RobotParams, Trajectory,
 };
+use ddmpc::{reference_point, wrap_angle, Reference};
 use std::f64::consts::PI;
 
 fn trajectories() -> Vec<Box<dyn Trajectory>> {
@@ -156,7 +156,7 @@ fn zero_dynamics_are_stable_over_the_sample_time_range() {
     let cont = dynamics_matrices(&p).unwrap();
     for t_s in [0.001, 0.005, 0.02, 0.05, 0.1, 0.2] {
         let disc = DiscreteModel::new(&cont, t_s).unwrap();
-        let rho = ddmpc::reference::zero_dynamics_radius(&disc).unwrap();
+        let rho = ddmpc::internals::zero_dynamics_radius(&disc).unwrap();
         assert!(rho < 0.85, "T = {t_s}: radius {rho}");
     }
 }

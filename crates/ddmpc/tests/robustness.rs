@@ -3,16 +3,19 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use ddmpc::robustness::{run_scenarios, scaled_params, standard_scenarios};
-use ddmpc::{simulate, ModelKind, MpcConfig, PaperSCurve, RobotParams, SimulationOptions};
+use ddmpc::{
+    simulate, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams, SimulationOptions,
+};
 
 #[test]
 fn perturbed_runs_keep_inputs_in_bounds_and_errors_bounded() {
     let p = RobotParams::default();
     for model in [ModelKind::Paper, ModelKind::Exact] {
-        let cfg = MpcConfig {
+        let cfg = MpcConfig::new(MpcSettings {
             model,
             ..Default::default()
-        };
+        })
+        .unwrap();
         let runs = run_scenarios(&p, &cfg, &PaperSCurve, &standard_scenarios(&p)).unwrap();
         assert_eq!(runs.len(), 7);
         for (name, r) in &runs {
@@ -48,10 +51,11 @@ fn an_initial_offset_is_reduced_by_the_end() {
         initial_offset: [0.3, 0.0, 0.3],
         ..Default::default()
     };
-    let cfg = MpcConfig {
+    let cfg = MpcConfig::new(MpcSettings {
         model: ModelKind::Exact,
         ..Default::default()
-    };
+    })
+    .unwrap();
     let r = simulate(p, cfg, &PaperSCurve, &o).unwrap();
     let err = |k: usize| {
         let (s, q) = (r.state[k], r.reference[k]);

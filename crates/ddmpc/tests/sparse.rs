@@ -2,8 +2,9 @@
 //! The sparse formulation solves the condensed QP's problem: the same control at every step of
 //! the closed loop (to the interior-point tolerance), with and without soft constraints.
 
+use ddmpc::internals;
 use ddmpc::{
-    simulate, Controller, Formulation, ModelKind, MpcConfig, PaperSCurve, RobotParams,
+    simulate, Controller, Formulation, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams,
     SimulationOptions,
 };
 
@@ -11,10 +12,11 @@ fn same_control_on_the_same_states(cfg: MpcConfig, tol: f64) {
     let params = RobotParams::default();
     let run = simulate(
         params,
-        MpcConfig {
+        MpcConfig::new(MpcSettings {
             formulation: Formulation::Condensed,
-            ..cfg.clone()
-        },
+            ..cfg.settings().clone()
+        })
+        .unwrap(),
         &PaperSCurve,
         &SimulationOptions::default(),
     )
@@ -22,18 +24,19 @@ fn same_control_on_the_same_states(cfg: MpcConfig, tol: f64) {
     let with = |formulation| {
         Controller::new(
             params,
-            MpcConfig {
+            MpcConfig::new(MpcSettings {
                 formulation,
                 // both must solve their QP, not take the unconstrained shortcut
                 fast_path: false,
-                ..cfg.clone()
-            },
+                ..cfg.settings().clone()
+            })
+            .unwrap(),
             &PaperSCurve,
         )
         .unwrap()
     };
     let (mut dense, mut sparse) = (with(Formulation::Condensed), with(Formulation::Sparse));
-    assert!(sparse.sparse_qp().is_some() && dense.sparse_qp().is_none());
+    assert!(internals::is_sparse(&sparse) && !internals::is_sparse(&dense));
     let mut worst = 0.0f64;
     for (k, state) in run.state.iter().enumerate() {
         let a = dense.step(k, state).unwrap();
@@ -51,19 +54,20 @@ fn same_control_on_the_same_states(cfg: MpcConfig, tol: f64) {
     }
     eprintln!(
         "N = {}: largest |u_condensed − u_sparse| = {worst:.2e}",
-        cfg.horizon
+        cfg.N
     );
-    assert!(worst < tol, "N = {}: {worst}", cfg.horizon);
+    assert!(worst < tol, "N = {}: {worst}", cfg.N);
 }
 
 #[test]
 fn paper_scenario_same_control() {
     for n in [1, 5, 20, 50] {
         same_control_on_the_same_states(
-            MpcConfig {
-                horizon: n,
+            MpcConfig::new(MpcSettings {
+                N: n,
                 ..Default::default()
-            },
+            })
+            .unwrap(),
             1e-7,
         );
     }
@@ -76,25 +80,27 @@ const SOFT_TOL: f64 = 1e-4;
 #[test]
 fn soft_limits_rate_bound_and_exact_model_same_control() {
     same_control_on_the_same_states(
-        MpcConfig {
-            horizon: 10,
-            max_current_a: Some(4.0),
+        MpcConfig::new(MpcSettings {
+            N: 10,
+            max_current: Some(4.0),
             current_limit_between_samples: true,
             max_du: Some(0.3),
-            max_wheel_speed_rad_s: Some(200.0),
+            max_wheel_speed: Some(200.0),
             output_min: [-1.5, -6.0, f64::NEG_INFINITY],
             output_max: [1.5, 6.0, f64::INFINITY],
             ..Default::default()
-        },
+        })
+        .unwrap(),
         SOFT_TOL,
     );
     same_control_on_the_same_states(
-        MpcConfig {
-            horizon: 8,
+        MpcConfig::new(MpcSettings {
+            N: 8,
             model: ModelKind::Exact,
-            max_current_a: Some(4.0),
+            max_current: Some(4.0),
             ..Default::default()
-        },
+        })
+        .unwrap(),
         SOFT_TOL,
     );
 }
@@ -102,14 +108,12 @@ fn soft_limits_rate_bound_and_exact_model_same_control() {
 #[test]
 fn auto_picks_by_horizon() {
     let at = |n| {
-        let cfg = MpcConfig {
-            horizon: n,
+        let cfg = MpcConfig::new(MpcSettings {
+            N: n,
             ..Default::default()
-        };
-        Controller::new(RobotParams::default(), cfg, &PaperSCurve)
-            .unwrap()
-            .sparse_qp()
-            .is_some()
+        })
+        .unwrap();
+        internals::is_sparse(&Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap())
     };
     let from = Formulation::SPARSE_FROM_HORIZON;
     assert!(!at(from - 1) && at(from));

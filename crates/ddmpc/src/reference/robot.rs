@@ -3,11 +3,11 @@
 
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
-use crate::discretize::DiscreteModel;
-use crate::dynamics::{wheel_speeds, ContinuousModel};
 use crate::error::{Error, Result};
-use crate::params::RobotParams;
-use crate::trajectory::Trajectory;
+use crate::model::discretize::DiscreteModel;
+use crate::model::dynamics::{wheel_speeds, ContinuousModel};
+use crate::model::params::RobotParams;
+use crate::reference::trajectory::Trajectory;
 
 /// Below this reference speed [m/s] the heading `α_r` is undefined.
 pub const MIN_REFERENCE_SPEED: f64 = 1e-6;
@@ -143,11 +143,11 @@ impl Reference {
             v.push(rp.v);
             omega.push(rp.omega);
         }
-        let rp0 = first.ok_or_else(|| Error::Reference("empty reference".into()))?;
+        let rp0 = first.ok_or_else(|| Error::reference("empty reference"))?;
         let c = disc.c_d;
         let cb = c * disc.b_d;
         let cb_inv = cb.try_inverse().ok_or_else(|| {
-            Error::Reference("C_D B_d is singular: the inputs cannot steer v, omega".into())
+            Error::reference("C_D B_d is singular: the inputs cannot steer v, omega")
         })?;
         let ca = c * disc.a_d;
         check_zero_dynamics(&(disc.a_d - disc.b_d * cb_inv * ca))?;
@@ -195,7 +195,7 @@ fn initial_dynamic_state(
     let a_w: Matrix2<f64> = cont.a.fixed_view::<2, 2>(2, 2).into_owned();
     let i = a_i
         .try_inverse()
-        .ok_or_else(|| Error::Reference("torque rows of A_D are singular".into()))?
+        .ok_or_else(|| Error::reference("torque rows of A_D are singular"))?
         * (dw - a_w * w);
     Ok(Vector4::new(i[0], i[1], w[0], w[1]))
 }
@@ -208,7 +208,7 @@ fn check_zero_dynamics(z: &Matrix4<f64>) -> Result<()> {
         .map(|e| e.norm())
         .fold(0.0f64, f64::max);
     if rho.is_nan() || rho >= 1.0 - 1e-9 {
-        return Err(Error::Reference(format!(
+        return Err(Error::reference(format!(
             "zero dynamics of the discrete inversion are unstable (spectral radius {rho:.6}); \
              this robot and sample time cannot follow the reference exactly"
         )));

@@ -3,7 +3,7 @@
 use nalgebra::{Matrix2x4, Matrix4, Matrix4x2, SMatrix, SVector, Vector2};
 
 use crate::error::{finite, Error, Result};
-use crate::params::RobotParams;
+use crate::model::params::RobotParams;
 
 /// `dx_D/dt = A x_D + B u`, `y_D = C x_D` with `x_D = [i_L, i_R, ω_L, ω_R]`, `u = [u_L, u_R]`,
 /// `y_D = [v_B, ω_B]` (eq 10).

@@ -5,10 +5,10 @@
 
 use nalgebra::{DMatrix, Matrix2x4, Matrix4, Matrix4x2, Vector2, Vector4};
 
-use crate::discretize::zoh;
-use crate::dynamics::dynamics_matrices;
 use crate::error::{positive, Error, Result};
-use crate::params::RobotParams;
+use crate::model::discretize::zoh;
+use crate::model::dynamics::dynamics_matrices;
+use crate::model::params::RobotParams;
 
 /// Plant state `[i_L, i_R, ω_L, ω_R, x, y, α]`.
 pub type PlantState = [f64; 7];

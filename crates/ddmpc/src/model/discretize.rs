@@ -3,8 +3,8 @@
 
 use nalgebra::{DMatrix, Matrix2x4, Matrix4, Matrix4x2};
 
-use crate::dynamics::ContinuousModel;
 use crate::error::{Error, Result};
+use crate::model::dynamics::ContinuousModel;
 
 /// `(A_d, B_d)` with `A_d = e^{A T}`, `B_d = ∫₀ᵀ e^{A s} ds B`, from the exponential of the
 /// augmented `[[A, B], [0, 0]] T`.

@@ -4,8 +4,8 @@
 use nalgebra::DMatrix;
 
 use crate::config::ModelKind;
-use crate::discretize::DiscreteModel;
-use crate::reference::Reference;
+use crate::model::discretize::DiscreteModel;
+use crate::reference::robot::Reference;
 
 /// Number of inputs.
 pub const NU: usize = 2;

@@ -2,17 +2,16 @@
 
 use nalgebra::{DMatrix, Matrix4, Matrix4x2, SMatrix, Vector3};
 
-use crate::config::{ModelKind, MpcConfig};
-use crate::discretize::zoh;
-use crate::dynamics::ContinuousModel;
+use crate::config::ModelKind;
 use crate::error::{Error, Result};
-use crate::ltv::LtvModel;
-use crate::qp::SoftFamily;
-use crate::reference::Reference;
+use crate::model::discretize::zoh;
+use crate::model::dynamics::ContinuousModel;
+use crate::model::stage::LtvModel;
+use crate::reference::robot::Reference;
 
 /// Instants inside a sample where the current is bounded: geometric over the electrical
 /// transient, from half the fastest time constant to ten of the slower electrical one.
-pub fn intra_sample_instants(
+pub(crate) fn intra_sample_instants(
     continuous: &ContinuousModel,
     sample_time_s: f64,
     count: usize,
@@ -34,59 +33,25 @@ pub fn intra_sample_instants(
         .collect()
 }
 
-/// Currents at `t_k + τ`: `x_D(t_k + τ) = e^{A_D τ} x_D(t_k) + Γ(τ) u(k)` for the intra-sample
-/// instants, as soft rows over stages `0..N−1`.
-pub fn intra_sample_current_family(
-    config: &MpcConfig,
-    model: &LtvModel,
-    reference: &Reference,
+/// The currents' response at the instants inside a sample: for each instant `τ`, the current
+/// rows `E` (2×4) of `e^{A_D τ}` and `Γ` (2×2) of `∫₀^τ e^{A_D s} ds B_D`, so that
+/// `i(t_k + τ) = E x_D(t_k) + Γ u(k)` under the held input.
+pub(crate) fn intra_sample_response(
     continuous: &ContinuousModel,
-    i_max: f64,
-) -> Result<SoftFamily> {
-    let np = model.np();
-    let nx = model.nx;
-    let taus = intra_sample_instants(continuous, config.sample_time_s, config.intra_sample_points);
+    sample_time_s: f64,
+    count: usize,
+) -> Result<Vec<([[f64; 4]; 2], [[f64; 2]; 2])>> {
     let a = DMatrix::from_column_slice(4, 4, continuous.a.as_slice());
     let b = DMatrix::from_column_slice(4, 2, continuous.b.as_slice());
-    let n_rows = 2 * taus.len();
-    let mut coeffs = vec![0.0; n_rows * np];
-    let mut du_coeffs = vec![[0.0; 2]; n_rows];
-    let n_ref = reference.len();
-    let mut offsets = vec![0.0; n_ref * n_rows];
-    for (m, &tau) in taus.iter().enumerate() {
-        let (e, g) = zoh(&a, &b, tau)?;
-        for i in 0..2 {
-            let row = 2 * m + i;
-            for c in 0..4 {
-                coeffs[row * np + c] = e[(i, c)];
-            }
-            for c in 0..2 {
-                coeffs[row * np + nx + c] = g[(i, c)];
-                du_coeffs[row][c] = g[(i, c)];
-            }
-            for k in 0..n_ref {
-                let u = reference.u_d[k.min(n_ref - 2)];
-                let x = reference.x_d[k];
-                let mut v = 0.0;
-                for c in 0..4 {
-                    v += e[(i, c)] * x[c];
-                }
-                v += g[(i, 0)] * u[0] + g[(i, 1)] * u[1];
-                offsets[k * n_rows + row] = v;
-            }
-        }
-    }
-    Ok(SoftFamily {
-        name: "current_between_samples",
-        n_rows,
-        coeffs,
-        du_coeffs,
-        offsets,
-        lower: vec![-i_max; n_rows],
-        upper: vec![i_max; n_rows],
-        first_stage: 0,
-        last_stage: config.horizon - 1,
-    })
+    intra_sample_instants(continuous, sample_time_s, count)
+        .into_iter()
+        .map(|tau| {
+            let (e, g) = zoh(&a, &b, tau)?;
+            let e_rows = [0, 1].map(|i| [0, 1, 2, 3].map(|c| e[(i, c)]));
+            let g_rows = [0, 1].map(|i| [0, 1].map(|c| g[(i, c)]));
+            Ok((e_rows, g_rows))
+        })
+        .collect()
 }
 
 /// Sub-steps of one sample for the variational integration: graded, fine over the electrical
@@ -219,7 +184,7 @@ pub fn exact_model(
             .chain(model.b(k))
             .any(|v| !v.is_finite())
         {
-            return Err(Error::Reference(format!(
+            return Err(Error::reference(format!(
                 "exact model is not finite at stage {k}"
             )));
         }

@@ -4,7 +4,7 @@ use std::f64::consts::PI;
 use std::fmt::Debug;
 
 use crate::error::{finite, positive, Error, Result};
-use crate::jet::Jet;
+use crate::reference::jet::Jet;
 
 /// Position and derivatives at one instant: `x[k] = d^k x_r / dt^k`, `k = 0..=4`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -4,11 +4,10 @@
 //! slacks' `s ≥ 0` rows, which take the slack weight — so the interior-point solve is skipped.
 //! Otherwise the caller solves the full QP with Clarabel.
 
-use nalgebra::Vector2;
-
 use crate::config::MpcConfig;
-use crate::ltv::{LtvModel, NU};
-use crate::qp::{reference_input_change, SoftFamily};
+use crate::model::stage::{LtvModel, NU};
+use crate::problem::constraints::ConstraintSet;
+use crate::reference::Reference;
 
 /// Slack in the feasibility check: a row violated by less than this counts as satisfied.
 const FEASIBILITY_TOL: f64 = 1e-9;
@@ -22,10 +21,6 @@ pub struct RiccatiPath {
     pose_offset: usize,
     qy: [f64; 3],
     rdu: [f64; 2],
-    u_min: f64,
-    u_max: f64,
-    max_du: f64,
-    families: Vec<SoftFamily>,
     m: Vec<f64>,
     p: Vec<f64>,
     s_mat: Vec<f64>,
@@ -40,19 +35,16 @@ pub struct RiccatiPath {
 }
 
 impl RiccatiPath {
-    pub fn new(config: &MpcConfig, model: &LtvModel, families: Vec<SoftFamily>) -> Self {
-        let (n, np) = (config.horizon, model.np());
+    /// Buffers for horizon `config.N` on the stage models' state.
+    pub fn new(config: &MpcConfig, model: &LtvModel) -> Self {
+        let (n, np) = (config.N, model.np());
         Self {
             n,
             np,
             nx: model.nx,
             pose_offset: model.pose_offset,
-            qy: config.qy,
-            rdu: config.rdu,
-            u_min: config.u_min,
-            u_max: config.u_max,
-            max_du: config.max_du.unwrap_or(f64::INFINITY),
-            families,
+            qy: config.Qy,
+            rdu: config.Rdu,
             m: vec![0.0; np * np],
             p: vec![0.0; np * NU],
             s_mat: vec![0.0; np * np],
@@ -90,9 +82,10 @@ impl RiccatiPath {
     pub fn solve(
         &mut self,
         model: &LtvModel,
+        constraints: &ConstraintSet,
+        reference: &Reference,
         k: usize,
         xp0: &[f64],
-        u_ref: &[Vector2<f64>],
     ) -> Option<[f64; 2]> {
         let (n, np, nx, po) = (self.n, self.np, self.nx, self.pose_offset);
         // Terminal cost-to-go: zᵀ OᵀQy O z.
@@ -267,54 +260,26 @@ impl RiccatiPath {
                 out[nx + i] = ui;
             }
         }
-        if self.feasible(k, u_ref) {
+        if self.feasible(constraints, reference, k) {
             Some([self.du[0], self.du[1]])
         } else {
             None
         }
     }
 
-    /// Every row of the QP at the rollout, with zero slacks.
-    fn feasible(&self, k: usize, u_ref: &[Vector2<f64>]) -> bool {
-        let (np, nx) = (self.np, self.nx);
-        let tol = FEASIBILITY_TOL;
-        for j in 0..self.n {
-            for i in 0..NU {
-                // u(k+j) = u_r(k+j) + ū(k+j), ū(k+j) = z_{j+1}[nx + i]
-                let u = u_ref[k + j][i] + self.z[(j + 1) * np + nx + i];
-                if u > self.u_max + tol || u < self.u_min - tol {
-                    return false;
-                }
-                if self.max_du.is_finite() {
-                    let dr = reference_input_change(u_ref, k + j, i);
-                    if (self.du[j * NU + i] + dr).abs() > self.max_du + tol {
-                        return false;
-                    }
-                }
-            }
-        }
-        for fam in &self.families {
-            for j in fam.first_stage..=fam.last_stage.min(self.n) {
-                let zj = &self.z[j * np..(j + 1) * np];
-                let du = if j < self.n {
-                    [self.du[j * NU], self.du[j * NU + 1]]
-                } else {
-                    [0.0; 2]
-                };
-                for row in 0..fam.n_rows {
-                    let c = &fam.coeffs[row * np..(row + 1) * np];
-                    let d = fam.du_coeffs[row];
-                    let v = c.iter().zip(zj).map(|(a, b)| a * b).sum::<f64>()
-                        + d[0] * du[0]
-                        + d[1] * du[1]
-                        + fam.offsets[(k + j) * fam.n_rows + row];
-                    if v > fam.upper[row] + tol || v < fam.lower[row] - tol {
-                        return false;
-                    }
-                }
-            }
-        }
-        true
+    /// Every row of the constraint set at the rollout, with zero slacks.
+    fn feasible(&self, constraints: &ConstraintSet, reference: &Reference, k: usize) -> bool {
+        let np = self.np;
+        (0..constraints.len()).all(|r| {
+            let j = constraints.stage(r);
+            let du = if j < self.n {
+                [self.du[j * NU], self.du[j * NU + 1]]
+            } else {
+                [0.0; 2]
+            };
+            let xp = &self.z[j * np..(j + 1) * np];
+            constraints.violation(r, reference, k, xp, du) <= FEASIBILITY_TOL
+        })
     }
 
     /// The whole unconstrained sequence `[Δu(k); …; Δu(k+N−1)]` of the last solve.

@@ -4,7 +4,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::ltv::{LtvModel, NU};
+use crate::model::stage::{LtvModel, NU};
 
 /// Predicted incremental states as affine functions of `U = [Δu(k); …; Δu(k+N−1)]`.
 #[derive(Debug, Clone)]

@@ -40,10 +40,6 @@ impl Jet {
         self.sin_cos().0
     }
 
-    pub fn cos(self) -> Jet {
-        self.sin_cos().1
-    }
-
     /// `[f, f', f'', f''', f'''']`.
     pub fn derivatives(self) -> [f64; 5] {
         let f = [1.0, 1.0, 2.0, 6.0, 24.0];

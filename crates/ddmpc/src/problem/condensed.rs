@@ -1,0 +1,198 @@
+//! The condensed QP of eqs (25)–(26): the states are eliminated through the prediction
+//! `x_p(k+j) = S_j U + F_j` (eq 24), leaving `z = [U; slacks]`:
+//! `min ½ zᵀ P z + qᵀ z  s.t.  A z ≤ b`, `P = 2(GᵀQy G + Rdu)`, `q = 2 Gᵀ Qy f`, plus the slacks'
+//! linear penalty. The rows are those of the [`ConstraintSet`]; the pattern depends only on the
+//! horizon and the constraint set, so each step only overwrites values.
+
+use crate::config::MpcConfig;
+use crate::model::stage::NU;
+use crate::problem::constraints::{ConstraintSet, SLACK_QUADRATIC};
+use crate::problem::prediction::Prediction;
+use crate::problem::{csc_pattern, QpData};
+use crate::reference::Reference;
+
+/// Where a row's values go: `(column, index into A's values)`, `U` columns first.
+#[derive(Debug, Clone)]
+struct RowEntries {
+    entries: Vec<(usize, usize)>,
+    n_u_entries: usize,
+}
+
+/// The condensed QP's data, filled in place each step.
+#[derive(Debug, Clone)]
+pub struct CondensedQp {
+    horizon: usize,
+    n_u: usize,
+    n_slack: usize,
+    qy: [f64; 3],
+    rdu: [f64; 2],
+    pose_offset: usize,
+    /// One per constraint row, then one per slack (`−s ≤ 0`).
+    rows: Vec<RowEntries>,
+    data: QpData,
+    h: Vec<f64>,
+}
+
+impl CondensedQp {
+    /// Lays out the rows and the sparsity pattern; the values are written by [`Self::fill`].
+    pub fn new(config: &MpcConfig, constraints: &ConstraintSet, pose_offset: usize) -> Self {
+        let n = config.N;
+        let n_u = NU * n;
+        let n_slack = constraints.n_slack();
+        let mut pairs = Vec::new();
+        let mut cols = Vec::new();
+        let mut row_cols = Vec::new();
+        for (ri, row) in constraints.rows.iter().enumerate() {
+            constraints.condensed_columns(row, &mut cols);
+            if let Some(s) = row.slack {
+                cols.push(n_u + s);
+            }
+            pairs.extend(cols.iter().map(|&c| (ri, c)));
+            row_cols.push(cols.clone());
+        }
+        let m0 = constraints.len();
+        for s in 0..n_slack {
+            pairs.push((m0 + s, n_u + s));
+            row_cols.push(vec![n_u + s]);
+        }
+        let n_var = n_u + n_slack;
+        let (a_colptr, a_rowval, index) = csc_pattern(n_var, &pairs);
+        let mut next = index.into_iter();
+        let rows = row_cols
+            .into_iter()
+            .map(|cols| RowEntries {
+                n_u_entries: cols.iter().filter(|&&c| c < n_u).count(),
+                entries: cols
+                    .into_iter()
+                    .map(|c| (c, next.next().unwrap_or(0)))
+                    .collect(),
+            })
+            .collect::<Vec<_>>();
+        // P: dense upper triangle of the U block, diagonal slack block
+        let mut p_colptr = vec![0];
+        let mut p_rowval = Vec::new();
+        for c in 0..n_u {
+            p_rowval.extend(0..=c);
+            p_colptr.push(p_rowval.len());
+        }
+        for s in 0..n_slack {
+            p_rowval.push(n_u + s);
+            p_colptr.push(p_rowval.len());
+        }
+        let m = rows.len();
+        let mut data = QpData {
+            n: n_var,
+            m,
+            n_eq: 0,
+            p_nz: vec![0.0; p_rowval.len()],
+            p_colptr,
+            p_rowval,
+            q: vec![0.0; n_var],
+            a_nz: vec![0.0; a_rowval.len()],
+            a_colptr,
+            a_rowval,
+            b: vec![0.0; m],
+        };
+        // constant parts: the slack columns, the slacks' own rows and their penalty
+        for re in &rows {
+            for &(c, nz) in &re.entries[re.n_u_entries..] {
+                debug_assert!(c >= n_u);
+                data.a_nz[nz] = -1.0;
+            }
+        }
+        let base = n_u * (n_u + 1) / 2;
+        for s in 0..n_slack {
+            data.p_nz[base + s] = 2.0 * SLACK_QUADRATIC;
+            data.q[n_u + s] = constraints.slack_weight;
+        }
+        Self {
+            horizon: n,
+            n_u,
+            n_slack,
+            qy: config.Qy,
+            rdu: config.Rdu,
+            pose_offset,
+            rows,
+            data,
+            h: vec![0.0; n_u * n_u],
+        }
+    }
+
+    /// Number of constraint rows and of decision variables.
+    pub fn dimensions(&self) -> (usize, usize) {
+        (self.data.m, self.n_u + self.n_slack)
+    }
+
+    /// The data as last filled.
+    pub fn data(&self) -> &QpData {
+        &self.data
+    }
+
+    /// Writes `P, q, A, b` for step `k` from the prediction. Allocation-free.
+    pub fn fill(
+        &mut self,
+        pred: &Prediction,
+        constraints: &ConstraintSet,
+        reference: &Reference,
+        k: usize,
+    ) {
+        let (n, n_u, po) = (self.horizon, self.n_u, self.pose_offset);
+        let d = &mut self.data;
+        // H = Σ_j G_jᵀ Qy G_j + Rdu (upper triangle used), g = Σ_j G_jᵀ Qy f_j.
+        self.h.fill(0.0);
+        d.q[..n_u].fill(0.0);
+        for j in 1..=n {
+            let f = pred.f(j);
+            let n_cols = NU * j;
+            for r in 0..3 {
+                let w = self.qy[r];
+                if w == 0.0 {
+                    continue;
+                }
+                let fr = f[po + r];
+                for c2 in 0..n_cols {
+                    let g2 = pred.s(j, po + r, c2);
+                    if g2 == 0.0 {
+                        continue;
+                    }
+                    d.q[c2] += 2.0 * w * g2 * fr;
+                    let wg2 = w * g2;
+                    let hcol = &mut self.h[c2 * n_u..c2 * n_u + c2 + 1];
+                    for (c1, hv) in hcol.iter_mut().enumerate() {
+                        *hv += wg2 * pred.s(j, po + r, c1);
+                    }
+                }
+            }
+        }
+        let mut nz = 0;
+        for c in 0..n_u {
+            for r in 0..=c {
+                let mut v = self.h[c * n_u + r];
+                if r == c {
+                    v += self.rdu[c % NU];
+                }
+                d.p_nz[nz] = 2.0 * v;
+                nz += 1;
+            }
+        }
+        for (ri, row) in constraints.rows.iter().enumerate() {
+            let spec = constraints.spec(row);
+            let j = row.stage;
+            let re = &self.rows[ri];
+            for &(col, nzi) in &re.entries[..re.n_u_entries] {
+                let mut v: f64 = spec
+                    .coeffs
+                    .iter()
+                    .zip(pred.s_col(j, col))
+                    .map(|(a, b)| a * b)
+                    .sum();
+                if col >= NU * j && col < NU * (j + 1) {
+                    v += spec.du[col - NU * j];
+                }
+                d.a_nz[nzi] = row.sign * v;
+            }
+            let fixed: f64 = spec.coeffs.iter().zip(pred.f(j)).map(|(a, b)| a * b).sum();
+            d.b[ri] = constraints.rhs(row, reference, k, fixed);
+        }
+    }
+}

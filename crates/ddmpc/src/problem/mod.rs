@@ -1,0 +1,76 @@
+//! The MPC problem at one step: the prediction (eq 24), the constraint set (eq 26 and the
+//! limits beyond the paper) and the two QP forms built from them (condensed and sparse).
+
+pub(crate) mod condensed;
+pub(crate) mod constraints;
+pub(crate) mod prediction;
+pub(crate) mod sparse;
+
+use nalgebra::DMatrix;
+
+/// A QP `min ½ zᵀ P z + qᵀ z  s.t.  A z + s = b, s ∈ {0}^{n_eq} × ℝ₊^{m − n_eq}` in compressed
+/// sparse columns (`P` upper triangle only), as every form hands it to a solver. The pattern is
+/// fixed at construction; each step overwrites the values.
+#[derive(Debug, Clone, Default)]
+pub struct QpData {
+    /// Number of variables.
+    pub n: usize,
+    /// Number of rows of `A`.
+    pub m: usize,
+    /// Leading rows of `A` that are equalities.
+    pub n_eq: usize,
+    pub(crate) p_colptr: Vec<usize>,
+    pub(crate) p_rowval: Vec<usize>,
+    pub(crate) p_nz: Vec<f64>,
+    pub(crate) q: Vec<f64>,
+    pub(crate) a_colptr: Vec<usize>,
+    pub(crate) a_rowval: Vec<usize>,
+    pub(crate) a_nz: Vec<f64>,
+    pub(crate) b: Vec<f64>,
+}
+
+impl QpData {
+    /// Dense copies `(P, q, A, b)`, `P` symmetric in full (for checks with other solvers).
+    pub fn dense(&self) -> (DMatrix<f64>, Vec<f64>, DMatrix<f64>, Vec<f64>) {
+        let mut p = DMatrix::zeros(self.n, self.n);
+        for c in 0..self.n {
+            for nz in self.p_colptr[c]..self.p_colptr[c + 1] {
+                let r = self.p_rowval[nz];
+                p[(r, c)] = self.p_nz[nz];
+                p[(c, r)] = self.p_nz[nz];
+            }
+        }
+        let mut a = DMatrix::zeros(self.m, self.n);
+        for c in 0..self.n {
+            for nz in self.a_colptr[c]..self.a_colptr[c + 1] {
+                a[(self.a_rowval[nz], c)] = self.a_nz[nz];
+            }
+        }
+        (p, self.q.clone(), a, self.b.clone())
+    }
+}
+
+/// Column pointers and row indices of the `(row, column)` pairs, and for each pair its index
+/// into the values, in the order given.
+pub(crate) fn csc_pattern(
+    n_cols: usize,
+    entries: &[(usize, usize)],
+) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
+    let mut colptr = vec![0usize; n_cols + 1];
+    for &(_, c) in entries {
+        colptr[c + 1] += 1;
+    }
+    for c in 0..n_cols {
+        colptr[c + 1] += colptr[c];
+    }
+    let mut next = colptr.clone();
+    let mut rowval = vec![0usize; entries.len()];
+    let mut index = Vec::with_capacity(entries.len());
+    for &(r, c) in entries {
+        let nz = next[c];
+        next[c] += 1;
+        rowval[nz] = r;
+        index.push(nz);
+    }
+    (colptr, rowval, index)
+}

@@ -1,0 +1,200 @@
+//! The solvers of the MPC problem behind one interface: the Riccati fast path for steps where
+//! no constraint binds, and a QP solver (Clarabel on the condensed or the sparse form) for the
+//! rest. Every solver reads the same [`ConstraintSet`]; the controller builds only the one its
+//! config asks for.
+
+pub(crate) mod clarabel;
+pub(crate) mod riccati;
+
+use crate::config::MpcConfig;
+use crate::error::Result;
+use crate::model::stage::LtvModel;
+use crate::problem::condensed::CondensedQp;
+use crate::problem::constraints::ConstraintSet;
+use crate::problem::prediction::Prediction;
+use crate::problem::sparse::SparseQp;
+use crate::problem::QpData;
+use crate::reference::Reference;
+use clarabel::ClarabelQp;
+
+/// What a step reports about its solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepStatus {
+    /// The solver certified the optimum.
+    Solved,
+    /// The solver reached reduced accuracy; its input is applied.
+    AlmostSolved,
+    /// The solver hit its iteration limit; the clamped feed-forward is applied (as for every
+    /// status below).
+    MaxIterations,
+    /// The solver hit its time limit.
+    MaxTime,
+    /// The solver failed numerically.
+    NumericalError,
+    /// The hard constraints cannot all hold.
+    Infeasible,
+    /// The solver stopped making progress.
+    InsufficientProgress,
+    /// The solver returned a solution with non-finite entries.
+    NonFiniteSolution,
+    /// The solver refused the step's data; [`crate::StepOutput::error`] says why.
+    SolverError,
+    /// The solver gave no answer.
+    Unsolved,
+}
+
+impl StepStatus {
+    /// True when the QP solution was applied, false when the fallback input was.
+    pub fn is_solved(self) -> bool {
+        matches!(self, StepStatus::Solved | StepStatus::AlmostSolved)
+    }
+
+    /// `"solved"`, `"almost_solved"`, or `"fallback:…"` for the rest.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StepStatus::Solved => "solved",
+            StepStatus::AlmostSolved => "almost_solved",
+            StepStatus::MaxIterations => "fallback:max_iterations",
+            StepStatus::MaxTime => "fallback:max_time",
+            StepStatus::NumericalError => "fallback:numerical_error",
+            StepStatus::Infeasible => "fallback:infeasible",
+            StepStatus::InsufficientProgress => "fallback:insufficient_progress",
+            StepStatus::NonFiniteSolution => "fallback:non_finite_solution",
+            StepStatus::SolverError => "fallback:solver_error",
+            StepStatus::Unsolved => "fallback:unsolved",
+        }
+    }
+}
+
+/// Which solver produced the step's input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolvePath {
+    /// The unconstrained optimum (Riccati) satisfied every constraint: no QP solve was needed.
+    Unconstrained,
+    /// Clarabel on the condensed QP.
+    Condensed,
+    /// Clarabel on the sparse QP.
+    Sparse,
+}
+
+impl SolvePath {
+    /// `"unconstrained"`, `"condensed"` or `"sparse"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SolvePath::Unconstrained => "unconstrained",
+            SolvePath::Condensed => "condensed",
+            SolvePath::Sparse => "sparse",
+        }
+    }
+}
+
+/// Outcome of one solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QpSolution {
+    pub status: StepStatus,
+    pub iterations: u32,
+    /// `Δu*(k)`, the first increment.
+    pub du0: [f64; 2],
+}
+
+/// The QP solver a controller holds, with the form it solves.
+#[derive(Debug)]
+pub(crate) enum QpSolver {
+    /// Clarabel on the condensed form (eq 24 eliminates the states).
+    Condensed {
+        prediction: Prediction,
+        qp: CondensedQp,
+        clarabel: ClarabelQp,
+    },
+    /// Clarabel on the sparse form (the stage models as equalities).
+    Sparse { qp: SparseQp, clarabel: ClarabelQp },
+}
+
+impl QpSolver {
+    /// The form the config picks for its horizon. The solver is set up from the data of
+    /// step 0 at zero deviation, so its equilibration sees representative values.
+    pub fn new(
+        config: &MpcConfig,
+        model: &LtvModel,
+        constraints: &ConstraintSet,
+        reference: &Reference,
+    ) -> Result<Self> {
+        let xp0 = vec![0.0; model.np()];
+        Ok(if config.formulation.is_sparse(config.N) {
+            let mut qp = SparseQp::new(config, model, constraints);
+            qp.fill(model, constraints, reference, 0, &xp0);
+            let clarabel = ClarabelQp::new(qp.data(), config, "sparse", false)?;
+            QpSolver::Sparse { qp, clarabel }
+        } else {
+            let mut prediction = Prediction::new(model.np(), config.N);
+            prediction.build(model, 0, &xp0);
+            let mut qp = CondensedQp::new(config, constraints, model.pose_offset);
+            qp.fill(&prediction, constraints, reference, 0);
+            let clarabel = ClarabelQp::new(qp.data(), config, "condensed", true)?;
+            QpSolver::Condensed {
+                prediction,
+                qp,
+                clarabel,
+            }
+        })
+    }
+
+    /// Which path a step solved here reports.
+    pub fn path(&self) -> SolvePath {
+        match self {
+            QpSolver::Condensed { .. } => SolvePath::Condensed,
+            QpSolver::Sparse { .. } => SolvePath::Sparse,
+        }
+    }
+
+    /// Writes the step's QP from the measured `x_p(k)`. Allocation-free.
+    pub fn fill(
+        &mut self,
+        model: &LtvModel,
+        constraints: &ConstraintSet,
+        reference: &Reference,
+        k: usize,
+        xp0: &[f64],
+    ) {
+        match self {
+            QpSolver::Condensed { prediction, qp, .. } => {
+                prediction.build(model, k, xp0);
+                qp.fill(prediction, constraints, reference, k);
+            }
+            QpSolver::Sparse { qp, .. } => qp.fill(model, constraints, reference, k, xp0),
+        }
+    }
+
+    /// Solves the QP last filled.
+    pub fn solve(&mut self) -> Result<QpSolution> {
+        match self {
+            QpSolver::Condensed { qp, clarabel, .. } => clarabel.solve(qp.data()),
+            QpSolver::Sparse { qp, clarabel } => clarabel.solve(qp.data()),
+        }
+    }
+
+    /// The data last filled.
+    pub fn data(&self) -> &QpData {
+        match self {
+            QpSolver::Condensed { qp, .. } => qp.data(),
+            QpSolver::Sparse { qp, .. } => qp.data(),
+        }
+    }
+
+    /// The full primal solution of the last solve.
+    pub fn solution(&self) -> &[f64] {
+        match self {
+            QpSolver::Condensed { clarabel, .. } | QpSolver::Sparse { clarabel, .. } => {
+                clarabel.primal()
+            }
+        }
+    }
+
+    /// The prediction of the last condensed fill.
+    pub fn prediction(&self) -> Option<&Prediction> {
+        match self {
+            QpSolver::Condensed { prediction, .. } => Some(prediction),
+            QpSolver::Sparse { .. } => None,
+        }
+    }
+}
