@@ -11,9 +11,7 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ddmpc::internals;
-use ddmpc::ltv::LtvModel;
-use ddmpc::prediction::Prediction;
-use ddmpc::qp::CondensedQp;
+use ddmpc::internals::{ClarabelQp, CondensedQp, LtvModel, Prediction};
 use ddmpc::{
     dynamics_matrices, simulate, Controller, DiscreteModel, Formulation, ModelKind, MpcConfig,
     MpcSettings, PaperSCurve, PathPoint, Reference, RobotParams, SimulationOptions, SolvePath,
@@ -43,7 +41,7 @@ fn config(n: usize, formulation: Formulation) -> MpcConfig {
         formulation,
         ..Default::default()
     })
-    .unwrap()
+    .expect("valid config")
 }
 
 /// Plant states of the closed loop at every sample.
@@ -137,15 +135,19 @@ fn qp_update_solve(c: &mut Criterion) {
             Controller::new(RobotParams::default(), cfg.clone(), &PaperSCurve).expect("ctrl");
         let (model, reference) = (internals::model(&ctrl), ctrl.reference());
         let mut pred = Prediction::new(model.np(), n);
-        let mut qp = CondensedQp::new(&cfg, Vec::new(), model.pose_offset);
+        let constraints = internals::constraints(&ctrl);
+        let mut qp = CondensedQp::new(&cfg, constraints, model.pose_offset);
         let mut xp = vec![0.0; model.np()];
         pred.build(model, 0, &xp);
-        qp.fill(&pred, 0, &reference.u_d, [0.0; 2]);
-        qp.init_solver(cfg.max_iterations, None).expect("solver");
+        qp.fill(&pred, constraints, reference, 0);
+        let mut solver = ClarabelQp::new(qp.data(), &cfg, "condensed", true).expect("solver");
         // predictions prepared outside the timed loop, one per sample
         let preds: Vec<Prediction> = (0..ctrl.n_steps())
             .map(|k| {
                 moving_xp(&mut xp, model.pose_offset, k);
+                // ū(k−1), the input block of x_p
+                xp[model.nx] = 1e-3 * (k % 7) as f64;
+                xp[model.nx + 1] = -1e-3 * (k % 5) as f64;
                 pred.build(model, k, &xp);
                 pred.clone()
             })
@@ -154,9 +156,8 @@ fn qp_update_solve(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter(|| {
                 k = (k + 1) % preds.len();
-                let du = [1e-3 * (k % 7) as f64, -1e-3 * (k % 5) as f64];
-                qp.fill(black_box(&preds[k]), k, &reference.u_d, black_box(du));
-                black_box(qp.solve().map(|s| s.du0))
+                qp.fill(black_box(&preds[k]), constraints, reference, k);
+                black_box(solver.solve(qp.data()).map(|s| s.du0))
             })
         });
     }
@@ -226,9 +227,9 @@ fn whole_step(c: &mut Criterion) {
         bench_step(c, name, &HORIZONS, |n| {
             MpcConfig::new(MpcSettings {
                 fast_path: false,
-                ..config(n, formulation)
+                ..config(n, formulation).settings().clone()
             })
-            .unwrap()
+            .expect("valid config")
         });
     }
 }
@@ -241,9 +242,9 @@ fn binding_step(c: &mut Criterion) {
             MpcConfig::new(MpcSettings {
                 u_max: 0.8,
                 fast_path,
-                ..config(n, Formulation::Auto)
+                ..config(n, Formulation::Auto).settings().clone()
             })
-            .unwrap()
+            .expect("valid config")
         });
     }
 }
@@ -261,9 +262,9 @@ fn model_step(c: &mut Criterion) {
             MpcConfig::new(MpcSettings {
                 model,
                 fast_path,
-                ..config(n, Formulation::Auto)
+                ..config(n, Formulation::Auto).settings().clone()
             })
-            .unwrap()
+            .expect("valid config")
         });
     }
 }

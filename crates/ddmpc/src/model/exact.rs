@@ -33,6 +33,9 @@ pub(crate) fn intra_sample_instants(
         .collect()
 }
 
+/// Rows of `e^{A_D τ}` and of `Γ(τ)` for the two currents.
+pub(crate) type CurrentResponse = ([[f64; 4]; 2], [[f64; 2]; 2]);
+
 /// The currents' response at the instants inside a sample: for each instant `τ`, the current
 /// rows `E` (2×4) of `e^{A_D τ}` and `Γ` (2×2) of `∫₀^τ e^{A_D s} ds B_D`, so that
 /// `i(t_k + τ) = E x_D(t_k) + Γ u(k)` under the held input.
@@ -40,7 +43,7 @@ pub(crate) fn intra_sample_response(
     continuous: &ContinuousModel,
     sample_time_s: f64,
     count: usize,
-) -> Result<Vec<([[f64; 4]; 2], [[f64; 2]; 2])>> {
+) -> Result<Vec<CurrentResponse>> {
     let a = DMatrix::from_column_slice(4, 4, continuous.a.as_slice());
     let b = DMatrix::from_column_slice(4, 2, continuous.b.as_slice());
     intra_sample_instants(continuous, sample_time_s, count)
