@@ -4,13 +4,14 @@ use numpy::{PyArray1, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::config::{PyMpcConfig, PyRobotParams};
 use crate::convert::{self, fixed_vector, rows};
 use crate::errors::{invalid, CoreError};
 use crate::trajectory::PyTrajectory;
 
 /// What one control step reports.
 #[pyclass(module = "ddmpc_rs._core", frozen, name = "StepOutput")]
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct PyStepOutput {
     inner: ddmpc::StepOutput,
 }
@@ -36,6 +37,11 @@ impl PyStepOutput {
     #[getter]
     fn path(&self) -> &'static str {
         self.inner.path.as_str()
+    }
+    /// The solver's error behind a `fallback:solver_error`, else None.
+    #[getter]
+    fn error(&self) -> Option<String> {
+        self.inner.error.as_ref().map(|e| e.to_string())
     }
     #[getter]
     fn iterations(&self) -> u32 {
@@ -82,12 +88,12 @@ impl PyController {
     #[new]
     fn new(
         py: Python<'_>,
-        params: &Bound<'_, PyDict>,
-        config: &Bound<'_, PyDict>,
+        params: &PyRobotParams,
+        config: &PyMpcConfig,
         trajectory: &PyTrajectory,
     ) -> PyResult<Self> {
-        let p = convert::params(params)?;
-        let c = convert::config(config)?;
+        let p = params.inner;
+        let c = config.inner.clone();
         let traj = trajectory.inner.clone();
         let inner = py
             .detach(|| ddmpc::Controller::new(p, c, traj.as_ref()))
@@ -117,7 +123,7 @@ impl PyController {
 
     #[getter]
     fn sample_time(&self) -> f64 {
-        self.inner.config().sample_time_s
+        self.inner.config().T
     }
 
     /// Feed-forward `u_D,r(k)`.
@@ -155,8 +161,8 @@ impl PyController {
         let c = self.inner.config();
         format!(
             "Controller(T={}, N={}, model={:?}, n_steps={})",
-            c.sample_time_s,
-            c.horizon,
+            c.T,
+            c.N,
             c.model.as_str(),
             self.inner.n_steps()
         )

@@ -1,6 +1,6 @@
 //! Python values to core types: parameter and config mappings, numpy arrays.
 
-use ddmpc::{ModelKind, MpcConfig, RobotParams};
+use ddmpc::{FieldInfo, FieldKind, FieldValue, MpcConfig, MpcSettings, RobotParams};
 use nalgebra::DMatrix;
 use numpy::{PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -79,10 +79,41 @@ pub fn params(d: &Bound<'_, PyDict>) -> PyResult<RobotParams> {
     Ok(p)
 }
 
-/// `MpcConfig` from a mapping with the Python names (`T`, `N`, `Qy`, …); missing keys keep the
-/// defaults, unknown keys are an error.
+/// A setting of the schema from a Python value, by its kind.
+fn field_value(info: &FieldInfo, v: &Bound<'_, PyAny>) -> PyResult<FieldValue> {
+    let name = info.name;
+    let repr = || v.repr().map_or("?".into(), |r| r.to_string());
+    Ok(match info.kind {
+        FieldKind::Float => FieldValue::Float(float(name, v)?),
+        FieldKind::OptionalFloat => FieldValue::OptionalFloat(optional_float(name, v)?),
+        FieldKind::Count => FieldValue::Count(count(name, v)?),
+        FieldKind::Flag => FieldValue::Flag(
+            v.extract::<bool>()
+                .map_err(|_| invalid(name, repr(), "expected a bool"))?,
+        ),
+        FieldKind::Floats(3) => FieldValue::Floats(floats::<3>(name, v)?.to_vec()),
+        FieldKind::Floats(2) => FieldValue::Floats(floats::<2>(name, v)?.to_vec()),
+        FieldKind::Floats(n) => {
+            return Err(invalid(name, repr(), &format!("expected {n} numbers")))
+        }
+        FieldKind::Choice(names) => {
+            let quoted: Vec<String> = names.iter().map(|n| format!("\"{n}\"")).collect();
+            let s: String = v.extract().map_err(|_| {
+                invalid(
+                    name,
+                    repr(),
+                    &format!("expected one of {}", quoted.join(", ")),
+                )
+            })?;
+            FieldValue::Choice(s)
+        }
+    })
+}
+
+/// `MpcConfig` from a mapping of schema names (`T`, `N`, `Qy`, …); missing names keep the
+/// defaults, unknown names are an error.
 pub fn config(d: &Bound<'_, PyDict>) -> PyResult<MpcConfig> {
-    let mut c = MpcConfig::default();
+    let mut s = MpcSettings::default();
     for (k, v) in d.iter() {
         let key: String = k.extract().map_err(|_| {
             invalid(
@@ -91,97 +122,29 @@ pub fn config(d: &Bound<'_, PyDict>) -> PyResult<MpcConfig> {
                 "names must be strings",
             )
         })?;
-        let v = &v;
-        match key.as_str() {
-            "T" => c.sample_time_s = float("T", v)?,
-            "N" => c.horizon = count("N", v)?,
-            "Qy" => c.qy = floats("Qy", v)?,
-            "Rdu" => c.rdu = floats("Rdu", v)?,
-            "u_min" => c.u_min = float("u_min", v)?,
-            "u_max" => c.u_max = float("u_max", v)?,
-            "max_du" => c.max_du = optional_float("max_du", v)?,
-            "max_current" => c.max_current_a = optional_float("max_current", v)?,
-            "current_limit_between_samples" => {
-                c.current_limit_between_samples = v.extract::<bool>().map_err(|_| {
-                    invalid(
-                        &key,
-                        v.repr().map_or("?".into(), |r| r.to_string()),
-                        "expected a bool",
-                    )
-                })?
-            }
-            "intra_sample_points" => c.intra_sample_points = count(&key, v)?,
-            "max_wheel_speed" => c.max_wheel_speed_rad_s = optional_float(&key, v)?,
-            "output_min" => c.output_min = floats(&key, v)?,
-            "output_max" => c.output_max = floats(&key, v)?,
-            "soft_constraint_weight" => c.soft_constraint_weight = float(&key, v)?,
-            "model" => {
-                let s: String = v.extract().map_err(|_| {
-                    invalid(
-                        "model",
-                        v.repr().map_or("?".into(), |r| r.to_string()),
-                        "expected \"paper\" or \"exact\"",
-                    )
-                })?;
-                c.model = ModelKind::parse(&s).map_err(CoreError)?;
-            }
-            "time_limit" => c.time_limit_s = optional_float(&key, v)?,
-            "fast_path" => {
-                c.fast_path = v.extract::<bool>().map_err(|_| {
-                    invalid(
-                        &key,
-                        v.repr().map_or("?".into(), |r| r.to_string()),
-                        "expected a bool",
-                    )
-                })?
-            }
-            "formulation" => {
-                let s: String = v.extract().map_err(|_| {
-                    invalid(
-                        "formulation",
-                        v.repr().map_or("?".into(), |r| r.to_string()),
-                        "expected \"auto\", \"condensed\" or \"sparse\"",
-                    )
-                })?;
-                c.formulation = ddmpc::Formulation::parse(&s).map_err(CoreError)?;
-            }
-            "max_iterations" => {
-                let n = count(&key, v)?;
-                c.max_iterations =
-                    u32::try_from(n).map_err(|_| invalid(&key, n, "must fit in 32 bits"))?;
-            }
-            _ => return Err(invalid("MpcConfig field", &key, "unknown name")),
-        }
+        let value = match MpcSettings::FIELDS.iter().find(|f| f.name == key) {
+            Some(info) => field_value(info, &v)?,
+            // the core names the known fields
+            None => FieldValue::Flag(false),
+        };
+        s.set(&key, value).map_err(CoreError)?;
     }
-    c.validate().map_err(CoreError)?;
-    Ok(c)
+    Ok(MpcConfig::new(s).map_err(CoreError)?)
 }
 
-/// The config under the Python names, the inverse of [`config`].
-pub fn config_dict<'py>(py: Python<'py>, c: &MpcConfig) -> PyResult<Bound<'py, PyDict>> {
+/// The config under the schema names, the inverse of [`config`].
+pub fn config_dict<'py>(py: Python<'py>, c: &MpcSettings) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("T", c.sample_time_s)?;
-    d.set_item("N", c.horizon)?;
-    d.set_item("Qy", c.qy.to_vec())?;
-    d.set_item("Rdu", c.rdu.to_vec())?;
-    d.set_item("u_min", c.u_min)?;
-    d.set_item("u_max", c.u_max)?;
-    d.set_item("max_du", c.max_du)?;
-    d.set_item("max_current", c.max_current_a)?;
-    d.set_item(
-        "current_limit_between_samples",
-        c.current_limit_between_samples,
-    )?;
-    d.set_item("intra_sample_points", c.intra_sample_points)?;
-    d.set_item("max_wheel_speed", c.max_wheel_speed_rad_s)?;
-    d.set_item("output_min", c.output_min.to_vec())?;
-    d.set_item("output_max", c.output_max.to_vec())?;
-    d.set_item("soft_constraint_weight", c.soft_constraint_weight)?;
-    d.set_item("model", c.model.as_str())?;
-    d.set_item("max_iterations", c.max_iterations)?;
-    d.set_item("time_limit", c.time_limit_s)?;
-    d.set_item("fast_path", c.fast_path)?;
-    d.set_item("formulation", c.formulation.as_str())?;
+    for f in MpcSettings::FIELDS {
+        match c.get(f.name).map_err(CoreError)? {
+            FieldValue::Float(v) => d.set_item(f.name, v)?,
+            FieldValue::OptionalFloat(v) => d.set_item(f.name, v)?,
+            FieldValue::Count(v) => d.set_item(f.name, v)?,
+            FieldValue::Flag(v) => d.set_item(f.name, v)?,
+            FieldValue::Floats(v) => d.set_item(f.name, v)?,
+            FieldValue::Choice(v) => d.set_item(f.name, v)?,
+        }
+    }
     Ok(d)
 }
 

@@ -14,7 +14,7 @@ pyo3::create_exception!(
     ddmpc_rs,
     DdmpcError,
     PyRuntimeError,
-    "The QP solver could not be set up or refused its data."
+    "The QP solver could not be set up or refused its data, or the simulated plant diverged."
 );
 
 /// A core error on its way to Python.
@@ -31,10 +31,12 @@ impl From<CoreError> for PyErr {
     fn from(e: CoreError) -> Self {
         let msg = e.0.to_string();
         match e.0 {
-            ddmpc::Error::Solver(_) => DdmpcError::new_err(msg),
+            ddmpc::Error::SolverSetup { .. }
+            | ddmpc::Error::DataUpdate { .. }
+            | ddmpc::Error::PlantDiverged { .. } => DdmpcError::new_err(msg),
             ddmpc::Error::InvalidValue { .. }
             | ddmpc::Error::Shape { .. }
-            | ddmpc::Error::Reference(_) => InvalidValueError::new_err(msg),
+            | ddmpc::Error::Reference { .. } => InvalidValueError::new_err(msg),
         }
     }
 }

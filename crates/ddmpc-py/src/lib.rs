@@ -3,6 +3,7 @@
 
 use pyo3::prelude::*;
 
+mod config;
 mod controller;
 mod convert;
 mod errors;
@@ -25,8 +26,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_PARAMS", defaults)?;
     m.add(
         "DEFAULT_CONFIG",
-        convert::config_dict(py, &ddmpc::MpcConfig::default())?,
+        convert::config_dict(py, &ddmpc::MpcSettings::default())?,
     )?;
+    m.add("CONFIG_FIELDS", config::config_fields(py)?)?;
+    m.add_class::<config::PyMpcConfig>()?;
+    m.add_class::<config::PyRobotParams>()?;
     m.add(
         "InvalidValueError",
         py.get_type::<errors::InvalidValueError>(),
@@ -41,21 +45,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model::steady_state, m)?)?;
     m.add_function(wrap_pyfunction!(model::discretize, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_fn, m)?)?;
-    m.add_function(wrap_pyfunction!(validate_params, m)?)?;
-    m.add_function(wrap_pyfunction!(validate_config, m)?)?;
     Ok(())
 }
 
 use simulation::simulate as simulate_fn;
-
-/// Raises `InvalidValueError` unless the mapping is a valid `RobotParams`.
-#[pyfunction]
-fn validate_params(params: &Bound<'_, pyo3::types::PyDict>) -> PyResult<()> {
-    convert::params(params).map(|_| ())
-}
-
-/// Raises `InvalidValueError` unless the mapping is a valid `MpcConfig`.
-#[pyfunction]
-fn validate_config(config: &Bound<'_, pyo3::types::PyDict>) -> PyResult<()> {
-    convert::config(config).map(|_| ())
-}

@@ -2,9 +2,9 @@
 
 use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 
-use crate::convert::{self, fixed_vector, matrix, to_numpy};
+use crate::config::PyRobotParams;
+use crate::convert::{fixed_vector, matrix, to_numpy};
 use crate::errors::{invalid, shape, CoreError};
 
 type Array2<'py> = Bound<'py, PyArray2<f64>>;
@@ -12,11 +12,8 @@ type Matrices<'py> = (Array2<'py>, Array2<'py>, Array2<'py>);
 
 /// `A_D (4, 4)`, `B_D (4, 2)`, `C_D (2, 4)` of eq (10).
 #[pyfunction]
-pub fn dynamics_matrices<'py>(
-    py: Python<'py>,
-    params: &Bound<'py, PyDict>,
-) -> PyResult<Matrices<'py>> {
-    let p = convert::params(params)?;
+pub fn dynamics_matrices<'py>(py: Python<'py>, params: &PyRobotParams) -> PyResult<Matrices<'py>> {
+    let p = params.inner;
     let m = ddmpc::dynamics_matrices(&p).map_err(CoreError)?;
     Ok((to_numpy(py, &m.a), to_numpy(py, &m.b), to_numpy(py, &m.c)))
 }
@@ -25,11 +22,11 @@ pub fn dynamics_matrices<'py>(
 #[pyfunction]
 pub fn steady_state<'py>(
     py: Python<'py>,
-    params: &Bound<'py, PyDict>,
+    params: &PyRobotParams,
     u_l: f64,
     u_r: f64,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let p = convert::params(params)?;
+    let p = params.inner;
     let s = ddmpc::steady_state(&p, u_l, u_r).map_err(CoreError)?;
     Ok(PyArray1::from_slice(py, s.as_slice()))
 }
@@ -68,8 +65,8 @@ pub struct PyPlant {
 impl PyPlant {
     #[new]
     #[pyo3(signature = (params, sample_time, substep=1e-4))]
-    fn new(params: &Bound<'_, PyDict>, sample_time: f64, substep: f64) -> PyResult<Self> {
-        let p = convert::params(params)?;
+    fn new(params: &PyRobotParams, sample_time: f64, substep: f64) -> PyResult<Self> {
+        let p = params.inner;
         let inner = ddmpc::Plant::new(&p, sample_time, substep).map_err(CoreError)?;
         Ok(Self { inner })
     }

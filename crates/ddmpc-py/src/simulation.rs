@@ -4,7 +4,8 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{self, rows};
+use crate::config::{PyMpcConfig, PyRobotParams};
+use crate::convert::rows;
 use crate::errors::{invalid, CoreError};
 use crate::trajectory::PyTrajectory;
 
@@ -45,20 +46,20 @@ fn noise(d: &Bound<'_, PyDict>) -> PyResult<ddmpc::MeasurementNoise> {
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
-    params: &Bound<'py, PyDict>,
-    config: &Bound<'py, PyDict>,
+    params: &PyRobotParams,
+    config: &PyMpcConfig,
     trajectory: &PyTrajectory,
     t_end: Option<f64>,
-    plant_params: Option<&Bound<'py, PyDict>>,
+    plant_params: Option<&PyRobotParams>,
     plant_substep: f64,
     initial_offset: (f64, f64, f64),
     noise: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let p = convert::params(params)?;
-    let c = convert::config(config)?;
+    let p = params.inner;
+    let c = config.inner.clone();
     let options = ddmpc::SimulationOptions {
         t_end_s: t_end,
-        plant_params: plant_params.map(convert::params).transpose()?,
+        plant_params: plant_params.map(|p| p.inner),
         plant_substep_s: plant_substep,
         initial_offset: [initial_offset.0, initial_offset.1, initial_offset.2],
         noise: noise.map(self::noise).transpose()?,
@@ -83,12 +84,12 @@ pub fn simulate<'py>(
     let path: Vec<&str> = r.path.iter().map(|p| p.as_str()).collect();
     d.set_item("path", path)?;
     d.set_item(
-        "max_current_between_samples",
-        r.max_current_between_samples_a,
+        "peak_current_between_samples",
+        r.peak_current_between_samples_a,
     )?;
     d.set_item("rms_position_error", r.rms_position_error())?;
     d.set_item("max_position_error", r.max_position_error())?;
-    d.set_item("max_current", r.max_current_at_samples_a())?;
+    d.set_item("peak_current", r.peak_current_at_samples_a())?;
     d.set_item("u_min", r.u_min())?;
     d.set_item("u_max", r.u_max())?;
     d.set_item("median_solve_time_us", r.median_solve_time_us())?;

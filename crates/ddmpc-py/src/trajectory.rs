@@ -160,8 +160,7 @@ impl PyTrajectory {
 
     /// The reference robot at `t`: pose, `v_r`, `ω_r` (eqs 14–16) and their rates.
     fn reference_point(&self, t: f64) -> PyResult<PyReferencePoint> {
-        let r = ddmpc::reference::reference_point(self.inner.as_ref(), finite_time(t)?)
-            .map_err(CoreError)?;
+        let r = ddmpc::reference_point(self.inner.as_ref(), finite_time(t)?).map_err(CoreError)?;
         Ok(PyReferencePoint {
             x: r.x,
             y: r.y,
@@ -183,8 +182,7 @@ impl PyTrajectory {
         let t = vector("t", &t)?;
         let mut out = Vec::with_capacity(t.len());
         for &ti in &t {
-            let r =
-                ddmpc::reference::reference_point(self.inner.as_ref(), ti).map_err(CoreError)?;
+            let r = ddmpc::reference_point(self.inner.as_ref(), ti).map_err(CoreError)?;
             out.push([r.x, r.y, r.alpha, r.v, r.omega, r.dv, r.domega]);
         }
         Ok(crate::convert::rows(py, &out))

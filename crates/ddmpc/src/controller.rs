@@ -13,6 +13,7 @@ use crate::model::exact;
 use crate::model::params::RobotParams;
 use crate::model::stage::{LtvModel, NU};
 use crate::problem::constraints::ConstraintSet;
+use crate::problem::StepData;
 use crate::reference::robot::{wrap_angle, Reference};
 use crate::reference::trajectory::Trajectory;
 use crate::solvers::riccati::RiccatiPath;
@@ -249,15 +250,14 @@ impl Controller {
 
         let t_solve;
         let t_fast = Instant::now();
-        let fast = self.fast.as_mut().and_then(|f| {
-            f.solve(
-                &self.model,
-                &self.constraints,
-                &self.reference,
-                k,
-                &self.xp0,
-            )
-        });
+        let data = StepData {
+            model: &self.model,
+            constraints: &self.constraints,
+            reference: &self.reference,
+            k,
+            xp0: &self.xp0,
+        };
+        let fast = self.fast.as_mut().and_then(|f| f.solve(&data));
         let path;
         let sol = if let Some(du0) = fast {
             t_solve = t_fast;
@@ -269,13 +269,7 @@ impl Controller {
             })
         } else {
             path = self.solver.path();
-            self.solver.fill(
-                &self.model,
-                &self.constraints,
-                &self.reference,
-                k,
-                &self.xp0,
-            );
+            self.solver.fill(&data);
             t_solve = Instant::now();
             self.solver.solve()
         };

@@ -57,7 +57,7 @@ pub mod internals {
     pub use crate::problem::constraints::{Bounded, ConstraintSet};
     pub use crate::problem::prediction::Prediction;
     pub use crate::problem::sparse::SparseQp;
-    pub use crate::problem::QpData;
+    pub use crate::problem::{QpData, StepData};
     pub use crate::reference::robot::zero_dynamics_radius;
     pub use crate::simulation::median;
     pub use crate::solvers::clarabel::ClarabelQp;

@@ -48,13 +48,13 @@ fn riccati_equals_the_dense_unconstrained_minimiser() {
                     .unwrap()
                     .solve(&DVector::from_column_slice(&q[..nu]));
                 // accept or not, the recursion's sequence is computed
-                let _ = fast.solve(
-                    internals::model(&ctrl),
-                    internals::constraints(&ctrl),
-                    ctrl.reference(),
+                let _ = fast.solve(&internals::StepData {
+                    model: internals::model(&ctrl),
+                    constraints: internals::constraints(&ctrl),
+                    reference: ctrl.reference(),
                     k,
-                    &xp0,
-                );
+                    xp0: &xp0,
+                });
                 let u_ric = fast.increments();
                 for i in 0..nu {
                     assert!(

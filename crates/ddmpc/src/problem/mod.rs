@@ -8,6 +8,25 @@ pub(crate) mod sparse;
 
 use nalgebra::DMatrix;
 
+use crate::model::stage::LtvModel;
+use crate::reference::Reference;
+use constraints::ConstraintSet;
+
+/// What one step's problem is built from.
+#[derive(Debug, Clone, Copy)]
+pub struct StepData<'a> {
+    /// The stage models.
+    pub model: &'a LtvModel,
+    /// The rows every form and solver reads.
+    pub constraints: &'a ConstraintSet,
+    /// The reference along the horizon.
+    pub reference: &'a Reference,
+    /// The step.
+    pub k: usize,
+    /// The measured incremental state `x_p(k)`, eq (23).
+    pub xp0: &'a [f64],
+}
+
 /// A QP `min ½ zᵀ P z + qᵀ z  s.t.  A z + s = b, s ∈ {0}^{n_eq} × ℝ₊^{m − n_eq}` in compressed
 /// sparse columns (`P` upper triangle only), as every form hands it to a solver. The pattern is
 /// fixed at construction; each step overwrites the values.

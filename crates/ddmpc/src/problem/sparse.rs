@@ -6,8 +6,7 @@
 use crate::config::MpcConfig;
 use crate::model::stage::{LtvModel, NU};
 use crate::problem::constraints::{ConstraintSet, RowSpec, SLACK_QUADRATIC};
-use crate::problem::{csc_pattern, QpData};
-use crate::reference::Reference;
+use crate::problem::{csc_pattern, QpData, StepData};
 
 /// Where a constraint-matrix entry comes from each step.
 #[derive(Debug, Clone, Copy)]
@@ -221,14 +220,14 @@ impl SparseQp {
 
     /// Writes the stage models of `k..k+N` and the right-hand sides from the measured
     /// `x_p(k)` (whose last block is `ū(k−1)`). Allocation-free.
-    pub fn fill(
-        &mut self,
-        model: &LtvModel,
-        constraints: &ConstraintSet,
-        reference: &Reference,
-        k: usize,
-        xp0: &[f64],
-    ) {
+    pub fn fill(&mut self, step: &StepData<'_>) {
+        let StepData {
+            model,
+            constraints,
+            reference,
+            k,
+            xp0,
+        } = *step;
         let d = &mut self.data;
         for &(nz, src) in &self.model_entries {
             d.a_nz[nz] = match src {

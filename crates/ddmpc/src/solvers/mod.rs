@@ -13,7 +13,7 @@ use crate::problem::condensed::CondensedQp;
 use crate::problem::constraints::ConstraintSet;
 use crate::problem::prediction::Prediction;
 use crate::problem::sparse::SparseQp;
-use crate::problem::QpData;
+use crate::problem::{QpData, StepData};
 use crate::reference::Reference;
 use clarabel::ClarabelQp;
 
@@ -122,7 +122,13 @@ impl QpSolver {
         let xp0 = vec![0.0; model.np()];
         Ok(if config.formulation.is_sparse(config.N) {
             let mut qp = SparseQp::new(config, model, constraints);
-            qp.fill(model, constraints, reference, 0, &xp0);
+            qp.fill(&StepData {
+                model,
+                constraints,
+                reference,
+                k: 0,
+                xp0: &xp0,
+            });
             let clarabel = ClarabelQp::new(qp.data(), config, "sparse", false)?;
             QpSolver::Sparse { qp, clarabel }
         } else {
@@ -148,20 +154,13 @@ impl QpSolver {
     }
 
     /// Writes the step's QP from the measured `x_p(k)`. Allocation-free.
-    pub fn fill(
-        &mut self,
-        model: &LtvModel,
-        constraints: &ConstraintSet,
-        reference: &Reference,
-        k: usize,
-        xp0: &[f64],
-    ) {
+    pub fn fill(&mut self, step: &StepData<'_>) {
         match self {
             QpSolver::Condensed { prediction, qp, .. } => {
-                prediction.build(model, k, xp0);
-                qp.fill(prediction, constraints, reference, k);
+                prediction.build(step.model, step.k, step.xp0);
+                qp.fill(prediction, step.constraints, step.reference, step.k);
             }
-            QpSolver::Sparse { qp, .. } => qp.fill(model, constraints, reference, k, xp0),
+            QpSolver::Sparse { qp, .. } => qp.fill(step),
         }
     }
 

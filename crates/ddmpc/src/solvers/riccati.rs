@@ -7,6 +7,7 @@
 use crate::config::MpcConfig;
 use crate::model::stage::{LtvModel, NU};
 use crate::problem::constraints::ConstraintSet;
+use crate::problem::StepData;
 use crate::reference::Reference;
 
 /// Slack in the feasibility check: a row violated by less than this counts as satisfied.
@@ -79,14 +80,8 @@ impl RiccatiPath {
 
     /// Unconstrained optimum from `x_p(k) = xp0`; returns `Δu*(k)` when it satisfies every
     /// constraint of the QP, `None` when the QP must be solved.
-    pub fn solve(
-        &mut self,
-        model: &LtvModel,
-        constraints: &ConstraintSet,
-        reference: &Reference,
-        k: usize,
-        xp0: &[f64],
-    ) -> Option<[f64; 2]> {
+    pub fn solve(&mut self, step: &StepData<'_>) -> Option<[f64; 2]> {
+        let StepData { model, k, xp0, .. } = *step;
         let (n, np, nx, po) = (self.n, self.np, self.nx, self.pose_offset);
         // Terminal cost-to-go: zᵀ OᵀQy O z.
         self.s_mat.fill(0.0);
@@ -260,7 +255,7 @@ impl RiccatiPath {
                 out[nx + i] = ui;
             }
         }
-        if self.feasible(constraints, reference, k) {
+        if self.feasible(step.constraints, step.reference, k) {
             Some([self.du[0], self.du[1]])
         } else {
             None
