@@ -107,8 +107,8 @@ def test_json_and_options(tmp_path: Path) -> None:
         "median_solve_time_us",
     ):
         assert isinstance(m[key], float), key
-    assert m["horizon"] == 8 and m["max_current_limit_a"] == 4.0
-    assert m["max_current_a"] <= 4.04 and 0 <= m["u_min"] <= m["u_max"] <= 1
+    assert m["N"] == 8 and m["max_current"] == 4.0
+    assert m["peak_current_a"] <= 4.04 and 0 <= m["u_min"] <= m["u_max"] <= 1
     want = dd.simulate(
         dd.RobotParams(), dd.MpcConfig(N=8, max_current=4.0), dd.trajectory.paper_s_curve()
     )

@@ -45,7 +45,7 @@ def test_current_limit_4a(params: dd.RobotParams, paper_run: dd.SimulationResult
     assert np.abs(paper_run.state[:, :2]).max() > 4.3  # the limit binds
     r = dd.simulate(params, dd.MpcConfig(max_current=4.0), S, t_end=math.pi)
     assert np.abs(r.state[:, :2]).max() <= 4.04
-    assert r.max_current == pytest.approx(np.abs(r.state[:, :2]).max())
+    assert r.peak_current == pytest.approx(np.abs(r.state[:, :2]).max())
     assert r.rms_position_error <= 0.06
     assert np.all((r.u >= 0) & (r.u <= 1))
 
@@ -54,9 +54,9 @@ def test_current_limit_between_samples(params: dd.RobotParams) -> None:
     free = dd.simulate(params, dd.MpcConfig(max_current=4.0), S)
     cfg = dd.MpcConfig(max_current=4.0, current_limit_between_samples=True)
     r = dd.simulate(params, cfg, S)
-    assert free.max_current_between_samples > 4.3
-    assert r.max_current_between_samples < free.max_current_between_samples
-    assert r.max_current_between_samples <= 4.2
+    assert free.peak_current_between_samples > 4.3
+    assert r.peak_current_between_samples < free.peak_current_between_samples
+    assert r.peak_current_between_samples <= 4.2
 
 
 def test_exact_model_tracks(params: dd.RobotParams, paper_run: dd.SimulationResult) -> None:

@@ -8,14 +8,17 @@ from numpy.typing import NDArray
 _F = NDArray[np.float64]
 
 __all__ = [
+    "CONFIG_FIELDS",
     "DEFAULT_CONFIG",
     "DEFAULT_PARAMS",
     "PARAM_FIELDS",
     "Controller",
     "DdmpcError",
     "InvalidValueError",
+    "MpcConfig",
     "Plant",
     "ReferencePoint",
+    "RobotParams",
     "StepOutput",
     "Trajectory",
     "__version__",
@@ -23,17 +26,26 @@ __all__ = [
     "dynamics_matrices",
     "simulate",
     "steady_state",
-    "validate_config",
-    "validate_params",
 ]
 
 __version__: str
 PARAM_FIELDS: tuple[str, ...]
 DEFAULT_PARAMS: dict[str, float]
 DEFAULT_CONFIG: dict[str, Any]
+CONFIG_FIELDS: tuple[tuple[str, str, str, str], ...]
 
 class InvalidValueError(ValueError): ...
 class DdmpcError(RuntimeError): ...
+
+@final
+class MpcConfig:
+    def __new__(cls, values: Mapping[str, Any] | None = None) -> MpcConfig: ...
+    def to_dict(self) -> dict[str, Any]: ...
+
+@final
+class RobotParams:
+    def __new__(cls, values: Mapping[str, float] | None = None) -> RobotParams: ...
+    def to_dict(self) -> dict[str, float]: ...
 
 @final
 class ReferencePoint:
@@ -90,6 +102,8 @@ class StepOutput:
     @property
     def path(self) -> str: ...
     @property
+    def error(self) -> str | None: ...
+    @property
     def iterations(self) -> int: ...
     @property
     def solve_time_us(self) -> float: ...
@@ -100,8 +114,8 @@ class StepOutput:
 class Controller:
     def __new__(
         cls,
-        params: Mapping[str, float],
-        config: Mapping[str, Any],
+        params: RobotParams,
+        config: MpcConfig,
         trajectory: Trajectory,
     ) -> Controller: ...
     def step(self, k: int, state: _F) -> StepOutput: ...
@@ -115,25 +129,21 @@ class Controller:
 
 @final
 class Plant:
-    def __new__(
-        cls, params: Mapping[str, float], sample_time: float, substep: float = 0.0001
-    ) -> Plant: ...
+    def __new__(cls, params: RobotParams, sample_time: float, substep: float = 0.0001) -> Plant: ...
     @property
     def substeps(self) -> int: ...
     def advance(self, state: _F, u: _F) -> tuple[_F, float]: ...
 
-def dynamics_matrices(params: Mapping[str, float]) -> tuple[_F, _F, _F]: ...
-def steady_state(params: Mapping[str, float], u_l: float, u_r: float) -> _F: ...
+def dynamics_matrices(params: RobotParams) -> tuple[_F, _F, _F]: ...
+def steady_state(params: RobotParams, u_l: float, u_r: float) -> _F: ...
 def discretize(a: _F, b: _F, sample_time: float) -> tuple[_F, _F]: ...
 def simulate(
-    params: Mapping[str, float],
-    config: Mapping[str, Any],
+    params: RobotParams,
+    config: MpcConfig,
     trajectory: Trajectory,
     t_end: float | None = None,
-    plant_params: Mapping[str, float] | None = None,
+    plant_params: RobotParams | None = None,
     plant_substep: float = 0.0001,
     initial_offset: tuple[float, float, float] = ...,
     noise: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]: ...
-def validate_params(params: Mapping[str, float]) -> None: ...
-def validate_config(config: Mapping[str, Any]) -> None: ...

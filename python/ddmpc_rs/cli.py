@@ -54,27 +54,21 @@ def _parser() -> argparse.ArgumentParser:
         default="paper",
         help="reference trajectory with its default shape (default: paper)",
     )
-    s.add_argument("--horizon", "-N", type=int, default=5, help="prediction horizon N")
-    s.add_argument("--sample-time", "-T", type=float, default=0.1, help="sample time T [s]")
     s.add_argument(
         "--t-end",
         type=float,
         default=None,
         help="end time [s] (default: the trajectory's duration)",
     )
-    s.add_argument("--max-current", type=float, default=None, help="soft limit on |i_L|, |i_R| [A]")
     s.add_argument(
-        "--between-samples",
-        action="store_true",
-        help="also limit the current between the samples (needs --max-current)",
+        "--config",
+        type=Path,
+        default=None,
+        metavar="FILE.toml",
+        help="controller settings (MpcConfig names as keys, top level or under [mpc]); "
+        "options given here override the file",
     )
-    s.add_argument("--max-du", type=float, default=None, help="hard limit on |Δu| per step")
-    s.add_argument(
-        "--model",
-        choices=("paper", "exact"),
-        default="paper",
-        help="prediction model (default: paper)",
-    )
+    add_config_options(s)
     s.add_argument(
         "--params",
         type=Path,
@@ -84,6 +78,63 @@ def _parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--no-figures", action="store_true", help="write the CSV only")
     return p
+
+
+#: Short spellings kept for the most used settings.
+ALIASES = {"N": ["-N", "--horizon"], "T": ["-T", "--sample-time"]}
+ALIASES["current_limit_between_samples"] = ["--between-samples"]
+
+
+def _floats(n: int) -> Callable[[str], tuple[float, ...]]:
+    def parse(text: str) -> tuple[float, ...]:
+        vals = tuple(float(v) for v in text.split(","))
+        if len(vals) != n:
+            raise argparse.ArgumentTypeError(f"expected {n} comma-separated numbers")
+        return vals
+
+    return parse
+
+
+def _optional_float(text: str) -> float | None:
+    return None if text.lower() == "none" else float(text)
+
+
+def add_config_options(p: argparse.ArgumentParser) -> None:
+    """One option per setting of the core's schema (``--max-current`` sets ``max_current``);
+    unset options keep the schema's default."""
+    g = p.add_argument_group("controller settings (MpcConfig)")
+    for name, kind, unit, doc in _core.CONFIG_FIELDS:
+        flags = ["--" + name.replace("_", "-"), *ALIASES.get(name, [])]
+        default = _core.DEFAULT_CONFIG[name]
+        help_text = f"{doc}{f' [{unit}]' if unit else ''} (default: {default})"
+        kw: dict[str, Any] = {"dest": f"cfg_{name}", "default": None, "help": help_text}
+        if kind == "bool":
+            g.add_argument(*flags, action=argparse.BooleanOptionalAction, **kw)
+            continue
+        if kind == "float":
+            kw["type"] = float
+        elif kind == "optional_float":
+            kw["type"] = _optional_float
+            kw["metavar"] = "X|none"
+        elif kind == "int":
+            kw["type"] = int
+        elif kind.startswith("floats"):
+            kw["type"] = _floats(int(kind.removeprefix("floats")))
+            kw["metavar"] = ",".join(["X"] * int(kind.removeprefix("floats")))
+        elif kind.startswith("choice:"):
+            kw["choices"] = kind.removeprefix("choice:").split("|")
+        g.add_argument(*flags, **kw)
+
+
+def config_from_args(args: argparse.Namespace) -> MpcConfig:
+    """The settings of ``--config FILE`` with the options given on the command line."""
+    base = MpcConfig.from_toml(args.config) if getattr(args, "config", None) else MpcConfig()
+    changes = {
+        name: getattr(args, f"cfg_{name}")
+        for name, *_ in _core.CONFIG_FIELDS
+        if getattr(args, f"cfg_{name}") is not None
+    }
+    return base.replace(**changes)
 
 
 def _wait_with_progress(worker: threading.Thread, steps: int) -> None:
@@ -108,14 +159,7 @@ def _wait_with_progress(worker: threading.Thread, steps: int) -> None:
 
 def _run(args: argparse.Namespace) -> SimulationResult:
     params = RobotParams.from_toml(args.params) if args.params else RobotParams()
-    config = MpcConfig(
-        T=args.sample_time,
-        N=args.horizon,
-        max_current=args.max_current,
-        current_limit_between_samples=args.between_samples,
-        max_du=args.max_du,
-        model=args.model,
-    )
+    config = config_from_args(args)
     if args.trajectory == "circle" and args.t_end is not None:
         traj = trajectory.circle(duration=args.t_end)  # a circle can run for any time
     else:
@@ -142,14 +186,14 @@ def _run(args: argparse.Namespace) -> SimulationResult:
 
 def _print_metrics(m: dict[str, Any], files: Sequence[Path]) -> None:
     print(
-        f"steps                          {m['steps']} (T = {m['sample_time_s']} s, "
-        f"N = {m['horizon']}, model {m['model']})"
+        f"steps                          {m['steps']} (T = {m['T']} s, "
+        f"N = {m['N']}, model {m['model']})"
     )
     print(f"rms position error             {m['rms_position_error_m']:.4f} m")
     print(f"max position error             {m['max_position_error_m']:.4f} m")
     print(f"input range                    [{m['u_min']:.3f}, {m['u_max']:.3f}]")
-    print(f"max current at samples         {m['max_current_a']:.3f} A")
-    print(f"max current between samples    {m['max_current_between_samples_a']:.3f} A")
+    print(f"peak current at samples        {m['peak_current_a']:.3f} A")
+    print(f"peak current between samples   {m['peak_current_between_samples_a']:.3f} A")
     print(f"median solve time              {m['median_solve_time_us']:.0f} us")
     print(f"fallback steps                 {m['fallback_steps']}")
     for f in files:

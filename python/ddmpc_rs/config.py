@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import os
+import tomllib
 from collections.abc import Sequence
 from typing import Any, Literal
 
@@ -56,24 +58,24 @@ class MpcConfig:
     """Lower bound of both inputs (fraction of ``U0``)."""
     u_max: float = _D["u_max"]
     """Upper bound of both inputs (fraction of ``U0``)."""
-    max_current: float | None = _D["max_current"]
-    """Soft bound on ``|i_L|, |i_R|`` [A] at the predicted samples."""
-    max_wheel_speed: float | None = _D["max_wheel_speed"]
-    """Soft bound on ``|ω_L|, |ω_R|`` [rad/s] (motor shaft speeds)."""
     max_du: float | None = _D["max_du"]
     """Hard bound on ``|Δu|`` per step."""
+    max_current: float | None = _D["max_current"]
+    """Soft bound on ``|i_L|, |i_R|`` [A] at the predicted samples."""
     current_limit_between_samples: bool = _D["current_limit_between_samples"]
     """Also bound the current at instants inside each sample (needs ``max_current``)."""
-    model: Literal["paper", "exact"] = _D["model"]
-    """Prediction model: the paper's eqs (19)–(20), or the exactly discretised error model."""
     intra_sample_points: int = _D["intra_sample_points"]
     """Instants per sample used by ``current_limit_between_samples``."""
+    max_wheel_speed: float | None = _D["max_wheel_speed"]
+    """Soft bound on ``|ω_L|, |ω_R|`` [rad/s] (motor shaft speeds)."""
     output_min: Sequence[float] = tuple(_D["output_min"])
     """Soft lower bounds on the predicted ``[x, y, α]`` (eq 26)."""
     output_max: Sequence[float] = tuple(_D["output_max"])
     """Soft upper bounds on the predicted ``[x, y, α]`` (eq 26)."""
     soft_constraint_weight: float = _D["soft_constraint_weight"]
     """Linear penalty weight of each soft-constraint slack."""
+    model: Literal["paper", "exact"] = _D["model"]
+    """Prediction model: the paper's eqs (19)–(20), or the exactly discretised error model."""
     max_iterations: int = _D["max_iterations"]
     """Iteration limit of the interior-point solver."""
     time_limit: float | None = _D["time_limit"]
@@ -87,12 +89,45 @@ class MpcConfig:
     def __post_init__(self) -> None:
         for name, n in (("Qy", 3), ("Rdu", 2), ("output_min", 3), ("output_max", 3)):
             object.__setattr__(self, name, _floats(name, getattr(self, name), n))
-        _core.validate_config(self.to_dict())
+        # checked once, here; controllers and simulations take the native copy as it is
+        object.__setattr__(self, "_native", _core.MpcConfig(self.to_dict()))
+
+    @property
+    def native(self) -> _core.MpcConfig:
+        """The validated native copy the Rust core reads."""
+        native: _core.MpcConfig = self.__dict__["_native"]
+        return native
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # the native copy does not pickle; it is rebuilt from the fields
+        return (_rebuild, (self.to_dict(),))
 
     def to_dict(self) -> dict[str, Any]:
         """The settings under the names the Rust core reads."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike[str]) -> MpcConfig:
+        """Settings from a TOML file: the names of this class as keys, top level or in an
+        ``[mpc]`` table. Settings not in the file keep their defaults."""
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+        table = data.get("mpc", data)
+        if not isinstance(table, dict):
+            raise _core.InvalidValueError(f"invalid `mpc` = {table!r} in {path}: expected a table")
+        known = [name for name, *_ in _core.CONFIG_FIELDS]
+        for name in table:
+            if name not in known:
+                raise _core.InvalidValueError(
+                    f"invalid `MpcConfig field` = {name!r} in {path}: unknown name "
+                    f"(known: {', '.join(known)})"
+                )
+        return cls(**table)
+
     def replace(self, **changes: Any) -> MpcConfig:
         """A copy with some settings changed."""
         return dataclasses.replace(self, **changes)
+
+
+def _rebuild(values: dict[str, Any]) -> MpcConfig:
+    return MpcConfig(**values)

@@ -27,7 +27,7 @@ class Controller:
         self.params = params
         self.config = config
         self.trajectory = trajectory
-        self._inner = _core.Controller(params.to_dict(), config.to_dict(), trajectory)
+        self._inner = _core.Controller(params.native, config.native, trajectory)
 
     def step(self, k: int, state: ArrayLike) -> StepOutput:
         """One control step; ``out.u`` (2,), ``out.status``, ``out.solve_time_us``."""

@@ -17,12 +17,12 @@ def dynamics_matrices(params: RobotParams) -> tuple[FloatArray, FloatArray, Floa
 
     State ``[iL, iR, wL, wR]``, input ``[uL, uR]`` (fractions of ``U0``), output ``[vB, wB]``.
     """
-    return _core.dynamics_matrices(params.to_dict())
+    return _core.dynamics_matrices(params.native)
 
 
 def steady_state(params: RobotParams, u_l: float, u_r: float) -> FloatArray:
     """Eq (9) for constant inputs: ``[iL, iR, wL, wR, ML, MR, vB, wB]`` (8,)."""
-    return _core.steady_state(params.to_dict(), float(u_l), float(u_r))
+    return _core.steady_state(params.native, float(u_l), float(u_r))
 
 
 def _matrix(name: str, m: ArrayLike) -> FloatArray:
@@ -46,7 +46,7 @@ class Plant:
     """
 
     def __init__(self, params: RobotParams, T: float, substep: float = 1e-4) -> None:
-        self._inner = _core.Plant(params.to_dict(), float(T), float(substep))
+        self._inner = _core.Plant(params.native, float(T), float(substep))
 
     def advance(self, state: ArrayLike, u: ArrayLike) -> tuple[FloatArray, float]:
         return self._inner.advance(float_array("state", state), float_array("u", u))

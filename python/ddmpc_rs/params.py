@@ -57,7 +57,18 @@ class RobotParams:
     """Rotational resistance [N·m·s/rad]."""
 
     def __post_init__(self) -> None:
-        _core.validate_params(self.to_dict())
+        # checked once, here; controllers and simulations take the native copy as it is
+        object.__setattr__(self, "_native", _core.RobotParams(self.to_dict()))
+
+    @property
+    def native(self) -> _core.RobotParams:
+        """The validated native copy the Rust core reads."""
+        native: _core.RobotParams = self.__dict__["_native"]
+        return native
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # the native copy does not pickle; it is rebuilt from the fields
+        return (_rebuild, (self.to_dict(),))
 
     def to_dict(self) -> dict[str, float]:
         """``{symbol: value}`` for every parameter."""
@@ -107,3 +118,7 @@ class RobotParams:
                 f"invalid `robot` = {table!r} in {path}: expected a table"
             )
         return cls.from_mapping(table, source=str(path))
+
+
+def _rebuild(values: dict[str, float]) -> RobotParams:
+    return RobotParams(**values)

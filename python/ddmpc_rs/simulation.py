@@ -94,9 +94,9 @@ class SimulationResult:
     """[m]"""
     max_position_error: float
     """[m]"""
-    max_current: float
-    """Largest ``|iL|, |iR|`` at the samples [A]."""
-    max_current_between_samples: float
+    peak_current: float
+    """Largest ``|iL|, |iR|`` at the samples [A] (the limit is ``config.max_current``)."""
+    peak_current_between_samples: float
     """Largest ``|iL|, |iR|`` on the plant's sub-step grid [A]."""
     u_min: float
     u_max: float
@@ -122,15 +122,15 @@ class SimulationResult:
             "max_position_error_m": self.max_position_error,
             "u_min": self.u_min,
             "u_max": self.u_max,
-            "max_current_a": self.max_current,
-            "max_current_between_samples_a": self.max_current_between_samples,
+            "peak_current_a": self.peak_current,
+            "peak_current_between_samples_a": self.peak_current_between_samples,
             "median_solve_time_us": self.median_solve_time_us,
             "fallback_steps": self.fallback_steps,
             "steps": len(self),
-            "horizon": self.config.N,
-            "sample_time_s": self.config.T,
+            "N": self.config.N,
+            "T": self.config.T,
             "model": self.config.model,
-            "max_current_limit_a": self.config.max_current,
+            "max_current": self.config.max_current,
         }
 
     def _columns(self) -> list[Any]:
@@ -194,17 +194,17 @@ def simulate(
     """
     dx, dy, da = initial_offset
     raw = _core.simulate(
-        params.to_dict(),
-        config.to_dict(),
+        params.native,
+        config.native,
         trajectory,
         None if t_end is None else float(t_end),
-        None if plant_params is None else plant_params.to_dict(),
+        None if plant_params is None else plant_params.native,
         float(plant_substep),
         (float(dx), float(dy), float(da)),
         None if noise is None else dataclasses.asdict(noise),
     )
     robot = params if plant_params is None else plant_params
-    _, _, c = _core.dynamics_matrices(robot.to_dict())
+    _, _, c = _core.dynamics_matrices(robot.native)
     state = raw["state"]
     # The measured velocities come from the wheel speeds through C_D of eq (10).
     velocity = state[:, :4] @ c.T
@@ -223,8 +223,8 @@ def simulate(
         path=tuple(raw["path"]),
         rms_position_error=raw["rms_position_error"],
         max_position_error=raw["max_position_error"],
-        max_current=raw["max_current"],
-        max_current_between_samples=raw["max_current_between_samples"],
+        peak_current=raw["peak_current"],
+        peak_current_between_samples=raw["peak_current_between_samples"],
         u_min=raw["u_min"],
         u_max=raw["u_max"],
         median_solve_time_us=raw["median_solve_time_us"],

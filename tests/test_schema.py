@@ -1,0 +1,70 @@
+"""One config schema: the core's table drives the Python class, the command line and TOML."""
+
+from __future__ import annotations
+
+import dataclasses
+import pickle
+
+import pytest
+
+import ddmpc_rs as dd
+from ddmpc_rs import _core, cli
+
+SCHEMA = [name for name, *_ in _core.CONFIG_FIELDS]
+
+
+def test_python_fields_are_the_schema_in_order_with_its_defaults() -> None:
+    fields = [f.name for f in dataclasses.fields(dd.MpcConfig)]
+    assert fields == SCHEMA
+    d = dd.MpcConfig().to_dict()
+    for name in SCHEMA:
+        expected = _core.DEFAULT_CONFIG[name]
+        got = d[name]
+        assert (list(got) if isinstance(got, tuple) else got) == expected, name
+    assert dd.MpcConfig().native.to_dict() == _core.DEFAULT_CONFIG
+
+
+def test_native_copy_is_the_validated_config_and_pickles_by_value() -> None:
+    cfg = dd.MpcConfig(N=12, max_current=4.0, model="exact")
+    native = cfg.native.to_dict()
+    assert native["N"] == 12 and native["max_current"] == 4.0 and native["model"] == "exact"
+    back = pickle.loads(pickle.dumps(cfg))
+    assert back == cfg and back.native == cfg.native
+    p = dd.RobotParams(m=3.0)
+    assert pickle.loads(pickle.dumps(p)).native.to_dict()["m"] == 3.0
+
+
+def test_every_schema_field_is_a_command_line_option() -> None:
+    parser = cli._parser()
+    args = parser.parse_args(
+        ["simulate", "--N", "7", "--max-current", "4.5", "--Qy", "1,2,3", "--no-fast-path"]
+    )
+    cfg = cli.config_from_args(args)
+    assert (cfg.N, cfg.max_current, tuple(cfg.Qy), cfg.fast_path) == (7, 4.5, (1, 2, 3), False)
+    # unset options keep the schema's default
+    assert _core.DEFAULT_CONFIG["T"] == cfg.T
+    helptext = parser._subparsers._group_actions[0].choices["simulate"].format_help()  # type: ignore[union-attr]
+    for name in SCHEMA:
+        assert "--" + name.replace("_", "-") in helptext, name
+
+
+def test_toml_uses_the_same_names(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    f = tmp_path / "mpc.toml"
+    f.write_text("[mpc]\nN = 9\nmax_current = 4.0\nQy = [1.0, 5.0, 5.0]\n")
+    cfg = dd.MpcConfig.from_toml(f)
+    assert (cfg.N, cfg.max_current, tuple(cfg.Qy)) == (9, 4.0, (1.0, 5.0, 5.0))
+    args = cli._parser().parse_args(["simulate", "--config", str(f), "--N", "6"])
+    assert cli.config_from_args(args).N == 6
+    f.write_text("[mpc]\nhorizon = 9\n")
+    with pytest.raises(dd.InvalidValueError, match=r"horizon.*known: T, N"):
+        dd.MpcConfig.from_toml(f)
+
+
+def test_limit_and_measured_peak_have_different_names() -> None:
+    res = dd.simulate(
+        dd.RobotParams(), dd.MpcConfig(max_current=4.0), dd.trajectory.paper_s_curve()
+    )
+    m = res.metrics()
+    assert m["max_current"] == 4.0
+    assert m["peak_current_a"] == res.peak_current and "max_current_a" not in m
+    assert res.peak_current_between_samples >= res.peak_current
