@@ -17,6 +17,7 @@ from .controller import Controller, StepOutput
 from .model import Plant, discretize, dynamics_matrices, steady_state
 from .params import RobotParams
 from .simulation import CSV_COLUMNS, MeasurementNoise, SimulationResult, simulate
+from .sweep import sweep
 from .trajectory import Trajectory
 
 __all__ = [
@@ -38,5 +39,6 @@ __all__ = [
     "plotting",
     "simulate",
     "steady_state",
+    "sweep",
     "trajectory",
 ]

@@ -1,0 +1,623 @@
+"""Parameter sweeps and Monte-Carlo robustness runs of the closed loop.
+
+:func:`sweep` runs :func:`~ddmpc_rs.simulate` once for every combination of a trajectory, a
+point of a grid over :class:`~ddmpc_rs.MpcConfig` fields and a random sample (a perturbed robot
+and a noise seed), on threads (the default: the simulation releases the GIL), processes or a
+Dask cluster, and returns one table row per run. See ``docs/sweep.md``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import functools
+import importlib
+import itertools
+import math
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from concurrent.futures.process import BrokenProcessPool
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+
+from . import _core
+from . import trajectory as _traj
+from .config import MpcConfig
+from .params import RobotParams
+from .simulation import MeasurementNoise, SimulationResult, simulate
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from .trajectory import Trajectory
+
+__all__ = [
+    "BACKENDS",
+    "METRICS",
+    "TIMING_COLUMNS",
+    "SweepPlan",
+    "TrajectorySpec",
+    "iter_sweep",
+    "plan_sweep",
+    "sweep",
+]
+
+BACKENDS = ("threads", "processes", "dask")
+
+#: Metric columns of the table, in order.
+METRICS = (
+    "rms_position_error_m",
+    "max_position_error_m",
+    "max_current_a",
+    "max_current_between_samples_a",
+    "applied_u_min",
+    "applied_u_max",
+    "fallback_steps",
+    "steps",
+    "median_solve_time_us",
+    "max_solve_time_us",
+)
+#: Wall-clock columns: the only ones that differ between two sweeps with the same seed.
+TIMING_COLUMNS = ("median_solve_time_us", "max_solve_time_us")
+
+#: Times a processes pool whose worker died is started again before the sweep gives up.
+MAX_POOL_RESTARTS = 3
+
+TRAJECTORY_BUILDERS: dict[str, Callable[..., Trajectory]] = {
+    "paper": _traj.paper_s_curve,
+    "circle": _traj.circle,
+    "figure-eight": _traj.figure_eight,
+    "lemniscate": _traj.lemniscate,
+    "waypoints": _traj.from_waypoints,
+}
+
+
+def _invalid(name: str, value: Any, why: str) -> _core.InvalidValueError:
+    return _core.InvalidValueError(f"invalid `{name}` = {value!r}: {why}")
+
+
+def _freeze(value: Any) -> Any:
+    """Lists and arrays as tuples, so that a spec hashes and pickles."""
+    if isinstance(value, np.ndarray):
+        return tuple(value.tolist())
+    if isinstance(value, list | tuple):
+        return tuple(_freeze(v) for v in value)
+    return value
+
+
+@dataclasses.dataclass(frozen=True, init=False)
+class TrajectorySpec:
+    """A trajectory by the name of its builder and the builder's keyword arguments.
+
+    Native :class:`~ddmpc_rs.Trajectory` objects do not pickle, so the processes and Dask
+    backends send this spec and every worker rebuilds the trajectory. Names: ``"paper"``,
+    ``"circle"``, ``"figure-eight"``, ``"lemniscate"`` (the functions of
+    :mod:`ddmpc_rs.trajectory`) and ``"waypoints"`` (``from_waypoints(t=..., x=..., y=...)``).
+    """
+
+    name: str
+    kwargs: tuple[tuple[str, Any], ...]
+
+    def __init__(self, name: str, /, **kwargs: Any) -> None:
+        if name not in TRAJECTORY_BUILDERS:
+            raise _invalid(
+                "trajectory", name, f"unknown trajectory (known: {', '.join(TRAJECTORY_BUILDERS)})"
+            )
+        object.__setattr__(self, "name", name)
+        object.__setattr__(
+            self, "kwargs", tuple(sorted((k, _freeze(v)) for k, v in kwargs.items()))
+        )
+
+    @property
+    def label(self) -> str:
+        """The name, with the arguments that differ from the builder's defaults."""
+        if not self.kwargs:
+            return self.name
+        args = ", ".join(
+            f"{k}=<{len(v)} values>" if isinstance(v, tuple) and len(v) > 3 else f"{k}={v!r}"
+            for k, v in self.kwargs
+        )
+        return f"{self.name}({args})"
+
+    def build(self) -> Trajectory:
+        try:
+            return TRAJECTORY_BUILDERS[self.name](**dict(self.kwargs))
+        except TypeError as e:  # an unknown keyword
+            raise _invalid("trajectory", self.label, str(e)) from None
+
+
+@functools.lru_cache(maxsize=32)
+def _built(spec: TrajectorySpec) -> Trajectory:
+    # One build per worker process and spec: a waypoint spline costs a scipy fit.
+    return spec.build()
+
+
+@dataclasses.dataclass(frozen=True)
+class _Run:
+    """Everything one run needs, in plain picklable values."""
+
+    run: int
+    trajectory: TrajectorySpec | Trajectory  # native only on the threads backend
+    params: dict[str, float]
+    plant: dict[str, float]
+    config: dict[str, Any]
+    noise: dict[str, Any] | None
+    t_end: float | None
+    plant_substep: float
+
+
+def _simulate_run(r: _Run) -> SimulationResult:
+    traj = _built(r.trajectory) if isinstance(r.trajectory, TrajectorySpec) else r.trajectory
+    try:
+        return simulate(
+            RobotParams(**r.params),
+            MpcConfig(**r.config),
+            traj,
+            r.t_end,
+            plant_params=RobotParams(**r.plant),
+            plant_substep=r.plant_substep,
+            noise=None if r.noise is None else MeasurementNoise(**r.noise),
+        )
+    except _core.InvalidValueError as e:
+        raise _core.InvalidValueError(f"run {r.run}: {e}") from None
+    except _core.DdmpcError as e:
+        raise _core.DdmpcError(f"run {r.run}: {e}") from None
+
+
+def _metrics(res: SimulationResult) -> dict[str, Any]:
+    m = res.metrics()
+    m["max_solve_time_us"] = float(np.max(res.solve_time_us))
+    m["applied_u_min"], m["applied_u_max"] = m["u_min"], m["u_max"]  # u_min is a config field
+    return {k: m[k] for k in METRICS}
+
+
+def _run_chunk(chunk: Sequence[_Run]) -> list[tuple[int, dict[str, Any]]]:
+    """The task a worker executes: a few runs, so that scheduling costs little per run."""
+    return [(r.run, _metrics(_simulate_run(r))) for r in chunk]
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepPlan:
+    """The runs of a sweep and their input columns, before anything runs."""
+
+    runs: tuple[_Run, ...]
+    inputs: tuple[dict[str, Any], ...]
+    """Per run: ``run``, ``sample``, ``trajectory``, the plant's parameters, the config fields
+    (sequences as ``name_0, name_1, ...``) and the noise."""
+
+    def __len__(self) -> int:
+        return len(self.runs)
+
+    def simulate(self, run: int) -> SimulationResult:
+        """Runs one of the planned runs here and returns the whole result."""
+        return _simulate_run(self.runs[run])
+
+
+def _check_count(name: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise _invalid(name, value, "expected an integer")
+    if value < minimum:
+        raise _invalid(name, value, f"must be >= {minimum}")
+    return int(value)
+
+
+def _amplitude(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise _invalid(name, value, "expected a number")
+    a = float(value)
+    if not a >= 0.0:  # also NaN
+        raise _invalid(name, value, "must be >= 0")
+    if a >= 1.0:
+        raise _invalid(name, value, "must be < 1 (a relative change; parameters stay positive)")
+    return a
+
+
+def _amplitudes(perturb: float | Mapping[str, float], names: Sequence[str]) -> np.ndarray:
+    if isinstance(perturb, Mapping):
+        for k in perturb:
+            if k not in names:
+                raise _invalid(
+                    "perturb", k, f"unknown RobotParams field (known: {', '.join(names)})"
+                )
+        return np.array([_amplitude(f"perturb[{k!r}]", perturb.get(k, 0.0)) for k in names])
+    return np.full(len(names), _amplitude("perturb", perturb))
+
+
+def _grid_points(config: MpcConfig, grid: Mapping[str, Sequence[Any]] | None) -> list[MpcConfig]:
+    if not grid:
+        return [config]
+    known = list(config.to_dict())
+    for k, values in grid.items():
+        if k not in known:
+            raise _invalid("grid", k, f"unknown MpcConfig field (known: {', '.join(known)})")
+        if isinstance(values, str | bytes) or not isinstance(values, Iterable):
+            raise _invalid(f"grid[{k!r}]", values, "expected a list of values")
+        if len(list(values)) == 0:
+            raise _invalid(f"grid[{k!r}]", values, "needs at least one value")
+    keys = list(grid)
+    return [
+        config.replace(**dict(zip(keys, combo, strict=True)))
+        for combo in itertools.product(*(list(grid[k]) for k in keys))
+    ]
+
+
+def _trajectories(trajectory: Any, backend: str) -> list[tuple[str, TrajectorySpec | Trajectory]]:
+    items = list(trajectory) if isinstance(trajectory, list | tuple) else [trajectory]
+    if not items:
+        raise _invalid("trajectory", trajectory, "needs at least one trajectory")
+    out: list[tuple[str, TrajectorySpec | Trajectory]] = []
+    for t in items:
+        if isinstance(t, str):
+            t = TrajectorySpec(t)
+        if isinstance(t, TrajectorySpec):
+            t.build()  # bad arguments fail here, not in a worker
+            out.append((t.label, t))
+        elif isinstance(t, _core.Trajectory):
+            if t.kind == "paper_s_curve":  # has no arguments: can travel by name
+                out.append(("paper", TrajectorySpec("paper")))
+            elif backend != "threads":
+                raise _invalid(
+                    "trajectory",
+                    t,
+                    f"a native Trajectory cannot be sent to other processes ({backend!r} "
+                    "backend); pass a name or a ddmpc_rs.sweep.TrajectorySpec",
+                )
+            else:
+                out.append((t.kind, t))
+        else:
+            raise _invalid("trajectory", t, "expected a Trajectory, a name or a TrajectorySpec")
+    return out
+
+
+def _flat(prefix: str, d: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, tuple | list):
+            out.update({f"{prefix}{k}_{i}": x for i, x in enumerate(v)})
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def plan_sweep(
+    params: RobotParams,
+    config: MpcConfig,
+    trajectory: Any,
+    *,
+    samples: int,
+    perturb: float | Mapping[str, float],
+    seed: int,
+    grid: Mapping[str, Sequence[Any]] | None = None,
+    noise: MeasurementNoise | None = None,
+    perturbed: Literal["plant", "both"] = "plant",
+    t_end: float | None = None,
+    plant_substep: float = 1e-4,
+    backend: str = "threads",
+) -> SweepPlan:
+    """Checks a sweep's spec and lists its runs (the arguments are those of :func:`sweep`)."""
+    if backend not in BACKENDS:
+        raise _invalid("backend", backend, f"must be one of {', '.join(map(repr, BACKENDS))}")
+    samples = _check_count("samples", samples, 1)
+    seed = _check_count("seed", seed, 0)
+    if perturbed not in ("plant", "both"):
+        raise _invalid("perturbed", perturbed, "must be 'plant' or 'both'")
+    nominal = params.to_dict()
+    names = list(nominal)
+    amp = _amplitudes(perturb, names)
+    configs = _grid_points(config, grid)
+    cfg_names = set(_flat("", config.to_dict()))
+    shared = (set(names) & cfg_names) | ((set(names) | cfg_names) & set(METRICS))
+    if shared:  # the table could not tell them apart
+        raise _core.DdmpcError(f"sweep: columns {sorted(shared)} would appear twice")
+    trajs = _trajectories(trajectory, backend)
+
+    # Sample s is the s-th child of SeedSequence(seed): the same robot and noise seed for every
+    # grid point and trajectory, whatever runs where.
+    base = np.array([nominal[k] for k in names])
+    plants: list[dict[str, float]] = []
+    noise_seeds: list[int] = []
+    for s in range(samples):
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(s,)))
+        factors = 1.0 + amp * rng.uniform(-1.0, 1.0, size=len(names))
+        plants.append(dict(zip(names, (base * factors).tolist(), strict=True)))
+        noise_seeds.append(int(rng.integers(0, 2**63)))
+
+    runs: list[_Run] = []
+    inputs: list[dict[str, Any]] = []
+    for (label, traj), cfg in itertools.product(trajs, configs):
+        cfg_dict = cfg.to_dict()
+        cfg_cols = _flat("", cfg_dict)
+        for s in range(samples):
+            plant = plants[s]
+            noise_dict = (
+                None
+                if noise is None
+                else dataclasses.asdict(dataclasses.replace(noise, seed=noise_seeds[s]))
+            )
+            run = len(runs)
+            runs.append(
+                _Run(
+                    run=run,
+                    trajectory=traj,
+                    params=plant if perturbed == "both" else nominal,
+                    plant=plant,
+                    config=cfg_dict,
+                    noise=noise_dict,
+                    t_end=None if t_end is None else float(t_end),
+                    plant_substep=float(plant_substep),
+                )
+            )
+            row: dict[str, Any] = {"run": run, "sample": s, "trajectory": label}
+            row.update(plant)
+            row.update(cfg_cols)
+            if noise_dict is not None:
+                row.update(_flat("noise_", noise_dict))
+            inputs.append(row)
+    return SweepPlan(tuple(runs), tuple(inputs))
+
+
+def _default_workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _chunks(runs: Sequence[_Run], workers: int, chunk_size: int | None) -> list[list[_Run]]:
+    # About 8 tasks a worker, at most 32 runs each: short tasks cost scheduling, few tasks
+    # leave a worker idle at the end and stream results back coarsely.
+    size = chunk_size or max(1, min(32, math.ceil(len(runs) / (8 * workers))))
+    return [list(runs[i : i + size]) for i in range(0, len(runs), size)]
+
+
+Results = Iterator[list[tuple[int, dict[str, Any]]]]
+
+
+def _on_threads(chunks: list[list[_Run]], workers: int) -> Results:
+    with cf.ThreadPoolExecutor(max_workers=workers, thread_name_prefix="ddmpc-sweep") as ex:
+        futures = [ex.submit(_run_chunk, c) for c in chunks]
+        try:
+            for f in cf.as_completed(futures):
+                yield f.result()
+        finally:
+            for f in futures:
+                f.cancel()
+
+
+def _on_processes(chunks: list[list[_Run]], workers: int) -> Results:
+    # spawn, not fork: the parent may run threads (a progress bar, a Dask client, the caller's).
+    ctx = multiprocessing.get_context("spawn")
+    pending = dict(enumerate(chunks))
+    restarts = 0
+    while pending:
+        ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+        futures = {ex.submit(_run_chunk, c): i for i, c in pending.items()}
+        try:
+            for f in cf.as_completed(futures):
+                if isinstance(f.exception(), BrokenProcessPool):
+                    break
+                del pending[futures[f]]
+                yield f.result()
+        finally:
+            for f in futures:
+                f.cancel()
+            ex.shutdown(wait=True, cancel_futures=True)
+        # A worker died: keep what finished and run the rest on a new pool.
+        for f, i in futures.items():
+            if i in pending and f.done() and not f.cancelled() and f.exception() is None:
+                del pending[i]
+                yield f.result()
+        if pending:
+            restarts += 1
+            if restarts > MAX_POOL_RESTARTS:
+                raise _core.DdmpcError(
+                    f"sweep: worker processes died {restarts} times, {len(pending)} tasks left "
+                    "(a script that starts them needs the `if __name__ == '__main__':` guard)"
+                )
+
+
+def _on_dask(chunks: list[list[_Run]], workers: int, client: Any) -> Results:
+    try:
+        # Imported as a plain module: Dask is an optional extra and ships no type hints.
+        distributed: Any = importlib.import_module("distributed")
+    except ImportError as e:
+        raise ImportError("the 'dask' backend needs Dask: pip install 'ddmpc_rs[dask]'") from e
+    owned: list[Any] = []
+    if client is None:
+        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True)
+        owned.append(cluster)
+        client = distributed.Client(cluster)
+        owned.insert(0, client)
+    elif isinstance(client, str):
+        client = distributed.Client(client)
+        owned.append(client)
+    token = f"ddmpc-sweep-{os.getpid()}-{time.time_ns()}"
+    # The scheduler moves a task whose worker died to another worker.
+    futures = [
+        client.submit(_run_chunk, c, key=f"{token}-{i}", pure=False) for i, c in enumerate(chunks)
+    ]
+    try:
+        for f in distributed.as_completed(futures):
+            yield f.result()
+    finally:
+        client.cancel(futures)
+        for o in owned:
+            o.close()
+
+
+class _Progress:
+    """A one-line bar on stderr (a line every 10 s when stderr is not a terminal), shown once
+    a sweep has run for a second."""
+
+    def __init__(self, total: int, enabled: bool) -> None:
+        self.total, self.enabled = total, enabled
+        self.done = 0
+        self.start = self.last = time.monotonic()
+        self.tty = sys.stderr.isatty()
+        self.shown = False
+
+    def update(self, n: int) -> None:
+        self.done += n
+        now = time.monotonic()
+        if not self.enabled or now - self.start < 1.0:
+            return
+        if not self.tty and self.shown and now - self.last < 10.0 and self.done < self.total:
+            return
+        elapsed = now - self.start
+        eta = elapsed * (self.total - self.done) / max(self.done, 1)
+        filled = round(30 * self.done / self.total)
+        bar = "#" * filled + "." * (30 - filled)
+        line = f"[{bar}] {self.done}/{self.total} runs, {elapsed:.0f} s, about {eta:.0f} s left"
+        print(("\r" if self.tty else "") + line, end="" if self.tty else "\n", file=sys.stderr)
+        sys.stderr.flush()
+        self.shown, self.last = True, now
+
+    def close(self) -> None:
+        if self.enabled and self.shown:
+            lead = "\r" if self.tty else ""
+            took = time.monotonic() - self.start
+            print(f"{lead}ran {self.done} runs in {took:.1f} s" + " " * 30, file=sys.stderr)
+
+
+def _execute(
+    plan: SweepPlan,
+    backend: str,
+    workers: int | None,
+    client: Any,
+    chunk_size: int | None,
+    progress: bool | None,
+) -> Iterator[dict[str, Any]]:
+    """Checks the execution arguments now; the returned generator runs the sweep."""
+    if client is not None and backend != "dask":
+        raise _invalid("client", client, f"needs backend='dask' (got {backend!r})")
+    n_workers = _default_workers() if workers is None else _check_count("workers", workers, 1)
+    if chunk_size is not None:
+        _check_count("chunk_size", chunk_size, 1)
+    chunks = _chunks(plan.runs, n_workers, chunk_size)
+    if backend == "threads":
+        results = _on_threads(chunks, n_workers)
+    elif backend == "processes":
+        results = _on_processes(chunks, n_workers)
+    else:
+        results = _on_dask(chunks, n_workers, client)
+    return _stream(plan, results, sys.stderr.isatty() if progress is None else progress)
+
+
+def _stream(plan: SweepPlan, results: Results, progress: bool) -> Iterator[dict[str, Any]]:
+    bar = _Progress(len(plan), progress)
+    try:
+        for batch in results:
+            for run, metrics in batch:
+                yield {**plan.inputs[run], **metrics}
+            bar.update(len(batch))
+    finally:
+        bar.close()
+
+
+def iter_sweep(
+    params: RobotParams,
+    config: MpcConfig,
+    trajectory: Any,
+    *,
+    samples: int,
+    perturb: float | Mapping[str, float],
+    seed: int,
+    grid: Mapping[str, Sequence[Any]] | None = None,
+    backend: str = "threads",
+    workers: int | None = None,
+    client: Any = None,
+    noise: MeasurementNoise | None = None,
+    perturbed: Literal["plant", "both"] = "plant",
+    t_end: float | None = None,
+    plant_substep: float = 1e-4,
+    chunk_size: int | None = None,
+    progress: bool | None = None,
+) -> Iterator[dict[str, Any]]:
+    """The rows of :func:`sweep` as they finish (in no fixed order; ``row["run"]`` says which).
+
+    The spec is checked before the generator is returned.
+    """
+    plan = plan_sweep(
+        params,
+        config,
+        trajectory,
+        samples=samples,
+        perturb=perturb,
+        seed=seed,
+        grid=grid,
+        noise=noise,
+        perturbed=perturbed,
+        t_end=t_end,
+        plant_substep=plant_substep,
+        backend=backend,
+    )
+    return _execute(plan, backend, workers, client, chunk_size, progress)
+
+
+def sweep(
+    params: RobotParams,
+    config: MpcConfig,
+    trajectory: Any,
+    *,
+    samples: int,
+    perturb: float | Mapping[str, float],
+    seed: int,
+    grid: Mapping[str, Sequence[Any]] | None = None,
+    backend: str = "threads",
+    workers: int | None = None,
+    client: Any = None,
+    noise: MeasurementNoise | None = None,
+    perturbed: Literal["plant", "both"] = "plant",
+    t_end: float | None = None,
+    plant_substep: float = 1e-4,
+    chunk_size: int | None = None,
+    progress: bool | None = None,
+) -> pd.DataFrame:
+    """Runs the closed loop for every trajectory, grid point and sample; one row a run.
+
+    Sample ``s`` is a robot whose every parameter is ``params``' value times
+    ``1 + perturb·U(-1, 1)`` (``perturb`` a number for all parameters or ``{symbol: amplitude}``
+    for some, each in ``[0, 1)``), drawn from the ``s``-th child of
+    ``numpy.random.SeedSequence(seed)`` together with a noise seed for ``noise``. That robot is
+    the simulated plant; the controller keeps ``params`` (``perturbed="both"`` gives it the
+    perturbed robot too). Every grid point and trajectory sees the same samples. ``grid`` maps
+    ``MpcConfig`` fields to the values to try (all combinations); ``trajectory`` is one or a
+    list of trajectories, names (``"paper"``, ``"circle"``, ...) or :class:`TrajectorySpec`.
+
+    ``backend``: ``"threads"`` (``workers`` threads, default one a core), ``"processes"``
+    (``workers`` processes) or ``"dask"`` (``client``: a ``distributed.Client`` or a scheduler
+    address; without one a ``LocalCluster`` of ``workers`` processes). Runs go out in tasks of
+    ``chunk_size`` runs (default: about 8 tasks a worker, at most 32 runs). ``progress`` shows a
+    bar on stderr (default: when stderr is a terminal).
+
+    Columns: ``run``, ``sample``, ``trajectory``, the plant's parameters by symbol, every config
+    field (a sequence as ``Qy_0``, ``Qy_1``, ...), the noise (with ``noise``) and :data:`METRICS`.
+    Rows are sorted by ``run``. The same arguments give the same table on every backend and
+    number of workers, except the wall-clock :data:`TIMING_COLUMNS`.
+    """
+    import pandas as pd
+
+    rows = iter_sweep(
+        params,
+        config,
+        trajectory,
+        samples=samples,
+        perturb=perturb,
+        seed=seed,
+        grid=grid,
+        backend=backend,
+        workers=workers,
+        client=client,
+        noise=noise,
+        perturbed=perturbed,
+        t_end=t_end,
+        plant_substep=plant_substep,
+        chunk_size=chunk_size,
+        progress=progress,
+    )
+    table = pd.DataFrame(sorted(rows, key=lambda r: int(r["run"])))
+    return table.reset_index(drop=True)
