@@ -3,28 +3,24 @@
 :func:`sweep` runs :func:`~ddmpc_rs.simulate` once for every combination of a trajectory, a
 point of a grid over :class:`~ddmpc_rs.MpcConfig` fields and a random sample (a perturbed robot
 and a noise seed), on threads (the default: the simulation releases the GIL), processes or a
-Dask cluster, and returns one table row per run. See ``docs/sweep.md``.
+Dask cluster (:mod:`ddmpc_rs.sweep_backends`), and returns one table row per run. See
+``docs/sweep.md``.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import dataclasses
 import functools
-import importlib
 import itertools
 import math
-import multiprocessing
-import os
 import sys
-import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from concurrent.futures.process import BrokenProcessPool
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from . import _core
+from . import sweep_backends as _backends
 from . import trajectory as _traj
 from .config import MpcConfig
 from .params import RobotParams
@@ -41,7 +37,6 @@ __all__ = [
     "TIMING_COLUMNS",
     "SweepPlan",
     "TrajectorySpec",
-    "iter_sweep",
     "plan_sweep",
     "sweep",
 ]
@@ -63,9 +58,6 @@ METRICS = (
 )
 #: Wall-clock columns: the only ones that differ between two sweeps with the same seed.
 TIMING_COLUMNS = ("median_solve_time_us", "max_solve_time_us")
-
-#: Times a processes pool whose worker died is started again before the sweep gives up.
-MAX_POOL_RESTARTS = 3
 
 TRAJECTORY_BUILDERS: dict[str, Callable[..., Trajectory]] = {
     "paper": _traj.paper_s_curve,
@@ -182,12 +174,14 @@ def _run_chunk(chunk: Sequence[_Run]) -> list[tuple[int, dict[str, Any]]]:
 
 @dataclasses.dataclass(frozen=True)
 class SweepPlan:
-    """The runs of a sweep and their input columns, before anything runs."""
+    """The runs of a sweep and their input columns, checked and listed before anything runs
+    (made by :func:`plan_sweep`)."""
 
     runs: tuple[_Run, ...]
     inputs: tuple[dict[str, Any], ...]
     """Per run: ``run``, ``sample``, ``trajectory``, the plant's parameters, the config fields
     (sequences as ``name_0, name_1, ...``) and the noise."""
+    backend: str
 
     def __len__(self) -> int:
         return len(self.runs)
@@ -195,6 +189,49 @@ class SweepPlan:
     def simulate(self, run: int) -> SimulationResult:
         """Runs one of the planned runs here and returns the whole result."""
         return _simulate_run(self.runs[run])
+
+    def iter(
+        self,
+        *,
+        workers: int | None = None,
+        client: Any = None,
+        chunk_size: int | None = None,
+        progress: bool | None = None,
+    ) -> Iterator[dict[str, Any]]:
+        """The table's rows as they finish, in no fixed order (``row["run"]`` says which).
+
+        The arguments are checked now; the runs start when the iteration does.
+        """
+        if client is not None and self.backend != "dask":
+            raise _invalid("client", client, f"needs backend='dask' (got {self.backend!r})")
+        if workers is None:
+            workers = _backends.default_workers()
+        workers = _check_count("workers", workers, 1)
+        if chunk_size is not None:
+            _check_count("chunk_size", chunk_size, 1)
+        chunks = _chunks(self.runs, workers, chunk_size)
+        if self.backend == "threads":
+            results = _backends.on_threads(_run_chunk, chunks, workers)
+        elif self.backend == "processes":
+            results = _backends.on_processes(_run_chunk, chunks, workers)
+        else:
+            results = _backends.on_dask(_run_chunk, chunks, workers, client)
+        shown = sys.stderr.isatty() if progress is None else progress
+        return _stream(self.inputs, results, shown)
+
+    def table(
+        self,
+        *,
+        workers: int | None = None,
+        client: Any = None,
+        chunk_size: int | None = None,
+        progress: bool | None = None,
+    ) -> pd.DataFrame:
+        """Runs the sweep: one row a run, sorted by ``run`` (see :func:`sweep`)."""
+        import pandas as pd
+
+        rows = self.iter(workers=workers, client=client, chunk_size=chunk_size, progress=progress)
+        return pd.DataFrame(sorted(rows, key=lambda r: int(r["run"])))
 
 
 def _check_count(name: str, value: Any, minimum: int) -> int:
@@ -357,14 +394,7 @@ def plan_sweep(
             if noise_dict is not None:
                 row.update(_flat("noise_", noise_dict))
             inputs.append(row)
-    return SweepPlan(tuple(runs), tuple(inputs))
-
-
-def _default_workers() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
+    return SweepPlan(tuple(runs), tuple(inputs), backend)
 
 
 def _chunks(runs: Sequence[_Run], workers: int, chunk_size: int | None) -> list[list[_Run]]:
@@ -374,188 +404,19 @@ def _chunks(runs: Sequence[_Run], workers: int, chunk_size: int | None) -> list[
     return [list(runs[i : i + size]) for i in range(0, len(runs), size)]
 
 
-Results = Iterator[list[tuple[int, dict[str, Any]]]]
-
-
-def _on_threads(chunks: list[list[_Run]], workers: int) -> Results:
-    with cf.ThreadPoolExecutor(max_workers=workers, thread_name_prefix="ddmpc-sweep") as ex:
-        futures = [ex.submit(_run_chunk, c) for c in chunks]
-        try:
-            for f in cf.as_completed(futures):
-                yield f.result()
-        finally:
-            for f in futures:
-                f.cancel()
-
-
-def _on_processes(chunks: list[list[_Run]], workers: int) -> Results:
-    # spawn, not fork: the parent may run threads (a progress bar, a Dask client, the caller's).
-    ctx = multiprocessing.get_context("spawn")
-    pending = dict(enumerate(chunks))
-    restarts = 0
-    while pending:
-        ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
-        futures = {ex.submit(_run_chunk, c): i for i, c in pending.items()}
-        try:
-            for f in cf.as_completed(futures):
-                if isinstance(f.exception(), BrokenProcessPool):
-                    break
-                del pending[futures[f]]
-                yield f.result()
-        finally:
-            for f in futures:
-                f.cancel()
-            ex.shutdown(wait=True, cancel_futures=True)
-        # A worker died: keep what finished and run the rest on a new pool.
-        for f, i in futures.items():
-            if i in pending and f.done() and not f.cancelled() and f.exception() is None:
-                del pending[i]
-                yield f.result()
-        if pending:
-            restarts += 1
-            if restarts > MAX_POOL_RESTARTS:
-                raise _core.DdmpcError(
-                    f"sweep: worker processes died {restarts} times, {len(pending)} tasks left "
-                    "(a script that starts them needs the `if __name__ == '__main__':` guard)"
-                )
-
-
-def _on_dask(chunks: list[list[_Run]], workers: int, client: Any) -> Results:
-    try:
-        # Imported as a plain module: Dask is an optional extra and ships no type hints.
-        distributed: Any = importlib.import_module("distributed")
-    except ImportError as e:
-        raise ImportError("the 'dask' backend needs Dask: pip install 'ddmpc_rs[dask]'") from e
-    owned: list[Any] = []
-    if client is None:
-        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True)
-        owned.append(cluster)
-        client = distributed.Client(cluster)
-        owned.insert(0, client)
-    elif isinstance(client, str):
-        client = distributed.Client(client)
-        owned.append(client)
-    token = f"ddmpc-sweep-{os.getpid()}-{time.time_ns()}"
-    # The scheduler moves a task whose worker died to another worker.
-    futures = [
-        client.submit(_run_chunk, c, key=f"{token}-{i}", pure=False) for i, c in enumerate(chunks)
-    ]
-    try:
-        for f in distributed.as_completed(futures):
-            yield f.result()
-    finally:
-        client.cancel(futures)
-        for o in owned:
-            o.close()
-
-
-class _Progress:
-    """A one-line bar on stderr (a line every 10 s when stderr is not a terminal), shown once
-    a sweep has run for a second."""
-
-    def __init__(self, total: int, enabled: bool) -> None:
-        self.total, self.enabled = total, enabled
-        self.done = 0
-        self.start = self.last = time.monotonic()
-        self.tty = sys.stderr.isatty()
-        self.shown = False
-
-    def update(self, n: int) -> None:
-        self.done += n
-        now = time.monotonic()
-        if not self.enabled or now - self.start < 1.0:
-            return
-        if not self.tty and self.shown and now - self.last < 10.0 and self.done < self.total:
-            return
-        elapsed = now - self.start
-        eta = elapsed * (self.total - self.done) / max(self.done, 1)
-        filled = round(30 * self.done / self.total)
-        bar = "#" * filled + "." * (30 - filled)
-        line = f"[{bar}] {self.done}/{self.total} runs, {elapsed:.0f} s, about {eta:.0f} s left"
-        print(("\r" if self.tty else "") + line, end="" if self.tty else "\n", file=sys.stderr)
-        sys.stderr.flush()
-        self.shown, self.last = True, now
-
-    def close(self) -> None:
-        if self.enabled and self.shown:
-            lead = "\r" if self.tty else ""
-            took = time.monotonic() - self.start
-            print(f"{lead}ran {self.done} runs in {took:.1f} s" + " " * 30, file=sys.stderr)
-
-
-def _execute(
-    plan: SweepPlan,
-    backend: str,
-    workers: int | None,
-    client: Any,
-    chunk_size: int | None,
-    progress: bool | None,
+def _stream(
+    inputs: Sequence[dict[str, Any]],
+    results: Iterator[list[tuple[int, dict[str, Any]]]],
+    progress: bool,
 ) -> Iterator[dict[str, Any]]:
-    """Checks the execution arguments now; the returned generator runs the sweep."""
-    if client is not None and backend != "dask":
-        raise _invalid("client", client, f"needs backend='dask' (got {backend!r})")
-    n_workers = _default_workers() if workers is None else _check_count("workers", workers, 1)
-    if chunk_size is not None:
-        _check_count("chunk_size", chunk_size, 1)
-    chunks = _chunks(plan.runs, n_workers, chunk_size)
-    if backend == "threads":
-        results = _on_threads(chunks, n_workers)
-    elif backend == "processes":
-        results = _on_processes(chunks, n_workers)
-    else:
-        results = _on_dask(chunks, n_workers, client)
-    return _stream(plan, results, sys.stderr.isatty() if progress is None else progress)
-
-
-def _stream(plan: SweepPlan, results: Results, progress: bool) -> Iterator[dict[str, Any]]:
-    bar = _Progress(len(plan), progress)
+    bar = _backends.Progress(len(inputs), progress)
     try:
         for batch in results:
             for run, metrics in batch:
-                yield {**plan.inputs[run], **metrics}
+                yield {**inputs[run], **metrics}
             bar.update(len(batch))
     finally:
         bar.close()
-
-
-def iter_sweep(
-    params: RobotParams,
-    config: MpcConfig,
-    trajectory: Any,
-    *,
-    samples: int,
-    perturb: float | Mapping[str, float],
-    seed: int,
-    grid: Mapping[str, Sequence[Any]] | None = None,
-    backend: str = "threads",
-    workers: int | None = None,
-    client: Any = None,
-    noise: MeasurementNoise | None = None,
-    perturbed: Literal["plant", "both"] = "plant",
-    t_end: float | None = None,
-    plant_substep: float = 1e-4,
-    chunk_size: int | None = None,
-    progress: bool | None = None,
-) -> Iterator[dict[str, Any]]:
-    """The rows of :func:`sweep` as they finish (in no fixed order; ``row["run"]`` says which).
-
-    The spec is checked before the generator is returned.
-    """
-    plan = plan_sweep(
-        params,
-        config,
-        trajectory,
-        samples=samples,
-        perturb=perturb,
-        seed=seed,
-        grid=grid,
-        noise=noise,
-        perturbed=perturbed,
-        t_end=t_end,
-        plant_substep=plant_substep,
-        backend=backend,
-    )
-    return _execute(plan, backend, workers, client, chunk_size, progress)
 
 
 def sweep(
@@ -599,9 +460,7 @@ def sweep(
     Rows are sorted by ``run``. The same arguments give the same table on every backend and
     number of workers, except the wall-clock :data:`TIMING_COLUMNS`.
     """
-    import pandas as pd
-
-    rows = iter_sweep(
+    plan = plan_sweep(
         params,
         config,
         trajectory,
@@ -609,15 +468,10 @@ def sweep(
         perturb=perturb,
         seed=seed,
         grid=grid,
-        backend=backend,
-        workers=workers,
-        client=client,
         noise=noise,
         perturbed=perturbed,
         t_end=t_end,
         plant_substep=plant_substep,
-        chunk_size=chunk_size,
-        progress=progress,
+        backend=backend,
     )
-    table = pd.DataFrame(sorted(rows, key=lambda r: int(r["run"])))
-    return table.reset_index(drop=True)
+    return plan.table(workers=workers, client=client, chunk_size=chunk_size, progress=progress)
