@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from . import _core, trajectory
+from . import _core, sweep_cli, trajectory
 from .config import MpcConfig
 from .params import RobotParams
 from .simulation import SimulationResult, simulate
@@ -83,6 +83,7 @@ def _parser() -> argparse.ArgumentParser:
         help="robot parameters (paper symbols as keys); others keep defaults",
     )
     s.add_argument("--no-figures", action="store_true", help="write the CSV only")
+    sweep_cli.add_parser(sub)
     return p
 
 
@@ -186,6 +187,8 @@ def simulate_command(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
+        if args.command == "sweep":
+            return sweep_cli.sweep_command(args)
         return simulate_command(args)
     except (_core.InvalidValueError, _core.DdmpcError, OSError) as e:
         print(f"ddmpc: error: {e}", file=sys.stderr)

@@ -182,6 +182,8 @@ class SweepPlan:
     """Per run: ``run``, ``sample``, ``trajectory``, the plant's parameters, the config fields
     (sequences as ``name_0, name_1, ...``) and the noise."""
     backend: str
+    config_columns: tuple[str, ...]
+    """The columns of the config fields."""
 
     def __len__(self) -> int:
         return len(self.runs)
@@ -346,8 +348,8 @@ def plan_sweep(
     names = list(nominal)
     amp = _amplitudes(perturb, names)
     configs = _grid_points(config, grid)
-    cfg_names = set(_flat("", config.to_dict()))
-    shared = (set(names) & cfg_names) | ((set(names) | cfg_names) & set(METRICS))
+    cfg_names = list(_flat("", config.to_dict()))
+    shared = (set(names) & set(cfg_names)) | (set(names + cfg_names) & set(METRICS))
     if shared:  # the table could not tell them apart
         raise _core.DdmpcError(f"sweep: columns {sorted(shared)} would appear twice")
     trajs = _trajectories(trajectory, backend)
@@ -394,7 +396,7 @@ def plan_sweep(
             if noise_dict is not None:
                 row.update(_flat("noise_", noise_dict))
             inputs.append(row)
-    return SweepPlan(tuple(runs), tuple(inputs), backend)
+    return SweepPlan(tuple(runs), tuple(inputs), backend, tuple(cfg_names))
 
 
 def _chunks(runs: Sequence[_Run], workers: int, chunk_size: int | None) -> list[list[_Run]]:
