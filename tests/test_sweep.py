@@ -188,30 +188,44 @@ def _consume_killing_one_worker(rows, kill) -> pd.DataFrame:
     return pd.DataFrame(sorted(got, key=lambda r: r["run"]))
 
 
-def test_a_dask_worker_killed_mid_sweep_loses_no_result(slow_reference: pd.DataFrame) -> None:
-    distributed = pytest.importorskip("distributed")
+def _killed_dask_sweep(distributed, allowed_failures: int) -> pd.DataFrame:
+    import dask
+
     with (
+        dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures}),
         distributed.LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
         ) as cluster,
         distributed.Client(cluster) as c,
     ):
-        before = c.run(os.getpid)
-        victim = next(iter(before.values()))
+        victim = next(iter(c.run(os.getpid).values()))
         plan = plan_sweep(P, C, TRAJS, backend="dask", **SLOW)
         rows = plan.iter(client=c, chunk_size=1)
         table = _consume_killing_one_worker(rows, lambda: os.kill(victim, signal.SIGKILL))
         assert victim not in c.run(os.getpid).values()  # the nanny started a new worker
-    assert_same_table(table, slow_reference)
+    return table
+
+
+def test_a_dask_worker_killed_mid_sweep_loses_no_result(slow_reference: pd.DataFrame) -> None:
+    distributed = pytest.importorskip("distributed")
+    assert_same_table(_killed_dask_sweep(distributed, 3), slow_reference)
+    # the kill did take a running task down: with no second chance the sweep fails
+    with pytest.raises(distributed.KilledWorker):
+        _killed_dask_sweep(distributed, 0)
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads the process tree")
-def test_a_worker_process_killed_mid_sweep_loses_no_result(slow_reference: pd.DataFrame) -> None:
+def test_a_worker_process_killed_mid_sweep_loses_no_result(
+    slow_reference: pd.DataFrame, monkeypatch: pytest.MonkeyPatch
+) -> None:
     psutil = pytest.importorskip("psutil")
 
     def kill_a_worker() -> None:
+        # workers are children of the fork server (or, spawned, of this process)
+        procs = psutil.Process().children(recursive=True)
+        servers = {p.pid for p in procs if any("forkserver" in a for a in p.cmdline())}
         workers = [
-            p for p in psutil.Process().children() if any("spawn_main" in a for a in p.cmdline())
+            p for p in procs if p.ppid() in servers or any("spawn_main" in a for a in p.cmdline())
         ]
         assert workers, "no worker process found"
         workers[0].send_signal(signal.SIGKILL)
@@ -219,6 +233,12 @@ def test_a_worker_process_killed_mid_sweep_loses_no_result(slow_reference: pd.Da
     plan = plan_sweep(P, C, TRAJS, backend="processes", **SLOW)
     table = _consume_killing_one_worker(plan.iter(workers=2, chunk_size=1), kill_a_worker)
     assert_same_table(table, slow_reference)
+    # the kill did break the pool mid-sweep: without a restart the sweep fails
+    monkeypatch.setattr(sweep_backends, "MAX_POOL_RESTARTS", 0)
+    with pytest.raises(
+        dd.DdmpcError, match="worker processes died and the pool was restarted 0 times"
+    ):
+        _consume_killing_one_worker(plan.iter(workers=2, chunk_size=1), kill_a_worker)
 
 
 def test_a_native_trajectory_runs_on_threads_and_is_refused_by_processes() -> None:

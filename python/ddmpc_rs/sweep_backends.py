@@ -47,9 +47,18 @@ def on_threads(fn: Callable[[T], R], tasks: Sequence[T], workers: int) -> Iterat
                 f.cancel()
 
 
+def _process_context() -> multiprocessing.context.BaseContext:
+    # Not fork: the parent may run threads (a Dask client, the caller's own). A fork server
+    # that has imported the package starts workers in milliseconds; spawn where there is none.
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(["ddmpc_rs"])
+        return ctx
+    return multiprocessing.get_context("spawn")
+
+
 def on_processes(fn: Callable[[T], R], tasks: Sequence[T], workers: int) -> Iterator[R]:
-    # spawn, not fork: the parent may run threads (a Dask client, the caller's own).
-    ctx = multiprocessing.get_context("spawn")
+    ctx = _process_context()
     pending = dict(enumerate(tasks))
     restarts = 0
     while pending:
@@ -74,8 +83,9 @@ def on_processes(fn: Callable[[T], R], tasks: Sequence[T], workers: int) -> Iter
             restarts += 1
             if restarts > MAX_POOL_RESTARTS:
                 raise _core.DdmpcError(
-                    f"sweep: worker processes died {restarts} times, {len(pending)} tasks left "
-                    "(a script that starts them needs the `if __name__ == '__main__':` guard)"
+                    f"sweep: worker processes died and the pool was restarted "
+                    f"{MAX_POOL_RESTARTS} times; {len(pending)} tasks left (a script that "
+                    "starts them needs the `if __name__ == '__main__':` guard)"
                 )
 
 
