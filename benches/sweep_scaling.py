@@ -2,9 +2,10 @@
 
 Every sweep runs the paper scenario (default config, the whole S) with the plant's parameters
 perturbed by up to ±20 %. Throughput is runs per second of wall time over the whole sweep,
-best of ``--repeats``; the processes figure includes starting the pool (a sweep starts its
-own), the Dask figure does not (the cluster is up before the clock starts, as a user keeps a
-client). Prints Markdown tables for benches/README.md.
+best of ``--repeats`` (1 and 2 workers alternating); the processes figure includes starting
+the pool (every sweep starts its own; the fork server is up after the warm-up), the Dask figure
+does not (the clusters are up before the clock starts, as a user keeps a client). Prints
+Markdown tables for benches/README.md.
 
     python benches/sweep_scaling.py --runs 1000 --repeats 3
 """
@@ -12,22 +13,40 @@ client). Prints Markdown tables for benches/README.md.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import ddmpc_rs as dd
 
 P, C = dd.RobotParams(), dd.MpcConfig()
 
 
-def timed(fn: Callable[[], object], repeats: int) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
+def seconds(fn: Callable[[], object]) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+@contextlib.contextmanager
+def clients(backend: str) -> Iterator[dict[int, object]]:
+    """A Dask client per worker count (the clusters are up before any clock starts)."""
+    if backend != "dask":
+        yield {1: None, 2: None}
+        return
+    import distributed
+
+    with contextlib.ExitStack() as stack:
+        out: dict[int, object] = {}
+        for workers in (1, 2):
+            cluster = stack.enter_context(
+                distributed.LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0"
+                )
+            )
+            out[workers] = stack.enter_context(distributed.Client(cluster))
+        yield out
 
 
 def main() -> None:
@@ -43,44 +62,35 @@ def main() -> None:
 
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     single = dd.simulate(P, C, dd.trajectory.paper_s_curve())
-    per_run = timed(lambda: dd.simulate(P, C, dd.trajectory.paper_s_curve()), 50)
+    traj = dd.trajectory.paper_s_curve()
+    per_run = min(seconds(lambda: dd.simulate(P, C, traj)) for _ in range(50))
     print(f"one paper-scenario simulate: {per_run * 1e3:.2f} ms ({len(single)} steps)\n")
     print("| backend | 1 worker runs/s | 2 workers runs/s | speed-up | load (1 min) |")
     print("|---|---|---|---|---|")
     for backend in args.backends:
-        rates = []
-        for workers in (1, 2):
-            if backend == "dask":
-                import distributed
-
-                with (
-                    distributed.LocalCluster(
-                        n_workers=workers,
-                        threads_per_worker=1,
-                        processes=True,
-                        dashboard_address=":0",
-                    ) as cluster,
-                    distributed.Client(cluster) as client,
-                ):
-                    run(backend, workers, client)  # warm-up: imports on the workers
-                    t = timed(lambda c=client, w=workers: run("dask", w, c), args.repeats)
-            else:
-                t = timed(lambda b=backend, w=workers: run(b, w), args.repeats)
-            rates.append(args.runs / t)
+        best = {1: float("inf"), 2: float("inf")}
+        with clients(backend) as client:
+            for w in (1, 2):
+                run(backend, w, client[w])  # warm-up: imports, the workers' trajectory cache
+            # 1 and 2 workers alternate, so that both see the same load from other processes
+            for _ in range(args.repeats):
+                for w in (1, 2):
+                    t = seconds(lambda b=backend, w=w: run(b, w, client[w]))
+                    best[w] = min(best[w], t)
+        rates = [args.runs / best[1], args.runs / best[2]]
         load = os.getloadavg()[0]
         print(
             f"| {backend} | {rates[0]:.0f} | {rates[1]:.0f} | {rates[1] / rates[0]:.2f}x "
             f"| {load:.2f} |"
         )
 
-    start = time.perf_counter()
-    table = dd.sweep(P, C, "paper", samples=1000, perturb=0.2, seed=1, progress=False)
-    took = time.perf_counter() - start
-    rms = table["rms_position_error_m"]
+    took = min(seconds(lambda: run("threads", os.cpu_count() or 1)) for _ in range(args.repeats))
+    table = run("threads", os.cpu_count() or 1)
+    rms = table["rms_position_error_m"]  # type: ignore[index]
     print(
-        f"\n1000-run Monte Carlo, threads, {os.cpu_count()} workers: {took:.2f} s "
-        f"({1000 / took:.0f} runs/s); RMS error median {rms.median():.4f} m, "
-        f"p90 {rms.quantile(0.9):.4f} m, max {rms.max():.4f} m; "
+        f"\n{args.runs}-run Monte Carlo, threads, {os.cpu_count()} workers: {took:.2f} s "
+        f"({args.runs / took:.0f} runs/s, best of {args.repeats}); RMS error median "
+        f"{rms.median():.4f} m, p90 {rms.quantile(0.9):.4f} m, max {rms.max():.4f} m; "
         f"load {os.getloadavg()[0]:.2f}"
     )
 

@@ -221,12 +221,11 @@ def test_a_worker_process_killed_mid_sweep_loses_no_result(
     psutil = pytest.importorskip("psutil")
 
     def kill_a_worker() -> None:
-        # workers are children of the fork server (or, spawned, of this process)
-        procs = psutil.Process().children(recursive=True)
-        servers = {p.pid for p in procs if any("forkserver" in a for a in p.cmdline())}
-        workers = [
-            p for p in procs if p.ppid() in servers or any("spawn_main" in a for a in p.cmdline())
+        # the pool's workers are the fork server's children (Dask's are spawned directly)
+        servers = [
+            p for p in psutil.Process().children() if any("forkserver" in a for a in p.cmdline())
         ]
+        workers = [w for server in servers for w in server.children()]
         assert workers, "no worker process found"
         workers[0].send_signal(signal.SIGKILL)
 
@@ -294,6 +293,8 @@ BAD = [
     ({"trajectory": "spiral"}, "invalid `trajectory` = 'spiral': unknown trajectory"),
     ({"trajectory": []}, "invalid `trajectory` = \\[\\]: needs at least one"),
     ({"trajectory": 3}, "invalid `trajectory` = 3: expected a Trajectory"),
+    ({"noise": 0.01}, "invalid `noise` = 0.01: expected a MeasurementNoise"),
+    ({"t_end": "1"}, "invalid `t_end` = '1': expected a number"),
 ]
 
 

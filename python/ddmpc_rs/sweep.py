@@ -106,7 +106,7 @@ class TrajectorySpec:
 
     @property
     def label(self) -> str:
-        """The name, with the arguments that differ from the builder's defaults."""
+        """The name with the given arguments (a long sequence as its length)."""
         if not self.kwargs:
             return self.name
         args = ", ".join(
@@ -344,6 +344,11 @@ def plan_sweep(
     seed = _check_count("seed", seed, 0)
     if perturbed not in ("plant", "both"):
         raise _invalid("perturbed", perturbed, "must be 'plant' or 'both'")
+    if noise is not None and not isinstance(noise, MeasurementNoise):
+        raise _invalid("noise", noise, "expected a MeasurementNoise or None")
+    for name, v in (("t_end", t_end), ("plant_substep", plant_substep)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int | float | np.number)):
+            raise _invalid(name, v, "expected a number")
     nominal = params.to_dict()
     names = list(nominal)
     amp = _amplitudes(perturb, names)
