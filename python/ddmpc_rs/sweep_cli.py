@@ -16,6 +16,7 @@ from .config import MpcConfig
 from .params import RobotParams
 from .simulation import MeasurementNoise
 from .sweep import BACKENDS, TRAJECTORY_BUILDERS, plan_sweep
+from .sweep_backends import default_workers
 
 #: Trajectories the command line knows by name (``waypoints`` needs arrays).
 CLI_TRAJECTORIES = [n for n in TRAJECTORY_BUILDERS if n != "waypoints"]
@@ -144,24 +145,22 @@ def parse_perturb(text: str) -> float | dict[str, float]:
     return out
 
 
+def _percentiles(values: Any) -> dict[str, float]:
+    q = (50, 90, 99, 100)
+    return {f"p{p}": float(v) for p, v in zip(q, np.percentile(values, q), strict=True)}
+
+
 def _summary(
     table: Any, seconds: float, worst: int, backend: str, workers: int | None
 ) -> dict[str, Any]:
-    rms = table["rms_position_error_m"].to_numpy(dtype=float)
-    peak = table["max_current_between_samples_a"].to_numpy(dtype=float)
-    q = (50, 90, 99, 100)
     return {
         "runs": len(table),
         "seconds": seconds,
         "runs_per_second": len(table) / seconds,
         "backend": backend,
         "workers": workers,
-        "rms_position_error_m": dict(
-            zip([f"p{p}" for p in q], np.percentile(rms, q).tolist(), strict=True)
-        ),
-        "peak_current_between_samples_a": dict(
-            zip([f"p{p}" for p in q], np.percentile(peak, q).tolist(), strict=True)
-        ),
+        "rms_position_error_m": _percentiles(table["rms_position_error_m"]),
+        "peak_current_between_samples_a": _percentiles(table["max_current_between_samples_a"]),
         "runs_with_fallbacks": int((table["fallback_steps"] > 0).sum()),
         "worst_run": worst,
     }
@@ -208,7 +207,9 @@ def sweep_command(args: argparse.Namespace) -> int:
         files.append(out / "sweep.parquet")
         table.to_parquet(files[-1], index=False)
     worst = int(table["run"].iloc[int(np.argmax(table["rms_position_error_m"].to_numpy()))])
-    summary = _summary(table, seconds, worst, backend, args.workers)
+    local = backend != "dask" or not args.scheduler
+    workers = args.workers or (default_workers() if local else None)
+    summary = _summary(table, seconds, worst, backend, workers)
     if not args.no_figures:
         import matplotlib
 
