@@ -212,3 +212,44 @@ def test_long_run_shows_progress(
     assert "simulating 3001 steps" in captured.err
     assert "simulated 3001 steps" in captured.err
     assert json.loads(captured.out)["steps"] == 3001  # stdout stays one JSON object
+
+
+def test_version(tmp_path: Path) -> None:
+    p = ddmpc("--version", cwd=tmp_path)
+    assert p.returncode == 0 and p.stdout.strip() == f"ddmpc {dd.__version__}"
+    assert dd.__version__.count(".") == 2
+
+
+def test_formats_dpi_and_animation(tmp_path: Path) -> None:
+    from PIL import Image
+
+    p = ddmpc(
+        "simulate",
+        *("--format", "svg", "--format", "pdf", "--format", "png", "--dpi", "60"),
+        *("--animate", "--out", "o"),
+        cwd=tmp_path,
+    )
+    assert p.returncode == 0, p.stderr
+    out = tmp_path / "o"
+    stems = [Path(f).stem for f in FILENAMES]
+    want = {f"{s}.{ext}" for s in stems for ext in ("svg", "pdf", "png")}
+    assert want | {"animation.gif", "run.csv", "metrics.json"} == {f.name for f in out.iterdir()}
+    assert (out / "fig6_trajectory.pdf").read_bytes().startswith(b"%PDF")
+    with Image.open(out / "fig6_trajectory.png") as im:
+        assert im.size == (330, 360)  # 5.5 x 6 inches at 60 dpi
+    with Image.open(out / "animation.gif") as im:
+        assert im.n_frames == 32
+    assert "wrote o/animation.gif" in p.stdout
+
+
+def test_circle_runs_a_closed_lap(tmp_path: Path) -> None:
+    code = cli.main(["simulate", "--trajectory", "circle", "--no-figures", "--out", str(tmp_path)])
+    assert code == 0
+    header, rows = read_csv(tmp_path / "run.csv")
+    xy = column(header, rows, "x_r", "y_r")
+    # The lap (2 pi / 1.5 s) ends between two samples: the run goes on to the next one, so
+    # the last reference point is past the first (0.1 s before the end, it would stop short).
+    lap = 2 * math.pi / 1.5
+    assert float(rows[-1][header.index("t")]) == pytest.approx(math.ceil(lap / 0.1) * 0.1)
+    angle = np.unwrap(np.arctan2(xy[:, 1], xy[:, 0]))
+    assert angle[-1] - angle[0] >= 2 * math.pi

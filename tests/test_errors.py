@@ -40,7 +40,7 @@ def test_bad_params(kwargs: dict[str, float], text: str) -> None:
         ({"T": 0.0}, "`T` = 0"),
         ({"T": -0.1}, "`T` = -0.1"),
         ({"N": 0}, "`N` = 0"),
-        ({"N": -3}, "`N` = -3"),
+        ({"N": -3}, "`N` = -3: horizon must be in 1..=500"),  # the real range, not ">= 0"
         ({"N": 2.5}, "`N` = 2.5"),
         ({"Qy": (1.0, -1.0, 1.0)}, "`Qy[1]` = -1"),
         ({"Qy": (1.0, 2.0)}, "`Qy` has shape (2,)"),
@@ -53,6 +53,11 @@ def test_bad_params(kwargs: dict[str, float], text: str) -> None:
         ({"model": "fast"}, "`model` = fast"),
         ({"current_limit_between_samples": True}, "`current_limit_between_samples` = true"),
         ({"max_iterations": 0}, "`max_iterations` = 0"),
+        ({"max_iterations": -2}, "`max_iterations` = -2: must be >= 1"),
+        (
+            {"intra_sample_points": -1, "max_current": 4.0, "current_limit_between_samples": True},
+            "`intra_sample_points` = -1: must be in 1..=64",
+        ),
         ({"soft_constraint_weight": -1.0}, "`soft_constraint_weight` = -1"),
         ({"time_limit": 0.0}, "`time_limit` = 0"),
         ({"formulation": "dense"}, "`formulation` = dense"),

@@ -25,12 +25,45 @@ def lines(ax: "matplotlib.axes.Axes") -> dict[str, np.ndarray]:
     return {str(line.get_label()): np.asarray(line.get_xydata()) for line in ax.get_lines()}
 
 
+def s_curve_reference(t: np.ndarray) -> dict[str, np.ndarray]:
+    """The paper's S and its reference robot, eqs (14)-(16), by hand."""
+    xd, yd = 2 * np.cos(2 * t), -5 * np.sin(t)
+    xdd, ydd = -4 * np.sin(2 * t), -5 * np.cos(t)
+    return {
+        "x": np.sin(2 * t),
+        "y": 5 * np.cos(t),
+        "v": np.hypot(xd, yd),
+        "omega": (xd * ydd - yd * xdd) / (xd**2 + yd**2),
+        "alpha": np.unwrap(np.arctan2(yd, xd)),
+    }
+
+
 def test_fig6_trajectory(paper_run: dd.SimulationResult) -> None:
     fig, ax = plotting.plot_trajectory(paper_run)
     got = lines(ax)
     np.testing.assert_array_equal(got["simulated"], paper_run.state[:, 4:6])
-    np.testing.assert_array_equal(got["reference"], paper_run.reference[:, :2])
+    ref = got["reference"]
+    # A smooth curve: many more points than samples, on the S (y = 5 cos t, x = sin 2t),
+    # from its start to its end at t = pi.
+    assert ref.shape[0] >= 20 * len(paper_run)
+    t = np.arccos(np.clip(ref[:, 1] / 5, -1, 1))
+    np.testing.assert_allclose(ref[:, 0], np.sin(2 * t), atol=1e-7)
+    np.testing.assert_allclose(ref[[0, -1]], [[0, 5], [0, -5]], atol=1e-9)
     assert ax.get_xlabel() == "x [m]" and ax.get_ylabel() == "y [m]"
+    assert "RMS error 12.3 mm" in ax.get_title()
+    plt.close(fig)
+
+
+def test_fig6_closes_the_circles_lap(params: dd.RobotParams) -> None:
+    # One lap (4.19 s) sampled at 0.1 s ends at 4.1 s; the drawn reference still closes.
+    res = dd.simulate(params, dd.MpcConfig(), dd.trajectory.circle(radius=1.5))
+    fig, ax = plotting.plot_trajectory(res)
+    ref = lines(ax)["reference"]
+    np.testing.assert_allclose(ref[0], ref[-1], atol=1e-9)
+    np.testing.assert_allclose(np.hypot(ref[:, 0], ref[:, 1]), 1.5, rtol=1e-12)
+    # A perfect start gives an error of 1e-12 m: shown as such, not as "0.0 mm".
+    assert res.rms_position_error < 1e-9
+    assert "0.0 mm" not in ax.get_title() and "e-" in ax.get_title()
     plt.close(fig)
 
 
@@ -40,21 +73,39 @@ def test_fig7_inputs_and_velocities(paper_run: dd.SimulationResult) -> None:
     u = lines(axes[0])
     np.testing.assert_array_equal(u["$u_L$"][:, 1], paper_run.u[:, 0])
     np.testing.assert_array_equal(u["$u_{R,r}$ (feed-forward)"][:, 1], paper_run.u_reference[:, 1])
+    styles = {
+        str(line.get_label()): (line.get_linestyle(), line.get_color())
+        for line in axes[0].get_lines()
+    }
+    drawn = [
+        styles[k]
+        for k in ("$u_L$", "$u_R$", "$u_{L,r}$ (feed-forward)", "$u_{R,r}$ (feed-forward)")
+    ]
+    assert len(set(drawn)) == 4  # four lines, four looks
     v = lines(axes[1])
-    np.testing.assert_array_equal(v["$v_r$"][:, 1], paper_run.velocity_reference[:, 0])
-    np.testing.assert_array_equal(v["$v$"][:, 1], paper_run.velocity[:, 0])
+    tv = v["$v_r$"][:, 0]
+    assert tv.size >= 20 * len(paper_run)
+    exact = s_curve_reference(tv)
+    np.testing.assert_allclose(v["$v_r$"][:, 1], exact["v"], rtol=1e-9)
+    np.testing.assert_array_equal(v["$v$ (samples)"][:, 1], paper_run.velocity[:, 0])
     w = lines(axes[2])
-    np.testing.assert_array_equal(w[r"$\omega_r$"][:, 1], paper_run.velocity_reference[:, 1])
+    np.testing.assert_allclose(w[r"$\omega_r$"][:, 1], exact["omega"], rtol=1e-8, atol=1e-9)
     plt.close(fig)
 
 
-def test_fig8_currents_and_wheel_speeds(params: dd.RobotParams) -> None:
+def test_fig8_draws_the_current_between_samples(params: dd.RobotParams) -> None:
     res = dd.simulate(params, dd.MpcConfig(max_current=4.0), dd.trajectory.paper_s_curve())
     fig, axes = plotting.plot_currents_wheel_speeds(res)
     cur, speed = lines(axes[0]), lines(axes[1])
-    np.testing.assert_array_equal(cur["$i_R$"][:, 1], res.state[:, 1])
+    t_fine, i_fine = res.currents_between_samples()
+    np.testing.assert_array_equal(cur["$i_R$"], np.column_stack([t_fine, i_fine[:, 1]]))
+    # The drawn curve shows the peak the samples miss, above the limit.
+    peak = max(np.abs(cur["$i_L$"][:, 1]).max(), np.abs(cur["$i_R$"][:, 1]).max())
+    assert peak == pytest.approx(res.max_current_between_samples, rel=1e-9)
+    assert res.max_current_between_samples > 4.3 > res.max_current
     np.testing.assert_array_equal(cur["limit"][:, 1], [4.0, 4.0])
     np.testing.assert_array_equal(speed[r"$\omega_L$"][:, 1], res.state[:, 2])
+    assert "between samples" in axes[0].get_title()
     plt.close(fig)
 
 
@@ -62,8 +113,37 @@ def test_fig9_orientation(paper_run: dd.SimulationResult) -> None:
     fig, ax = plotting.plot_orientation(paper_run)
     got = lines(ax)
     np.testing.assert_array_equal(got[r"$\alpha$ (simulated)"][:, 1], paper_run.state[:, 6])
-    np.testing.assert_array_equal(got[r"$\alpha_r$ (reference)"][:, 1], paper_run.reference[:, 2])
+    ref = got[r"$\alpha_r$ (reference)"]
+    np.testing.assert_allclose(ref[:, 1], s_curve_reference(ref[:, 0])["alpha"], atol=1e-9)
     plt.close(fig)
+
+
+def test_tracking_error_figure(paper_run: dd.SimulationResult) -> None:
+    fig, axes = plotting.plot_tracking_error(paper_run)
+    err = np.hypot(
+        paper_run.state[:, 4] - paper_run.reference[:, 0],
+        paper_run.state[:, 5] - paper_run.reference[:, 1],
+    )
+    got = lines(axes[0])
+    np.testing.assert_allclose(got["position error"][:, 1], err * 1e3, rtol=1e-12)
+    heading = lines(axes[1])[r"$\alpha-\alpha_r$"][:, 1]
+    diff = paper_run.state[:, 6] - paper_run.reference[:, 2]
+    np.testing.assert_allclose(heading, np.degrees(diff), atol=1e-9)  # small: no wrap
+    plt.close(fig)
+
+
+@pytest.mark.parametrize(
+    ("x", "text"),
+    [
+        (0.0123, "12.3 mm"),
+        (0.00083, "830 µm"),
+        (1.347, "1.35 m"),
+        (4.8e-13, "4.8e-13 m"),
+        (0.0, "0 m"),
+    ],
+)
+def test_format_length(x: float, text: str) -> None:
+    assert plotting.format_length(x) == text
 
 
 def test_draw_into_given_figure_and_save(paper_run: dd.SimulationResult, tmp_path: Path) -> None:
@@ -76,6 +156,71 @@ def test_draw_into_given_figure_and_save(paper_run: dd.SimulationResult, tmp_pat
     assert [p.name for p in paths] == list(plotting.FILENAMES)
     assert all(p.stat().st_size > 10_000 for p in paths)
     assert plt.get_fignums() == before  # the writer leaves no pyplot figures open
+
+
+def test_save_figures_formats_and_dpi(paper_run: dd.SimulationResult, tmp_path: Path) -> None:
+    from PIL import Image
+
+    paths = plotting.save_figures(paper_run, tmp_path, dpi=50, formats=["svg", "png", "pdf"])
+    assert [p.name for p in paths[:3]] == [
+        "fig6_trajectory.svg",
+        "fig6_trajectory.png",
+        "fig6_trajectory.pdf",
+    ]
+    assert len(paths) == 3 * len(plotting.STEMS)
+    heads = {p.suffix: p.read_bytes()[:400] for p in paths}
+    assert heads[".png"].startswith(b"\x89PNG") and heads[".pdf"].startswith(b"%PDF")
+    assert b"<svg" in heads[".svg"]
+    # 5.5 x 6 inches at 50 dpi, at 200 dpi four times as many pixels each way
+    with Image.open(tmp_path / "fig6_trajectory.png") as im:
+        assert im.size == (275, 300)
+    plotting.save_figures(paper_run, tmp_path / "hi", dpi=200, formats="png")
+    with Image.open(tmp_path / "hi" / "fig6_trajectory.png") as im:
+        assert im.size == (1100, 1200)
+    for bad, field in (({"formats": "jpg"}, "`formats`"), ({"dpi": 0}, "`dpi`")):
+        with pytest.raises(dd.InvalidValueError, match=field):
+            plotting.save_figures(paper_run, tmp_path / "bad", **bad)  # type: ignore[arg-type]
+
+
+def test_animation_gif(
+    paper_run: dd.SimulationResult, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from PIL import Image, ImageChops
+
+    path = plotting.animate(paper_run, tmp_path / "run.gif", dpi=40, progress=True)
+    assert "animating [" in capsys.readouterr().err
+    with Image.open(path) as im:
+        assert im.n_frames == len(paper_run)  # one frame per sample
+        assert im.info["duration"] == 100  # real time: T = 0.1 s per frame
+        im.seek(0)
+        first = im.convert("RGB")
+        im.seek(im.n_frames - 1)
+        last = im.convert("RGB")
+    # The robot moved and left its trail: the frames differ over a large area.
+    diff = np.asarray(ImageChops.difference(first, last).convert("L")) > 40
+    assert diff.sum() > 300
+
+
+def test_animation_thins_long_runs_and_checks_its_path(
+    paper_run: dd.SimulationResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from matplotlib import animation
+    from PIL import Image
+
+    monkeypatch.setattr(plotting, "MAX_FRAMES", 8)
+    path = plotting.animate(paper_run, tmp_path / "short.gif", dpi=30, progress=False)
+    with Image.open(path) as im:
+        assert im.n_frames == 9  # every 4th of 32 samples, and the last one
+    with pytest.raises(dd.InvalidValueError, match=r"suffix must be \.gif or \.mp4"):
+        plotting.animate(paper_run, tmp_path / "run.avi")
+    with pytest.raises(dd.InvalidValueError, match="`fps`"):
+        plotting.animate(paper_run, tmp_path / "run.gif", fps=-1)
+    if animation.writers.is_available("ffmpeg"):
+        out = plotting.animate(paper_run, tmp_path / "run.mp4", dpi=40, progress=False)
+        assert out.stat().st_size > 1000
+    else:
+        with pytest.raises(dd.InvalidValueError, match="needs ffmpeg"):
+            plotting.animate(paper_run, tmp_path / "run.mp4")
 
 
 def test_model_comparison_plots_each_runs_error(paper_run: dd.SimulationResult) -> None:

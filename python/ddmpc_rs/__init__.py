@@ -13,7 +13,7 @@ True
 from . import plotting, trajectory
 from ._core import DdmpcError, InvalidValueError, ReferencePoint, __version__
 from .config import MpcConfig
-from .controller import Controller, StepOutput
+from .controller import Controller, StepOutput, StepStatus
 from .model import Plant, discretize, dynamics_matrices, steady_state
 from .params import RobotParams
 from .simulation import CSV_COLUMNS, MeasurementNoise, SimulationResult, simulate
@@ -31,6 +31,7 @@ __all__ = [
     "RobotParams",
     "SimulationResult",
     "StepOutput",
+    "StepStatus",
     "Trajectory",
     "__version__",
     "discretize",

@@ -15,6 +15,7 @@ from typing import Any
 from . import _core, trajectory
 from .config import MpcConfig
 from .params import RobotParams
+from .plotting import FORMATS
 from .simulation import SimulationResult, simulate
 from .trajectory import Trajectory
 
@@ -33,13 +34,15 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="ddmpc", description="Model predictive control of a differential-drive robot."
     )
+    p.add_argument("--version", action="version", version=f"ddmpc {_core.__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser(
         "simulate",
-        help="run the closed loop, write figures 6-9 (PNG) and the run (CSV)",
+        help="run the closed loop, write figures 6-9 and the tracking error, and the run (CSV)",
         description="Runs the controller on the simulated robot (the paper scenario by "
-        "default), writes the paper's figures 6-9 as PNG and the run as CSV into --out, "
-        "and prints the metrics.",
+        "default), writes the paper's figures 6-9 and a tracking-error figure (PNG unless "
+        "--format says otherwise) and the run as CSV into --out, and prints the metrics. "
+        "The circle runs on to the first sample past the end of its lap, so the lap closes.",
     )
     s.add_argument(
         "--out",
@@ -83,6 +86,24 @@ def _parser() -> argparse.ArgumentParser:
         help="robot parameters (paper symbols as keys); others keep defaults",
     )
     s.add_argument("--no-figures", action="store_true", help="write the CSV only")
+    s.add_argument(
+        "--format",
+        dest="formats",
+        action="append",
+        choices=FORMATS,
+        default=None,
+        help="figure format; repeat for several (default: png)",
+    )
+    s.add_argument("--dpi", type=float, default=110.0, help="resolution of PNG figures")
+    s.add_argument(
+        "--animate",
+        nargs="?",
+        const="animation.gif",
+        default=None,
+        metavar="FILE",
+        help="also write an animation of the robot: a .gif (default animation.gif in --out) "
+        "or a .mp4 (needs ffmpeg)",
+    )
     return p
 
 
@@ -120,13 +141,17 @@ def _run(args: argparse.Namespace) -> SimulationResult:
         traj = trajectory.circle(duration=args.t_end)  # a circle can run for any time
     else:
         traj = TRAJECTORIES[args.trajectory]()
+        if args.trajectory == "circle":
+            # Run on to the first sample at or past the lap's end, so the lap closes.
+            lap = math.ceil(traj.duration / config.T - 1e-9) * config.T
+            traj = trajectory.circle(duration=lap)
     t_end = args.t_end if args.t_end is not None else traj.duration
     steps = math.floor(t_end / config.T + 1e-9) + 1
     result: dict[str, Any] = {}
 
     def work() -> None:
         try:
-            result["res"] = simulate(params, config, traj, args.t_end)
+            result["res"] = simulate(params, config, traj, t_end)
         except BaseException as e:  # re-raised on the main thread
             result["err"] = e
 
@@ -167,7 +192,12 @@ def simulate_command(args: argparse.Namespace) -> int:
         matplotlib.use("Agg")
         from .plotting import save_figures
 
-        files += save_figures(res, out)
+        files += save_figures(res, out, dpi=args.dpi, formats=args.formats or ["png"])
+    if args.animate is not None:
+        from .plotting import animate
+
+        target = Path(args.animate)
+        files.append(animate(res, target if target.parent != Path() else out / target))
     csv_path = out / "run.csv"
     res.to_csv(csv_path)
     files.append(csv_path)

@@ -34,6 +34,26 @@ def _floats(name: str, value: Any, n: int) -> tuple[float, ...]:
     return tuple(out)
 
 
+def _validate(d: dict[str, Any]) -> None:
+    try:
+        _core.validate_config(d)
+    except _core.InvalidValueError:
+        # A negative count fails the binding's integer conversion before the core checks its
+        # range; ask the core with 0 instead, so the message gives the real range.
+        for name in ("N", "intra_sample_points", "max_iterations"):
+            v = d[name]
+            if isinstance(v, int) and not isinstance(v, bool) and v < 0:
+                try:
+                    _core.validate_config({**d, name: 0})
+                except _core.InvalidValueError as e:
+                    text = str(e)
+                    if f"`{name}` = 0:" in text:
+                        raise _core.InvalidValueError(
+                            text.replace(f"`{name}` = 0:", f"`{name}` = {v}:", 1)
+                        ) from None
+        raise
+
+
 @dataclasses.dataclass(frozen=True)
 class MpcConfig:
     """MPC settings. The defaults are the paper scenario.
@@ -87,7 +107,7 @@ class MpcConfig:
     def __post_init__(self) -> None:
         for name, n in (("Qy", 3), ("Rdu", 2), ("output_min", 3), ("output_max", 3)):
             object.__setattr__(self, name, _floats(name, getattr(self, name), n))
-        _core.validate_config(self.to_dict())
+        _validate(self.to_dict())
 
     def to_dict(self) -> dict[str, Any]:
         """The settings under the names the Rust core reads."""

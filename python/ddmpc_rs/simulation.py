@@ -12,7 +12,9 @@ from numpy.typing import NDArray
 
 from . import _core
 from .config import MpcConfig
+from .controller import StepStatus
 from .params import RobotParams
+from .trajectory import check_trajectory
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -86,7 +88,7 @@ class SimulationResult:
     """(n,) whole control step per step [µs]."""
     iterations: NDArray[np.int64]
     """(n,) solver iterations per step."""
-    status: tuple[str, ...]
+    status: tuple[StepStatus, ...]
     """Solver status per step (``"solved"``, ``"almost_solved"`` or ``"fallback:…"``)."""
     path: tuple[str, ...]
     """Solver per step: ``"unconstrained"`` (the fast path), ``"condensed"`` or ``"sparse"``."""
@@ -105,6 +107,12 @@ class SimulationResult:
     """Steps where the QP was not solved and the clamped feed-forward was applied."""
     params: RobotParams
     config: MpcConfig
+    plant_params: RobotParams | None = None
+    """The simulated robot when it differs from ``params``."""
+    plant_substep: float = 1e-4
+    """Longest plant sub-step [s]: the grid of :attr:`max_current_between_samples`."""
+    trajectory: Trajectory | None = None
+    """The reference trajectory (the figures draw it on a fine grid)."""
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -114,6 +122,57 @@ class SimulationResult:
         """(n,) distance to the reference point [m]."""
         d = self.state[:, 4:6] - self.reference[:, :2]
         return np.asarray(np.hypot(d[:, 0], d[:, 1]))
+
+    def currents_between_samples(
+        self, substep: float | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """The plant's motor currents on a fine grid inside every sample.
+
+        The motor and chassis dynamics (eq 10) are linear and do not depend on the pose, so
+        from the logged state at ``t[k]`` and the input held over the sample the current at
+        ``t[k] + τ`` is exactly ``e^{A_D τ} x_D(t[k]) + Γ(τ) u(k)`` (``docs/model.md``).
+
+        Parameters
+        ----------
+        substep : float, optional
+            Grid spacing [s]; defaults to half the plant's sub-step, the instants where
+            the plant reads its current, so the largest ``|i|`` is
+            :attr:`max_current_between_samples`.
+
+        Returns
+        -------
+        t : ndarray, shape (m,)
+            Times [s] from ``t[0]`` to ``t[-1]``.
+        current : ndarray, shape (m, 2)
+            ``[i_L, i_R]`` [A] at those times.
+
+        Raises
+        ------
+        InvalidValueError
+            If ``substep`` is not a positive number.
+        """
+        h = 0.5 * self.plant_substep if substep is None else float(substep)
+        if not (h > 0 and np.isfinite(h)):
+            raise _core.InvalidValueError(f"invalid `substep` = {substep!r}: must be > 0")
+        T = self.config.T
+        per = max(1, int(np.ceil(T / h - 1e-9)))
+        robot = self.params if self.plant_params is None else self.plant_params
+        a, b, _ = _core.dynamics_matrices(robot.to_dict())
+        e1, g1 = _core.discretize(a, b, T / per)
+        # e^{A jh} and Γ(jh) for j = 1..per by the semigroup property.
+        e = np.empty((per, 4, 4))
+        g = np.empty((per, 4, 2))
+        e[0], g[0] = e1, g1
+        for j in range(1, per):
+            e[j] = e1 @ e[j - 1]
+            g[j] = e1 @ g[j - 1] + g1
+        n = len(self) - 1
+        x0 = self.state[:n, :4]
+        inside = np.einsum("jab,kb->kja", e, x0) + np.einsum("jab,kb->kja", g, self.u[:n])
+        t = self.t[:n, None] + T * np.arange(1, per + 1)[None, :] / per
+        times = np.concatenate([self.t[:1], t.ravel()])
+        current = np.concatenate([self.state[:1, :2], inside[:, :, :2].reshape(-1, 2)])
+        return times, current
 
     def metrics(self) -> dict[str, Any]:
         """Summary numbers, keys with units."""
@@ -187,11 +246,42 @@ def simulate(
 ) -> SimulationResult:
     """Runs the closed loop from the reference's initial state (plus ``initial_offset``).
 
-    ``t_end`` defaults to the trajectory's duration. ``plant_params`` makes the simulated
-    robot differ from the controller's model. The plant integrates the continuous model
-    exactly on sub-steps of at most ``plant_substep`` seconds. The GIL is released while
-    the simulation runs.
+    The plant integrates the continuous model exactly on sub-steps of at most
+    ``plant_substep`` seconds (``docs/model.md``). The GIL is released while the
+    simulation runs.
+
+    Parameters
+    ----------
+    params : RobotParams
+        The robot of the controller's model (and of the plant, unless ``plant_params``).
+    config : MpcConfig
+        The controller's settings.
+    trajectory : Trajectory
+        The reference, from :mod:`ddmpc_rs.trajectory`.
+    t_end : float, optional
+        End time [s]; defaults to the trajectory's duration.
+    plant_params : RobotParams, optional
+        The simulated robot, when it differs from the controller's model.
+    plant_substep : float
+        Longest plant sub-step [s].
+    initial_offset : (float, float, float)
+        ``(dx, dy, dα)`` [m, m, rad] added to the reference's initial pose.
+    noise : MeasurementNoise, optional
+        Gaussian noise on the state the controller measures.
+
+    Returns
+    -------
+    SimulationResult
+        One row per sample ``t[k] = k·T``, with the run's metrics.
+
+    Raises
+    ------
+    InvalidValueError
+        If an argument is invalid (the message names it and its value).
+    DdmpcError
+        If the controller cannot be set up for this robot and trajectory.
     """
+    check_trajectory("trajectory", trajectory)
     dx, dy, da = initial_offset
     raw = _core.simulate(
         params.to_dict(),
@@ -219,7 +309,7 @@ def simulate(
         solve_time_us=raw["solve_time_us"],
         step_time_us=raw["step_time_us"],
         iterations=raw["iterations"],
-        status=tuple(raw["status"]),
+        status=tuple(StepStatus(s) for s in raw["status"]),
         path=tuple(raw["path"]),
         rms_position_error=raw["rms_position_error"],
         max_position_error=raw["max_position_error"],
@@ -231,4 +321,7 @@ def simulate(
         fallback_steps=raw["fallback_steps"],
         params=params,
         config=config,
+        plant_params=plant_params,
+        plant_substep=float(plant_substep),
+        trajectory=trajectory,
     )

@@ -57,6 +57,31 @@ def lemniscate(half_width: float = 2.0, angular_rate: float = 0.8) -> Trajectory
     return _core.Trajectory.lemniscate(float(half_width), float(angular_rate))
 
 
+def check_trajectory(name: str, traj: object) -> None:
+    """Raises an ``InvalidValueError`` naming ``name`` unless ``traj`` is a :class:`Trajectory`,
+    with a hint for the usual mistakes (waypoint arrays, a callable)."""
+    if isinstance(traj, Trajectory):
+        return
+    shown = repr(traj)
+    if len(shown) > 60:
+        shown = shown[:57] + "..."
+    if isinstance(traj, list | tuple | np.ndarray):
+        hint = (
+            "; for timed waypoints use dd.trajectory.from_waypoints(t, x, y), "
+            "which fits a smooth spline through them"
+        )
+    elif callable(traj):
+        hint = "; sample the function and pass the samples to dd.trajectory.from_waypoints(t, x, y)"
+    else:
+        hint = (
+            "; build one with dd.trajectory.paper_s_curve(), circle(), figure_eight(), "
+            "lemniscate() or from_waypoints(t, x, y)"
+        )
+    raise _core.InvalidValueError(
+        f"invalid `{name}` = {shown}: expected a Trajectory, got {type(traj).__name__}{hint}"
+    )
+
+
 def _as_vector(name: str, v: ArrayLike) -> NDArray[np.float64]:
     a = float_array(name, v)
     if a.ndim != 1:

@@ -1,0 +1,143 @@
+"""What users meet first: the status enum, threads, hints in errors, the fine-grid current."""
+
+import threading
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+import ddmpc_rs as dd
+
+S = dd.trajectory.paper_s_curve()
+
+
+def test_step_status_is_an_enum_equal_to_its_string(params: dd.RobotParams) -> None:
+    out = dd.Controller(params, dd.MpcConfig(), S).step(
+        0, dd.Controller(params, dd.MpcConfig(), S).initial_state()
+    )
+    assert isinstance(out.status, dd.StepStatus)
+    assert out.status == "solved" and out.status is dd.StepStatus.SOLVED and out.solved
+    assert dd.StepStatus("fallback:max_time") is dd.StepStatus.FALLBACK_MAX_TIME
+    assert not dd.StepStatus.FALLBACK_MAX_TIME.solved and dd.StepStatus.ALMOST_SOLVED.solved
+    assert f"{dd.StepStatus.FALLBACK_INFEASIBLE}" == "fallback:infeasible"
+
+
+def test_simulation_statuses_are_enum_members(paper_run: dd.SimulationResult) -> None:
+    assert all(isinstance(s, dd.StepStatus) for s in paper_run.status)
+    assert set(paper_run.status) <= {"solved", "almost_solved"}
+
+
+def test_the_native_controller_alone_refuses_a_second_thread(params: dd.RobotParams) -> None:
+    # Why the Python layer holds a lock: the native object is borrowed while the GIL is
+    # released, so a second thread finds it borrowed. If this stops failing, the lock may go.
+    from ddmpc_rs import _core
+
+    inner = _core.Controller(params.to_dict(), dd.MpcConfig(N=40).to_dict(), S)
+    x0 = dd.Controller(params, dd.MpcConfig(N=40), S).initial_state()
+    errors: list[BaseException] = []
+
+    def hammer() -> None:
+        for _ in range(200):
+            try:
+                inner.step(3, x0)
+            except RuntimeError as e:
+                errors.append(e)
+                return
+
+    threads = [threading.Thread(target=hammer) for _ in range(3)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert errors and "borrow" in str(errors[0]).lower()
+
+
+def test_three_threads_share_one_controller(params: dd.RobotParams) -> None:
+    # Each thread steps its own sample k (0, 5, 10: never consecutive, so no step carries
+    # another's memory) from its own state, many times over: every output must be what a
+    # controller used by one thread gives for that (k, state), and no call may fail.
+    cfg = dd.MpcConfig(N=40, fast_path=False)
+    shared = dd.Controller(params, cfg, S)
+    ref = shared.reference()
+    jobs = []
+    for j, k in enumerate((0, 5, 10)):
+        x = np.concatenate([ref["x_d"][k], ref["pose"][k]])
+        x[4] += 0.01 * (j + 1)
+        jobs.append((k, x))
+    alone = dd.Controller(params, cfg, S)
+    expected = [alone.step(k, x).u for k, x in jobs]
+    assert len({tuple(u) for u in expected}) == 3
+    got: list[list[np.ndarray]] = [[], [], []]
+    errors: list[BaseException] = []
+
+    def work(j: int) -> None:
+        k, x = jobs[j]
+        try:
+            for _ in range(60):
+                got[j].append(shared.step(k, x).u)
+        except BaseException as e:
+            errors.append(e)
+
+    threads = [threading.Thread(target=work, args=(j,)) for j in range(3)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert not errors, errors
+    for j in range(3):
+        assert len(got[j]) == 60
+        for u in got[j]:
+            np.testing.assert_array_equal(u, expected[j])
+
+
+def test_negative_step_index_gives_the_real_range(params: dd.RobotParams) -> None:
+    ctrl = dd.Controller(params, dd.MpcConfig(), S)
+    with pytest.raises(dd.InvalidValueError, match=r"`k` = -1: must be a step in 0\.\.32"):
+        ctrl.step(-1, ctrl.initial_state())
+
+
+@pytest.mark.parametrize(
+    ("bad", "hint"),
+    [
+        ([[0.0, 0.0], [1.0, 1.0]], "from_waypoints"),
+        (np.zeros((3, 2)), "from_waypoints"),
+        (lambda t: (t, t), "from_waypoints"),
+        ("paper", "paper_s_curve()"),
+    ],
+)
+def test_a_wrong_trajectory_gets_a_hint(params: dd.RobotParams, bad: object, hint: str) -> None:
+    for make in (dd.Controller, dd.simulate):
+        with pytest.raises(dd.InvalidValueError) as e:
+            make(params, dd.MpcConfig(), bad)  # type: ignore[arg-type]
+        assert "`trajectory`" in str(e.value) and hint in str(e.value)
+
+
+def test_currents_between_samples_against_scipy(params: dd.RobotParams) -> None:
+    # An independent propagation: scipy's expm of the continuous model, sample by sample.
+    cfg = dd.MpcConfig(max_current=4.0)
+    res = dd.simulate(params, cfg, S)
+    t, i = res.currents_between_samples(substep=1e-3)
+    a, b, _ = dd.dynamics_matrices(params)
+    per = 100
+    assert t.shape == (1 + (len(res) - 1) * per,) and i.shape == (t.size, 2)
+    for k in (0, 7, len(res) - 2):
+        for j in (1, 5, per):
+            tau = j * cfg.T / per
+            x = scipy.linalg.expm(a * tau) @ res.state[k, :4]
+            x += np.linalg.solve(a, (scipy.linalg.expm(a * tau) - np.eye(4)) @ b) @ res.u[k]
+            row = 1 + k * per + (j - 1)
+            assert t[row] == pytest.approx(res.t[k] + tau, abs=1e-12)
+            np.testing.assert_allclose(i[row], x[:2], rtol=1e-9, atol=1e-9)
+    # Each sample's end is the next logged state.
+    np.testing.assert_allclose(i[per::per], res.state[1:, :2], rtol=1e-8, atol=1e-8)
+    # On the plant's own reading grid the peak is the one the simulation reports, and the
+    # samples alone miss it (the current peaks right after each voltage change).
+    _, fine = res.currents_between_samples()
+    assert np.abs(fine).max() == pytest.approx(res.max_current_between_samples, rel=1e-9)
+    assert res.max_current_between_samples > res.max_current + 0.3
+
+
+def test_currents_between_samples_rejects_a_bad_grid(paper_run: dd.SimulationResult) -> None:
+    for bad in (0.0, -1e-3, float("nan")):
+        with pytest.raises(dd.InvalidValueError, match="`substep`"):
+            paper_run.currents_between_samples(substep=bad)
