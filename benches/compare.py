@@ -10,7 +10,7 @@ ddmpc_rs runs twice: its default (the unconstrained Riccati optimum first, Clara
 that violates a row of the QP) and `fast_path=False` (Clarabel at every step, as the peers).
 The peers only condense and call their QP solver; none takes such a shortcut.
 
-Peers rebuild the QP in numpy from the paper's model (SPEC §1, eq 20) with the controller's own
+Peers rebuild the QP in numpy from the paper's model (eq 20) with the controller's own
 `A_d, B_d, C_D` and reference; that is an independent check of the Rust condensing too.
 (a) ddmpc_rs.Controller.step        (b) numpy + Clarabel (Python, data updates)
 (c) numpy + OSQP (warm start, data updates)   (d) numpy + DAQP (dense active set)

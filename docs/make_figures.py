@@ -1,6 +1,11 @@
 """Regenerates the README's figures: ``python docs/make_figures.py`` (needs the package
-installed). Writes docs/fig6_trajectory.png and docs/model_comparison.png."""
+installed). Writes, next to this file, fig6_trajectory.png, fig8_currents.png,
+model_comparison.png and s_curve.gif, and prints the numbers the README quotes.
 
+``--format svg`` (or pdf) writes the three figures as vector files instead of PNG.
+"""
+
+import argparse
 from pathlib import Path
 
 from matplotlib.figure import Figure
@@ -11,6 +16,10 @@ HERE = Path(__file__).resolve().parent
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--format", choices=dd.plotting.FORMATS, default="png")
+    ap.add_argument("--dpi", type=float, default=90.0)
+    args = ap.parse_args()
     p, traj = dd.RobotParams(), dd.trajectory.paper_s_curve()
     runs = {
         "paper model, N = 5": dd.simulate(p, dd.MpcConfig(), traj),
@@ -18,12 +27,24 @@ def main() -> None:
         "exact model, N = 5": dd.simulate(p, dd.MpcConfig(model="exact"), traj),
         "exact model, N = 20": dd.simulate(p, dd.MpcConfig(model="exact", N=20), traj),
     }
-    fig, _ = dd.plotting.plot_trajectory(runs["paper model, N = 5"], Figure(figsize=(5.5, 6.0)))
-    fig.savefig(HERE / "fig6_trajectory.png", dpi=90)
+    limited = dd.simulate(p, dd.MpcConfig(max_current=4.0), traj)
+    paper = runs["paper model, N = 5"]
+    figures = (
+        (dd.plotting.plot_trajectory, paper, "fig6_trajectory", (5.5, 6.0)),
+        (dd.plotting.plot_currents_wheel_speeds, limited, "fig8_currents", (7.0, 5.5)),
+    )
+    for make, res, stem, size in figures:
+        fig, _ = make(res, Figure(figsize=size))
+        fig.savefig(HERE / f"{stem}.{args.format}", dpi=args.dpi)
     fig, _ = dd.plotting.plot_model_comparison(runs, Figure(figsize=(7.0, 3.8)))
-    fig.savefig(HERE / "model_comparison.png", dpi=90)
+    fig.savefig(HERE / f"model_comparison.{args.format}", dpi=args.dpi)
+    dd.plotting.animate(paper, HERE / "s_curve.gif", dpi=60)
     for name, r in runs.items():
         print(f"{name}: RMS {r.rms_position_error:.6f} m, max {r.max_position_error:.6f} m")
+    print(
+        f"4 A limit at the samples: peak {limited.max_current_between_samples:.3f} A between "
+        f"samples, {limited.max_current:.3f} A at the samples"
+    )
 
 
 if __name__ == "__main__":

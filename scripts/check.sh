@@ -1,16 +1,34 @@
 #!/usr/bin/env bash
 # Every test and lint of the project, from a fresh machine that has cargo and Python >= 3.11:
-# installs the package with its test needs, then runs the Rust and Python checks.
+# builds the release wheel, installs it with the test needs into a fresh venv that has no
+# Rust toolchain on PATH (so the wheel is what users get: nothing compiles at install), then
+# runs the Rust checks and the Python checks against that install.
 # Any failure stops the script with a non-zero exit.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY="${PYTHON:-python3}"
 export PIP_DISABLE_PIP_VERSION_CHECK=1
+WHEELS=target/check-wheels
+VENV=target/check-venv
 
 step() { printf '\n==> %s\n' "$*"; }
+# shellcheck source=scripts/no_rust.sh
+source scripts/no_rust.sh
+in_venv() { no_rust "$VENV" "$@"; }
 
-step "install the package and its test needs"
-"$PY" -m pip install --root-user-action=ignore ".[test]"
+step "build the wheel (maturin build --release)"
+"$PY" -m pip install --root-user-action=ignore --quiet "maturin>=1.9.4,<2"
+rm -rf "$WHEELS"
+"$PY" -m maturin build --release --out "$WHEELS"
+wheel=$(ls "$WHEELS"/ddmpc_rs-*-cp311-abi3-*.whl)
+
+step "install the wheel and the test needs into a fresh venv, no Rust on PATH"
+rm -rf "$VENV"
+"$PY" -m venv "$VENV"
+# PATH without cargo or rustup: the install and the Python checks cannot compile anything.
+assert_no_rust "$VENV"
+in_venv python -m pip install --quiet --only-binary ddmpc_rs "$wheel[test]"
+in_venv python -c 'import ddmpc_rs, sys; sys.exit("not the wheel" if "check-venv" not in ddmpc_rs.__file__ else 0)'
 
 step "cargo fmt";      cargo fmt --all --check
 step "cargo clippy";   cargo clippy --workspace --all-targets -- -D warnings
@@ -18,9 +36,9 @@ step "cargo test";     cargo test --workspace
 # The million-step memory and drift test runs its full length in release only.
 step "cargo test --release long_run"
 cargo test --release -p ddmpc --test long_run
-step "ruff check";     "$PY" -m ruff check python tests benches docs
-step "ruff format";    "$PY" -m ruff format --check python tests benches docs
-step "mypy";           "$PY" -m mypy
-step "stubtest";       "$PY" -m mypy.stubtest ddmpc_rs._core
+step "ruff check";     in_venv python -m ruff check python tests benches docs
+step "ruff format";    in_venv python -m ruff format --check python tests benches docs
+step "mypy";           in_venv python -m mypy
+step "stubtest";       in_venv python -m mypy.stubtest ddmpc_rs._core
 # pytest exits 5 when it collects nothing, which fails this script too.
-step "pytest";         "$PY" -m pytest
+step "pytest (against the installed wheel)"; in_venv python -m pytest

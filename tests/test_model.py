@@ -10,7 +10,7 @@ import ddmpc_rs as dd
 
 
 def numeric_model(p: dd.RobotParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A_D, B_D, C_D by solving eqs (1)-(8) at unit states and inputs (SPEC §1, eq (6)
+    """A_D, B_D, C_D by solving eqs (1)-(8) at unit states and inputs (docs/model.md, eq (6)
     with r_G k_w)."""
     rg = p.r / p.pG
     jb = p.JT + p.m * p.lT**2
@@ -54,7 +54,7 @@ def eq9_steady_state(p: dd.RobotParams, u_l: float, u_r: float) -> np.ndarray:
             [p.K, 0, -p.kr, 0, -1, 0, 0, 0],
             [0, p.K, 0, -p.kr, 0, -1, 0, 0],
             [0, 0, 0, 0, 1, 1, -rg * p.kv, 0],
-            [0, 0, 0, 0, -p.lL, p.lR, 0, -rg * p.kw],  # row 6 corrected (SPEC §1)
+            [0, 0, 0, 0, -p.lL, p.lR, 0, -rg * p.kw],  # row 6 corrected (docs/model.md)
             [0, 0, p.lR, p.lL, 0, 0, -ll / rg, 0],
             [0, 0, -1, 1, 0, 0, 0, -ll / rg],
         ]

@@ -13,15 +13,42 @@ FloatArray = NDArray[np.float64]
 
 
 def dynamics_matrices(params: RobotParams) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``A_D (4, 4)``, ``B_D (4, 2)``, ``C_D (2, 4)`` of eq (10).
+    """``A_D``, ``B_D``, ``C_D`` of eq (10) (``docs/model.md`` §1).
 
     State ``[iL, iR, wL, wR]``, input ``[uL, uR]`` (fractions of ``U0``), output ``[vB, wB]``.
+
+    Parameters
+    ----------
+    params : RobotParams
+
+    Returns
+    -------
+    A : ndarray, shape (4, 4)
+    B : ndarray, shape (4, 2)
+    C : ndarray, shape (2, 4)
     """
     return _core.dynamics_matrices(params.to_dict())
 
 
 def steady_state(params: RobotParams, u_l: float, u_r: float) -> FloatArray:
-    """Eq (9) for constant inputs: ``[iL, iR, wL, wR, ML, MR, vB, wB]`` (8,)."""
+    """The steady state of eq (9) (row 6 with ``r_G k_ω``, ``docs/model.md`` §1).
+
+    Parameters
+    ----------
+    params : RobotParams
+    u_l, u_r : float
+        Constant inputs, fractions of ``U0``.
+
+    Returns
+    -------
+    ndarray, shape (8,)
+        ``[iL, iR, wL, wR, ML, MR, vB, wB]``.
+
+    Raises
+    ------
+    InvalidValueError
+        If an input is not finite, or the robot has no losses (the system is singular).
+    """
     return _core.steady_state(params.to_dict(), float(u_l), float(u_r))
 
 
@@ -33,8 +60,26 @@ def _matrix(name: str, m: ArrayLike) -> FloatArray:
 
 
 def discretize(A: ArrayLike, B: ArrayLike, T: float) -> tuple[FloatArray, FloatArray]:
-    """Zero-order hold over ``T`` seconds: ``(A_d, B_d)`` with ``A_d = e^{AT}``,
-    ``B_d = ∫₀ᵀ e^{As} ds B``."""
+    """Zero-order hold over ``T`` seconds: ``A_d = e^{AT}``, ``B_d = ∫₀ᵀ e^{As} ds B``.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+    B : array_like, shape (n, m)
+    T : float
+        Sample time [s], > 0.
+
+    Returns
+    -------
+    A_d : ndarray, shape (n, n)
+    B_d : ndarray, shape (n, m)
+
+    Raises
+    ------
+    InvalidValueError
+        If the shapes do not fit, an entry is not finite, ``T <= 0`` or the exponential
+        overflows.
+    """
     return _core.discretize(_matrix("A", A), _matrix("B", B), float(T))
 
 
@@ -43,10 +88,45 @@ class Plant:
 
     ``advance(state, u)`` moves ``[iL, iR, wL, wR, x, y, alpha]`` by one sample of ``T``
     seconds and returns the new state and the largest ``|i|`` seen inside the sample.
+
+    Parameters
+    ----------
+    params : RobotParams
+        The simulated robot.
+    T : float
+        Sample time [s].
+    substep : float
+        Longest sub-step [s]; the motors are integrated exactly, the kinematics by RK4.
+
+    Raises
+    ------
+    InvalidValueError
+        If ``T`` or ``substep`` is not positive, or a sample needs over 10⁶ sub-steps.
     """
 
     def __init__(self, params: RobotParams, T: float, substep: float = 1e-4) -> None:
         self._inner = _core.Plant(params.to_dict(), float(T), float(substep))
 
     def advance(self, state: ArrayLike, u: ArrayLike) -> tuple[FloatArray, float]:
+        """One sample under the held input.
+
+        Parameters
+        ----------
+        state : array_like, shape (7,)
+            ``[iL, iR, wL, wR, x, y, alpha]``.
+        u : array_like, shape (2,)
+            ``[uL, uR]``, fractions of ``U0``.
+
+        Returns
+        -------
+        state : ndarray, shape (7,)
+            The state one sample later.
+        peak_current : float
+            The largest ``|iL|, |iR|`` inside the sample [A].
+
+        Raises
+        ------
+        InvalidValueError
+            If a shape is wrong or an entry is not finite.
+        """
         return self._inner.advance(float_array("state", state), float_array("u", u))

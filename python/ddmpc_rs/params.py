@@ -1,4 +1,4 @@
-"""Robot parameters (SPEC §2), named by the paper's symbols, SI units."""
+"""Robot parameters (defaults in docs/model.md), named by the paper's symbols, SI units."""
 
 from __future__ import annotations
 

@@ -221,7 +221,9 @@ class SimulationResult:
         try:
             import pandas as pd
         except ImportError as e:
-            raise ImportError("to_pandas() needs pandas: pip install pandas") from e
+            raise ImportError(
+                "to_pandas() needs pandas: pip install 'ddmpc_rs[pandas]' (or pip install pandas)"
+            ) from e
         return pd.DataFrame(dict(zip(CSV_COLUMNS, self._columns(), strict=True)))
 
 

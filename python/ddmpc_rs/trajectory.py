@@ -26,7 +26,12 @@ __all__ = [
 
 
 def paper_s_curve() -> Trajectory:
-    """The paper's S: ``x_r = sin 2t``, ``y_r = 5 sin(t + π/2)``, ``t ∈ [0, π]``."""
+    """The paper's S: ``x_r = sin 2t``, ``y_r = 5 sin(t + π/2)``, ``t ∈ [0, π]``.
+
+    Returns
+    -------
+    Trajectory
+    """
     return _core.Trajectory.paper_s_curve()
 
 
@@ -39,7 +44,28 @@ def circle(
 ) -> Trajectory:
     """``center + radius·(cos(ωt+φ), sin(ωt+φ))``, counter-clockwise for ``angular_rate > 0``.
 
-    One lap unless ``duration`` [s] is given.
+    Parameters
+    ----------
+    radius : float
+        [m], > 0.
+    angular_rate : float
+        ``ω`` [rad/s], non-zero; negative runs clockwise.
+    center : (float, float)
+        [m].
+    phase : float
+        ``φ`` [rad], the start angle.
+    duration : float, optional
+        [s]; one lap ``2π/|ω|`` by default.
+
+    Returns
+    -------
+    Trajectory
+        Starting at angle ``φ``, for ``duration`` seconds.
+
+    Raises
+    ------
+    InvalidValueError
+        If ``radius`` is not positive, ``angular_rate`` is zero or a value is not finite.
     """
     cx, cy = center
     return _core.Trajectory.circle(
@@ -48,12 +74,48 @@ def circle(
 
 
 def figure_eight(amplitude: float = 2.0, angular_rate: float = 0.8) -> Trajectory:
-    """``x = a sin ωt``, ``y = (a/2) sin 2ωt`` over one period ``2π/ω``."""
+    """``x = a sin ωt``, ``y = (a/2) sin 2ωt`` over one period ``2π/ω``.
+
+    Parameters
+    ----------
+    amplitude : float
+        ``a`` [m], > 0.
+    angular_rate : float
+        ``ω`` [rad/s], > 0.
+
+    Returns
+    -------
+    Trajectory
+        Its ``duration`` is one period.
+
+    Raises
+    ------
+    InvalidValueError
+        If ``amplitude`` or ``angular_rate`` is not a positive number.
+    """
     return _core.Trajectory.figure_eight(float(amplitude), float(angular_rate))
 
 
 def lemniscate(half_width: float = 2.0, angular_rate: float = 0.8) -> Trajectory:
-    """Lemniscate of Bernoulli of half-width ``a``, one period, starting at the crossing."""
+    """Lemniscate of Bernoulli of half-width ``a``, one period, starting at the crossing.
+
+    Parameters
+    ----------
+    half_width : float
+        ``a`` [m], > 0.
+    angular_rate : float
+        [rad/s], > 0.
+
+    Returns
+    -------
+    Trajectory
+        Starting at the origin, where the two loops cross.
+
+    Raises
+    ------
+    InvalidValueError
+        Unless ``half_width`` and ``angular_rate`` are positive numbers.
+    """
     return _core.Trajectory.lemniscate(float(half_width), float(angular_rate))
 
 
@@ -101,6 +163,24 @@ def from_waypoints(t: ArrayLike, x: ArrayLike, y: ArrayLike) -> Trajectory:
     velocity is that of the first and last chord and the acceleration is zero, so the spline
     has continuous derivatives to order 4 and never starts from rest. The spline is fitted
     here and evaluated in Rust as a piecewise polynomial.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Times [s], strictly increasing, ``n >= 2``.
+    x, y : array_like, shape (n,)
+        Positions [m].
+
+    Returns
+    -------
+    Trajectory
+        Through every waypoint, over ``t[-1] - t[0]`` seconds.
+
+    Raises
+    ------
+    InvalidValueError
+        If the arrays are not 1-D of one length, an entry is not finite, or ``t`` is not
+        strictly increasing.
     """
     from scipy.interpolate import PPoly, make_interp_spline
 
