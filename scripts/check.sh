@@ -11,7 +11,8 @@ export PIP_DISABLE_PIP_VERSION_CHECK=1
 WHEELS=target/check-wheels
 VENV=target/check-venv
 
-step() { printf '\n==> %s\n' "$*"; }
+# Each step says how long the script has run, so a slow step shows.
+step() { printf '\n==> %s (at %d s)\n' "$*" "$SECONDS"; }
 # shellcheck source=scripts/no_rust.sh
 source scripts/no_rust.sh
 in_venv() { no_rust "$VENV" "$@"; }
@@ -42,3 +43,4 @@ step "mypy";           in_venv python -m mypy
 step "stubtest";       in_venv python -m mypy.stubtest ddmpc_rs._core
 # pytest exits 5 when it collects nothing, which fails this script too.
 step "pytest (against the installed wheel)"; in_venv python -m pytest
+step "done"

@@ -193,6 +193,8 @@ def test_long_circle_with_between_samples(
         (["--max-current", "-1"], "`max_current` = -1"),
         (["--between-samples"], "`current_limit_between_samples`"),
         (["--params", "missing.toml"], "missing.toml"),
+        (["--dpi", "0"], "`dpi` = 0"),
+        (["--animate", "run.avi"], "suffix must be .gif or .mp4"),
     ],
 )
 def test_bad_options_exit_2_with_message(args: list[str], text: str, tmp_path: Path) -> None:
