@@ -68,3 +68,7 @@ def test_limit_and_measured_peak_have_different_names() -> None:
     assert m["max_current"] == 4.0
     assert m["peak_current_a"] == res.peak_current and "max_current_a" not in m
     assert res.peak_current_between_samples >= res.peak_current
+
+
+def test_step_status_enum_is_the_cores_list() -> None:
+    assert [s.value for s in dd.StepStatus] == list(_core.STEP_STATUSES)

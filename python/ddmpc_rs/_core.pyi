@@ -12,6 +12,7 @@ __all__ = [
     "DEFAULT_CONFIG",
     "DEFAULT_PARAMS",
     "PARAM_FIELDS",
+    "STEP_STATUSES",
     "Controller",
     "DdmpcError",
     "InvalidValueError",
@@ -33,6 +34,7 @@ PARAM_FIELDS: tuple[str, ...]
 DEFAULT_PARAMS: dict[str, float]
 DEFAULT_CONFIG: dict[str, Any]
 CONFIG_FIELDS: tuple[tuple[str, str, str, str], ...]
+STEP_STATUSES: tuple[str, ...]
 
 class InvalidValueError(ValueError): ...
 class DdmpcError(RuntimeError): ...

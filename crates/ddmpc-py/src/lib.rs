@@ -29,6 +29,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         convert::config_dict(py, &ddmpc::MpcSettings::default())?,
     )?;
     m.add("CONFIG_FIELDS", config::config_fields(py)?)?;
+    let statuses: Vec<&str> = ddmpc::StepStatus::ALL.iter().map(|s| s.as_str()).collect();
+    m.add("STEP_STATUSES", pyo3::types::PyTuple::new(py, statuses)?)?;
     m.add_class::<config::PyMpcConfig>()?;
     m.add_class::<config::PyRobotParams>()?;
     m.add(

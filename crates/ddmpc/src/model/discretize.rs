@@ -1,4 +1,4 @@
-//! Zero-order-hold discretisation through the matrix exponential (SPEC §1: forward Euler is
+//! Zero-order-hold discretisation through the matrix exponential (docs/model.md §1: forward Euler is
 //! unstable at T = 0.1 s with electrical poles near −500 and −700 1/s).
 
 use nalgebra::{DMatrix, Matrix2x4, Matrix4, Matrix4x2};

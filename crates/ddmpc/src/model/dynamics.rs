@@ -53,7 +53,7 @@ pub fn dynamics_matrices(p: &RobotParams) -> Result<ContinuousModel> {
     })
 }
 
-/// Steady state of eq (9) (row 6 with `r_G k_ω`, SPEC §1):
+/// Steady state of eq (9) (row 6 with `r_G k_ω`, docs/model.md §1):
 /// `[i_L, i_R, ω_L, ω_R, M_L, M_R, v_B, ω_B]` for constant inputs `u_l, u_r` (fractions of `U0`).
 pub fn steady_state(p: &RobotParams, u_l: f64, u_r: f64) -> Result<SVector<f64, 8>> {
     p.validate()?;

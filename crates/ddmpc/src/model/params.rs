@@ -4,7 +4,7 @@
 use crate::error::{non_negative, positive, Result};
 
 /// Physical parameters of the robot (SI units). The defaults are a plausible 2 kg robot on a
-/// 10 V supply (the paper's source values are not published); see SPEC §2.
+/// 10 V supply (the paper's source values are not published); see docs/model.md §9.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotParams {
     /// Armature resistance [Ω].

@@ -44,6 +44,20 @@ pub enum StepStatus {
 }
 
 impl StepStatus {
+    /// Every status, in declaration order.
+    pub const ALL: [StepStatus; 10] = [
+        StepStatus::Solved,
+        StepStatus::AlmostSolved,
+        StepStatus::MaxIterations,
+        StepStatus::MaxTime,
+        StepStatus::NumericalError,
+        StepStatus::Infeasible,
+        StepStatus::InsufficientProgress,
+        StepStatus::NonFiniteSolution,
+        StepStatus::SolverError,
+        StepStatus::Unsolved,
+    ];
+
     /// True when the QP solution was applied, false when the fallback input was.
     pub fn is_solved(self) -> bool {
         matches!(self, StepStatus::Solved | StepStatus::AlmostSolved)
