@@ -100,3 +100,8 @@ pub mod internals {
         ctrl.solver().path() == crate::SolvePath::Sparse
     }
 }
+
+/// The README's Rust quick start, compiled and run as a doc test.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeDoctests;
