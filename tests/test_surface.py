@@ -32,7 +32,7 @@ def test_the_native_controller_alone_refuses_a_second_thread(params: dd.RobotPar
     # released, so a second thread finds it borrowed. If this stops failing, the lock may go.
     from ddmpc_rs import _core
 
-    inner = _core.Controller(params.to_dict(), dd.MpcConfig(N=40).to_dict(), S)
+    inner = _core.Controller(params.native, dd.MpcConfig(N=40).native, S)
     x0 = dd.Controller(params, dd.MpcConfig(N=40), S).initial_state()
     errors: list[BaseException] = []
 

@@ -157,7 +157,7 @@ class SimulationResult:
         T = self.config.T
         per = max(1, int(np.ceil(T / h - 1e-9)))
         robot = self.params if self.plant_params is None else self.plant_params
-        a, b, _ = _core.dynamics_matrices(robot.to_dict())
+        a, b, _ = _core.dynamics_matrices(robot.native)
         e1, g1 = _core.discretize(a, b, T / per)
         # e^{A jh} and Γ(jh) for j = 1..per by the semigroup property.
         e = np.empty((per, 4, 4))

@@ -86,7 +86,13 @@ fn field_value(info: &FieldInfo, v: &Bound<'_, PyAny>) -> PyResult<FieldValue> {
     Ok(match info.kind {
         FieldKind::Float => FieldValue::Float(float(name, v)?),
         FieldKind::OptionalFloat => FieldValue::OptionalFloat(optional_float(name, v)?),
-        FieldKind::Count => FieldValue::Count(count(name, v)?),
+        FieldKind::Count => FieldValue::Count(count(name, v).map_err(|e| {
+            // a negative number: say the range the core would
+            match v.extract::<i128>() {
+                Ok(i) if i < 0 && !info.range.is_empty() => invalid(name, i, info.range),
+                _ => e,
+            }
+        })?),
         FieldKind::Flag => FieldValue::Flag(
             v.extract::<bool>()
                 .map_err(|_| invalid(name, repr(), "expected a bool"))?,

@@ -212,6 +212,9 @@ pub struct FieldInfo {
     pub unit: &'static str,
     /// One line on what it sets.
     pub doc: &'static str,
+    /// For a count, the reason the core gives for a value outside its range (so a reader that
+    /// meets a negative number says the same); empty otherwise.
+    pub range: &'static str,
 }
 
 /// A setting's value, read or written by name.
@@ -242,8 +245,23 @@ const fn field(
         kind,
         unit,
         doc,
+        range: "",
     }
 }
+
+const fn count(name: &'static str, doc: &'static str, range: &'static str) -> FieldInfo {
+    FieldInfo {
+        name,
+        kind: FieldKind::Count,
+        unit: "",
+        doc,
+        range,
+    }
+}
+
+const HORIZON_RANGE: &str = "horizon must be in 1..=500";
+const INTRA_RANGE: &str = "must be in 1..=64";
+const ITERATIONS_RANGE: &str = "must be >= 1";
 
 const MODELS: &[&str] = &["paper", "exact"];
 const FORMULATIONS: &[&str] = &["auto", "condensed", "sparse"];
@@ -300,11 +318,10 @@ impl MpcSettings {
             "",
             "also limit the current inside each sample (needs max_current)",
         ),
-        field(
+        count(
             "intra_sample_points",
-            FieldKind::Count,
-            "",
             "instants per sample of the between-samples current limit",
+            INTRA_RANGE,
         ),
         field(
             "max_wheel_speed",
@@ -410,8 +427,8 @@ impl MpcSettings {
             ("soft_constraint_weight", V::Float(v)) => self.soft_constraint_weight = v,
             ("model", V::Choice(s)) => self.model = ModelKind::parse(&s)?,
             ("max_iterations", V::Count(v)) => {
-                self.max_iterations = u32::try_from(v)
-                    .map_err(|_| Error::invalid(name, v, "must be in 1..=4294967295"))?
+                self.max_iterations =
+                    u32::try_from(v).map_err(|_| Error::invalid(name, v, "must fit in 32 bits"))?
             }
             ("time_limit", V::OptionalFloat(v)) => self.time_limit = v,
             ("fast_path", V::Flag(v)) => self.fast_path = v,
@@ -429,11 +446,7 @@ impl MpcSettings {
             return Err(Error::invalid("T", self.T, "sample time above 10 s"));
         }
         if self.N == 0 || self.N > MAX_HORIZON {
-            return Err(Error::invalid(
-                "N",
-                self.N,
-                &format!("horizon must be in 1..={MAX_HORIZON}"),
-            ));
+            return Err(Error::invalid("N", self.N, HORIZON_RANGE));
         }
         for (i, &q) in self.Qy.iter().enumerate() {
             non_negative(&format!("Qy[{i}]"), q)?;
@@ -471,7 +484,7 @@ impl MpcSettings {
                 return Err(Error::invalid(
                     "intra_sample_points",
                     self.intra_sample_points,
-                    "must be in 1..=64",
+                    INTRA_RANGE,
                 ));
             }
         }
@@ -495,11 +508,7 @@ impl MpcSettings {
             positive("time_limit", t)?;
         }
         if self.max_iterations == 0 {
-            return Err(Error::invalid(
-                "max_iterations",
-                0,
-                "must be in 1..=4294967295",
-            ));
+            return Err(Error::invalid("max_iterations", 0, ITERATIONS_RANGE));
         }
         Ok(())
     }
@@ -617,6 +626,28 @@ mod tests {
         for (s, field) in cases {
             let msg = MpcConfig::new(s).unwrap_err().to_string();
             assert!(msg.contains(field), "{msg} lacks {field}");
+        }
+    }
+
+    #[test]
+    fn a_count_out_of_range_gets_the_schemas_reason() {
+        assert_eq!(
+            HORIZON_RANGE,
+            format!("horizon must be in 1..={MAX_HORIZON}")
+        );
+        for f in MpcSettings::FIELDS {
+            if f.kind != FieldKind::Count {
+                assert!(f.range.is_empty(), "{}", f.name);
+                continue;
+            }
+            let mut s = MpcSettings {
+                current_limit_between_samples: true,
+                max_current: Some(4.0),
+                ..Default::default()
+            };
+            s.set(f.name, FieldValue::Count(0)).unwrap();
+            let msg = s.validate().unwrap_err().to_string();
+            assert!(msg.ends_with(f.range), "{}: {msg}", f.name);
         }
     }
 
