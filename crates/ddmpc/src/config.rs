@@ -270,12 +270,10 @@ impl MpcSettings {
     /// Every setting in declaration order.
     pub const FIELDS: &'static [FieldInfo] = &[
         field("T", FieldKind::Float, "s", "sample time"),
-        field(
-            "N",
-            FieldKind::Count,
-            "samples",
-            "prediction and control horizon",
-        ),
+        FieldInfo {
+            unit: "samples",
+            ..count("N", "prediction and control horizon", HORIZON_RANGE)
+        },
         field(
             "Qy",
             FieldKind::Floats(3),
@@ -348,11 +346,10 @@ impl MpcSettings {
             "linear penalty weight of each soft-constraint slack",
         ),
         field("model", FieldKind::Choice(MODELS), "", "prediction model"),
-        field(
+        count(
             "max_iterations",
-            FieldKind::Count,
-            "",
             "iteration limit of the QP solver",
+            ITERATIONS_RANGE,
         ),
         field(
             "time_limit",
@@ -640,6 +637,7 @@ mod tests {
                 assert!(f.range.is_empty(), "{}", f.name);
                 continue;
             }
+            assert!(!f.range.is_empty(), "{} has no range", f.name);
             let mut s = MpcSettings {
                 current_limit_between_samples: true,
                 max_current: Some(4.0),
