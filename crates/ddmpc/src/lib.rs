@@ -29,8 +29,15 @@ pub mod reference;
 pub mod riccati;
 pub mod robustness;
 pub mod simulation;
+mod solvers;
 pub mod sparse_qp;
 pub mod trajectory;
+
+/// Solver internals reachable by the integration tests and benches; not a stable API.
+#[doc(hidden)]
+pub mod internals {
+    pub use crate::solvers::active_set::*;
+}
 
 pub use config::{Formulation, ModelKind, MpcConfig};
 pub use controller::{Controller, SolvePath, StepOutput, StepStatus, STATE_LEN};

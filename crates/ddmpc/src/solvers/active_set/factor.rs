@@ -1,0 +1,229 @@
+//! The Goldfarb–Idnani factorisation and its updates.
+//!
+//! With the (scaled) Hessian `H = L Lᵀ` and the active normals `N` (one column per active
+//! constraint), the method keeps `J = L⁻ᵀ Q` and the upper triangular `R` of
+//! `L⁻¹ N = Q [R; 0]`. The first `nact` columns of `J` (`J₁`) span the active normals in the
+//! metric of `H⁻¹`, the others (`J₂`) their null space. Adding or removing a normal is a
+//! sequence of Givens rotations, O(n²), instead of a new factorisation.
+//!
+//! All matrices are dense, column-major, `n × n`.
+
+/// `J`, `R` and `L⁻ᵀ` (to restart from) for one problem size.
+#[derive(Debug, Clone)]
+pub(super) struct Factor {
+    n: usize,
+    /// `L⁻ᵀ` of the last accepted Hessian (upper triangular).
+    j0: Vec<f64>,
+    pub(super) j: Vec<f64>,
+    r: Vec<f64>,
+    nact: usize,
+}
+
+/// A rotation `(c, s)` with `[c s; −s c] [a; b] = [ρ; 0]`, and `ρ`.
+#[inline]
+fn givens(a: f64, b: f64) -> (f64, f64, f64) {
+    let mut rho = (a * a + b * b).sqrt();
+    if !rho.is_finite() || rho < f64::MIN_POSITIVE {
+        rho = a.hypot(b);
+    }
+    if rho == 0.0 {
+        (1.0, 0.0, 0.0)
+    } else {
+        (a / rho, b / rho, rho)
+    }
+}
+
+/// Rotates columns `k` and `k + 1` of the column-major `n`-row matrix `m`.
+#[inline]
+fn rotate_columns(m: &mut [f64], n: usize, k: usize, c: f64, s: f64) {
+    let (left, right) = m.split_at_mut((k + 1) * n);
+    let a = &mut left[k * n..];
+    let b = &mut right[..n];
+    for (x, y) in a.iter_mut().zip(b.iter_mut()) {
+        let (xv, yv) = (*x, *y);
+        *x = c * xv + s * yv;
+        *y = c * yv - s * xv;
+    }
+}
+
+impl Factor {
+    pub(super) fn new(n: usize) -> Self {
+        Self {
+            n,
+            j0: vec![0.0; n * n],
+            j: vec![0.0; n * n],
+            r: vec![0.0; n * n],
+            nact: 0,
+        }
+    }
+
+    /// Number of active normals in the factorisation.
+    pub(super) fn nact(&self) -> usize {
+        self.nact
+    }
+
+    /// Cholesky of `D P D` (lower triangle of the column-major `p`, `D = diag(scale)`); on
+    /// success stores `L⁻ᵀ`. On failure returns the column and its pivot and keeps the
+    /// previous `L⁻ᵀ`. `self.j` serves as scratch.
+    pub(super) fn set_hessian(&mut self, p: &[f64], scale: &[f64]) -> Result<(), (usize, f64)> {
+        let n = self.n;
+        let l = &mut self.j;
+        for c in 0..n {
+            for r in c..n {
+                l[r + c * n] = p[r + c * n] * scale[r] * scale[c];
+            }
+        }
+        // Right-looking, column-oriented: every inner loop runs down a contiguous column.
+        for k in 0..n {
+            let pivot = l[k + k * n];
+            if !(pivot > f64::EPSILON * n as f64) {
+                return Err((k, pivot));
+            }
+            let d = pivot.sqrt();
+            l[k + k * n] = d;
+            for i in k + 1..n {
+                l[i + k * n] /= d;
+            }
+            for c in k + 1..n {
+                let lck = l[c + k * n];
+                if lck != 0.0 {
+                    let (head, tail) = l.split_at_mut(c * n);
+                    let colk = &head[k * n..(k + 1) * n];
+                    let colc = &mut tail[..n];
+                    for i in c..n {
+                        colc[i] -= colk[i] * lck;
+                    }
+                }
+            }
+        }
+        // Column k of L⁻ᵀ solves Lᵀ y = e_k (upper triangular, so y_i = 0 for i > k).
+        self.j0.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..n {
+            let y = &mut self.j0[k * n..(k + 1) * n];
+            y[k] = 1.0 / l[k + k * n];
+            for i in (0..k).rev() {
+                let col = &l[i * n..(i + 1) * n];
+                let mut s = 0.0;
+                for t in i + 1..=k {
+                    s += col[t] * y[t];
+                }
+                y[i] = -s / col[i];
+            }
+        }
+        self.reset();
+        Ok(())
+    }
+
+    /// Back to no active normal: `J = L⁻ᵀ`.
+    pub(super) fn reset(&mut self) {
+        self.j.copy_from_slice(&self.j0);
+        self.nact = 0;
+    }
+
+    /// `d = Jᵀ n` for a sparse normal `sign · Σ vals[t] e_{cols[t]}`.
+    pub(super) fn project(&self, cols: &[usize], vals: &[f64], sign: f64, d: &mut [f64]) {
+        let n = self.n;
+        for (k, dk) in d.iter_mut().enumerate().take(n) {
+            let col = &self.j[k * n..(k + 1) * n];
+            let mut s = 0.0;
+            for (&c, &v) in cols.iter().zip(vals) {
+                s += col[c] * v;
+            }
+            *dk = sign * s;
+        }
+    }
+
+    /// Squared norms `(‖d₂‖², ‖d‖²)` of `d = Jᵀ n`: `d₂` is the part outside the active span.
+    pub(super) fn split_norms(&self, d: &[f64]) -> (f64, f64) {
+        let d1: f64 = d[..self.nact].iter().map(|v| v * v).sum();
+        let d2: f64 = d[self.nact..self.n].iter().map(|v| v * v).sum();
+        (d2, d1 + d2)
+    }
+
+    /// Primal direction `z = J₂ d₂` and dual direction `r = R⁻¹ d₁` (first `nact` entries).
+    pub(super) fn directions(&self, d: &[f64], z: &mut [f64], r: &mut [f64]) {
+        let n = self.n;
+        z.iter_mut().for_each(|v| *v = 0.0);
+        for k in self.nact..n {
+            let dk = d[k];
+            if dk != 0.0 {
+                let col = &self.j[k * n..(k + 1) * n];
+                for (zi, &ji) in z.iter_mut().zip(col) {
+                    *zi += dk * ji;
+                }
+            }
+        }
+        r[..self.nact].copy_from_slice(&d[..self.nact]);
+        self.solve_r(r);
+    }
+
+    /// `v ← R⁻¹ v` on the first `nact` entries.
+    pub(super) fn solve_r(&self, v: &mut [f64]) {
+        let n = self.n;
+        for i in (0..self.nact).rev() {
+            let mut s = v[i];
+            for k in i + 1..self.nact {
+                s -= self.r[i + k * n] * v[k];
+            }
+            v[i] = s / self.r[i + i * n];
+        }
+    }
+
+    /// `v ← R⁻ᵀ v` on the first `nact` entries.
+    pub(super) fn solve_rt(&self, v: &mut [f64]) {
+        let n = self.n;
+        for i in 0..self.nact {
+            let col = &self.r[i * n..i * n + i];
+            let mut s = v[i];
+            for (k, &rk) in col.iter().enumerate() {
+                s -= rk * v[k];
+            }
+            v[i] = s / self.r[i + i * n];
+        }
+    }
+
+    /// Appends the normal whose projection is `d = Jᵀ n` (overwritten). The caller checks
+    /// that `n` is independent of the active normals (`‖d₂‖` not negligible).
+    pub(super) fn add(&mut self, d: &mut [f64]) {
+        let n = self.n;
+        let q = self.nact;
+        for k in (q + 1..n).rev() {
+            if d[k] == 0.0 {
+                continue;
+            }
+            let (c, s, rho) = givens(d[k - 1], d[k]);
+            d[k - 1] = rho;
+            d[k] = 0.0;
+            rotate_columns(&mut self.j, n, k - 1, c, s);
+        }
+        self.r[q * n..q * n + q + 1].copy_from_slice(&d[..=q]);
+        self.nact += 1;
+    }
+
+    /// Removes the active normal at position `idx` (`idx < nact`).
+    pub(super) fn remove(&mut self, idx: usize) {
+        let n = self.n;
+        let q = self.nact;
+        // Shift the later columns left: R becomes upper Hessenberg from `idx` on.
+        for k in idx..q - 1 {
+            let (head, tail) = self.r.split_at_mut((k + 1) * n);
+            head[k * n..k * n + k + 2].copy_from_slice(&tail[..k + 2]);
+        }
+        for k in idx..q - 1 {
+            let (a, b) = (self.r[k + k * n], self.r[k + 1 + k * n]);
+            let (c, s, rho) = givens(a, b);
+            self.r[k + k * n] = rho;
+            self.r[k + 1 + k * n] = 0.0;
+            if s == 0.0 && c == 1.0 {
+                continue;
+            }
+            for col in k + 1..q - 1 {
+                let (x, y) = (self.r[k + col * n], self.r[k + 1 + col * n]);
+                self.r[k + col * n] = c * x + s * y;
+                self.r[k + 1 + col * n] = c * y - s * x;
+            }
+            rotate_columns(&mut self.j, n, k, c, s);
+        }
+        self.nact -= 1;
+    }
+}

@@ -1,0 +1,387 @@
+//! The dual iteration of Goldfarb and Idnani (1983), section 3, on the scaled problem.
+//!
+//! Constraint `c = 2·row + side` reads `n_cᵀ x ≥ b_c` with `n_c = a_row`, `b_c = lower_row`
+//! for the lower side and `n_c = −a_row`, `b_c = −upper_row` for the upper side. Stationarity
+//! of the iterate is `H x + q = Σ u_c n_c` over the active constraints.
+
+use super::{
+    ActiveRow, ActiveSetOutcome, ActiveSetQp, ActiveSetStatus, Side, AT_LOWER, AT_UPPER, EQUALITY,
+    INACTIVE,
+};
+
+#[inline]
+fn row_of(c: usize) -> usize {
+    c >> 1
+}
+
+#[inline]
+fn is_upper(c: usize) -> bool {
+    c & 1 == 1
+}
+
+#[inline]
+fn sign(c: usize) -> f64 {
+    if is_upper(c) {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
+impl ActiveSetQp {
+    /// `a_rowᵀ x` on the scaled rows.
+    #[inline]
+    fn row_dot(&self, row: usize) -> f64 {
+        let (s, e) = (self.row_start[row], self.row_start[row + 1]);
+        let mut acc = 0.0;
+        for (&c, &v) in self.cols[s..e].iter().zip(&self.vals[s..e]) {
+            acc += v * self.x[c];
+        }
+        acc
+    }
+
+    #[inline]
+    fn bound(&self, c: usize) -> f64 {
+        let row = row_of(c);
+        if is_upper(c) {
+            -self.upper[row]
+        } else {
+            self.lower[row]
+        }
+    }
+
+    /// `d = Jᵀ n_c`.
+    fn project(&mut self, c: usize) {
+        let row = row_of(c);
+        let (s, e) = (self.row_start[row], self.row_start[row + 1]);
+        self.factor
+            .project(&self.cols[s..e], &self.vals[s..e], sign(c), &mut self.d);
+    }
+
+    /// Whether `d` (a projected normal) lies outside the span of the active normals.
+    fn independent(&self) -> (bool, f64) {
+        let (outside, whole) = self.factor.split_norms(&self.d);
+        let tol = self.settings.dependence_tolerance;
+        (outside > tol * tol * whole && outside > 0.0, outside)
+    }
+
+    /// `x` and `u` straight from the factorisation: with `v = R⁻ᵀ b` and `w = Jᵀ q`,
+    /// `u = R⁻¹ (v + w₁)` and `x = J₁ v − J₂ w₂`.
+    fn refresh(&mut self) {
+        let n = self.n;
+        let nact = self.factor.nact();
+        let j = &self.factor.j;
+        for k in 0..n {
+            let col = &j[k * n..(k + 1) * n];
+            self.w[k] = col.iter().zip(&self.qs).map(|(a, b)| a * b).sum();
+        }
+        for k in 0..nact {
+            self.rdir[k] = self.bound(self.active[k]);
+        }
+        self.factor.solve_rt(&mut self.rdir);
+        for k in 0..nact {
+            self.u[k] = self.rdir[k] + self.w[k];
+        }
+        self.factor.solve_r(&mut self.u);
+        let j = &self.factor.j;
+        self.x.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..n {
+            let coef = if k < nact { self.rdir[k] } else { -self.w[k] };
+            let col = &j[k * n..(k + 1) * n];
+            for (xi, &ji) in self.x.iter_mut().zip(col) {
+                *xi += coef * ji;
+            }
+        }
+    }
+
+    /// Factorises the first `len` entries of `active` from `L⁻ᵀ`, leaving out those dependent
+    /// on the ones before them, and recomputes the iterate.
+    fn rebuild(&mut self, len: usize) {
+        self.factor.reset();
+        let mut kept = 0;
+        for pos in 0..len {
+            let c = self.active[pos];
+            self.project(c);
+            if self.independent().0 {
+                self.factor.add(&mut self.d);
+                self.active[kept] = c;
+                kept += 1;
+            } else {
+                self.state[row_of(c)] = INACTIVE;
+            }
+        }
+        self.refresh();
+    }
+
+    /// Removes the active constraint at `pos` from the factorisation and the lists.
+    fn remove_at(&mut self, pos: usize) {
+        let nact = self.factor.nact();
+        self.state[row_of(self.active[pos])] = INACTIVE;
+        self.factor.remove(pos);
+        self.active.copy_within(pos + 1..nact, pos);
+        self.u.copy_within(pos + 1..nact, pos);
+    }
+
+    /// Drops the most negative inequality multiplier until none is below the tolerance;
+    /// returns how many were dropped.
+    fn drop_negative(&mut self) -> usize {
+        let mut dropped = 0;
+        loop {
+            let nact = self.factor.nact();
+            let mut largest: f64 = 1.0;
+            let mut worst: Option<(usize, f64)> = None;
+            for k in 0..nact {
+                largest = largest.max(self.u[k].abs());
+                if self.state[row_of(self.active[k])] == EQUALITY {
+                    continue;
+                }
+                if worst.is_none_or(|(_, v)| self.u[k] < v) {
+                    worst = Some((k, self.u[k]));
+                }
+            }
+            match worst {
+                Some((k, v)) if v < -self.settings.dual_tolerance * largest => {
+                    self.remove_at(k);
+                    self.refresh();
+                    dropped += 1;
+                }
+                _ => return dropped,
+            }
+        }
+    }
+
+    /// The inactive constraint with the largest scaled violation above the tolerance
+    /// (the lowest index among equals).
+    fn most_violated(&self) -> Option<usize> {
+        let mut best = self.settings.primal_tolerance;
+        let mut found = None;
+        for i in 0..self.m {
+            if self.state[i] != INACTIVE {
+                continue;
+            }
+            let s = self.row_dot(i);
+            let (lo, up) = (self.lower[i], self.upper[i]);
+            if lo > f64::NEG_INFINITY {
+                let v = (lo - s) / (self.norm[i] + lo.abs());
+                if v > best {
+                    best = v;
+                    found = Some(2 * i);
+                }
+            }
+            if up < f64::INFINITY {
+                let v = (s - up) / (self.norm[i] + up.abs());
+                if v > best {
+                    best = v;
+                    found = Some(2 * i + 1);
+                }
+            }
+        }
+        found
+    }
+
+    /// Loads the problem, warm-starts and iterates; the inputs are already checked.
+    pub(super) fn run(
+        &mut self,
+        q: &[f64],
+        a: &[f64],
+        lower: &[f64],
+        upper: &[f64],
+        warm_start: &[ActiveRow],
+    ) -> ActiveSetOutcome {
+        for ((qs, &qi), &s) in self.qs.iter_mut().zip(q).zip(&self.scale) {
+            *qs = qi * s;
+        }
+        if !self.load_rows(a, lower, upper) {
+            return self.finish(ActiveSetStatus::Infeasible, 0);
+        }
+        // Equalities first (never dropped), then the warm start.
+        let mut len = 0;
+        for i in 0..self.m {
+            if self.state[i] == EQUALITY {
+                if len < self.n {
+                    self.active[len] = 2 * i;
+                    len += 1;
+                } else {
+                    self.state[i] = INACTIVE;
+                }
+            }
+        }
+        for wr in warm_start {
+            let (row, upper_side) = (wr.row, wr.side == Side::Upper);
+            if len == self.n || row >= self.m || self.state[row] != INACTIVE {
+                continue;
+            }
+            let bound = if upper_side {
+                self.upper[row]
+            } else {
+                self.lower[row]
+            };
+            if !bound.is_finite() {
+                continue;
+            }
+            self.active[len] = 2 * row + usize::from(upper_side);
+            self.state[row] = if upper_side { AT_UPPER } else { AT_LOWER };
+            len += 1;
+        }
+        self.rebuild(len);
+        self.drop_negative();
+        self.iterate()
+    }
+
+    /// The main loop: add the most violated constraint, dropping blocking ones on the way.
+    fn iterate(&mut self) -> ActiveSetOutcome {
+        let max_iter = self.settings.max_iterations;
+        let refactor_every = self.settings.refactor_every;
+        let mut iter = 0;
+        let mut next_refactor = refactor_every;
+        let mut verified = false;
+        loop {
+            if refactor_every > 0 && iter >= next_refactor {
+                self.rebuild(self.factor.nact());
+                self.drop_negative();
+                next_refactor = iter + refactor_every;
+            }
+            let Some(c) = self.most_violated() else {
+                if !self.x.iter().all(|v| v.is_finite()) {
+                    return self.finish(ActiveSetStatus::NumericalError, iter);
+                }
+                if verified {
+                    return self.finish(ActiveSetStatus::Solved, iter);
+                }
+                // Accept only what the factorisation itself gives, not the updated iterate.
+                self.refresh();
+                verified = self.drop_negative() == 0;
+                continue;
+            };
+            verified = false;
+            let row = row_of(c);
+            let mut u_new = 0.0;
+            loop {
+                if iter >= max_iter {
+                    return self.finish(ActiveSetStatus::MaxIterations, iter);
+                }
+                iter += 1;
+                self.project(c);
+                self.factor.directions(&self.d, &mut self.z, &mut self.rdir);
+                let (independent, z_dot_n) = self.independent();
+                let nact = self.factor.nact();
+                // Largest step the active multipliers allow (ties: lowest position).
+                let r_max = self.rdir[..nact].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                let mut t_dual = f64::INFINITY;
+                let mut blocking = None;
+                for k in 0..nact {
+                    if self.state[row_of(self.active[k])] == EQUALITY {
+                        continue;
+                    }
+                    if self.rdir[k] > 1e-13 * r_max {
+                        let t = self.u[k].max(0.0) / self.rdir[k];
+                        if t < t_dual {
+                            t_dual = t;
+                            blocking = Some(k);
+                        }
+                    }
+                }
+                if !independent && blocking.is_none() {
+                    return self.finish(ActiveSetStatus::Infeasible, iter);
+                }
+                // Full step: the primal step that makes constraint c active.
+                let t_primal = if independent {
+                    let slack = sign(c) * self.row_dot(row) - self.bound(c);
+                    (-slack / z_dot_n).max(0.0)
+                } else {
+                    f64::INFINITY
+                };
+                let t = t_dual.min(t_primal);
+                if independent {
+                    for (xi, &zi) in self.x.iter_mut().zip(&self.z) {
+                        *xi += t * zi;
+                    }
+                }
+                for k in 0..nact {
+                    self.u[k] -= t * self.rdir[k];
+                }
+                u_new += t;
+                match blocking {
+                    Some(k) if t_dual < t_primal => {
+                        self.u[k] = 0.0;
+                        self.remove_at(k);
+                    }
+                    _ => {
+                        self.factor.add(&mut self.d);
+                        self.active[nact] = c;
+                        self.u[nact] = u_new;
+                        self.state[row] = if is_upper(c) { AT_UPPER } else { AT_LOWER };
+                        break;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Writes the outputs of the iterate and builds the outcome.
+    fn finish(&mut self, status: ActiveSetStatus, iterations: usize) -> ActiveSetOutcome {
+        let n = self.n;
+        let m = self.m;
+        let finite = self.x.iter().all(|v| v.is_finite())
+            && self.u[..self.factor.nact()].iter().all(|v| v.is_finite());
+        let status = if finite || status == ActiveSetStatus::Infeasible {
+            status
+        } else {
+            ActiveSetStatus::NumericalError
+        };
+        self.multipliers[..m].iter_mut().for_each(|v| *v = 0.0);
+        self.active_rows.clear();
+        if !finite {
+            self.solution.iter_mut().for_each(|v| *v = 0.0);
+            return ActiveSetOutcome {
+                status,
+                iterations,
+                objective: f64::INFINITY,
+            };
+        }
+        for ((s, &x), &d) in self.solution.iter_mut().zip(&self.x).zip(&self.scale) {
+            *s = x * d;
+        }
+        if matches!(
+            status,
+            ActiveSetStatus::Solved | ActiveSetStatus::MaxIterations
+        ) {
+            for k in 0..self.factor.nact() {
+                let c = self.active[k];
+                let row = row_of(c);
+                let y = match self.state[row] {
+                    EQUALITY => -self.u[k],
+                    AT_UPPER => self.u[k].max(0.0),
+                    _ => -self.u[k].max(0.0),
+                };
+                self.multipliers[row] = y;
+                let side = if y > 0.0 || (y == 0.0 && is_upper(c)) {
+                    Side::Upper
+                } else {
+                    Side::Lower
+                };
+                self.active_rows.push(ActiveRow { row, side });
+            }
+        }
+        let mut objective = f64::INFINITY;
+        if status != ActiveSetStatus::Infeasible {
+            let mut quad = 0.0;
+            for c in 0..n {
+                let xc = self.x[c];
+                let col = &self.h[c * n..(c + 1) * n];
+                let mut s = 0.5 * col[c] * xc;
+                for r in c + 1..n {
+                    s += col[r] * self.x[r];
+                }
+                quad += s * xc;
+            }
+            let lin: f64 = self.qs.iter().zip(&self.x).map(|(a, b)| a * b).sum();
+            objective = quad + lin;
+        }
+        ActiveSetOutcome {
+            status,
+            iterations,
+            objective,
+        }
+    }
+}

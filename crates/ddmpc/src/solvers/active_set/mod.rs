@@ -1,0 +1,408 @@
+//! A dense, warm-started dual active-set QP solver:
+//!
+//! ```text
+//! minimise ½ zᵀ P z + qᵀ z   subject to   lower_i ≤ a_iᵀ z ≤ upper_i,  i = 0..m,
+//! ```
+//!
+//! with `P` symmetric positive definite. The method is the dual active-set method of
+//! D. Goldfarb and A. Idnani, *A numerically stable dual method for solving strictly convex
+//! quadratic programs*, Mathematical Programming 27 (1983) 1–33. It starts from the
+//! unconstrained minimiser (or from the minimiser on a warm-start set, see below) and adds one
+//! violated constraint at a time, dropping active constraints whose multiplier would turn
+//! negative. Every iterate is the minimiser of the objective on its active set with
+//! non-negative multipliers, so the dual objective never decreases; the first primal-feasible
+//! iterate is the optimum. Each change of the active set updates the factorisation
+//! `J = L⁻ᵀ Q`, `R` by Givens rotations in O(n²) (see [`factor`]).
+//!
+//! Additions to the textbook method:
+//! - **Scaling.** The variables are scaled by `1/√P_ii`, so a block of tiny diagonal entries
+//!   (soft-constraint slacks with weight 1e-6 next to entries ~1e3) costs no accuracy.
+//! - **Rows.** Two-sided rows are two one-sided constraints of which at most one is active;
+//!   rows with `lower = upper` are equalities, added first and never dropped; rows are held
+//!   sparse, so a simple bound (a unit row) costs O(1) to check and O(n) to project.
+//! - **Warm start.** The given rows are made active together (those independent of the ones
+//!   before them), the minimiser on that set is computed directly, and rows with a negative
+//!   multiplier are dropped one by one until the set is dual feasible. From there the method
+//!   runs as usual, so any list of rows (wrong, dependent, contradictory) gives the same
+//!   optimum; a good list only saves iterations.
+//! - **Termination.** Ties are broken by the lowest index, an iteration cap bounds the work,
+//!   the factorisation is rebuilt every `refactor_every` iterations, and the answer is
+//!   accepted only after `x` and the multipliers are recomputed from the factorisation and
+//!   checked. A violated constraint that is dependent on the active set with no multiplier to
+//!   decrease proves the problem infeasible.
+//!
+//! All workspace is allocated by [`ActiveSetQp::new`]; `solve` allocates nothing.
+
+mod factor;
+mod iterate;
+mod rows;
+#[cfg(test)]
+mod tests;
+
+use std::fmt;
+
+use factor::Factor;
+
+/// Which bound of a row is active.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Side {
+    /// `a_iᵀ z = lower_i`.
+    Lower,
+    /// `a_iᵀ z = upper_i`.
+    Upper,
+}
+
+/// A row of the constraint matrix held at one of its bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ActiveRow {
+    pub row: usize,
+    pub side: Side,
+}
+
+/// Tolerances and limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActiveSetSettings {
+    /// Cap on active-set changes (additions and removals) per solve.
+    pub max_iterations: usize,
+    /// A row is violated when `(lower − a_iᵀz) / (‖a_i‖ + |lower|)` (or the same at the upper
+    /// bound) exceeds this.
+    pub primal_tolerance: f64,
+    /// An active multiplier below `−dual_tolerance · max(1, max |u|)` is dropped when the
+    /// answer is checked.
+    pub dual_tolerance: f64,
+    /// A constraint is dependent on the active ones when the part of its normal outside their
+    /// span is below this fraction of the whole (in the metric of `P⁻¹`).
+    pub dependence_tolerance: f64,
+    /// Rebuild the factorisation from `L⁻ᵀ` every this many iterations (0: never).
+    pub refactor_every: usize,
+}
+
+impl Default for ActiveSetSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 1000,
+            primal_tolerance: 1e-10,
+            dual_tolerance: 1e-12,
+            dependence_tolerance: 1e-10,
+            refactor_every: 64,
+        }
+    }
+}
+
+/// What is wrong with an input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum InputProblem {
+    /// The slice has `actual` entries, `expected` were due.
+    Length { expected: usize, actual: usize },
+    /// More rows than the solver was built for.
+    TooManyRows { max: usize, actual: usize },
+    /// `field[index]` is NaN or infinite.
+    NotFinite { index: usize, value: f64 },
+    /// `lower[index] = +∞` or `upper[index] = −∞`: no point satisfies the row.
+    InfiniteBound { index: usize, value: f64 },
+    /// The Cholesky pivot of `column` is not positive.
+    NotPositiveDefinite { column: usize, pivot: f64 },
+    /// A setting is outside its domain.
+    Setting { value: f64 },
+    /// [`ActiveSetQp::solve_same_hessian`] before any Hessian was accepted.
+    NoHessian,
+}
+
+/// An input refused before solving; names the field and the value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InputError {
+    pub field: &'static str,
+    pub problem: InputProblem,
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let field = self.field;
+        match self.problem {
+            InputProblem::Length { expected, actual } => {
+                write!(f, "`{field}` has {actual} entries, expected {expected}")
+            }
+            InputProblem::TooManyRows { max, actual } => {
+                write!(f, "`{field}` has {actual} rows, the solver holds at most {max}")
+            }
+            InputProblem::NotFinite { index, value } => {
+                write!(f, "`{field}[{index}]` = {value} is not finite")
+            }
+            InputProblem::InfiniteBound { index, value } => {
+                write!(f, "`{field}[{index}]` = {value} cannot be met by any point")
+            }
+            InputProblem::NotPositiveDefinite { column, pivot } => write!(
+                f,
+                "`{field}` is not positive definite (Cholesky pivot {pivot} in column {column})"
+            ),
+            InputProblem::Setting { value } => write!(f, "setting `{field}` = {value} is invalid"),
+            InputProblem::NoHessian => write!(f, "`{field}` was never set"),
+        }
+    }
+}
+
+impl std::error::Error for InputError {}
+
+impl From<InputError> for crate::error::Error {
+    fn from(e: InputError) -> Self {
+        crate::error::Error::Solver(e.to_string())
+    }
+}
+
+/// How a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ActiveSetStatus {
+    /// Optimal within the tolerances; solution, multipliers and active set are valid.
+    Solved,
+    /// No point satisfies the rows (crossed bounds, contradictory rows or equalities).
+    Infeasible,
+    /// The iteration cap was reached; the solution is the last iterate (not feasible).
+    MaxIterations,
+    /// The iterate left the finite numbers (a badly conditioned problem).
+    NumericalError,
+    /// An input was refused before solving; nothing was changed.
+    InvalidInput(InputError),
+}
+
+/// Result of [`ActiveSetQp::solve`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActiveSetOutcome {
+    pub status: ActiveSetStatus,
+    /// Active-set changes (additions and removals) made by the dual iteration.
+    pub iterations: usize,
+    /// `½ zᵀ P z + qᵀ z` at the returned point; `+∞` when infeasible or on an error.
+    pub objective: f64,
+}
+
+impl ActiveSetOutcome {
+    pub fn is_solved(&self) -> bool {
+        self.status == ActiveSetStatus::Solved
+    }
+
+    fn refused(e: InputError) -> Self {
+        Self {
+            status: ActiveSetStatus::InvalidInput(e),
+            iterations: 0,
+            objective: f64::INFINITY,
+        }
+    }
+}
+
+/// Row states (`ActiveSetQp::state`).
+const INACTIVE: u8 = 0;
+const AT_LOWER: u8 = 1;
+const AT_UPPER: u8 = 2;
+const EQUALITY: u8 = 3;
+/// Never binding: both bounds infinite, or a zero row whose bounds hold 0.
+const IGNORED: u8 = 4;
+
+/// The solver and all its workspace, for `n` variables and up to `m_max` rows.
+#[derive(Debug, Clone)]
+pub struct ActiveSetQp {
+    n: usize,
+    m_max: usize,
+    settings: ActiveSetSettings,
+    factor: Factor,
+    hessian_set: bool,
+    /// `z = D x`, `D = diag(1/√P_ii)`; the method works on `x`.
+    scale: Vec<f64>,
+    /// `D P D` (lower triangle read) and `D q`.
+    h: Vec<f64>,
+    qs: Vec<f64>,
+    // Rows of the current problem: sparse, columns scaled by D.
+    m: usize,
+    row_start: Vec<usize>,
+    cols: Vec<usize>,
+    vals: Vec<f64>,
+    /// `‖a_i‖` of the unscaled row.
+    norm: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    state: Vec<u8>,
+    // The iterate: x, the active constraints (`2·row + side`) and their multipliers.
+    x: Vec<f64>,
+    active: Vec<usize>,
+    u: Vec<f64>,
+    // Scratch of length n.
+    d: Vec<f64>,
+    z: Vec<f64>,
+    rdir: Vec<f64>,
+    w: Vec<f64>,
+    // Outputs of the last solve.
+    solution: Vec<f64>,
+    multipliers: Vec<f64>,
+    active_rows: Vec<ActiveRow>,
+}
+
+impl ActiveSetQp {
+    /// Allocates every buffer for `n ≥ 1` variables and at most `m_max` rows.
+    pub fn new(n: usize, m_max: usize, settings: ActiveSetSettings) -> Result<Self, InputError> {
+        let setting = |field, value: f64, ok: bool| {
+            if ok {
+                Ok(())
+            } else {
+                Err(InputError {
+                    field,
+                    problem: InputProblem::Setting { value },
+                })
+            }
+        };
+        setting("n", n as f64, n >= 1)?;
+        let tolerance_ok = |t: f64| t.is_finite() && t > 0.0 && t < 1.0;
+        let s = &settings;
+        setting(
+            "primal_tolerance",
+            s.primal_tolerance,
+            tolerance_ok(s.primal_tolerance),
+        )?;
+        setting(
+            "dual_tolerance",
+            s.dual_tolerance,
+            tolerance_ok(s.dual_tolerance),
+        )?;
+        setting(
+            "dependence_tolerance",
+            s.dependence_tolerance,
+            tolerance_ok(s.dependence_tolerance),
+        )?;
+        Ok(Self {
+            n,
+            m_max,
+            settings,
+            factor: Factor::new(n),
+            hessian_set: false,
+            scale: vec![1.0; n],
+            h: vec![0.0; n * n],
+            qs: vec![0.0; n],
+            m: 0,
+            row_start: vec![0; m_max + 1],
+            cols: vec![0; m_max * n],
+            vals: vec![0.0; m_max * n],
+            norm: vec![0.0; m_max],
+            lower: vec![0.0; m_max],
+            upper: vec![0.0; m_max],
+            state: vec![INACTIVE; m_max],
+            x: vec![0.0; n],
+            active: vec![0; n],
+            u: vec![0.0; n],
+            d: vec![0.0; n],
+            z: vec![0.0; n],
+            rdir: vec![0.0; n],
+            w: vec![0.0; n],
+            solution: vec![0.0; n],
+            multipliers: vec![0.0; m_max],
+            active_rows: Vec::with_capacity(n),
+        })
+    }
+
+    /// Number of variables.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Most rows a problem may have.
+    pub fn m_max(&self) -> usize {
+        self.m_max
+    }
+
+    pub fn settings(&self) -> &ActiveSetSettings {
+        &self.settings
+    }
+
+    /// Solves with Hessian `p` (dense `n × n`, column-major, symmetric: only the lower
+    /// triangle is read), linear term `q` (`n`), rows `a` (dense `m × n`, row-major) and
+    /// bounds `lower`, `upper` (`m` each, ±∞ allowed). `warm_start` lists rows to start
+    /// active, any list is accepted (see the module docs).
+    pub fn solve(
+        &mut self,
+        p: &[f64],
+        q: &[f64],
+        a: &[f64],
+        lower: &[f64],
+        upper: &[f64],
+        warm_start: Option<&[ActiveRow]>,
+    ) -> ActiveSetOutcome {
+        // Check the rest first so a refused call changes nothing.
+        if let Err(e) = self.check_problem(q, a, lower, upper) {
+            return ActiveSetOutcome::refused(e);
+        }
+        if let Err(e) = self.set_hessian(p) {
+            return ActiveSetOutcome::refused(e);
+        }
+        self.solve_same_hessian(q, a, lower, upper, warm_start)
+    }
+
+    /// Checks and factors the Hessian for the following [`Self::solve_same_hessian`] calls:
+    /// O(n³), so a caller whose `P` is constant pays it once. On an error the previous
+    /// Hessian stays.
+    pub fn set_hessian(&mut self, p: &[f64]) -> Result<(), InputError> {
+        rows::check_len("p", p.len(), self.n * self.n)?;
+        rows::check_finite("p", p)?;
+        let n = self.n;
+        for k in 0..n {
+            let pkk = p[k + k * n];
+            if !(pkk > 0.0) {
+                return Err(InputError {
+                    field: "p",
+                    problem: InputProblem::NotPositiveDefinite {
+                        column: k,
+                        pivot: pkk,
+                    },
+                });
+            }
+            self.w[k] = 1.0 / pkk.sqrt();
+        }
+        if let Err((column, pivot)) = self.factor.set_hessian(p, &self.w) {
+            return Err(InputError {
+                field: "p",
+                problem: InputProblem::NotPositiveDefinite { column, pivot },
+            });
+        }
+        for c in 0..n {
+            for r in c..n {
+                self.h[r + c * n] = p[r + c * n] * self.w[r] * self.w[c];
+            }
+        }
+        self.scale.copy_from_slice(&self.w);
+        self.hessian_set = true;
+        Ok(())
+    }
+
+    /// Solves with the Hessian of the last successful [`Self::set_hessian`] (or `solve`).
+    pub fn solve_same_hessian(
+        &mut self,
+        q: &[f64],
+        a: &[f64],
+        lower: &[f64],
+        upper: &[f64],
+        warm_start: Option<&[ActiveRow]>,
+    ) -> ActiveSetOutcome {
+        if !self.hessian_set {
+            return ActiveSetOutcome::refused(InputError {
+                field: "p",
+                problem: InputProblem::NoHessian,
+            });
+        }
+        if let Err(e) = self.check_problem(q, a, lower, upper) {
+            return ActiveSetOutcome::refused(e);
+        }
+        self.run(q, a, lower, upper, warm_start.unwrap_or(&[]))
+    }
+
+    /// The primal solution `z` of the last solve (the last iterate unless it was solved).
+    pub fn solution(&self) -> &[f64] {
+        &self.solution
+    }
+
+    /// One multiplier per row of the last solve, with `P z + q + Aᵀ y = 0`: `y_i ≤ 0` at a
+    /// lower bound, `y_i ≥ 0` at an upper bound, 0 for an inactive row.
+    pub fn multipliers(&self) -> &[f64] {
+        &self.multipliers[..self.m]
+    }
+
+    /// The active rows of the last solve: equalities first, then in the order they entered.
+    /// An equality row is listed at the side its multiplier's sign points to.
+    pub fn active_set(&self) -> &[ActiveRow] {
+        &self.active_rows
+    }
+}

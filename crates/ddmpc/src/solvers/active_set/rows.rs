@@ -1,0 +1,122 @@
+//! Input checks and the sparse, scaled copy of the rows.
+
+use super::{ActiveSetQp, InputError, InputProblem, EQUALITY, IGNORED, INACTIVE};
+
+pub(super) fn check_len(field: &'static str, actual: usize, expected: usize) -> Result<(), InputError> {
+    if actual == expected {
+        Ok(())
+    } else {
+        Err(InputError {
+            field,
+            problem: InputProblem::Length { expected, actual },
+        })
+    }
+}
+
+pub(super) fn check_finite(field: &'static str, v: &[f64]) -> Result<(), InputError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(index) => Err(InputError {
+            field,
+            problem: InputProblem::NotFinite {
+                index,
+                value: v[index],
+            },
+        }),
+    }
+}
+
+/// Bounds may be infinite only on their own side, and never NaN.
+fn check_bounds(field: &'static str, v: &[f64], forbidden: f64) -> Result<(), InputError> {
+    for (index, &value) in v.iter().enumerate() {
+        if value.is_nan() {
+            return Err(InputError {
+                field,
+                problem: InputProblem::NotFinite { index, value },
+            });
+        }
+        if value == forbidden {
+            return Err(InputError {
+                field,
+                problem: InputProblem::InfiniteBound { index, value },
+            });
+        }
+    }
+    Ok(())
+}
+
+impl ActiveSetQp {
+    /// Everything but the Hessian, checked before anything is changed.
+    pub(super) fn check_problem(
+        &self,
+        q: &[f64],
+        a: &[f64],
+        lower: &[f64],
+        upper: &[f64],
+    ) -> Result<(), InputError> {
+        let m = lower.len();
+        if m > self.m_max {
+            return Err(InputError {
+                field: "lower",
+                problem: InputProblem::TooManyRows {
+                    max: self.m_max,
+                    actual: m,
+                },
+            });
+        }
+        check_len("q", q.len(), self.n)?;
+        check_len("upper", upper.len(), m)?;
+        check_len("a", a.len(), m * self.n)?;
+        check_finite("q", q)?;
+        check_finite("a", a)?;
+        check_bounds("lower", lower, f64::INFINITY)?;
+        check_bounds("upper", upper, f64::NEG_INFINITY)?;
+        Ok(())
+    }
+
+    /// Copies the checked rows into the sparse scaled form and sets each row's state.
+    /// Returns `false` when a row alone is infeasible (crossed bounds, or a zero row whose
+    /// bounds exclude 0).
+    pub(super) fn load_rows(&mut self, a: &[f64], lower: &[f64], upper: &[f64]) -> bool {
+        let n = self.n;
+        let m = lower.len();
+        self.m = m;
+        self.lower[..m].copy_from_slice(lower);
+        self.upper[..m].copy_from_slice(upper);
+        let mut nnz = 0;
+        let mut feasible = true;
+        for i in 0..m {
+            self.row_start[i] = nnz;
+            let row = &a[i * n..(i + 1) * n];
+            let mut sq = 0.0;
+            for (c, &v) in row.iter().enumerate() {
+                if v != 0.0 {
+                    self.cols[nnz] = c;
+                    self.vals[nnz] = v * self.scale[c];
+                    nnz += 1;
+                    sq += v * v;
+                }
+            }
+            self.norm[i] = sq.sqrt();
+            let (lo, up) = (lower[i], upper[i]);
+            self.state[i] = if lo > up {
+                feasible = false;
+                INACTIVE
+            } else if nnz == self.row_start[i] {
+                let tol = self.settings.primal_tolerance;
+                if lo > tol * (1.0 + lo.abs()) || up < -tol * (1.0 + up.abs()) {
+                    feasible = false;
+                }
+                IGNORED
+            } else if lo == f64::NEG_INFINITY && up == f64::INFINITY {
+                IGNORED
+            } else if lo == up {
+                EQUALITY
+            } else {
+                INACTIVE
+            };
+        }
+        self.row_start[m] = nnz;
+        feasible
+    }
+}

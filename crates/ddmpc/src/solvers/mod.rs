@@ -1,0 +1,3 @@
+//! QP solvers of the core.
+
+pub mod active_set;
