@@ -76,7 +76,7 @@ impl Factor {
         // Right-looking, column-oriented: every inner loop runs down a contiguous column.
         for k in 0..n {
             let pivot = l[k + k * n];
-            if !(pivot > f64::EPSILON * n as f64) {
+            if pivot.is_nan() || pivot <= f64::EPSILON * n as f64 {
                 return Err((k, pivot));
             }
             let d = pivot.sqrt();

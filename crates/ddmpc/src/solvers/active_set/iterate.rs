@@ -94,21 +94,31 @@ impl ActiveSetQp {
         }
     }
 
-    /// Factorises the first `len` entries of `active` from `L⁻ᵀ`, leaving out those dependent
-    /// on the ones before them, and recomputes the iterate.
-    fn rebuild(&mut self, len: usize) {
+    /// Makes constraint `c` active if it is independent of the active ones, with row state
+    /// `state`; otherwise leaves its row inactive. Returns whether it was added.
+    fn try_activate(&mut self, c: usize, state: u8) -> bool {
+        self.project(c);
+        if self.independent().0 {
+            let nact = self.factor.nact();
+            self.factor.add(&mut self.d);
+            self.active[nact] = c;
+            self.state[row_of(c)] = state;
+            true
+        } else {
+            self.state[row_of(c)] = INACTIVE;
+            false
+        }
+    }
+
+    /// Factorises the active constraints again from `L⁻ᵀ` (leaving out any that became
+    /// dependent on the ones before them) and recomputes the iterate.
+    fn rebuild(&mut self) {
+        let len = self.factor.nact();
         self.factor.reset();
-        let mut kept = 0;
         for pos in 0..len {
             let c = self.active[pos];
-            self.project(c);
-            if self.independent().0 {
-                self.factor.add(&mut self.d);
-                self.active[kept] = c;
-                kept += 1;
-            } else {
-                self.state[row_of(c)] = INACTIVE;
-            }
+            let state = self.state[row_of(c)];
+            self.try_activate(c, state);
         }
         self.refresh();
     }
@@ -194,21 +204,17 @@ impl ActiveSetQp {
         if !self.load_rows(a, lower, upper) {
             return self.finish(ActiveSetStatus::Infeasible, 0);
         }
-        // Equalities first (never dropped), then the warm start.
-        let mut len = 0;
+        // Equalities first (never dropped), then the warm start; each kept only if it is
+        // independent of those before it, so any list fits the n columns of the factor.
+        self.factor.reset();
         for i in 0..self.m {
             if self.state[i] == EQUALITY {
-                if len < self.n {
-                    self.active[len] = 2 * i;
-                    len += 1;
-                } else {
-                    self.state[i] = INACTIVE;
-                }
+                self.try_activate(2 * i, EQUALITY);
             }
         }
         for wr in warm_start {
             let (row, upper_side) = (wr.row, wr.side == Side::Upper);
-            if len == self.n || row >= self.m || self.state[row] != INACTIVE {
+            if row >= self.m || self.state[row] != INACTIVE {
                 continue;
             }
             let bound = if upper_side {
@@ -216,14 +222,12 @@ impl ActiveSetQp {
             } else {
                 self.lower[row]
             };
-            if !bound.is_finite() {
-                continue;
+            if bound.is_finite() {
+                let state = if upper_side { AT_UPPER } else { AT_LOWER };
+                self.try_activate(2 * row + usize::from(upper_side), state);
             }
-            self.active[len] = 2 * row + usize::from(upper_side);
-            self.state[row] = if upper_side { AT_UPPER } else { AT_LOWER };
-            len += 1;
         }
-        self.rebuild(len);
+        self.refresh();
         self.drop_negative();
         self.iterate()
     }
@@ -237,7 +241,7 @@ impl ActiveSetQp {
         let mut verified = false;
         loop {
             if refactor_every > 0 && iter >= next_refactor {
-                self.rebuild(self.factor.nact());
+                self.rebuild();
                 self.drop_negative();
                 next_refactor = iter + refactor_every;
             }
@@ -266,7 +270,9 @@ impl ActiveSetQp {
                 let (independent, z_dot_n) = self.independent();
                 let nact = self.factor.nact();
                 // Largest step the active multipliers allow (ties: lowest position).
-                let r_max = self.rdir[..nact].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                let r_max = self.rdir[..nact]
+                    .iter()
+                    .fold(0.0_f64, |m, v| m.max(v.abs()));
                 let mut t_dual = f64::INFINITY;
                 let mut blocking = None;
                 for k in 0..nact {
@@ -378,6 +384,13 @@ impl ActiveSetQp {
             let lin: f64 = self.qs.iter().zip(&self.x).map(|(a, b)| a * b).sum();
             objective = quad + lin;
         }
+        // Finite data whose optimum overflows (|z| ~ 1e300).
+        let status = if !objective.is_finite() && status != ActiveSetStatus::Infeasible {
+            objective = f64::INFINITY;
+            ActiveSetStatus::NumericalError
+        } else {
+            status
+        };
         ActiveSetOutcome {
             status,
             iterations,

@@ -123,7 +123,10 @@ impl fmt::Display for InputError {
                 write!(f, "`{field}` has {actual} entries, expected {expected}")
             }
             InputProblem::TooManyRows { max, actual } => {
-                write!(f, "`{field}` has {actual} rows, the solver holds at most {max}")
+                write!(
+                    f,
+                    "`{field}` has {actual} rows, the solver holds at most {max}"
+                )
             }
             InputProblem::NotFinite { index, value } => {
                 write!(f, "`{field}[{index}]` = {value} is not finite")
@@ -341,7 +344,7 @@ impl ActiveSetQp {
         let n = self.n;
         for k in 0..n {
             let pkk = p[k + k * n];
-            if !(pkk > 0.0) {
+            if pkk.is_nan() || pkk <= 0.0 {
                 return Err(InputError {
                     field: "p",
                     problem: InputProblem::NotPositiveDefinite {

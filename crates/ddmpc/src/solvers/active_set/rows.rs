@@ -2,7 +2,11 @@
 
 use super::{ActiveSetQp, InputError, InputProblem, EQUALITY, IGNORED, INACTIVE};
 
-pub(super) fn check_len(field: &'static str, actual: usize, expected: usize) -> Result<(), InputError> {
+pub(super) fn check_len(
+    field: &'static str,
+    actual: usize,
+    expected: usize,
+) -> Result<(), InputError> {
     if actual == expected {
         Ok(())
     } else {

@@ -86,7 +86,9 @@ fn updates_keep_the_factorisation_exact() {
 fn a_non_positive_definite_hessian_is_refused_and_the_previous_one_kept() {
     let mut f = Factor::new(2);
     f.set_hessian(&[2.0, 0.0, 0.0, 2.0], &[1.0, 1.0]).unwrap();
-    let err = f.set_hessian(&[1.0, 2.0, 2.0, 1.0], &[1.0, 1.0]).unwrap_err();
+    let err = f
+        .set_hessian(&[1.0, 2.0, 2.0, 1.0], &[1.0, 1.0])
+        .unwrap_err();
     assert_eq!(err.0, 1);
     assert!(err.1 < 0.0);
     // A solve starts from the stored L⁻ᵀ.
@@ -117,14 +119,24 @@ fn equality_constrained_minimiser_matches_the_kkt_system() {
         let sol = kkt.lu().solve(&rhs).unwrap();
         let a_rows: Vec<f64> = a.transpose().as_slice().to_vec();
         let mut qp = ActiveSetQp::new(n, me, ActiveSetSettings::default()).unwrap();
-        let out = qp.solve(h.as_slice(), q.as_slice(), &a_rows, b.as_slice(), b.as_slice(), None);
+        let out = qp.solve(
+            h.as_slice(),
+            q.as_slice(),
+            &a_rows,
+            b.as_slice(),
+            b.as_slice(),
+            None,
+        );
         assert_eq!(out.status, ActiveSetStatus::Solved, "trial {trial}");
         for i in 0..n {
             assert!((qp.solution()[i] - sol[i]).abs() < 1e-9, "trial {trial}");
         }
         // KKT: H z + q + Aᵀ y = 0 with y the multipliers.
         for i in 0..me {
-            assert!((qp.multipliers()[i] - sol[n + i]).abs() < 1e-8, "trial {trial}");
+            assert!(
+                (qp.multipliers()[i] - sol[n + i]).abs() < 1e-8,
+                "trial {trial}"
+            );
         }
         assert_eq!(qp.active_set().len(), me);
     }

@@ -1,0 +1,472 @@
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![allow(unsafe_code)] // a global allocator is unsafe by nature
+//! The active-set QP solver against Clarabel on random QPs (objective, solution, its own KKT
+//! residuals), infeasible problems, warm starts of every quality, arbitrary inputs, and its
+//! heap allocations per solve.
+
+#[path = "active_set/problems.rs"]
+mod problems;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use clarabel::solver::SolverStatus;
+use ddmpc::internals::{
+    ActiveRow, ActiveSetOutcome, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, Side,
+};
+use problems::{clarabel, kkt, make_infeasible, random_feasible, random_slack_mpc, Qp, Rng};
+use proptest::prelude::*;
+
+struct Counting;
+
+thread_local! {
+    // Per thread, so the harness's other threads do not leak into the count.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        System.realloc(ptr, layout, new_size)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocs() -> usize {
+    ALLOCS.with(|c| c.get())
+}
+
+fn solver_for(qp: &Qp) -> ActiveSetQp {
+    ActiveSetQp::new(qp.n, qp.m() + 2, ActiveSetSettings::default()).unwrap()
+}
+
+fn solve(s: &mut ActiveSetQp, qp: &Qp, warm: Option<&[ActiveRow]>) -> ActiveSetOutcome {
+    s.solve(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, warm)
+}
+
+/// Largest errors seen over a suite, printed with `--nocapture`.
+#[derive(Debug, Default)]
+struct Worst {
+    problems: usize,
+    solves: usize,
+    objective_rel: f64,
+    solution_rel: f64,
+    kkt: f64,
+    cold_iterations: usize,
+    warm_right_iterations: usize,
+}
+
+/// Accuracy thresholds of the suites.
+const OBJECTIVE_REL: f64 = 1e-9;
+const KKT_MAX: f64 = 1e-8;
+const SOLUTION_REL: f64 = 1e-6;
+
+/// Solves `qp` cold, warm from its own optimal set, from that set shifted by one row, and from
+/// a random list; each must agree with Clarabel and pass the KKT check.
+fn check_against_clarabel(qp: &Qp, rng: &mut Rng, worst: &mut Worst, what: &str) {
+    let (status, ref_obj, ref_z) = clarabel(qp);
+    if status != SolverStatus::Solved {
+        // No reference to compare to (Clarabel short of its tight tolerances): the solver
+        // must still solve this feasible problem with small KKT residuals.
+        assert!(
+            matches!(
+                status,
+                SolverStatus::AlmostSolved | SolverStatus::InsufficientProgress
+            ),
+            "{what}: Clarabel {status:?} on a feasible problem"
+        );
+    }
+    worst.problems += 1;
+    let mut s = solver_for(qp);
+    let cold = solve(&mut s, qp, None);
+    let right: Vec<ActiveRow> = s.active_set().to_vec();
+    let shifted: Vec<ActiveRow> = right
+        .iter()
+        .map(|r| ActiveRow {
+            row: r.row + 1,
+            side: r.side,
+        })
+        .collect();
+    let random: Vec<ActiveRow> = (0..rng.below(qp.n + 6))
+        .map(|_| ActiveRow {
+            row: rng.below(qp.m() + 3),
+            side: if rng.chance(0.5) {
+                Side::Lower
+            } else {
+                Side::Upper
+            },
+        })
+        .collect();
+    worst.cold_iterations = worst.cold_iterations.max(cold.iterations);
+    for (label, warm) in [
+        ("cold", None),
+        ("warm right", Some(&right[..])),
+        ("warm shifted", Some(&shifted[..])),
+        ("warm random", Some(&random[..])),
+    ] {
+        let out = solve(&mut s, qp, warm);
+        worst.solves += 1;
+        assert_eq!(
+            out.status,
+            ActiveSetStatus::Solved,
+            "{what}, {label}: {out:?}"
+        );
+        let z = s.solution();
+        let k = kkt(qp, z, s.multipliers());
+        worst.kkt = worst.kkt.max(k.max());
+        assert!(k.max() <= KKT_MAX, "{what}, {label}: KKT {k:?}");
+        // The reported objective is the objective of the reported point.
+        let f = qp.objective(z);
+        assert!(
+            (out.objective - f).abs() <= 1e-12 * f.abs().max(1.0),
+            "{what}, {label}"
+        );
+        if label == "warm right" {
+            worst.warm_right_iterations = worst.warm_right_iterations.max(out.iterations);
+        }
+        if status == SolverStatus::Solved {
+            let obj_rel = (out.objective - ref_obj).abs() / ref_obj.abs().max(1.0);
+            worst.objective_rel = worst.objective_rel.max(obj_rel);
+            assert!(
+                obj_rel <= OBJECTIVE_REL,
+                "{what}, {label}: objective {} vs Clarabel {ref_obj}",
+                out.objective
+            );
+            let z_scale = ref_z.iter().fold(1f64, |m, v| m.max(v.abs()));
+            let z_rel = z
+                .iter()
+                .zip(&ref_z)
+                .fold(0f64, |m, (a, b)| m.max((a - b).abs()))
+                / z_scale;
+            worst.solution_rel = worst.solution_rel.max(z_rel);
+            assert!(
+                z_rel <= SOLUTION_REL,
+                "{what}, {label}: solution off by {z_rel}"
+            );
+        }
+    }
+}
+
+#[test]
+fn random_qps_agree_with_clarabel() {
+    let mut rng = Rng(0x5eed_0001);
+    let mut worst = Worst::default();
+    for trial in 0..5000 {
+        let n = 1 + rng.below(24);
+        let m = rng.below(3 * n + 4);
+        let qp = random_feasible(&mut rng, n, m);
+        check_against_clarabel(
+            &qp,
+            &mut rng,
+            &mut worst,
+            &format!("trial {trial} (n {n}, m {m})"),
+        );
+    }
+    println!("random QPs: {worst:?}");
+}
+
+#[test]
+fn ill_conditioned_slack_qps_agree_with_clarabel() {
+    let mut rng = Rng(0x5eed_0002);
+    let mut worst = Worst::default();
+    for trial in 0..3000 {
+        let horizon = 1 + rng.below(10);
+        let slacks = 1 + rng.below(4);
+        let qp = random_slack_mpc(&mut rng, horizon, slacks);
+        check_against_clarabel(
+            &qp,
+            &mut rng,
+            &mut worst,
+            &format!("slack trial {trial} (N {horizon})"),
+        );
+    }
+    println!("slack QPs: {worst:?}");
+}
+
+/// A few problems of the largest size the solver is meant for (n = 150, m = 1500).
+#[test]
+fn large_problems_agree_with_clarabel() {
+    let mut rng = Rng(0x5eed_0003);
+    let mut worst = Worst::default();
+    for trial in 0..2 {
+        let qp = random_feasible(&mut rng, 150, 1500);
+        check_against_clarabel(&qp, &mut rng, &mut worst, &format!("large trial {trial}"));
+        let qp = random_slack_mpc(&mut rng, 50, 20);
+        check_against_clarabel(
+            &qp,
+            &mut rng,
+            &mut worst,
+            &format!("large slack trial {trial}"),
+        );
+    }
+    println!("large QPs: {worst:?}");
+}
+
+#[test]
+fn infeasible_problems_are_reported_infeasible() {
+    let mut rng = Rng(0x5eed_0004);
+    let mut seen = std::collections::BTreeMap::new();
+    let mut certified = 0;
+    for trial in 0..2000 {
+        let n = 2 + rng.below(15);
+        let m = 1 + rng.below(2 * n);
+        let mut qp = random_feasible(&mut rng, n, m);
+        let how = make_infeasible(&mut rng, &mut qp);
+        let (status, _, _) = clarabel(&qp);
+        // Clarabel finds no solution either (on duplicated inconsistent equalities its KKT
+        // system is singular and it may stop short of a certificate).
+        assert!(
+            !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved),
+            "trial {trial}: {how}: Clarabel {status:?}"
+        );
+        certified += usize::from(status == SolverStatus::PrimalInfeasible);
+        let mut s = solver_for(&qp);
+        let random: Vec<ActiveRow> = (0..rng.below(n + 2))
+            .map(|_| ActiveRow {
+                row: rng.below(qp.m()),
+                side: if rng.chance(0.5) {
+                    Side::Lower
+                } else {
+                    Side::Upper
+                },
+            })
+            .collect();
+        for warm in [None, Some(&random[..])] {
+            let out = solve(&mut s, &qp, warm);
+            assert_eq!(
+                out.status,
+                ActiveSetStatus::Infeasible,
+                "trial {trial}: {how}"
+            );
+            assert_eq!(out.objective, f64::INFINITY);
+            assert!(s.solution().iter().all(|v| v.is_finite()));
+        }
+        *seen.entry(how).or_insert(0) += 1;
+    }
+    assert_eq!(seen.len(), 4, "{seen:?}");
+    assert!(certified >= 1750, "Clarabel certified {certified} of 2000");
+    println!("infeasible: {seen:?}, {certified} certified by Clarabel");
+}
+
+/// With its own optimal set as the warm start, a non-degenerate problem needs no change.
+#[test]
+fn the_right_warm_start_needs_no_iteration() {
+    let mut rng = Rng(0x5eed_0005);
+    let mut zero = 0;
+    let total = 300;
+    for _ in 0..total {
+        let qp = random_slack_mpc(&mut rng, 5, 2);
+        let mut s = solver_for(&qp);
+        let cold = solve(&mut s, &qp, None);
+        assert!(cold.is_solved());
+        let right = s.active_set().to_vec();
+        let warm = solve(&mut s, &qp, Some(&right));
+        assert!(warm.is_solved());
+        assert!(warm.iterations <= cold.iterations);
+        zero += usize::from(warm.iterations == 0);
+    }
+    // Degenerate optima (a multiplier exactly 0) may take a step; nearly all take none.
+    assert!(
+        zero * 100 >= total * 95,
+        "{zero} of {total} warm solves took no step"
+    );
+}
+
+#[test]
+fn duplicated_rows_and_zero_width_bounds() {
+    // min ½‖z‖² − 2 z₀ − 2 z₁ with z₀ + z₁ ≤ 1 three times (once scaled), z₀ − z₁ = 0 twice.
+    let p = [1.0, 0.0, 0.0, 1.0];
+    let q = [-2.0, -2.0];
+    let a = [1.0, 1.0, 1.0, 1.0, 2.0, 2.0, 1.0, -1.0, 1.0, -1.0];
+    let inf = f64::INFINITY;
+    let lower = [-inf, -inf, -inf, 0.0, 0.0];
+    let upper = [1.0, 1.0, 2.0, 0.0, 0.0];
+    let mut s = ActiveSetQp::new(2, 5, ActiveSetSettings::default()).unwrap();
+    let out = s.solve(&p, &q, &a, &lower, &upper, None);
+    assert!(out.is_solved(), "{out:?}");
+    assert!((s.solution()[0] - 0.5).abs() < 1e-14 && (s.solution()[1] - 0.5).abs() < 1e-14);
+    // The multipliers of the copies add up to the one multiplier of the row: 1.5.
+    let y = s.multipliers();
+    assert!((y[0] + y[1] + 2.0 * y[2] - 1.5).abs() < 1e-12, "{y:?}");
+    assert!((out.objective - (0.25 - 2.0)).abs() < 1e-14);
+}
+
+#[test]
+fn solve_same_hessian_reuses_the_factor() {
+    let mut rng = Rng(0x5eed_0006);
+    for _ in 0..50 {
+        let qp = random_feasible(&mut rng, 8, 16);
+        let mut s = solver_for(&qp);
+        let first = solve(&mut s, &qp, None);
+        let z1 = s.solution().to_vec();
+        let again = s.solve_same_hessian(&qp.q, &qp.a, &qp.lower, &qp.upper, None);
+        assert_eq!(first, again);
+        assert_eq!(z1, s.solution());
+    }
+    let mut s = ActiveSetQp::new(2, 0, ActiveSetSettings::default()).unwrap();
+    let out = s.solve_same_hessian(&[0.0, 0.0], &[], &[], &[], None);
+    assert!(matches!(out.status, ActiveSetStatus::InvalidInput(_)));
+}
+
+/// A refused call leaves the previous answer in place.
+#[test]
+fn bad_input_changes_nothing() {
+    let mut rng = Rng(0x5eed_0007);
+    let qp = random_feasible(&mut rng, 5, 10);
+    let mut s = solver_for(&qp);
+    assert!(solve(&mut s, &qp, None).is_solved());
+    let z = s.solution().to_vec();
+    let y = s.multipliers().to_vec();
+    let mut bad = qp.clone();
+    bad.a[7] = f64::NAN;
+    let out = solve(&mut s, &bad, None);
+    let ActiveSetStatus::InvalidInput(e) = out.status else {
+        panic!("{out:?}")
+    };
+    assert_eq!(e.to_string(), "`a[7]` = NaN is not finite");
+    let mut not_pd = qp.clone();
+    not_pd.p[0] = -1.0;
+    assert!(matches!(
+        solve(&mut s, &not_pd, None).status,
+        ActiveSetStatus::InvalidInput(_)
+    ));
+    assert_eq!(s.solution(), &z[..]);
+    assert_eq!(s.multipliers(), &y[..]);
+    // The old Hessian still serves.
+    let again = s.solve_same_hessian(&qp.q, &qp.a, &qp.lower, &qp.upper, None);
+    assert!(again.is_solved());
+    assert_eq!(s.solution(), &z[..]);
+}
+
+#[test]
+fn the_iteration_cap_is_a_status() {
+    let mut rng = Rng(0x5eed_0008);
+    let qp = random_slack_mpc(&mut rng, 10, 2);
+    let settings = ActiveSetSettings {
+        max_iterations: 2,
+        ..Default::default()
+    };
+    let mut s = ActiveSetQp::new(qp.n, qp.m(), settings).unwrap();
+    let out = solve(&mut s, &qp, None);
+    assert_eq!(out.status, ActiveSetStatus::MaxIterations);
+    assert_eq!(out.iterations, 2);
+    assert!(out.objective.is_finite());
+    assert!(s.solution().iter().all(|v| v.is_finite()));
+}
+
+/// 0 heap allocations per solve after construction: cold, warm, infeasible, refused.
+#[test]
+fn solving_allocates_nothing() {
+    let mut rng = Rng(0x5eed_0009);
+    let qps: Vec<Qp> = (0..20)
+        .map(|k| {
+            if k % 2 == 0 {
+                random_slack_mpc(&mut rng, 20, 3)
+            } else {
+                let mut qp = random_feasible(&mut rng, 30, 80);
+                if k % 3 == 0 {
+                    make_infeasible(&mut rng, &mut qp);
+                }
+                qp
+            }
+        })
+        .collect();
+    let n_max = qps.iter().map(|q| q.n).max().unwrap();
+    let m_max = qps.iter().map(|q| q.m()).max().unwrap();
+    let mut solvers: Vec<ActiveSetQp> = qps
+        .iter()
+        .map(|q| ActiveSetQp::new(q.n, m_max, ActiveSetSettings::default()).unwrap())
+        .collect();
+    let warm: Vec<ActiveRow> = (0..n_max)
+        .map(|i| ActiveRow {
+            row: i * 3,
+            side: Side::Upper,
+        })
+        .collect();
+    let mut solved = 0;
+    for (s, qp) in solvers.iter_mut().zip(&qps) {
+        for w in [None, Some(&warm[..])] {
+            let before = allocs();
+            let out = solve(s, qp, w);
+            let own = s.active_set().len();
+            let warm_own = s.solve_same_hessian(&qp.q, &qp.a, &qp.lower, &qp.upper, w);
+            let bad = s.solve(&qp.p, &qp.q[1..], &qp.a, &qp.lower, &qp.upper, w);
+            assert_eq!(
+                allocs() - before,
+                0,
+                "{out:?}, {own}, {warm_own:?}, {bad:?}"
+            );
+            solved += usize::from(out.is_solved());
+        }
+    }
+    assert!(solved >= 20, "{solved}");
+}
+
+fn arbitrary_value() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        8 => -10.0..10.0f64,
+        1 => Just(0.0),
+        1 => Just(f64::NAN),
+        1 => Just(f64::INFINITY),
+        1 => Just(f64::NEG_INFINITY),
+        1 => Just(1e300),
+        1 => Just(-1e-300),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 2000,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    /// Any data: a status, finite outputs, no panic; NaN anywhere but the bounds' own
+    /// infinities is refused.
+    #[test]
+    fn any_input_gives_a_status(
+        n in 1usize..5,
+        data in prop::collection::vec(arbitrary_value(), 80),
+        m in 0usize..6,
+        warm_rows in prop::collection::vec((0usize..8, any::<bool>()), 0..6),
+        square in any::<bool>(),
+    ) {
+        let take = |start: usize, len: usize| data[start % 80..].iter().chain(data.iter()).take(len).copied().collect::<Vec<f64>>();
+        let mut p = take(0, n * n);
+        if square {
+            // A PD Hessian built from the data, so the iteration itself is exercised.
+            let b = p.clone();
+            for c in 0..n {
+                for r in 0..n {
+                    p[r + c * n] = (0..n).map(|k| b[r + k * n] * b[c + k * n]).sum::<f64>() + if r == c { 1.0 } else { 0.0 };
+                }
+            }
+        }
+        let q = take(17, n);
+        let a = take(29, m * n);
+        let lower = take(53, m);
+        let upper = take(61, m);
+        let warm: Vec<ActiveRow> = warm_rows.iter().map(|&(row, up)| ActiveRow { row, side: if up { Side::Upper } else { Side::Lower } }).collect();
+        let mut s = ActiveSetQp::new(n, 6, ActiveSetSettings::default()).unwrap();
+        let out = s.solve(&p, &q, &a, &lower, &upper, Some(&warm));
+        prop_assert!(!out.objective.is_nan());
+        prop_assert!(s.solution().iter().all(|v| v.is_finite()));
+        prop_assert!(s.multipliers().iter().all(|v| v.is_finite()));
+        let has_nan = p.iter().chain(&q).chain(&a).chain(&lower).chain(&upper).any(|v| v.is_nan());
+        if has_nan {
+            prop_assert!(matches!(out.status, ActiveSetStatus::InvalidInput(_)), "{:?}", out);
+        }
+        if out.is_solved() {
+            prop_assert!(out.objective.is_finite());
+        }
+    }
+}
