@@ -4,7 +4,9 @@
 //! constraint), the method keeps `J = L⁻ᵀ Q` and the upper triangular `R` of
 //! `L⁻¹ N = Q [R; 0]`. The first `nact` columns of `J` (`J₁`) span the active normals in the
 //! metric of `H⁻¹`, the others (`J₂`) their null space. Adding or removing a normal is a
-//! sequence of Givens rotations, O(n²), instead of a new factorisation.
+//! sequence of Givens rotations, O(n²), instead of a new factorisation. (One Householder
+//! reflection per addition is as fast here but loses accuracy on the slack-structured
+//! problems: KKT residuals 1e-11 instead of 1e-15.)
 //!
 //! All matrices are dense, column-major, `n × n`.
 
@@ -17,6 +19,53 @@ pub(super) struct Factor {
     pub(super) j: Vec<f64>,
     r: Vec<f64>,
     nact: usize,
+    /// Scratch column for `L⁻¹`.
+    w: Vec<f64>,
+}
+
+/// `aᵀ b` with four accumulators: one running sum would make every product wait for the
+/// previous addition.
+#[inline]
+pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let len = a.len().min(b.len());
+    let (a, b) = (&a[..len], &b[..len]);
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let mut s = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum::<f64>();
+    let mut acc = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    s += (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    s
+}
+
+/// `Σ vals[t] · x[cols[t]]`, four accumulators.
+#[inline]
+pub(super) fn sparse_dot(cols: &[usize], vals: &[f64], x: &[f64]) -> f64 {
+    let len = cols.len().min(vals.len());
+    let (cols, vals) = (&cols[..len], &vals[..len]);
+    let (cc, cv) = (cols.chunks_exact(4), vals.chunks_exact(4));
+    let mut s = cc
+        .remainder()
+        .iter()
+        .zip(cv.remainder())
+        .map(|(&c, v)| v * x[c])
+        .sum::<f64>();
+    let mut acc = [0.0; 4];
+    for (c, v) in cc.zip(cv) {
+        for l in 0..4 {
+            acc[l] += v[l] * x[c[l]];
+        }
+    }
+    s += (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    s
 }
 
 /// A rotation `(c, s)` with `[c s; −s c] [a; b] = [ρ; 0]`, and `ρ`.
@@ -54,6 +103,7 @@ impl Factor {
             j: vec![0.0; n * n],
             r: vec![0.0; n * n],
             nact: 0,
+            w: vec![0.0; n],
         }
     }
 
@@ -96,18 +146,24 @@ impl Factor {
                 }
             }
         }
-        // Column k of L⁻ᵀ solves Lᵀ y = e_k (upper triangular, so y_i = 0 for i > k).
-        self.j0.iter_mut().for_each(|v| *v = 0.0);
+        // Column k of L⁻¹ solves L y = e_k, by columns of L (axpy form); L⁻ᵀ is its transpose.
+        let y = &mut self.w;
         for k in 0..n {
-            let y = &mut self.j0[k * n..(k + 1) * n];
-            y[k] = 1.0 / l[k + k * n];
-            for i in (0..k).rev() {
-                let col = &l[i * n..(i + 1) * n];
-                let mut s = 0.0;
-                for t in i + 1..=k {
-                    s += col[t] * y[t];
+            y.iter_mut().for_each(|v| *v = 0.0);
+            y[k] = 1.0;
+            for t in k..n {
+                let col = &l[t * n..(t + 1) * n];
+                let yt = y[t] / col[t];
+                y[t] = yt;
+                if yt != 0.0 {
+                    for (yi, &li) in y[t + 1..].iter_mut().zip(&col[t + 1..]) {
+                        *yi -= yt * li;
+                    }
                 }
-                y[i] = -s / col[i];
+            }
+            // Row k of L⁻ᵀ.
+            for i in 0..n {
+                self.j0[k + i * n] = y[i];
             }
         }
         self.reset();
@@ -124,19 +180,14 @@ impl Factor {
     pub(super) fn project(&self, cols: &[usize], vals: &[f64], sign: f64, d: &mut [f64]) {
         let n = self.n;
         for (k, dk) in d.iter_mut().enumerate().take(n) {
-            let col = &self.j[k * n..(k + 1) * n];
-            let mut s = 0.0;
-            for (&c, &v) in cols.iter().zip(vals) {
-                s += col[c] * v;
-            }
-            *dk = sign * s;
+            *dk = sign * sparse_dot(cols, vals, &self.j[k * n..(k + 1) * n]);
         }
     }
 
     /// Squared norms `(‖d₂‖², ‖d‖²)` of `d = Jᵀ n`: `d₂` is the part outside the active span.
     pub(super) fn split_norms(&self, d: &[f64]) -> (f64, f64) {
-        let d1: f64 = d[..self.nact].iter().map(|v| v * v).sum();
-        let d2: f64 = d[self.nact..self.n].iter().map(|v| v * v).sum();
+        let (d1, d2) = (&d[..self.nact], &d[self.nact..self.n]);
+        let (d1, d2) = (dot(d1, d1), dot(d2, d2));
         (d2, d1 + d2)
     }
 
@@ -157,15 +208,18 @@ impl Factor {
         self.solve_r(r);
     }
 
-    /// `v ← R⁻¹ v` on the first `nact` entries.
+    /// `v ← R⁻¹ v` on the first `nact` entries (by columns of R).
     pub(super) fn solve_r(&self, v: &mut [f64]) {
         let n = self.n;
         for i in (0..self.nact).rev() {
-            let mut s = v[i];
-            for k in i + 1..self.nact {
-                s -= self.r[i + k * n] * v[k];
+            let col = &self.r[i * n..i * n + i + 1];
+            let vi = v[i] / col[i];
+            v[i] = vi;
+            if vi != 0.0 {
+                for (vk, &rk) in v[..i].iter_mut().zip(col) {
+                    *vk -= vi * rk;
+                }
             }
-            v[i] = s / self.r[i + i * n];
         }
     }
 
@@ -173,12 +227,8 @@ impl Factor {
     pub(super) fn solve_rt(&self, v: &mut [f64]) {
         let n = self.n;
         for i in 0..self.nact {
-            let col = &self.r[i * n..i * n + i];
-            let mut s = v[i];
-            for (k, &rk) in col.iter().enumerate() {
-                s -= rk * v[k];
-            }
-            v[i] = s / self.r[i + i * n];
+            let col = &self.r[i * n..i * n + i + 1];
+            v[i] = (v[i] - dot(&col[..i], &v[..i])) / col[i];
         }
     }
 

@@ -4,6 +4,7 @@
 //! for the lower side and `n_c = −a_row`, `b_c = −upper_row` for the upper side. Stationarity
 //! of the iterate is `H x + q = Σ u_c n_c` over the active constraints.
 
+use super::factor::{dot, sparse_dot};
 use super::{
     ActiveRow, ActiveSetOutcome, ActiveSetQp, ActiveSetStatus, Side, AT_LOWER, AT_UPPER, EQUALITY,
     INACTIVE,
@@ -33,11 +34,7 @@ impl ActiveSetQp {
     #[inline]
     fn row_dot(&self, row: usize) -> f64 {
         let (s, e) = (self.row_start[row], self.row_start[row + 1]);
-        let mut acc = 0.0;
-        for (&c, &v) in self.cols[s..e].iter().zip(&self.vals[s..e]) {
-            acc += v * self.x[c];
-        }
-        acc
+        sparse_dot(&self.cols[s..e], &self.vals[s..e], &self.x)
     }
 
     #[inline]
@@ -73,7 +70,7 @@ impl ActiveSetQp {
         let j = &self.factor.j;
         for k in 0..n {
             let col = &j[k * n..(k + 1) * n];
-            self.w[k] = col.iter().zip(&self.qs).map(|(a, b)| a * b).sum();
+            self.w[k] = dot(col, &self.qs);
         }
         for k in 0..nact {
             self.rdir[k] = self.bound(self.active[k]);
