@@ -235,11 +235,14 @@ impl ActiveSetQp {
         let refactor_every = self.settings.refactor_every;
         let mut iter = 0;
         let mut next_refactor = refactor_every;
-        let mut verified = false;
+        // Whether x and u come straight from the factorisation with no negative multiplier;
+        // the warm start leaves them so.
+        let mut verified = true;
         loop {
             if refactor_every > 0 && iter >= next_refactor {
                 self.rebuild();
                 self.drop_negative();
+                verified = true;
                 next_refactor = iter + refactor_every;
             }
             let Some(c) = self.most_violated() else {

@@ -17,7 +17,24 @@ pub(super) fn check_len(
     }
 }
 
+/// Whether every entry is finite: `0 · x` is 0 for a finite `x` and NaN otherwise, and a sum
+/// in four lanes runs without a branch per entry.
+fn all_finite(v: &[f64]) -> bool {
+    let chunks = v.chunks_exact(4);
+    let mut acc = [0.0; 4];
+    for x in chunks.clone() {
+        for l in 0..4 {
+            acc[l] += x[l] * 0.0;
+        }
+    }
+    let tail: f64 = chunks.remainder().iter().map(|x| x * 0.0).sum();
+    (acc[0] + acc[1] + acc[2] + acc[3] + tail) == 0.0
+}
+
 pub(super) fn check_finite(field: &'static str, v: &[f64]) -> Result<(), InputError> {
+    if all_finite(v) {
+        return Ok(());
+    }
     match v.iter().position(|x| !x.is_finite()) {
         None => Ok(()),
         Some(index) => Err(InputError {
