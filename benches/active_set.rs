@@ -7,6 +7,7 @@
 //! A closed loop of 64 steps is recorded once; each iteration solves the next step's QP,
 //! cold or warm from the previous step's active set shifted one stage, with the constant
 //! Hessian factored once (`solve_same_hessian`). `factor/N` times that factorisation.
+//! Before the groups run, the per-step minimum over 50 solves is printed for each N.
 //!
 //! `cargo bench -p ddmpc --bench active_set`
 
@@ -222,8 +223,41 @@ fn record(horizon: usize) -> Loop {
     Loop { n, p, a, steps }
 }
 
+/// Prints, for cold and warm solves, the mean over the loop's steps of each step's fastest of
+/// `reps` solves, and the slowest such step: on a shared machine the minimum is the figure
+/// least disturbed by other processes (criterion's means are not).
+fn print_minimum_times(horizon: usize, lp: &Loop, reps: usize) {
+    let m = lp.a.len() / lp.n;
+    let mut solver = ActiveSetQp::new(lp.n, m, ActiveSetSettings::default()).expect("sizes");
+    solver.set_hessian(&lp.p).expect("positive definite");
+    for warm in [false, true] {
+        let mut best = [f64::INFINITY; STEPS];
+        for _ in 0..reps {
+            for (k, (q, lo, up, shifted)) in lp.steps.iter().enumerate() {
+                let start = std::time::Instant::now();
+                let out = solver.solve_same_hessian(
+                    black_box(q),
+                    &lp.a,
+                    lo,
+                    up,
+                    warm.then_some(&shifted[..]),
+                );
+                best[k] = best[k].min(start.elapsed().as_secs_f64() * 1e6);
+                black_box(out);
+            }
+        }
+        let mean = best.iter().sum::<f64>() / STEPS as f64;
+        let worst = best.iter().fold(0.0_f64, |a, &b| a.max(b));
+        let how = if warm { "warm" } else { "cold" };
+        eprintln!("N = {horizon} {how}: per-step minimum of {reps} solves: mean {mean:.1} µs, worst step {worst:.1} µs");
+    }
+}
+
 fn solves(c: &mut Criterion) {
     let loops: Vec<(usize, Loop)> = HORIZONS.iter().map(|&h| (h, record(h))).collect();
+    for (horizon, lp) in &loops {
+        print_minimum_times(*horizon, lp, 50);
+    }
     for (warm, name) in [(false, "active_set_cold"), (true, "active_set_warm")] {
         let mut group = c.benchmark_group(name);
         for (horizon, lp) in &loops {

@@ -398,13 +398,17 @@ impl ActiveSetQp {
     }
 
     /// One multiplier per row of the last solve, with `P z + q + Aᵀ y = 0`: `y_i ≤ 0` at a
-    /// lower bound, `y_i ≥ 0` at an upper bound, 0 for an inactive row.
+    /// lower bound, `y_i ≥ 0` at an upper bound, 0 for an inactive row. Written when the
+    /// solve ended `Solved` or `MaxIterations` (then those of the last iterate), zero
+    /// otherwise.
     pub fn multipliers(&self) -> &[f64] {
         &self.multipliers[..self.m]
     }
 
     /// The active rows of the last solve: equalities first, then in the order they entered.
-    /// An equality row is listed at the side its multiplier's sign points to.
+    /// An equality row is listed at the side its multiplier's sign points to. After
+    /// `MaxIterations` it is the last iterate's set, a warm start for a retry; empty after
+    /// any other status but `Solved`.
     pub fn active_set(&self) -> &[ActiveRow] {
         &self.active_rows
     }
