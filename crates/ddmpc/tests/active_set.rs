@@ -463,3 +463,65 @@ proptest! {
         }
     }
 }
+
+/// Rebuilding the factorisation every iteration, or never, reaches the same optimum.
+#[test]
+fn refactoring_does_not_change_the_optimum() {
+    let mut rng = Rng(0x5eed_000a);
+    for trial in 0..200 {
+        let (n, m, horizon) = (2 + rng.below(20), 1 + rng.below(50), 1 + rng.below(8));
+        let qp = if trial % 2 == 0 {
+            random_feasible(&mut rng, n, m)
+        } else {
+            random_slack_mpc(&mut rng, horizon, 2)
+        };
+        let mut objectives = Vec::new();
+        for refactor_every in [0, 1, 3] {
+            let settings = ActiveSetSettings {
+                refactor_every,
+                ..Default::default()
+            };
+            let mut s = ActiveSetQp::new(qp.n, qp.m(), settings).unwrap();
+            let out = solve(&mut s, &qp, None);
+            assert!(
+                out.is_solved(),
+                "trial {trial}, every {refactor_every}: {out:?}"
+            );
+            let k = kkt(&qp, s.solution(), s.multipliers());
+            assert!(
+                k.max() <= KKT_MAX,
+                "trial {trial}, every {refactor_every}: {k:?}"
+            );
+            objectives.push(out.objective);
+        }
+        for f in &objectives[1..] {
+            let rel = (f - objectives[0]).abs() / objectives[0].abs().max(1.0);
+            assert!(rel <= 1e-10, "trial {trial}: {objectives:?}");
+        }
+    }
+}
+
+#[test]
+fn more_rows_than_the_solver_holds_are_refused() {
+    let mut s = ActiveSetQp::new(1, 1, ActiveSetSettings::default()).unwrap();
+    let out = s.solve(&[1.0], &[0.0], &[1.0, 1.0], &[0.0, 0.0], &[1.0, 1.0], None);
+    let ActiveSetStatus::InvalidInput(e) = out.status else {
+        panic!("{out:?}")
+    };
+    assert_eq!(
+        e.to_string(),
+        "`lower` has 2 rows, the solver holds at most 1"
+    );
+    let out = s.solve(
+        &[1.0],
+        &[0.0],
+        &[1.0],
+        &[f64::INFINITY],
+        &[f64::INFINITY],
+        None,
+    );
+    let ActiveSetStatus::InvalidInput(e) = out.status else {
+        panic!("{out:?}")
+    };
+    assert_eq!(e.to_string(), "`lower[0]` = inf cannot be met by any point");
+}

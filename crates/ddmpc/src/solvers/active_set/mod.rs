@@ -250,7 +250,8 @@ impl ActiveSetQp {
                 })
             }
         };
-        setting("n", n as f64, n >= 1)?;
+        setting("n", n as f64, n >= 1 && n.checked_mul(n).is_some())?;
+        setting("m_max", m_max as f64, m_max.checked_mul(n).is_some())?;
         let tolerance_ok = |t: f64| t.is_finite() && t > 0.0 && t < 1.0;
         let s = &settings;
         setting(

@@ -180,4 +180,7 @@ fn errors_name_the_field_and_the_value() {
     };
     let e = ActiveSetQp::new(2, 1, bad).unwrap_err();
     assert_eq!(e.to_string(), "setting `primal_tolerance` = -1 is invalid");
+    let e = ActiveSetQp::new(0, 1, ActiveSetSettings::default()).unwrap_err();
+    assert_eq!(e.to_string(), "setting `n` = 0 is invalid");
+    assert!(ActiveSetQp::new(1 << 40, 1, ActiveSetSettings::default()).is_err());
 }
