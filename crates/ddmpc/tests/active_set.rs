@@ -75,7 +75,7 @@ const SOLUTION_REL: f64 = 1e-6;
 /// a random list; each must pass the KKT check and, when `compare`, agree with Clarabel.
 fn check_against_clarabel(qp: &Qp, rng: &mut Rng, worst: &mut Worst, what: &str, compare: bool) {
     // Clarabel is generic, so the test crate's debug build compiles it unoptimised (~10 ms a
-    // solve): a share of the problems is compared, all are checked by their KKT residuals.
+    // solve): a fifth of the problems is compared, all are checked by their KKT residuals.
     let (status, ref_obj, ref_z) = if compare {
         worst.compared += 1;
         clarabel(qp)
@@ -168,12 +168,12 @@ fn check_against_clarabel(qp: &Qp, rng: &mut Rng, worst: &mut Worst, what: &str,
 fn random_qps_are_optimal_and_agree_with_clarabel() {
     let mut rng = Rng(0x5eed_0001);
     let mut worst = Worst::default();
-    for trial in 0..4000 {
+    for trial in 0..4500 {
         let n = 1 + rng.below(24);
         let m = rng.below(3 * n + 4);
         let qp = random_feasible(&mut rng, n, m);
         let what = format!("trial {trial} (n {n}, m {m})");
-        check_against_clarabel(&qp, &mut rng, &mut worst, &what, trial % 4 == 0);
+        check_against_clarabel(&qp, &mut rng, &mut worst, &what, trial % 5 == 0);
     }
     println!("random QPs: {worst:?}");
 }
@@ -182,12 +182,12 @@ fn random_qps_are_optimal_and_agree_with_clarabel() {
 fn ill_conditioned_slack_qps_are_optimal_and_agree_with_clarabel() {
     let mut rng = Rng(0x5eed_0002);
     let mut worst = Worst::default();
-    for trial in 0..3000 {
+    for trial in 0..3500 {
         let horizon = 1 + rng.below(10);
         let slacks = 1 + rng.below(4);
         let qp = random_slack_mpc(&mut rng, horizon, slacks);
         let what = format!("slack trial {trial} (N {horizon})");
-        check_against_clarabel(&qp, &mut rng, &mut worst, &what, trial % 4 == 0);
+        check_against_clarabel(&qp, &mut rng, &mut worst, &what, trial % 5 == 0);
     }
     println!("slack QPs: {worst:?}");
 }
