@@ -60,6 +60,7 @@ pub mod internals {
     pub use crate::problem::{QpData, StepData};
     pub use crate::reference::robot::zero_dynamics_radius;
     pub use crate::simulation::median;
+    pub use crate::solvers::active_set::*;
     pub use crate::solvers::clarabel::ClarabelQp;
     pub use crate::solvers::riccati::RiccatiPath;
     pub use crate::solvers::QpSolution;

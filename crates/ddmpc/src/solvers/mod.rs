@@ -3,6 +3,7 @@
 //! rest. Every solver reads the same [`ConstraintSet`]; the controller builds only the one its
 //! config asks for.
 
+pub(crate) mod active_set;
 pub(crate) mod clarabel;
 pub(crate) mod riccati;
 
