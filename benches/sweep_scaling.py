@@ -49,6 +49,29 @@ def clients(backend: str) -> Iterator[dict[int, object]]:
         yield out
 
 
+def wrapper_share(runs: int = 3, repeats: int = 200) -> None:
+    """The part of a run that holds the GIL: the Python around the native simulation."""
+    from ddmpc_rs import _core
+    from ddmpc_rs.sweep import _run_chunk, plan_sweep
+
+    plan = plan_sweep(P, C, "paper", samples=runs, perturb=0.2, seed=1)
+    traj = dd.trajectory.paper_s_curve()
+    for r in plan.runs:
+        whole = min(seconds(lambda r=r: _run_chunk([r])) for _ in range(repeats))
+        native = min(
+            seconds(
+                lambda r=r: _core.simulate(
+                    r.params, r.config, traj, None, r.plant, 1e-4, (0.0, 0.0, 0.0), None
+                )
+            )
+            for _ in range(repeats)
+        )
+        print(
+            f"run {r.run}: whole {whole * 1e3:.3f} ms, native simulate {native * 1e3:.3f} ms, "
+            f"wrapper {(whole - native) * 1e6:.0f} us ({(whole - native) / whole:.1%})"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1000, help="runs per sweep")
@@ -64,7 +87,9 @@ def main() -> None:
     single = dd.simulate(P, C, dd.trajectory.paper_s_curve())
     traj = dd.trajectory.paper_s_curve()
     per_run = min(seconds(lambda: dd.simulate(P, C, traj)) for _ in range(50))
-    print(f"one paper-scenario simulate: {per_run * 1e3:.2f} ms ({len(single)} steps)\n")
+    print(f"one paper-scenario simulate: {per_run * 1e3:.2f} ms ({len(single)} steps)")
+    wrapper_share()
+    print()
     print("| backend | 1 worker runs/s | 2 workers runs/s | speed-up | load (1 min) |")
     print("|---|---|---|---|---|")
     for backend in args.backends:
