@@ -84,7 +84,7 @@ def test_figures_and_summary(sweep_run: tuple[Path, str]) -> None:
     assert summary["runs"] == 32 and summary["worst_run"] == worst["run"]
     assert summary["rms_position_error_m"]["p100"] == worst["rms_position_error_m"]
     assert summary["peak_current_between_samples_a"]["p100"] == (
-        table["max_current_between_samples_a"].max()
+        table["peak_current_between_samples_a"].max()
     )
 
 

@@ -19,7 +19,7 @@ NAMES = list(P.to_dict())
 NOISE = dd.MeasurementNoise(position=0.005, angle=0.005, relative_speed=0.01)
 TRAJS = ["paper", TrajectorySpec("circle", radius=1.0, angular_rate=1.0)]
 # 2 trajectories x 4 grid points x 5 samples = 40 short runs
-SPEC = {
+SWEEP_ARGS = {
     "samples": 5,
     "perturb": 0.2,
     "seed": 7,
@@ -40,7 +40,7 @@ def assert_same_table(a: pd.DataFrame, b: pd.DataFrame) -> None:
 
 @pytest.fixture(scope="module")
 def reference() -> pd.DataFrame:
-    return dd.sweep(P, C, TRAJS, workers=1, **SPEC)
+    return dd.sweep(P, C, TRAJS, workers=1, **SWEEP_ARGS)
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +76,7 @@ def test_table_has_one_row_a_run_with_inputs_and_metrics(reference: pd.DataFrame
     assert np.all(np.isfinite(m))
     assert np.all(t["max_solve_time_us"] >= t["median_solve_time_us"])
     assert np.all(t["median_solve_time_us"] > 0)
-    assert np.all(t["max_current_between_samples_a"] >= t["max_current_a"] - 1e-12)
+    assert np.all(t["peak_current_between_samples_a"] >= t["peak_current_a"] - 1e-12)
     assert np.all(t["steps"] == 16)
 
 
@@ -111,8 +111,8 @@ def test_a_row_reproduces_exactly_with_a_direct_simulate(reference: pd.DataFrame
     res = dd.simulate(P, _config_of(row), traj, 1.5, plant_params=plant, noise=noise)
     assert res.rms_position_error == row["rms_position_error_m"]
     assert res.max_position_error == row["max_position_error_m"]
-    assert res.max_current == row["max_current_a"]
-    assert res.max_current_between_samples == row["max_current_between_samples_a"]
+    assert res.peak_current == row["peak_current_a"]
+    assert res.peak_current_between_samples == row["peak_current_between_samples_a"]
     assert res.u_min == row["applied_u_min"] and res.u_max == row["applied_u_max"]
     assert res.fallback_steps == row["fallback_steps"] and len(res) == row["steps"]
 
@@ -153,27 +153,27 @@ def test_the_controller_gets_the_perturbed_robot_only_when_asked() -> None:
 
 
 def test_same_seed_same_table_whatever_the_threads_and_chunks(reference: pd.DataFrame) -> None:
-    assert_same_table(dd.sweep(P, C, TRAJS, workers=2, **SPEC), reference)
-    assert_same_table(dd.sweep(P, C, TRAJS, workers=2, chunk_size=1, **SPEC), reference)
-    assert_same_table(dd.sweep(P, C, TRAJS, workers=3, chunk_size=7, **SPEC), reference)
-    other = dd.sweep(P, C, TRAJS, workers=2, **{**SPEC, "seed": 8})
+    assert_same_table(dd.sweep(P, C, TRAJS, workers=2, **SWEEP_ARGS), reference)
+    assert_same_table(dd.sweep(P, C, TRAJS, workers=2, chunk_size=1, **SWEEP_ARGS), reference)
+    assert_same_table(dd.sweep(P, C, TRAJS, workers=3, chunk_size=7, **SWEEP_ARGS), reference)
+    other = dd.sweep(P, C, TRAJS, workers=2, **{**SWEEP_ARGS, "seed": 8})
     assert not np.array_equal(other["m"], reference["m"])
 
 
 def test_processes_give_the_same_table(reference: pd.DataFrame) -> None:
-    assert_same_table(dd.sweep(P, C, TRAJS, backend="processes", workers=2, **SPEC), reference)
+    assert_same_table(dd.sweep(P, C, TRAJS, backend="processes", workers=2, **SWEEP_ARGS), reference)
 
 
 def test_dask_local_cluster_gives_the_same_table(reference: pd.DataFrame, client) -> None:
     pids = set(client.run(os.getpid).values())
     assert len(pids) == 2 and os.getpid() not in pids  # real worker processes
-    assert_same_table(dd.sweep(P, C, TRAJS, backend="dask", client=client, **SPEC), reference)
+    assert_same_table(dd.sweep(P, C, TRAJS, backend="dask", client=client, **SWEEP_ARGS), reference)
     address = client.scheduler.address
-    assert_same_table(dd.sweep(P, C, TRAJS, backend="dask", client=address, **SPEC), reference)
+    assert_same_table(dd.sweep(P, C, TRAJS, backend="dask", client=address, **SWEEP_ARGS), reference)
 
 
 # Slower runs (finer plant sub-steps), so that the sweep is still going when a worker dies.
-SLOW = {**SPEC, "grid": {"N": [5, 8]}, "plant_substep": 1e-5}
+SLOW = {**SWEEP_ARGS, "grid": {"N": [5, 8]}, "plant_substep": 1e-5}
 
 
 @pytest.fixture(scope="module")

@@ -47,8 +47,8 @@ BACKENDS = ("threads", "processes", "dask")
 METRICS = (
     "rms_position_error_m",
     "max_position_error_m",
-    "max_current_a",
-    "max_current_between_samples_a",
+    "peak_current_a",
+    "peak_current_between_samples_a",
     "applied_u_min",
     "applied_u_max",
     "fallback_steps",

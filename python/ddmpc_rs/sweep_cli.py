@@ -160,7 +160,7 @@ def _summary(
         "backend": backend,
         "workers": workers,
         "rms_position_error_m": _percentiles(table["rms_position_error_m"]),
-        "peak_current_between_samples_a": _percentiles(table["max_current_between_samples_a"]),
+        "peak_current_between_samples_a": _percentiles(table["peak_current_between_samples_a"]),
         "runs_with_fallbacks": int((table["fallback_steps"] > 0).sum()),
         "worst_run": worst,
     }

@@ -67,9 +67,9 @@ def plot_ecdf(
 
 def plot_peak_current(table: pd.DataFrame, inputs: list[str]) -> tuple[Figure, Axes]:
     """ECDFs of the largest motor current per run, at the samples (dashed) and between them."""
-    fig, ax = plot_ecdf(table, "max_current_between_samples_a", "peak |current| [A]", inputs)
+    fig, ax = plot_ecdf(table, "peak_current_between_samples_a", "peak |current| [A]", inputs)
     for line, (_, part) in zip(ax.get_lines(), groups(table, inputs).items(), strict=True):
-        values = part["max_current_a"].to_numpy(dtype=float)
+        values = part["peak_current_a"].to_numpy(dtype=float)
         _ecdf(ax, values, color=line.get_color(), linestyle="--", linewidth=1.0)
     ax.set_title(
         "Peak current per run: between samples (solid), at samples (dashed)", fontsize="medium"
