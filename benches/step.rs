@@ -118,7 +118,7 @@ fn prediction_build(c: &mut Criterion) {
             b.iter(|| {
                 k = (k + 1) % ctrl.n_steps();
                 moving_xp(&mut xp, model.pose_offset, k);
-                pred.build(model, black_box(k), black_box(&xp));
+                pred.build(model, black_box(k), black_box(&xp), &[]);
                 black_box(pred.f(n)[0])
             })
         });
@@ -138,7 +138,7 @@ fn qp_update_solve(c: &mut Criterion) {
         let constraints = internals::constraints(&ctrl);
         let mut qp = CondensedQp::new(&cfg, constraints, model.pose_offset);
         let mut xp = vec![0.0; model.np()];
-        pred.build(model, 0, &xp);
+        pred.build(model, 0, &xp, &[]);
         qp.fill(&pred, constraints, reference, 0);
         let mut solver = ClarabelQp::new(qp.data(), &cfg, "condensed", true).expect("solver");
         // predictions prepared outside the timed loop, one per sample
@@ -148,7 +148,7 @@ fn qp_update_solve(c: &mut Criterion) {
                 // ū(k−1), the input block of x_p
                 xp[model.nx] = 1e-3 * (k % 7) as f64;
                 xp[model.nx + 1] = -1e-3 * (k % 5) as f64;
-                pred.build(model, k, &xp);
+                pred.build(model, k, &xp, &[]);
                 pred.clone()
             })
             .collect();

@@ -1,6 +1,6 @@
 //! The real-time controller for users' own loops.
 
-use numpy::{PyArray1, PyReadonlyArrayDyn};
+use numpy::{PyArray1, PyArray2, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -55,6 +55,20 @@ impl PyStepOutput {
     fn step_time_us(&self) -> f64 {
         self.inner.step_time_us
     }
+    /// Estimated `[iL, iR, wL, wR, x, y, alpha]` after the step, None without an estimator.
+    #[getter]
+    fn estimated_state<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner
+            .estimate
+            .map(|e| PyArray1::from_slice(py, &e.state))
+    }
+    /// Estimated disturbances in the order of `DISTURBANCE_NAMES`, None without an estimator.
+    #[getter]
+    fn disturbance<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner
+            .estimate
+            .map(|e| PyArray1::from_slice(py, &e.disturbance))
+    }
     fn __repr__(&self) -> String {
         format!(
             "StepOutput(u={:?}, status={:?}, path={:?}, iterations={}, solve_time_us={:.1})",
@@ -101,18 +115,55 @@ impl PyController {
         Ok(Self { inner })
     }
 
-    /// One step at sample `k` from the measured `[iL, iR, wL, wR, x, y, alpha]`.
+    /// One step at sample `k` from the measurement `y`: `[iL, iR, wL, wR, x, y, alpha]`, or
+    /// `[wL, wR, x, y, alpha]` with `measured="no_currents"`.
     fn step(
         &mut self,
         py: Python<'_>,
         k: &Bound<'_, PyAny>,
-        state: PyReadonlyArrayDyn<'_, f64>,
+        y: PyReadonlyArrayDyn<'_, f64>,
     ) -> PyResult<PyStepOutput> {
         let k = step_index(k, self.inner.n_steps())?;
-        let state = fixed_vector("state", &state, ddmpc::STATE_LEN)?;
+        let state = fixed_vector("state", &y, self.inner.measurement_len())?;
         let inner = &mut self.inner;
         let out = py.detach(|| inner.step(k, &state)).map_err(CoreError)?;
         Ok(PyStepOutput { inner: out })
+    }
+
+    /// Length of the measurement `step` takes.
+    #[getter]
+    fn measurement_len(&self) -> usize {
+        self.inner.measurement_len()
+    }
+
+    /// The estimator's matrices at stage `k` under the input deviation `du`:
+    /// `(F, w, Q, H, R, P0)` of `[x̄; d](k+1) = F [x̄; d](k) + w`, `y = H [x̄; d]`; None without
+    /// an estimator. For checks against other implementations.
+    #[allow(clippy::type_complexity)]
+    fn estimator_matrices<'py>(
+        &mut self,
+        py: Python<'py>,
+        k: &Bound<'py, PyAny>,
+        du: (f64, f64),
+    ) -> PyResult<Option<Vec<Bound<'py, PyArray2<f64>>>>> {
+        let k = step_index(k, self.inner.n_steps())?;
+        let Some((f, w, q, h, r, p0)) =
+            ddmpc::internals::estimator_matrices(&mut self.inner, k, [du.0, du.1])
+        else {
+            return Ok(None);
+        };
+        let w = nalgebra::DMatrix::from_column_slice(w.len(), 1, w.as_slice());
+        Ok(Some(
+            [f, w, q, h, r, p0]
+                .iter()
+                .map(|m| convert::to_numpy(py, m))
+                .collect(),
+        ))
+    }
+
+    /// The estimator's covariance after the last step, None without an estimator.
+    fn estimator_covariance<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        ddmpc::internals::estimator(&self.inner).map(|e| convert::to_numpy(py, e.covariance()))
     }
 
     /// Number of control steps `k = 0..n_steps`.

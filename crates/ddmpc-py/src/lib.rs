@@ -45,6 +45,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model::steady_state, m)?)?;
     m.add_function(wrap_pyfunction!(model::discretize, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_fn, m)?)?;
+    m.add_function(wrap_pyfunction!(model::kalman_filter, m)?)?;
+    m.add(
+        "DISTURBANCE_NAMES",
+        pyo3::types::PyTuple::new(py, ddmpc::DISTURBANCE_NAMES)?,
+    )?;
     Ok(())
 }
 

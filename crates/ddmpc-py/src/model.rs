@@ -1,6 +1,6 @@
 //! The motor + chassis model, its discretisation and the simulated plant.
 
-use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyReadonlyArrayDyn};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::config::PyRobotParams;
@@ -54,6 +54,53 @@ pub fn discretize<'py>(
     Ok((to_numpy(py, &ad), to_numpy(py, &bd)))
 }
 
+/// Runs a Kalman filter over given data (for checks against other implementations): for each
+/// step, predict `x = F x + w`, `P = F P Fᵀ + Q` (not at step 0, where `x0`, `P0` is the
+/// prior), then update with `y`. Returns the filtered `(x (n_steps, n), P (n_steps, n, n))`
+/// as lists.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[allow(clippy::type_complexity)]
+pub fn kalman_filter<'py>(
+    py: Python<'py>,
+    f: Vec<PyReadonlyArray2<'py, f64>>,
+    w: Vec<PyReadonlyArrayDyn<'py, f64>>,
+    q: PyReadonlyArray2<'py, f64>,
+    h: PyReadonlyArray2<'py, f64>,
+    r: PyReadonlyArray2<'py, f64>,
+    x0: PyReadonlyArrayDyn<'py, f64>,
+    p0: PyReadonlyArray2<'py, f64>,
+    y: Vec<PyReadonlyArrayDyn<'py, f64>>,
+) -> PyResult<(Vec<Bound<'py, PyArray1<f64>>>, Vec<Array2<'py>>)> {
+    let vec = |name: &str, a: &PyReadonlyArrayDyn<'py, f64>| -> PyResult<nalgebra::DVector<f64>> {
+        let v: Vec<f64> = a.as_array().iter().copied().collect();
+        if a.ndim() != 1 {
+            return Err(shape(name, "(n,)", a.shape()));
+        }
+        Ok(nalgebra::DVector::from_vec(v))
+    };
+    let f: Vec<_> = f.iter().map(matrix).collect();
+    let w = w
+        .iter()
+        .map(|a| vec("w", a))
+        .collect::<PyResult<Vec<_>>>()?;
+    let y = y
+        .iter()
+        .map(|a| vec("y", a))
+        .collect::<PyResult<Vec<_>>>()?;
+    let (q, h, r, p0) = (matrix(&q), matrix(&h), matrix(&r), matrix(&p0));
+    let x0 = vec("x0", &x0)?;
+    let run = py
+        .detach(|| ddmpc::internals::run_kalman_filter(&f, &w, &q, &h, &r, &x0, &p0, &y))
+        .map_err(CoreError)?;
+    let xs = run
+        .iter()
+        .map(|(x, _)| PyArray1::from_slice(py, x.as_slice()))
+        .collect();
+    let ps = run.iter().map(|(_, p)| to_numpy(py, p)).collect();
+    Ok((xs, ps))
+}
+
 /// The simulated robot: the continuous model with the input held over each sample.
 #[pyclass(module = "ddmpc_rs._core", frozen, name = "Plant")]
 #[derive(Debug)]
@@ -64,11 +111,25 @@ pub struct PyPlant {
 #[pymethods]
 impl PyPlant {
     #[new]
-    #[pyo3(signature = (params, sample_time, substep=1e-4))]
-    fn new(params: &PyRobotParams, sample_time: f64, substep: f64) -> PyResult<Self> {
+    #[pyo3(signature = (params, sample_time, substep=1e-4, load_torque=(0.0, 0.0)))]
+    fn new(
+        params: &PyRobotParams,
+        sample_time: f64,
+        substep: f64,
+        load_torque: (f64, f64),
+    ) -> PyResult<Self> {
         let p = params.inner;
-        let inner = ddmpc::Plant::new(&p, sample_time, substep).map_err(CoreError)?;
+        let inner = ddmpc::Plant::new(&p, sample_time, substep)
+            .and_then(|pl| pl.with_load_torque([load_torque.0, load_torque.1]))
+            .map_err(CoreError)?;
         Ok(Self { inner })
+    }
+
+    /// Constant external torque on the axles `(tau_L, tau_R)` [N·m].
+    #[getter]
+    fn load_torque(&self) -> (f64, f64) {
+        let t = self.inner.load_torque();
+        (t[0], t[1])
     }
 
     #[getter]
@@ -97,6 +158,12 @@ impl PyPlant {
     }
 
     fn __repr__(&self) -> String {
-        format!("Plant(substeps={})", self.inner.substeps())
+        let t = self.inner.load_torque();
+        format!(
+            "Plant(substeps={}, load_torque=({}, {}))",
+            self.inner.substeps(),
+            t[0],
+            t[1]
+        )
     }
 }

@@ -42,7 +42,8 @@ fn noise(d: &Bound<'_, PyDict>) -> PyResult<ddmpc::MeasurementNoise> {
 /// Runs the closed loop; returns a dict of arrays and metrics.
 #[pyfunction]
 #[pyo3(signature = (params, config, trajectory, t_end=None, plant_params=None,
-                    plant_substep=1e-4, initial_offset=(0.0, 0.0, 0.0), noise=None))]
+                    plant_substep=1e-4, initial_offset=(0.0, 0.0, 0.0), noise=None,
+                    load_torque=(0.0, 0.0)))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -54,6 +55,7 @@ pub fn simulate<'py>(
     plant_substep: f64,
     initial_offset: (f64, f64, f64),
     noise: Option<&Bound<'py, PyDict>>,
+    load_torque: (f64, f64),
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params.inner;
     let c = config.inner.clone();
@@ -63,6 +65,7 @@ pub fn simulate<'py>(
         plant_substep_s: plant_substep,
         initial_offset: [initial_offset.0, initial_offset.1, initial_offset.2],
         noise: noise.map(self::noise).transpose()?,
+        load_torque: [load_torque.0, load_torque.1],
     };
     let traj = trajectory.inner.clone();
     let r = py

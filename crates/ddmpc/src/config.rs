@@ -75,6 +75,49 @@ impl Choice for Formulation {
     ];
 }
 
+/// Which parts of the plant state the controller is given each step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Measured {
+    /// `[i_L, i_R, ω_L, ω_R, x, y, α]` (7 values).
+    #[default]
+    Full,
+    /// `[ω_L, ω_R, x, y, α]` (5 values): the wheel speeds and the pose, no currents.
+    NoCurrents,
+}
+
+impl Choice for Measured {
+    const FIELD: &'static str = "measured";
+    const ALL: &'static [(Self, &'static str)] = &[
+        (Measured::Full, "full"),
+        (Measured::NoCurrents, "no_currents"),
+    ];
+}
+
+impl Measured {
+    /// Indices into the plant state `[i_L, i_R, ω_L, ω_R, x, y, α]` of the measured values.
+    pub fn plant_indices(self) -> &'static [usize] {
+        match self {
+            Measured::Full => &[0, 1, 2, 3, 4, 5, 6],
+            Measured::NoCurrents => &[2, 3, 4, 5, 6],
+        }
+    }
+
+    /// Length of the measurement vector.
+    pub fn count(self) -> usize {
+        self.plant_indices().len()
+    }
+
+    /// The setting's name: `"full"` or `"no_currents"`.
+    pub fn as_str(self) -> &'static str {
+        choice_name(self)
+    }
+
+    /// The choice named `s`; anything else is an error naming the field `measured`.
+    pub fn parse(s: &str) -> Result<Self> {
+        parse_choice(s)
+    }
+}
+
 impl ModelKind {
     /// The setting's name: `"paper"` or `"exact"`.
     pub fn as_str(self) -> &'static str {
@@ -155,6 +198,20 @@ pub struct MpcSettings {
     pub fast_path: bool,
     /// Condensed or sparse QP; `Auto` picks by the horizon.
     pub formulation: Formulation,
+    /// Estimate integrating disturbances and predict with them (offset-free tracking); off is
+    /// the paper's controller.
+    pub offset_free: bool,
+    /// What each step measures; anything but `Full` runs the state estimator.
+    pub measured: Measured,
+    /// Kalman filter: per-sample process noise (standard deviations) of the states
+    /// `[current A, wheel speed rad/s, position m, heading rad]`.
+    pub kf_state_noise: [f64; 4],
+    /// Kalman filter: per-sample random walk (standard deviations) of the disturbances
+    /// `[voltage (fraction of U0), wheel torque N·m, body velocity m/s, yaw rate rad/s]`.
+    pub kf_disturbance_noise: [f64; 4],
+    /// Kalman filter: measurement noise (standard deviations)
+    /// `[current A, wheel speed rad/s, position m, heading rad]`.
+    pub kf_measurement_noise: [f64; 4],
 }
 
 impl Default for MpcSettings {
@@ -179,6 +236,11 @@ impl Default for MpcSettings {
             time_limit: None,
             fast_path: true,
             formulation: Formulation::Auto,
+            offset_free: false,
+            measured: Measured::Full,
+            kf_state_noise: [0.05, 0.5, 1e-3, 1e-3],
+            kf_disturbance_noise: [2e-3, 2e-3, 2e-3, 2e-3],
+            kf_measurement_noise: [0.05, 1.0, 0.01, 0.01],
         }
     }
 }
@@ -247,6 +309,7 @@ const fn field(
 
 const MODELS: &[&str] = &["paper", "exact"];
 const FORMULATIONS: &[&str] = &["auto", "condensed", "sparse"];
+const MEASURED: &[&str] = &["full", "no_currents"];
 
 impl MpcSettings {
     /// Every setting in declaration order.
@@ -355,6 +418,36 @@ impl MpcSettings {
             "",
             "condensed or sparse QP",
         ),
+        field(
+            "offset_free",
+            FieldKind::Flag,
+            "",
+            "estimate integrating disturbances and predict with them (no standing error)",
+        ),
+        field(
+            "measured",
+            FieldKind::Choice(MEASURED),
+            "",
+            "what a step measures: full state or no currents (then a Kalman filter estimates)",
+        ),
+        field(
+            "kf_state_noise",
+            FieldKind::Floats(4),
+            "A, rad/s, m, rad",
+            "Kalman filter process noise per sample on [current, wheel speed, position, heading]",
+        ),
+        field(
+            "kf_disturbance_noise",
+            FieldKind::Floats(4),
+            "fraction of U0, N m, m/s, rad/s",
+            "Kalman filter random walk per sample of [voltage, wheel torque, velocity, yaw rate]",
+        ),
+        field(
+            "kf_measurement_noise",
+            FieldKind::Floats(4),
+            "A, rad/s, m, rad",
+            "Kalman filter measurement noise of [current, wheel speed, position, heading]",
+        ),
     ];
 
     /// The setting called `name`.
@@ -380,6 +473,11 @@ impl MpcSettings {
             "time_limit" => V::OptionalFloat(self.time_limit),
             "fast_path" => V::Flag(self.fast_path),
             "formulation" => V::Choice(self.formulation.as_str().into()),
+            "offset_free" => V::Flag(self.offset_free),
+            "measured" => V::Choice(self.measured.as_str().into()),
+            "kf_state_noise" => V::Floats(self.kf_state_noise.to_vec()),
+            "kf_disturbance_noise" => V::Floats(self.kf_disturbance_noise.to_vec()),
+            "kf_measurement_noise" => V::Floats(self.kf_measurement_noise.to_vec()),
             _ => return Err(unknown(name)),
         })
     }
@@ -416,6 +514,11 @@ impl MpcSettings {
             ("time_limit", V::OptionalFloat(v)) => self.time_limit = v,
             ("fast_path", V::Flag(v)) => self.fast_path = v,
             ("formulation", V::Choice(s)) => self.formulation = Formulation::parse(&s)?,
+            ("offset_free", V::Flag(v)) => self.offset_free = v,
+            ("measured", V::Choice(s)) => self.measured = Measured::parse(&s)?,
+            ("kf_state_noise", V::Floats(v)) => self.kf_state_noise = array(name, &v)?,
+            ("kf_disturbance_noise", V::Floats(v)) => self.kf_disturbance_noise = array(name, &v)?,
+            ("kf_measurement_noise", V::Floats(v)) => self.kf_measurement_noise = array(name, &v)?,
             (n, v) if Self::FIELDS.iter().any(|f| f.name == n) => return Err(wrong(&v)),
             (n, _) => return Err(unknown(n)),
         }
@@ -500,6 +603,19 @@ impl MpcSettings {
                 0,
                 "must be in 1..=4294967295",
             ));
+        }
+        // zero process noise is allowed (a model trusted exactly); the measurement noise must
+        // be positive so the innovation covariance stays invertible
+        for (name, v) in [
+            ("kf_state_noise", &self.kf_state_noise),
+            ("kf_disturbance_noise", &self.kf_disturbance_noise),
+        ] {
+            for (i, &s) in v.iter().enumerate() {
+                non_negative(&format!("{name}[{i}]"), s)?;
+            }
+        }
+        for (i, &s) in self.kf_measurement_noise.iter().enumerate() {
+            positive(&format!("kf_measurement_noise[{i}]"), s)?;
         }
         Ok(())
     }
@@ -641,6 +757,17 @@ mod tests {
             unknown.contains("horizon") && unknown.contains("known: T, N"),
             "{unknown}"
         );
+        let measured = s.set("measured", FieldValue::Choice("pose".into()));
+        assert!(measured
+            .unwrap_err()
+            .to_string()
+            .contains("`measured` = pose"));
+        let bad = MpcSettings {
+            kf_measurement_noise: [0.1, 0.0, 0.1, 0.1],
+            ..MpcSettings::default()
+        };
+        let msg = MpcConfig::new(bad).unwrap_err().to_string();
+        assert!(msg.contains("`kf_measurement_noise[1]`"), "{msg}");
         let model = s.set("model", FieldValue::Choice("linear".into()));
         assert!(model.unwrap_err().to_string().contains("`model` = linear"));
     }

@@ -5,10 +5,12 @@ use std::time::Instant;
 
 use nalgebra::Vector4;
 
-use crate::config::{ModelKind, MpcConfig};
+use crate::config::{Measured, ModelKind, MpcConfig};
 use crate::error::{Error, Result};
+use crate::estimation::disturbance::DisturbanceModel;
+use crate::estimation::{default_disturbances, Estimate, Estimator};
 use crate::model::discretize::DiscreteModel;
-use crate::model::dynamics::dynamics_matrices;
+use crate::model::dynamics::{dynamics_matrices, load_torque_matrix};
 use crate::model::exact;
 use crate::model::params::RobotParams;
 use crate::model::stage::{LtvModel, NU};
@@ -42,6 +44,8 @@ pub struct StepOutput {
     pub path: SolvePath,
     /// The solver's error behind a [`StepStatus::SolverError`] fallback.
     pub error: Option<Error>,
+    /// The state and disturbances the estimator holds after this step (`None` without one).
+    pub estimate: Option<Estimate>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,6 +71,8 @@ pub struct Controller {
     solver: QpSolver,
     /// Set when `config.fast_path`.
     fast: Option<RiccatiPath>,
+    /// Set when `offset_free` or the state is not fully measured.
+    estimator: Option<Estimator>,
     n_steps: usize,
     xp0: Vec<f64>,
     last: Option<Memory>,
@@ -116,6 +122,14 @@ impl Controller {
         let constraints = ConstraintSet::new(&config, &model, &continuous)?;
         let fast = config.fast_path.then(|| RiccatiPath::new(&config, &model));
         let solver = QpSolver::new(&config, &model, &constraints, &reference)?;
+        let estimator = if config.offset_free || config.measured != Measured::Full {
+            let kinds = default_disturbances(config.offset_free, config.measured);
+            Some(Self::estimator(
+                &config, &params, &model, &reference, kinds,
+            )?)
+        } else {
+            None
+        };
         let xp0 = vec![0.0; model.np()];
         Ok(Self {
             params,
@@ -126,11 +140,47 @@ impl Controller {
             constraints,
             solver,
             fast,
+            estimator,
             n_steps,
             xp0,
             last: None,
             before_last: None,
         })
+    }
+
+    /// The estimator for the given disturbances on this controller's stage models; fails when
+    /// they cannot be offset-free (the rank condition, see the estimation module).
+    pub(crate) fn estimator(
+        config: &MpcConfig,
+        params: &RobotParams,
+        model: &LtvModel,
+        reference: &Reference,
+        kinds: Vec<crate::estimation::disturbance::Disturbance>,
+    ) -> Result<Estimator> {
+        let continuous = dynamics_matrices(params)?;
+        let torque = load_torque_matrix(&continuous, params);
+        let mut ab = nalgebra::DMatrix::zeros(4, 4);
+        ab.view_mut((0, 0), (4, 2)).copy_from(&continuous.b);
+        ab.view_mut((0, 2), (4, 2)).copy_from(&torque);
+        let a = nalgebra::DMatrix::from_column_slice(4, 4, continuous.a.as_slice());
+        let (_, g) = crate::model::discretize::zoh(&a, &ab, config.T)?;
+        let torque_d = nalgebra::Matrix4x2::from_column_slice(&g.as_slice()[8..]);
+        let dm = DisturbanceModel::new(kinds, torque_d);
+        Estimator::new(config, model, reference, continuous.c, dm)
+    }
+
+    /// The estimator, when the configuration runs one.
+    pub(crate) fn state_estimator(&self) -> Option<&Estimator> {
+        self.estimator.as_ref()
+    }
+
+    pub(crate) fn state_estimator_mut(&mut self) -> Option<&mut Estimator> {
+        self.estimator.as_mut()
+    }
+
+    /// Length of the measurement vector `step` takes (`measured`: 7 or 5).
+    pub fn measurement_len(&self) -> usize {
+        self.config.measured.count()
     }
 
     /// Number of control steps `k = 0..n_steps()`.
@@ -174,6 +224,9 @@ impl Controller {
     pub fn reset(&mut self) {
         self.last = None;
         self.before_last = None;
+        if let Some(e) = self.estimator.as_mut() {
+            e.reset();
+        }
     }
 
     /// Feed-forward `u_D,r(k)`.
@@ -194,19 +247,26 @@ impl Controller {
         Ok(())
     }
 
-    /// One control step at sample `k` from the measured state `[i_L, i_R, ω_L, ω_R, x, y, α]`.
-    /// On invalid input the controller is unchanged.
-    pub fn step(&mut self, k: usize, state: &[f64]) -> Result<StepOutput> {
+    /// One control step at sample `k` from the measurement `y`: the state
+    /// `[i_L, i_R, ω_L, ω_R, x, y, α]`, or `[ω_L, ω_R, x, y, α]` with `measured = "no_currents"`.
+    /// On invalid input the controller (and its estimate) is unchanged.
+    pub fn step(&mut self, k: usize, y: &[f64]) -> Result<StepOutput> {
         let start = Instant::now();
         self.check_k(k)?;
-        if state.len() != STATE_LEN {
-            return Err(Error::shape("state", STATE_LEN, state.len()));
+        let measured = self.config.measured;
+        let idx = measured.plant_indices();
+        if y.len() != idx.len() {
+            let expected = match measured {
+                Measured::Full => idx.len().to_string(),
+                _ => format!("{} (measured = \"{}\")", idx.len(), measured.as_str()),
+            };
+            return Err(Error::shape("state", expected, y.len()));
         }
         const NAMES: [&str; STATE_LEN] = ["iL", "iR", "wL", "wR", "x", "y", "alpha"];
-        for (i, &v) in state.iter().enumerate() {
+        for (pos, (&i, &v)) in idx.iter().zip(y).enumerate() {
             if !v.is_finite() {
                 return Err(Error::invalid(
-                    &format!("state[{i}] ({})", NAMES[i]),
+                    &format!("state[{pos}] ({})", NAMES[i]),
                     v,
                     "must be finite",
                 ));
@@ -218,33 +278,49 @@ impl Controller {
             (Some(m), b) if m.k == k => b.filter(|b| b.k + 1 == k),
             _ => None,
         };
-        let x_d = Vector4::new(state[0], state[1], state[2], state[3]);
         let xr = self.reference.x_d[k];
         let pose_r = self.reference.pose[k];
-        let y_now = self.discrete.c_d * x_d;
-        let vel_dev_now = [
-            y_now[0] - self.reference.v[k],
-            y_now[1] - self.reference.omega[k],
-        ];
+        // deviations from the reference of the measured values, heading wrapped
+        let mut y_dev = [0.0; STATE_LEN];
+        for (o, (&i, &v)) in y_dev.iter_mut().zip(idx.iter().zip(y)) {
+            *o = match i {
+                0..=3 => v - xr[i],
+                6 => wrap_angle(v - pose_r[2]),
+                _ => v - pose_r[i - 4],
+            };
+        }
         let du_prev = prev.map_or([0.0; 2], |m| m.du);
-        let pose_err = [
-            state[4] - pose_r[0],
-            state[5] - pose_r[1],
-            wrap_angle(state[6] - pose_r[2]),
-        ];
-        let xp = &mut self.xp0;
-        for i in 0..4 {
-            xp[i] = x_d[i] - xr[i];
-        }
-        let po = self.model.pose_offset;
-        if self.model.kind == ModelKind::Paper {
-            // ū_K(k) = C_D x_D(k−1) − [v_r, ω_r](k−1): the paper's one-step velocity delay.
-            let vd = prev.map_or(vel_dev_now, |m| m.vel_dev);
-            xp[4] = vd[0];
-            xp[5] = vd[1];
-        }
-        xp[po..po + 3].copy_from_slice(&pose_err);
         let nx = self.model.nx;
+        let po = self.model.pose_offset;
+        let xp = &mut self.xp0;
+        let vel_dev_now;
+        if let Some(est) = self.estimator.as_mut() {
+            est.step(
+                k,
+                &y_dev[..idx.len()],
+                prev.map(|m| m.du),
+                &self.model,
+                &self.reference,
+            )?;
+            xp[..nx].copy_from_slice(est.state_deviation());
+            let v = self.discrete.c_d * Vector4::from_column_slice(&xp[..4]);
+            vel_dev_now = [v[0], v[1]];
+        } else {
+            xp[..4].copy_from_slice(&y_dev[..4]);
+            let x_d = Vector4::new(y[0], y[1], y[2], y[3]);
+            let y_now = self.discrete.c_d * x_d;
+            vel_dev_now = [
+                y_now[0] - self.reference.v[k],
+                y_now[1] - self.reference.omega[k],
+            ];
+            if self.model.kind == ModelKind::Paper {
+                // ū_K(k) = C_D x_D(k−1) − [v_r, ω_r](k−1): the paper's one-step velocity delay.
+                let vd = prev.map_or(vel_dev_now, |m| m.vel_dev);
+                xp[4] = vd[0];
+                xp[5] = vd[1];
+            }
+            xp[po..po + 3].copy_from_slice(&y_dev[4..7]);
+        }
         xp[nx] = du_prev[0];
         xp[nx + 1] = du_prev[1];
 
@@ -256,6 +332,7 @@ impl Controller {
             reference: &self.reference,
             k,
             xp0: &self.xp0,
+            extra_affine: self.estimator.as_ref().map_or(&[], |e| e.extra_affine()),
         };
         let fast = self.fast.as_mut().and_then(|f| f.solve(&data));
         let path;
@@ -280,7 +357,10 @@ impl Controller {
             Ok(s) => (s.status, s.du0, s.iterations, None),
             Err(e) => (StepStatus::SolverError, [f64::NAN; 2], 0, Some(e)),
         };
-        let (u, status) = self.choose_input(status, du0, [u_r[0], u_r[1]], du_prev, prev_u);
+        // the fallback feed-forward cancels the estimated voltage offset
+        let d_u = self.estimator.as_ref().map_or([0.0; 2], |e| e.voltage());
+        let u_ff = [u_r[0] - d_u[0], u_r[1] - d_u[1]];
+        let (u, status) = self.choose_input(status, du0, [u_r[0], u_r[1]], u_ff, du_prev, prev_u);
         let du = [u[0] - u_r[0], u[1] - u_r[1]];
         self.before_last = prev;
         self.last = Some(Memory {
@@ -297,16 +377,21 @@ impl Controller {
             step_time_us: start.elapsed().as_secs_f64() * 1e6,
             path,
             error,
+            estimate: self
+                .estimator
+                .as_ref()
+                .map(|e| e.estimate(&self.reference, k)),
         })
     }
 
-    /// The applied input `u_r(k) + ū(k−1) + Δu*(k)` when solved; otherwise the feed-forward.
-    /// Either way projected onto the bounds, so it is finite and admissible.
+    /// The applied input `u_r(k) + ū(k−1) + Δu*(k)` when solved; otherwise the feed-forward
+    /// `u_ff`. Either way projected onto the bounds, so it is finite and admissible.
     fn choose_input(
         &self,
         status: StepStatus,
         du0: [f64; 2],
         u_r: [f64; 2],
+        u_ff: [f64; 2],
         du_prev: [f64; 2],
         prev_u: Option<[f64; 2]>,
     ) -> ([f64; 2], StepStatus) {
@@ -317,7 +402,7 @@ impl Controller {
         let u = if status.is_solved() {
             [u_r[0] + du_prev[0] + du0[0], u_r[1] + du_prev[1] + du0[1]]
         } else {
-            u_r
+            u_ff
         };
         (self.clamp_input(u, prev_u), status)
     }
@@ -387,7 +472,8 @@ mod tests {
             ] {
                 for prev in [None, Some([0.6, 0.25])] {
                     let st = status(s);
-                    let (u, status) = ctrl.choose_input(st, du0, [0.9, 0.1], [0.0, 0.0], prev);
+                    let (u, status) =
+                        ctrl.choose_input(st, du0, [0.9, 0.1], [0.9, 0.1], [0.0, 0.0], prev);
                     assert!(
                         u.iter().all(|v| v.is_finite() && (0.2..=0.7).contains(v)),
                         "{s:?} {du0:?}: {u:?}"

@@ -25,6 +25,7 @@
 mod config;
 mod controller;
 mod error;
+mod estimation;
 mod model;
 mod problem;
 mod reference;
@@ -33,12 +34,14 @@ mod simulation;
 mod solvers;
 
 pub use config::{
-    FieldInfo, FieldKind, FieldValue, Formulation, ModelKind, MpcConfig, MpcSettings, MAX_HORIZON,
+    FieldInfo, FieldKind, FieldValue, Formulation, Measured, ModelKind, MpcConfig, MpcSettings,
+    MAX_HORIZON,
 };
 pub use controller::{Controller, StepOutput, MAX_STEPS, STATE_LEN};
 pub use error::{Error, Result};
+pub use estimation::{Estimate, DISTURBANCE_NAMES};
 pub use model::discretize::{zoh, DiscreteModel};
-pub use model::dynamics::{dynamics_matrices, steady_state, ContinuousModel};
+pub use model::dynamics::{dynamics_matrices, load_torque_matrix, steady_state, ContinuousModel};
 pub use model::params::RobotParams;
 pub use model::plant::{Plant, PlantState, SampleExtremes};
 pub use reference::robot::{reference_point, wrap_angle, Reference, ReferencePoint};
@@ -52,6 +55,9 @@ pub use solvers::{SolvePath, StepStatus};
 /// promise, not part of the API.
 #[doc(hidden)]
 pub mod internals {
+    pub use crate::estimation::disturbance::{offset_free_rank, Disturbance, DisturbanceModel};
+    pub use crate::estimation::kalman::{run_kalman_filter, KalmanFilter};
+    pub use crate::estimation::{default_disturbances, Estimator};
     pub use crate::model::stage::{LtvModel, NU};
     pub use crate::problem::condensed::CondensedQp;
     pub use crate::problem::constraints::{Bounded, ConstraintSet};
@@ -93,6 +99,47 @@ pub mod internals {
     /// `x_p(k)` as measured by the last step.
     pub fn measured_xp(ctrl: &Controller) -> &[f64] {
         ctrl.measured_xp()
+    }
+
+    /// The controller's estimator, when it runs one.
+    pub fn estimator(ctrl: &Controller) -> Option<&Estimator> {
+        ctrl.state_estimator()
+    }
+
+    /// The controller's estimator, mutable (for the filter's matrices).
+    pub fn estimator_mut(ctrl: &mut Controller) -> Option<&mut Estimator> {
+        ctrl.state_estimator_mut()
+    }
+
+    /// An estimator for `kinds` on the controller's stage models: fails when the rank
+    /// condition does.
+    pub fn estimator_for(ctrl: &Controller, kinds: Vec<Disturbance>) -> crate::Result<Estimator> {
+        Controller::estimator(
+            ctrl.config(),
+            ctrl.params(),
+            ctrl.model(),
+            ctrl.reference(),
+            kinds,
+        )
+    }
+
+    /// The estimator's `(F, w, Q, H, R, P0)` at stage `k` under the input deviation `du`.
+    #[allow(clippy::type_complexity)]
+    pub fn estimator_matrices(
+        ctrl: &mut Controller,
+        k: usize,
+        du: [f64; 2],
+    ) -> Option<(
+        nalgebra::DMatrix<f64>,
+        nalgebra::DVector<f64>,
+        nalgebra::DMatrix<f64>,
+        nalgebra::DMatrix<f64>,
+        nalgebra::DMatrix<f64>,
+        nalgebra::DMatrix<f64>,
+    )> {
+        let (model, reference) = (ctrl.model().clone(), ctrl.reference().clone());
+        ctrl.state_estimator_mut()
+            .map(|e| e.matrices(&model, &reference, k, du))
     }
 
     /// Whether the controller solves the sparse form.

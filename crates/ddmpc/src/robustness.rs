@@ -92,6 +92,35 @@ pub fn standard_scenarios(nominal: &RobotParams) -> Vec<Scenario> {
     ]
 }
 
+/// Every plant parameter +20 %, −20 %, alternating ±20 %, a load torque of −0.04 N·m on each
+/// wheel (about a 5° slope for the default robot), and the noise of [`standard_scenarios`]:
+/// the runs offset-free tracking is measured on, after the nominal one.
+pub fn offset_free_scenarios(nominal: &RobotParams) -> Vec<Scenario> {
+    let std = standard_scenarios(nominal);
+    let mut out: Vec<Scenario> = std[..4].to_vec();
+    out.push(Scenario {
+        name: "load torque -0.04 N m per wheel".to_string(),
+        options: SimulationOptions {
+            load_torque: [-0.04, -0.04],
+            ..SimulationOptions::default()
+        },
+    });
+    out.push(std[5].clone());
+    out
+}
+
+/// RMS position error over the samples at `t ≥ from_s`.
+pub fn rms_after(r: &SimulationResult, from_s: f64) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for ((t, s), p) in r.t.iter().zip(&r.state).zip(&r.reference) {
+        if *t >= from_s - 1e-9 {
+            sum += (s[4] - p[0]).powi(2) + (s[5] - p[1]).powi(2);
+            n += 1;
+        }
+    }
+    (sum / n.max(1) as f64).sqrt()
+}
+
 /// Runs each scenario.
 pub fn run_scenarios(
     params: &RobotParams,

@@ -31,6 +31,9 @@ pub struct SimulationOptions {
     /// Initial pose offset from the reference `[dx, dy, dα]`.
     pub initial_offset: [f64; 3],
     pub noise: Option<MeasurementNoise>,
+    /// Constant external torque on the plant's wheel axles `[τ_L, τ_R]` [N·m] (positive drives
+    /// forward; a slope is negative). The controller does not know it.
+    pub load_torque: [f64; 2],
 }
 
 impl Default for SimulationOptions {
@@ -41,6 +44,7 @@ impl Default for SimulationOptions {
             plant_substep_s: 1e-4,
             initial_offset: [0.0; 3],
             noise: None,
+            load_torque: [0.0; 2],
         }
     }
 }
@@ -180,6 +184,9 @@ fn validate_options(o: &SimulationOptions) -> Result<()> {
     for (i, &v) in o.initial_offset.iter().enumerate() {
         finite(&format!("initial_offset[{i}]"), v)?;
     }
+    for (i, &v) in o.load_torque.iter().enumerate() {
+        finite(&format!("load_torque[{i}]"), v)?;
+    }
     if let Some(n) = &o.noise {
         non_negative("noise.position", n.position_m)?;
         non_negative("noise.angle", n.angle_rad)?;
@@ -220,7 +227,10 @@ pub fn simulate(
         options.plant_params.as_ref().unwrap_or(&params),
         t_s,
         options.plant_substep_s,
-    )?;
+    )?
+    .with_load_torque(options.load_torque)?;
+    let measured_idx = ctrl.config().measured.plant_indices();
+    let mut y = [0.0; 7];
     let reference = ctrl.reference().clone();
     let x0 = reference.x_d[0];
     let p0 = reference.pose[0];
@@ -259,7 +269,10 @@ pub fn simulate(
             measured[5] += n.position_m * g.sample();
             measured[6] += n.angle_rad * g.sample();
         }
-        let step = ctrl.step(k, &measured)?;
+        for (o, &i) in y.iter_mut().zip(measured_idx) {
+            *o = measured[i];
+        }
+        let step = ctrl.step(k, &y[..measured_idx.len()])?;
         out.t.push(k as f64 * t_s);
         out.state.push(state);
         out.u.push(step.u);

@@ -82,7 +82,7 @@ fn stage_counts(cfg: MpcConfig) -> Vec<(usize, usize, usize)> {
     let mut pred = Prediction::new(model.np(), cfg.N);
     let mut qp = CondensedQp::new(&cfg, constraints, model.pose_offset);
     let mut xp = vec![0.0; model.np()];
-    pred.build(model, 0, &xp);
+    pred.build(model, 0, &xp, &[]);
     qp.fill(&pred, constraints, reference, 0);
     let mut solver = ClarabelQp::new(qp.data(), &cfg, "condensed", true).unwrap();
     let mut out = Vec::new();
@@ -95,7 +95,7 @@ fn stage_counts(cfg: MpcConfig) -> Vec<(usize, usize, usize)> {
         // ū(k−1), the last block of x_p
         xp[model.nx] = 0.01 * d;
         xp[model.nx + 1] = -0.01 * d;
-        let (nb, ()) = count(|| pred.build(model, k, &xp));
+        let (nb, ()) = count(|| pred.build(model, k, &xp, &[]));
         let (nf, ()) = count(|| qp.fill(&pred, constraints, reference, k));
         let (ns, sol) = count(|| solver.solve(qp.data()));
         assert_eq!(sol.unwrap().status, StepStatus::Solved);

@@ -54,6 +54,7 @@ fn riccati_equals_the_dense_unconstrained_minimiser() {
                     reference: ctrl.reference(),
                     k,
                     xp0: &xp0,
+                    extra_affine: &[],
                 });
                 let u_ric = fast.increments();
                 for i in 0..nu {

@@ -1,5 +1,7 @@
 //! Continuous motor + chassis dynamics, eqs (1)–(10), and the steady state of eq (9).
 
+#[cfg(test)]
+use nalgebra::Vector4;
 use nalgebra::{Matrix2x4, Matrix4, Matrix4x2, SMatrix, SVector, Vector2};
 
 use crate::error::{finite, Error, Result};
@@ -53,6 +55,19 @@ pub fn dynamics_matrices(p: &RobotParams) -> Result<ContinuousModel> {
     })
 }
 
+/// How a constant external torque on each wheel's axle `[τ_L, τ_R]` [N·m] (positive drives
+/// forward, like the motor's) enters `dx_D/dt`: it adds `τ / p_G` to the motor torque `K i`,
+/// so its columns are the current columns of `A_D`'s mechanical rows over `K p_G`.
+pub fn load_torque_matrix(model: &ContinuousModel, p: &RobotParams) -> Matrix4x2<f64> {
+    let mut b = Matrix4x2::zeros();
+    for w in 0..2 {
+        for r in 2..4 {
+            b[(r, w)] = model.a[(r, w)] / (p.K * p.pG);
+        }
+    }
+    b
+}
+
 /// Steady state of eq (9) (row 6 with `r_G k_ω`, SPEC §1):
 /// `[i_L, i_R, ω_L, ω_R, M_L, M_R, v_B, ω_B]` for constant inputs `u_l, u_r` (fractions of `U0`).
 pub fn steady_state(p: &RobotParams, u_l: f64, u_r: f64) -> Result<SVector<f64, 8>> {
@@ -103,6 +118,31 @@ mod tests {
         assert!(re.iter().all(|&r| r < 0.0), "{re:?}");
         assert!(re[0] < -600.0 && re[0] > -800.0, "{re:?}");
         assert!(re[1] < -400.0 && re[1] > -600.0, "{re:?}");
+    }
+
+    #[test]
+    fn a_load_torque_is_a_motor_torque_through_the_gearbox() {
+        // Independent: a torque τ on the left axle equals a left current of τ / (K p_G) in
+        // the mechanical rows, so the steady state under u and τ matches eq (9)'s speeds with
+        // the motor torque shifted.
+        let p = RobotParams::default();
+        let m = dynamics_matrices(&p).unwrap();
+        let bt = load_torque_matrix(&m, &p);
+        let tau = -0.04;
+        let i_equiv = tau / (p.K * p.pG);
+        let ax = m.a * Vector4::new(i_equiv, 0.0, 0.0, 0.0);
+        let bx = bt * Vector2::new(tau, 0.0);
+        for r in 2..4 {
+            assert!((ax[r] - bx[r]).abs() < 1e-12 * ax[r].abs().max(1.0));
+        }
+        assert_eq!(bx[0], 0.0);
+        // slowing: a negative torque lowers the steady speeds under the same input
+        let x0 = -m.a.lu().solve(&(m.b * Vector2::new(0.5, 0.5))).unwrap();
+        let x1 =
+            -m.a.lu()
+                .solve(&(m.b * Vector2::new(0.5, 0.5) + bt * Vector2::new(tau, tau)))
+                .unwrap();
+        assert!(x1[2] < x0[2] && x1[3] < x0[3] && x1[0] > x0[0]);
     }
 
     #[test]

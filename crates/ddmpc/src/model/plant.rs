@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, Matrix2x4, Matrix4, Matrix4x2, Vector2, Vector4};
 
 use crate::error::{positive, Error, Result};
 use crate::model::discretize::zoh;
-use crate::model::dynamics::dynamics_matrices;
+use crate::model::dynamics::{dynamics_matrices, load_torque_matrix};
 use crate::model::params::RobotParams;
 
 /// Plant state `[i_L, i_R, ω_L, ω_R, x, y, α]`.
@@ -20,6 +20,10 @@ pub struct Plant {
     h: f64,
     e_half: Matrix4<f64>,
     g_half: Matrix4x2<f64>,
+    /// `Γ_τ(h/2) τ`: the constant load torque's part of a half sub-step.
+    load_half: Vector4<f64>,
+    load_torque: [f64; 2],
+    g_load_half: Matrix4x2<f64>,
 }
 
 /// What one sample of plant motion reports besides the new state.
@@ -47,14 +51,39 @@ impl Plant {
         let h = sample_time_s / substeps as f64;
         let a = DMatrix::from_column_slice(4, 4, model.a.as_slice());
         let b = DMatrix::from_column_slice(4, 2, model.b.as_slice());
-        let (eh, gh) = zoh(&a, &b, 0.5 * h)?;
+        // inputs [u_L, u_R, τ_L, τ_R]: the load torque is held like the voltages
+        let bt = load_torque_matrix(&model, params);
+        let mut ab = DMatrix::zeros(4, 4);
+        ab.view_mut((0, 0), (4, 2)).copy_from(&b);
+        ab.view_mut((0, 2), (4, 2))
+            .copy_from(&DMatrix::from_column_slice(4, 2, bt.as_slice()));
+        let (eh, gh) = zoh(&a, &ab, 0.5 * h)?;
         Ok(Self {
             c: model.c,
             substeps,
             h,
             e_half: Matrix4::from_column_slice(eh.as_slice()),
-            g_half: Matrix4x2::from_column_slice(gh.as_slice()),
+            g_half: Matrix4x2::from_column_slice(&gh.as_slice()[..8]),
+            load_half: Vector4::zeros(),
+            load_torque: [0.0; 2],
+            g_load_half: Matrix4x2::from_column_slice(&gh.as_slice()[8..]),
         })
+    }
+
+    /// The same plant with a constant external torque `[τ_L, τ_R]` [N·m] on the wheels' axles
+    /// (positive drives forward; a slope or a towed load is negative).
+    pub fn with_load_torque(mut self, load_torque: [f64; 2]) -> Result<Self> {
+        for (i, &t) in load_torque.iter().enumerate() {
+            crate::error::finite(&format!("load_torque[{i}]"), t)?;
+        }
+        self.load_torque = load_torque;
+        self.load_half = self.g_load_half * Vector2::new(load_torque[0], load_torque[1]);
+        Ok(self)
+    }
+
+    /// The external torque on the axles `[τ_L, τ_R]` [N·m].
+    pub fn load_torque(&self) -> [f64; 2] {
+        self.load_torque
     }
 
     pub fn substeps(&self) -> usize {
@@ -70,8 +99,8 @@ impl Plant {
         let h = self.h;
         let f = |a: f64, vel: &Vector2<f64>| (vel[0] * a.cos(), vel[0] * a.sin(), vel[1]);
         for _ in 0..self.substeps {
-            let x_mid = self.e_half * xd + self.g_half * u;
-            let x_end = self.e_half * x_mid + self.g_half * u;
+            let x_mid = self.e_half * xd + self.g_half * u + self.load_half;
+            let x_end = self.e_half * x_mid + self.g_half * u + self.load_half;
             let (v0, v1, v2) = (self.c * xd, self.c * x_mid, self.c * x_end);
             let k1 = f(pa, &v0);
             let k2 = f(pa + 0.5 * h * k1.2, &v1);

@@ -25,6 +25,18 @@ pub struct StepData<'a> {
     pub k: usize,
     /// The measured incremental state `x_p(k)`, eq (23).
     pub xp0: &'a [f64],
+    /// Added to the stage models' affine term along the horizon: block `j` (`nx` values) to
+    /// `c(k+j)`, for `j = 0..N`; empty for none. The estimated disturbance enters here.
+    pub extra_affine: &'a [f64],
+}
+
+impl StepData<'_> {
+    /// Row `r` of the affine term of horizon stage `j`: `c(k+j) + extra_affine[j]`.
+    #[inline]
+    pub fn affine(&self, j: usize, r: usize) -> f64 {
+        let nx = self.model.nx;
+        self.model.c(self.k + j)[r] + self.extra_affine.get(j * nx + r).copied().unwrap_or(0.0)
+    }
 }
 
 /// A QP `min ½ zᵀ P z + qᵀ z  s.t.  A z + s = b, s ∈ {0}^{n_eq} × ℝ₊^{m − n_eq}` in compressed

@@ -5,6 +5,8 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::model::stage::{LtvModel, NU};
+#[allow(unused_imports)] // for the docs
+use crate::problem::StepData;
 
 /// Predicted incremental states as affine functions of `U = [Δu(k); …; Δu(k+N−1)]`.
 #[derive(Debug, Clone)]
@@ -32,9 +34,10 @@ impl Prediction {
         (self.horizon + 1) * self.np
     }
 
-    /// Fills `S_j, F_j` for the model stages `k..k+N` from the measured `x_p(k)`.
+    /// Fills `S_j, F_j` for the model stages `k..k+N` from the measured `x_p(k)`, with
+    /// `extra_affine` (block `j` added to `c(k+j)`, empty for none) as in [`StepData`].
     /// Allocation-free; `model` must have stages up to `k + N − 1`.
-    pub fn build(&mut self, model: &LtvModel, k: usize, xp0: &[f64]) {
+    pub fn build(&mut self, model: &LtvModel, k: usize, xp0: &[f64], extra_affine: &[f64]) {
         let (np, nx, n) = (self.np, model.nx, self.horizon);
         let rows = self.rows();
         self.fx[..np].copy_from_slice(xp0);
@@ -47,6 +50,11 @@ impl Prediction {
             apply_m(a, b, nx, z, &mut next[..np]);
             for (o, ci) in next[..nx].iter_mut().zip(c) {
                 *o += ci;
+            }
+            if let Some(e) = extra_affine.get((j - 1) * nx..j * nx) {
+                for (o, ei) in next[..nx].iter_mut().zip(e) {
+                    *o += ei;
+                }
             }
             // forced response: columns of earlier increments propagate through M,
             // the increment of this stage enters through P = [B; I].

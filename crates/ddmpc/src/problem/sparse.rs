@@ -227,6 +227,7 @@ impl SparseQp {
             reference,
             k,
             xp0,
+            ..
         } = *step;
         let d = &mut self.data;
         for &(nz, src) in &self.model_entries {
@@ -241,7 +242,7 @@ impl SparseQp {
                 Rhs::Zero => 0.0,
                 Rhs::FirstStage { r } if r < nx => {
                     let (a, b) = (model.a(k), model.b(k));
-                    let mut v = model.c(k)[r];
+                    let mut v = step.affine(0, r);
                     for c in 0..nx {
                         v += a[c * nx + r] * xp0[c];
                     }
@@ -251,7 +252,7 @@ impl SparseQp {
                     v
                 }
                 Rhs::FirstStage { r } => xp0[r],
-                Rhs::Affine { j, r } => model.c(k + j)[r],
+                Rhs::Affine { j, r } => step.affine(j, r),
                 Rhs::Constraint(ci) => {
                     let row = &constraints.rows[ci];
                     // x_p(0) is measured: its part of the row is fixed

@@ -128,12 +128,13 @@ impl QpSolver {
                 reference,
                 k: 0,
                 xp0: &xp0,
+                extra_affine: &[],
             });
             let clarabel = ClarabelQp::new(qp.data(), config, "sparse", false)?;
             QpSolver::Sparse { qp, clarabel }
         } else {
             let mut prediction = Prediction::new(model.np(), config.N);
-            prediction.build(model, 0, &xp0);
+            prediction.build(model, 0, &xp0, &[]);
             let mut qp = CondensedQp::new(config, constraints, model.pose_offset);
             qp.fill(&prediction, constraints, reference, 0);
             let clarabel = ClarabelQp::new(qp.data(), config, "condensed", true)?;
@@ -157,7 +158,7 @@ impl QpSolver {
     pub fn fill(&mut self, step: &StepData<'_>) {
         match self {
             QpSolver::Condensed { prediction, qp, .. } => {
-                prediction.build(step.model, step.k, step.xp0);
+                prediction.build(step.model, step.k, step.xp0, step.extra_affine);
                 qp.fill(prediction, step.constraints, step.reference, step.k);
             }
             QpSolver::Sparse { qp, .. } => qp.fill(step),

@@ -91,7 +91,6 @@ impl RiccatiPath {
         }
         for j in (0..n).rev() {
             self.load_stage(model, k + j);
-            let c = model.c(k + j);
             // SM = S M, skipping M's structural zeros
             self.sm.fill(0.0);
             for col in 0..np {
@@ -106,7 +105,8 @@ impl RiccatiPath {
             }
             // sc = S c̃ + s (c̃ = [c; 0])
             self.sc.copy_from_slice(&self.s_vec);
-            for (q, &cq) in c.iter().enumerate() {
+            for q in 0..nx {
+                let cq = step.affine(j, q);
                 if cq != 0.0 {
                     for r in 0..np {
                         self.sc[r] += self.s_mat[q * np + r] * cq;
@@ -236,9 +236,11 @@ impl RiccatiPath {
                 return None;
             }
             self.du[j * NU..(j + 1) * NU].copy_from_slice(&du);
-            let (a, b, c) = (model.a(k + j), model.b(k + j), model.c(k + j));
+            let (a, b) = (model.a(k + j), model.b(k + j));
             let out = &mut znext[..np];
-            out[..nx].copy_from_slice(c);
+            for (r, o) in out[..nx].iter_mut().enumerate() {
+                *o = step.affine(j, r);
+            }
             for col in 0..nx {
                 let zc = zj[col];
                 if zc != 0.0 {

@@ -1,0 +1,62 @@
+//! Offset-free tracking against the paper's controller under plant errors, loads and noise:
+//! `cargo run --release --example offset_free`. The controller is nominal (exact model, N = 5,
+//! the paper's weights); only the plant is perturbed.
+
+use ddmpc::robustness::{offset_free_scenarios, rms_after};
+use ddmpc::{
+    simulate, Circle, FigureEight, Measured, ModelKind, MpcConfig, MpcSettings, PaperSCurve,
+    RobotParams, Trajectory,
+};
+
+fn main() -> Result<(), ddmpc::Error> {
+    let p = RobotParams::default();
+    let base = MpcSettings {
+        model: ModelKind::Exact,
+        ..Default::default()
+    };
+    let circle = Circle::new(1.0, 0.5, [0.0, 0.0], 0.0)?.with_duration(60.0)?;
+    let eight = FigureEight::new(2.0, 0.8)?;
+    let runs: [(&str, &dyn Trajectory, f64); 3] = [
+        (
+            "circle r = 1 m, 0.5 rad/s, 60 s (RMS over the last 30 s)",
+            &circle,
+            30.0,
+        ),
+        ("paper S-curve", &PaperSCurve, 0.0),
+        ("figure eight a = 2 m, 0.8 rad/s", &eight, 0.0),
+    ];
+    println!("| trajectory | plant | RMS paper controller [m] | RMS offset-free [m] | offset-free no currents [m] | fallbacks | u range (offset-free) |");
+    println!("|---|---|---|---|---|---|---|");
+    for (tname, traj, from_s) in runs {
+        for s in offset_free_scenarios(&p) {
+            let mut rms = [0.0; 3];
+            let mut fallbacks = 0;
+            let mut range = (f64::INFINITY, f64::NEG_INFINITY);
+            for (i, (offset_free, measured)) in [
+                (false, Measured::Full),
+                (true, Measured::Full),
+                (true, Measured::NoCurrents),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let cfg = MpcConfig::new(MpcSettings {
+                    offset_free,
+                    measured,
+                    ..base.clone()
+                })?;
+                let r = simulate(p, cfg, traj, &s.options)?;
+                rms[i] = rms_after(&r, from_s);
+                fallbacks += r.fallback_steps();
+                if i == 1 {
+                    range = (r.u_min(), r.u_max());
+                }
+            }
+            println!(
+                "| {tname} | {} | {:.4} | {:.4} | {:.4} | {fallbacks} | [{:.3}, {:.3}] |",
+                s.name, rms[0], rms[1], rms[2], range.0, range.1
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,392 @@
+//! State and disturbance estimation for offset-free tracking: integrating disturbances on the
+//! stage models and a time-varying Kalman filter along the reference.
+//!
+//! # Disturbance model
+//! The real robot differs from the model in its motors (resistance, torque constant), its
+//! chassis (mass, inertia, friction), its kinematics (wheel radius, wheel distances) and in
+//! loads (a slope, a towed cart). Each of these, held constant along a steady motion, acts as
+//! a constant offset somewhere in the model, and offset-free theory asks for as many
+//! integrating disturbances as measurements, each detectable. With every state measured
+//! (7 values) they are:
+//! - two **voltage** offsets, added to `u` through the stage's own `B(k)`: the motors' errors;
+//! - two **axle torques**, through the zero-order hold of
+//!   [`load_torque_matrix`](crate::model::dynamics::load_torque_matrix): loads and the
+//!   chassis' errors. With the voltages they span every constant offset of the four motor
+//!   states, so the measured currents and speeds leave no residual;
+//! - three **body-frame velocities** (forward, lateral, yaw rate) on the kinematics: the
+//!   kinematic errors, which no motor offset can explain once the wheel speeds are measured.
+//!   In the body frame they are constant along a circle (a wheel-radius error scales the
+//!   forward speed, not its world-frame components), so an integrator holds them.
+//!
+//! Without the currents (5 values: wheel speeds and pose) the torques are dropped: they and
+//! the voltages are not distinguishable from the speeds alone.
+//! [`DisturbanceModel::check_rank`] checks `rank [I − A(k), −B_d(k); C, C_d] = n_x + n_d` at
+//! every stage when the controller is built. With `n_d` equal to the number of measurements
+//! the filter's steady state has zero innovation, so the estimated pose is the measured one
+//! and the controller's zero predicted error is zero true error.
+//!
+//! # Filter
+//! A Kalman filter on `[x̄; d]`: the stage models `x̄(k+1) = A(k) x̄ + B(k) ū + c(k) + B_d(k) d`,
+//! `d(k+1) = d(k)`, driven by the input deviation actually applied, with the measured
+//! deviations from the reference (heading wrapped). The covariances come from the settings
+//! `kf_state_noise`, `kf_disturbance_noise`, `kf_measurement_noise`.
+//!
+//! # Use in the MPC
+//! The estimate replaces the measured `x̄(k)` in `x_p(k)`, and `B_d(k+j) d̂` is added to the
+//! affine term of every horizon stage (`StepData::extra_affine`), so the prediction, every
+//! constraint on predicted states and the fast path's check see it. The fallback applies the
+//! feed-forward corrected by the estimated voltage offset.
+
+pub(crate) mod disturbance;
+pub(crate) mod kalman;
+
+use nalgebra::{DMatrix, DVector, Matrix2x4};
+
+use crate::config::{Measured, MpcConfig};
+use crate::error::Result;
+use crate::model::stage::LtvModel;
+use crate::reference::robot::{wrap_angle, Reference};
+use disturbance::{Disturbance, DisturbanceModel, ALL_DISTURBANCES};
+use kalman::KalmanFilter;
+
+/// What the estimator holds after a step: the plant state and the disturbances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// `[i_L, i_R, ω_L, ω_R, x, y, α]`.
+    pub state: [f64; 7],
+    /// `[voltage_L, voltage_R, torque_L, torque_R, velocity, lateral_velocity, yaw_rate]`
+    /// (fraction of `U0`, N·m, m/s, rad/s); zero where the model has none.
+    pub disturbance: [f64; 7],
+}
+
+/// Names of [`Estimate::disturbance`]'s entries.
+pub const DISTURBANCE_NAMES: [&str; 7] = [
+    "voltage_L",
+    "voltage_R",
+    "torque_L",
+    "torque_R",
+    "velocity",
+    "lateral_velocity",
+    "yaw_rate",
+];
+
+#[derive(Debug, Clone)]
+struct Snapshot {
+    k: Option<usize>,
+    x: DVector<f64>,
+    p: DMatrix<f64>,
+}
+
+/// The estimator of one controller.
+#[derive(Debug, Clone)]
+pub struct Estimator {
+    /// Model state of each measured value.
+    measured_states: Vec<usize>,
+    /// Index of the heading among the measured values.
+    heading: usize,
+    disturbances: DisturbanceModel,
+    nx: usize,
+    pose_offset: usize,
+    horizon: usize,
+    c_d: Matrix2x4<f64>,
+    f: DMatrix<f64>,
+    w: DVector<f64>,
+    q: DMatrix<f64>,
+    h: DMatrix<f64>,
+    r: DMatrix<f64>,
+    p0: DMatrix<f64>,
+    e: DVector<f64>,
+    b_d: Vec<f64>,
+    kf: KalmanFilter,
+    last: Snapshot,
+    before_last: Snapshot,
+    extra_affine: Vec<f64>,
+}
+
+/// The disturbances for `offset_free` and `measured` (see the module docs).
+pub fn default_disturbances(offset_free: bool, measured: Measured) -> Vec<Disturbance> {
+    match (offset_free, measured) {
+        (false, _) => Vec::new(),
+        (true, Measured::Full) => ALL_DISTURBANCES.to_vec(),
+        (true, Measured::NoCurrents) => vec![
+            Disturbance::Voltage(0),
+            Disturbance::Voltage(1),
+            Disturbance::BodyVelocity,
+            Disturbance::LateralVelocity,
+            Disturbance::YawRate,
+        ],
+    }
+}
+
+impl Estimator {
+    /// Checks the rank condition on every stage of `model` and sets the covariances.
+    pub fn new(
+        config: &MpcConfig,
+        model: &LtvModel,
+        reference: &Reference,
+        c_d: Matrix2x4<f64>,
+        disturbances: DisturbanceModel,
+    ) -> Result<Self> {
+        let (nx, po) = (model.nx, model.pose_offset);
+        let measured = config.measured;
+        let measured_states: Vec<usize> = measured
+            .plant_indices()
+            .iter()
+            .map(|&i| if i < 4 { i } else { po + i - 4 })
+            .collect();
+        let ny = measured_states.len();
+        disturbances.check_rank(model, reference, &measured_states, model.n_stages())?;
+        let nd = disturbances.len();
+        let nz = nx + nd;
+        let [s_cur, s_speed, s_pos, s_head] = config.kf_state_noise;
+        let [m_cur, m_speed, m_pos, m_head] = config.kf_measurement_noise;
+        // the paper model's delayed velocities are chassis speeds: wheel-speed noise through C_D
+        let s_vel = s_speed * c_d[(0, 2)].abs();
+        let state_sigma = |i: usize| match i {
+            0 | 1 => s_cur,
+            2 | 3 => s_speed,
+            i if i == po + 2 => s_head,
+            i if i >= po => s_pos,
+            _ => s_vel,
+        };
+        let meas_sigma = |i: usize| match i {
+            0 | 1 => m_cur,
+            2 | 3 => m_speed,
+            i if i == po + 2 => m_head,
+            _ => m_pos,
+        };
+        let mut q = DMatrix::zeros(nz, nz);
+        let mut p0 = DMatrix::zeros(nz, nz);
+        for i in 0..nx {
+            q[(i, i)] = state_sigma(i).powi(2);
+            p0[(i, i)] = if measured_states.contains(&i) {
+                meas_sigma(i).powi(2)
+            } else {
+                (10.0 * state_sigma(i)).powi(2)
+            };
+        }
+        for (j, d) in disturbances.kinds.iter().enumerate() {
+            let s = config.kf_disturbance_noise[d.noise_group()];
+            q[(nx + j, nx + j)] = s * s;
+            p0[(nx + j, nx + j)] = (100.0 * s).powi(2);
+        }
+        let mut h = DMatrix::zeros(ny, nz);
+        let mut r = DMatrix::zeros(ny, ny);
+        for (row, &i) in measured_states.iter().enumerate() {
+            h[(row, i)] = 1.0;
+            r[(row, row)] = meas_sigma(i).powi(2);
+        }
+        let snapshot = || Snapshot {
+            k: None,
+            x: DVector::zeros(nz),
+            p: DMatrix::zeros(nz, nz),
+        };
+        Ok(Self {
+            heading: ny - 1,
+            measured_states,
+            nx,
+            pose_offset: po,
+            horizon: config.N,
+            c_d,
+            f: DMatrix::zeros(nz, nz),
+            w: DVector::zeros(nz),
+            q,
+            h,
+            r,
+            p0,
+            e: DVector::zeros(ny),
+            b_d: vec![0.0; nx * nd],
+            kf: KalmanFilter::new(nz, ny),
+            last: snapshot(),
+            before_last: snapshot(),
+            extra_affine: vec![0.0; config.N * nx],
+            disturbances,
+        })
+    }
+
+    /// Number of values a step measures.
+    pub fn n_measured(&self) -> usize {
+        self.measured_states.len()
+    }
+
+    /// Forgets the past: the next step starts from its measurement.
+    pub fn reset(&mut self) {
+        self.last.k = None;
+        self.before_last.k = None;
+    }
+
+    /// One step at `k` from the measured deviations from the reference `y_dev` (heading
+    /// wrapped); `du_prev` is the input deviation applied over the previous sample when step
+    /// `k − 1` ran, `None` to start afresh. On error nothing changes.
+    pub fn step(
+        &mut self,
+        k: usize,
+        y_dev: &[f64],
+        du_prev: Option<[f64; 2]>,
+        model: &LtvModel,
+        reference: &Reference,
+    ) -> Result<()> {
+        let nx = self.nx;
+        let prior = du_prev.filter(|_| k > 0).and_then(|du| {
+            [&self.last, &self.before_last]
+                .into_iter()
+                .position(|s| s.k == Some(k - 1))
+                .map(|i| (i, du))
+        });
+        match prior {
+            Some((i, du)) => {
+                let base = if i == 0 {
+                    &self.last
+                } else {
+                    &self.before_last
+                };
+                self.kf.x.copy_from(&base.x);
+                self.kf.p.copy_from(&base.p);
+                self.load_transition(model, reference, k - 1, du);
+                self.kf.predict(&self.f, &self.w, &self.q);
+                for (row, &s) in self.measured_states.iter().enumerate() {
+                    self.e[row] = y_dev[row] - self.kf.x[s];
+                }
+                self.e[self.heading] = wrap_angle(self.e[self.heading]);
+                self.kf.update(&self.h, &self.r, &self.e)?;
+                if i == 0 {
+                    std::mem::swap(&mut self.last, &mut self.before_last);
+                }
+            }
+            None => {
+                self.kf.x.fill(0.0);
+                for (row, &s) in self.measured_states.iter().enumerate() {
+                    self.kf.x[s] = y_dev[row];
+                }
+                if self.pose_offset > 4 {
+                    // the paper model's delayed velocity: assume it held over the last sample
+                    let xd = nalgebra::Vector4::from_iterator(self.kf.x.iter().take(4).copied());
+                    let v = self.c_d * xd;
+                    self.kf.x[4] = v[0];
+                    self.kf.x[5] = v[1];
+                }
+                self.kf.p.copy_from(&self.p0);
+                self.before_last.k = None;
+            }
+        }
+        self.last.k = Some(k);
+        self.last.x.copy_from(&self.kf.x);
+        self.last.p.copy_from(&self.kf.p);
+        // B_d(k+j) d̂ along the horizon
+        let nd = self.disturbances.len();
+        for j in 0..self.horizon {
+            let out = &mut self.extra_affine[j * nx..(j + 1) * nx];
+            out.fill(0.0);
+            if nd == 0 {
+                continue;
+            }
+            self.disturbances
+                .fill(model, reference, k + j, &mut self.b_d);
+            for (col, &d) in self.kf.x.as_slice()[nx..].iter().enumerate() {
+                for (o, &b) in out.iter_mut().zip(&self.b_d[col * nx..(col + 1) * nx]) {
+                    *o += b * d;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `F = [[A, B_d], [0, I]]` and `w = [B ū + c; 0]` of stage `k`.
+    fn load_transition(&mut self, model: &LtvModel, reference: &Reference, k: usize, du: [f64; 2]) {
+        let (nx, nd) = (self.nx, self.disturbances.len());
+        let nz = nx + nd;
+        self.f.fill(0.0);
+        let a = model.a(k);
+        for col in 0..nx {
+            for r in 0..nx {
+                self.f[(r, col)] = a[col * nx + r];
+            }
+        }
+        self.disturbances.fill(model, reference, k, &mut self.b_d);
+        for col in 0..nd {
+            for r in 0..nx {
+                self.f[(r, nx + col)] = self.b_d[col * nx + r];
+            }
+            self.f[(nx + col, nx + col)] = 1.0;
+        }
+        let (b, c) = (model.b(k), model.c(k));
+        self.w.fill(0.0);
+        for r in 0..nx {
+            self.w[r] = c[r] + b[r] * du[0] + b[nx + r] * du[1];
+        }
+        debug_assert_eq!(self.w.len(), nz);
+    }
+
+    /// The estimated deviation `x̄(k)` of the last step.
+    pub fn state_deviation(&self) -> &[f64] {
+        &self.last.x.as_slice()[..self.nx]
+    }
+
+    /// `B_d(k+j) d̂` for `j = 0..N`, as [`crate::problem::StepData::extra_affine`] takes it.
+    pub fn extra_affine(&self) -> &[f64] {
+        &self.extra_affine
+    }
+
+    /// The estimated voltage offset `[d_L, d_R]` (zero when not estimated).
+    pub fn voltage(&self) -> [f64; 2] {
+        let mut v = [0.0; 2];
+        for (j, d) in self.disturbances.kinds.iter().enumerate() {
+            if let Disturbance::Voltage(i) = *d {
+                v[i] = self.last.x[self.nx + j];
+            }
+        }
+        v
+    }
+
+    /// The last step's estimate in plant terms, with the reference of step `k` added back.
+    pub fn estimate(&self, reference: &Reference, k: usize) -> Estimate {
+        let x = &self.last.x;
+        let po = self.pose_offset;
+        let (xr, pr) = (reference.x_d[k], reference.pose[k]);
+        let mut state = [0.0; 7];
+        for i in 0..4 {
+            state[i] = xr[i] + x[i];
+        }
+        for i in 0..3 {
+            state[4 + i] = pr[i] + x[po + i];
+        }
+        let mut disturbance = [0.0; 7];
+        for (j, d) in self.disturbances.kinds.iter().enumerate() {
+            disturbance[d.index()] = x[self.nx + j];
+        }
+        Estimate { state, disturbance }
+    }
+
+    /// The filter's covariance after the last step.
+    pub fn covariance(&self) -> &DMatrix<f64> {
+        &self.last.p
+    }
+
+    /// `(F, w)` of stage `k` under the input deviation `du`, `Q`, `H`, `R` and `P0`, as the
+    /// filter uses them (allocates; for checks against other implementations).
+    #[allow(clippy::type_complexity)]
+    pub fn matrices(
+        &mut self,
+        model: &LtvModel,
+        reference: &Reference,
+        k: usize,
+        du: [f64; 2],
+    ) -> (
+        DMatrix<f64>,
+        DVector<f64>,
+        DMatrix<f64>,
+        DMatrix<f64>,
+        DMatrix<f64>,
+        DMatrix<f64>,
+    ) {
+        self.load_transition(model, reference, k, du);
+        (
+            self.f.clone(),
+            self.w.clone(),
+            self.q.clone(),
+            self.h.clone(),
+            self.r.clone(),
+            self.p0.clone(),
+        )
+    }
+}
