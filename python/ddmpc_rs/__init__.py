@@ -13,7 +13,7 @@ True
 from . import plotting, trajectory
 from ._core import DdmpcError, InvalidValueError, ReferencePoint, __version__
 from .config import MpcConfig
-from .controller import Controller, StepOutput
+from .controller import DISTURBANCE_NAMES, Controller, StepOutput
 from .model import Plant, discretize, dynamics_matrices, steady_state
 from .params import RobotParams
 from .simulation import CSV_COLUMNS, MeasurementNoise, SimulationResult, simulate
@@ -21,6 +21,7 @@ from .trajectory import Trajectory
 
 __all__ = [
     "CSV_COLUMNS",
+    "DISTURBANCE_NAMES",
     "Controller",
     "DdmpcError",
     "InvalidValueError",

@@ -11,6 +11,7 @@ __all__ = [
     "CONFIG_FIELDS",
     "DEFAULT_CONFIG",
     "DEFAULT_PARAMS",
+    "DISTURBANCE_NAMES",
     "PARAM_FIELDS",
     "Controller",
     "DdmpcError",
@@ -24,6 +25,7 @@ __all__ = [
     "__version__",
     "discretize",
     "dynamics_matrices",
+    "kalman_filter",
     "simulate",
     "steady_state",
 ]
@@ -31,6 +33,7 @@ __all__ = [
 __version__: str
 PARAM_FIELDS: tuple[str, ...]
 DEFAULT_PARAMS: dict[str, float]
+DISTURBANCE_NAMES: tuple[str, ...]
 DEFAULT_CONFIG: dict[str, Any]
 CONFIG_FIELDS: tuple[tuple[str, str, str, str], ...]
 
@@ -109,6 +112,10 @@ class StepOutput:
     def solve_time_us(self) -> float: ...
     @property
     def step_time_us(self) -> float: ...
+    @property
+    def estimated_state(self) -> _F | None: ...
+    @property
+    def disturbance(self) -> _F | None: ...
 
 @final
 class Controller:
@@ -118,7 +125,11 @@ class Controller:
         config: MpcConfig,
         trajectory: Trajectory,
     ) -> Controller: ...
-    def step(self, k: int, state: _F) -> StepOutput: ...
+    def step(self, k: int, y: _F) -> StepOutput: ...
+    @property
+    def measurement_len(self) -> int: ...
+    def estimator_matrices(self, k: int, du: tuple[float, float]) -> list[_F] | None: ...
+    def estimator_covariance(self) -> _F | None: ...
     @property
     def n_steps(self) -> int: ...
     @property
@@ -129,9 +140,17 @@ class Controller:
 
 @final
 class Plant:
-    def __new__(cls, params: RobotParams, sample_time: float, substep: float = 0.0001) -> Plant: ...
+    def __new__(
+        cls,
+        params: RobotParams,
+        sample_time: float,
+        substep: float = 0.0001,
+        load_torque: tuple[float, float] = ...,
+    ) -> Plant: ...
     @property
     def substeps(self) -> int: ...
+    @property
+    def load_torque(self) -> tuple[float, float]: ...
     def advance(self, state: _F, u: _F) -> tuple[_F, float]: ...
 
 def dynamics_matrices(params: RobotParams) -> tuple[_F, _F, _F]: ...
@@ -146,4 +165,15 @@ def simulate(
     plant_substep: float = 0.0001,
     initial_offset: tuple[float, float, float] = ...,
     noise: Mapping[str, Any] | None = None,
+    load_torque: tuple[float, float] = ...,
 ) -> dict[str, Any]: ...
+def kalman_filter(
+    f: list[_F],
+    w: list[_F],
+    q: _F,
+    h: _F,
+    r: _F,
+    x0: _F,
+    p0: _F,
+    y: list[_F],
+) -> tuple[list[_F], list[_F]]: ...

@@ -85,9 +85,33 @@ class MpcConfig:
     satisfies every constraint (it is then the QP's optimum)."""
     formulation: Literal["auto", "condensed", "sparse"] = _D["formulation"]
     """Condensed or sparse QP; ``"auto"`` picks by the horizon."""
+    offset_free: bool = _D["offset_free"]
+    """Estimate integrating disturbances (voltages, axle torques, body-frame velocities) and
+    predict with them, so model errors and loads leave no standing error. Off is the paper's
+    controller."""
+    measured: Literal["full", "no_currents"] = _D["measured"]
+    """What ``Controller.step`` is given: the full state (7 values) or ``[wL, wR, x, y, alpha]``
+    (5 values; a Kalman filter estimates the currents)."""
+    kf_state_noise: Sequence[float] = tuple(_D["kf_state_noise"])
+    """Kalman filter process noise per sample ``[current A, wheel speed rad/s, position m,
+    heading rad]``."""
+    kf_disturbance_noise: Sequence[float] = tuple(_D["kf_disturbance_noise"])
+    """Kalman filter random walk per sample of the disturbances ``[voltage (fraction of U0),
+    axle torque N·m, body velocity m/s, yaw rate rad/s]``."""
+    kf_measurement_noise: Sequence[float] = tuple(_D["kf_measurement_noise"])
+    """Kalman filter measurement noise ``[current A, wheel speed rad/s, position m,
+    heading rad]``."""
 
     def __post_init__(self) -> None:
-        for name, n in (("Qy", 3), ("Rdu", 2), ("output_min", 3), ("output_max", 3)):
+        for name, n in (
+            ("Qy", 3),
+            ("Rdu", 2),
+            ("output_min", 3),
+            ("output_max", 3),
+            ("kf_state_noise", 4),
+            ("kf_disturbance_noise", 4),
+            ("kf_measurement_noise", 4),
+        ):
             object.__setattr__(self, name, _floats(name, getattr(self, name), n))
         # checked once, here; controllers and simulations take the native copy as it is
         object.__setattr__(self, "_native", _core.MpcConfig(self.to_dict()))

@@ -13,14 +13,21 @@ from .trajectory import Trajectory
 
 StepOutput = _core.StepOutput
 
+#: Names of ``StepOutput.disturbance``'s entries: voltage offsets (fraction of ``U0``), axle
+#: torques [N·m], body-frame forward and lateral velocity [m/s], yaw rate [rad/s].
+DISTURBANCE_NAMES: tuple[str, ...] = tuple(_core.DISTURBANCE_NAMES)
+
 
 class Controller:
     """Constrained LTV-MPC of the paper for one robot, configuration and trajectory.
 
     Construction samples the reference for every step plus one horizon and builds the
     solver once; each :meth:`step` only updates its data. ``step(k, state)`` takes the
-    measured ``[iL, iR, wL, wR, x, y, alpha]`` at ``t = k·T`` and returns the input to hold
-    over the next sample. The GIL is released while the solver runs.
+    measured ``[iL, iR, wL, wR, x, y, alpha]`` at ``t = k·T`` (``[wL, wR, x, y, alpha]`` with
+    ``measured="no_currents"``) and returns the input to hold over the next sample; with an
+    estimator (``offset_free`` or ``measured="no_currents"``) the output also carries
+    ``estimated_state`` (7,) and ``disturbance`` (7,), named by ``DISTURBANCE_NAMES``. The GIL
+    is released while the solver runs.
     """
 
     def __init__(self, params: RobotParams, config: MpcConfig, trajectory: Trajectory) -> None:
@@ -32,6 +39,11 @@ class Controller:
     def step(self, k: int, state: ArrayLike) -> StepOutput:
         """One control step; ``out.u`` (2,), ``out.status``, ``out.solve_time_us``."""
         return self._inner.step(_index(k), float_array("state", state))
+
+    @property
+    def measurement_len(self) -> int:
+        """Length of the measurement :meth:`step` takes (7, or 5 without currents)."""
+        return self._inner.measurement_len
 
     @property
     def n_steps(self) -> int:

@@ -43,10 +43,24 @@ class Plant:
 
     ``advance(state, u)`` moves ``[iL, iR, wL, wR, x, y, alpha]`` by one sample of ``T``
     seconds and returns the new state and the largest ``|i|`` seen inside the sample.
+    ``load_torque = (τ_L, τ_R)`` is a constant external torque on the wheel axles [N·m]
+    (positive drives forward; a slope or a towed load is negative).
     """
 
-    def __init__(self, params: RobotParams, T: float, substep: float = 1e-4) -> None:
-        self._inner = _core.Plant(params.native, float(T), float(substep))
+    def __init__(
+        self,
+        params: RobotParams,
+        T: float,
+        substep: float = 1e-4,
+        load_torque: tuple[float, float] = (0.0, 0.0),
+    ) -> None:
+        tl, tr = load_torque
+        self._inner = _core.Plant(params.native, float(T), float(substep), (float(tl), float(tr)))
+
+    @property
+    def load_torque(self) -> tuple[float, float]:
+        """The external torque on the axles ``(τ_L, τ_R)`` [N·m]."""
+        return self._inner.load_torque
 
     def advance(self, state: ArrayLike, u: ArrayLike) -> tuple[FloatArray, float]:
         return self._inner.advance(float_array("state", state), float_array("u", u))

@@ -184,13 +184,16 @@ def simulate(
     plant_substep: float = 1e-4,
     initial_offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
     noise: MeasurementNoise | None = None,
+    load_torque: tuple[float, float] = (0.0, 0.0),
 ) -> SimulationResult:
     """Runs the closed loop from the reference's initial state (plus ``initial_offset``).
 
     ``t_end`` defaults to the trajectory's duration. ``plant_params`` makes the simulated
     robot differ from the controller's model. The plant integrates the continuous model
-    exactly on sub-steps of at most ``plant_substep`` seconds. The GIL is released while
-    the simulation runs.
+    exactly on sub-steps of at most ``plant_substep`` seconds. ``load_torque`` is a constant
+    external torque ``(τ_L, τ_R)`` [N·m] on the plant's wheel axles (positive drives forward;
+    a slope is negative) that the controller does not know. The GIL is released while the
+    simulation runs.
     """
     dx, dy, da = initial_offset
     raw = _core.simulate(
@@ -202,6 +205,7 @@ def simulate(
         float(plant_substep),
         (float(dx), float(dy), float(da)),
         None if noise is None else dataclasses.asdict(noise),
+        (float(load_torque[0]), float(load_torque[1])),
     )
     robot = params if plant_params is None else plant_params
     _, _, c = _core.dynamics_matrices(robot.native)

@@ -93,6 +93,7 @@ fn field_value(info: &FieldInfo, v: &Bound<'_, PyAny>) -> PyResult<FieldValue> {
         ),
         FieldKind::Floats(3) => FieldValue::Floats(floats::<3>(name, v)?.to_vec()),
         FieldKind::Floats(2) => FieldValue::Floats(floats::<2>(name, v)?.to_vec()),
+        FieldKind::Floats(4) => FieldValue::Floats(floats::<4>(name, v)?.to_vec()),
         FieldKind::Floats(n) => {
             return Err(invalid(name, repr(), &format!("expected {n} numbers")))
         }

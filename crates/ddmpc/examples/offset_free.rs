@@ -1,6 +1,7 @@
 //! Offset-free tracking against the paper's controller under plant errors, loads and noise:
-//! `cargo run --release --example offset_free`. The controller is nominal (exact model, N = 5,
-//! the paper's weights); only the plant is perturbed.
+//! `cargo run --release --example offset_free [-- --kf-state a,b,c,d --kf-disturbance a,b,c,d
+//! --kf-measurement a,b,c,d --only circle|s-curve|eight]`. The controller is nominal (exact
+//! model, N = 5, the paper's weights); only the plant is perturbed.
 
 use ddmpc::robustness::{offset_free_scenarios, rms_after};
 use ddmpc::{
@@ -10,24 +11,54 @@ use ddmpc::{
 
 fn main() -> Result<(), ddmpc::Error> {
     let p = RobotParams::default();
-    let base = MpcSettings {
+    let mut base = MpcSettings {
         model: ModelKind::Exact,
         ..Default::default()
     };
+    let mut only = String::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        let mut four = || -> [f64; 4] {
+            let v: Vec<f64> = args
+                .next()
+                .unwrap_or_default()
+                .split(',')
+                .filter_map(|x| x.trim().parse().ok())
+                .collect();
+            v.try_into().unwrap_or_else(|_| {
+                eprintln!("expected 4 comma-separated numbers after {a}");
+                std::process::exit(2)
+            })
+        };
+        match a.as_str() {
+            "--kf-state" => base.kf_state_noise = four(),
+            "--kf-disturbance" => base.kf_disturbance_noise = four(),
+            "--kf-measurement" => base.kf_measurement_noise = four(),
+            "--only" => only = args.next().unwrap_or_default(),
+            _ => {
+                eprintln!("unknown argument {a:?}");
+                std::process::exit(2);
+            }
+        }
+    }
     let circle = Circle::new(1.0, 0.5, [0.0, 0.0], 0.0)?.with_duration(60.0)?;
     let eight = FigureEight::new(2.0, 0.8)?;
-    let runs: [(&str, &dyn Trajectory, f64); 3] = [
+    let runs: [(&str, &str, &dyn Trajectory, f64); 3] = [
         (
+            "circle",
             "circle r = 1 m, 0.5 rad/s, 60 s (RMS over the last 30 s)",
             &circle,
             30.0,
         ),
-        ("paper S-curve", &PaperSCurve, 0.0),
-        ("figure eight a = 2 m, 0.8 rad/s", &eight, 0.0),
+        ("s-curve", "paper S-curve", &PaperSCurve, 0.0),
+        ("eight", "figure eight a = 2 m, 0.8 rad/s", &eight, 0.0),
     ];
     println!("| trajectory | plant | RMS paper controller [m] | RMS offset-free [m] | offset-free no currents [m] | fallbacks | u range (offset-free) |");
     println!("|---|---|---|---|---|---|---|");
-    for (tname, traj, from_s) in runs {
+    for (key, tname, traj, from_s) in runs {
+        if !only.is_empty() && only != key {
+            continue;
+        }
         for s in offset_free_scenarios(&p) {
             let mut rms = [0.0; 3];
             let mut fallbacks = 0;

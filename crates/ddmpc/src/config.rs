@@ -238,8 +238,8 @@ impl Default for MpcSettings {
             formulation: Formulation::Auto,
             offset_free: false,
             measured: Measured::Full,
-            kf_state_noise: [0.05, 0.5, 1e-3, 1e-3],
-            kf_disturbance_noise: [2e-3, 2e-3, 2e-3, 2e-3],
+            kf_state_noise: [0.5, 5.0, 0.01, 0.01],
+            kf_disturbance_noise: [0.1, 0.1, 0.1, 0.1],
             kf_measurement_noise: [0.05, 1.0, 0.01, 0.01],
         }
     }
