@@ -59,19 +59,31 @@ class StepOutput:
     """Wall time of the whole step [µs]."""
     error: str | None = None
     """The solver's error behind a ``fallback:solver_error``, else None."""
+    estimated_state: NDArray[np.float64] | None = None
+    """(7,) the estimator's ``[iL, iR, wL, wR, x, y, alpha]``, when the controller has one."""
+    disturbance: NDArray[np.float64] | None = None
+    """The estimated disturbances, named by ``DISTURBANCE_NAMES``, when there is an estimator."""
 
     @property
     def solved(self) -> bool:
         """True when the solver's input was applied, False when the fallback was."""
         return self.status.solved
 
+#: Names of ``StepOutput.disturbance``'s entries: voltage offsets (fraction of ``U0``), axle
+#: torques [N·m], body-frame forward and lateral velocity [m/s], yaw rate [rad/s].
+DISTURBANCE_NAMES: tuple[str, ...] = tuple(_core.DISTURBANCE_NAMES)
+
 
 class Controller:
     """Constrained LTV-MPC of the paper for one robot, configuration and trajectory.
 
     Construction samples the reference for every step plus one horizon and builds the
-    solver once; each :meth:`step` only updates its data. The GIL is released while the
-    solver runs. A controller keeps the previous step's input, so it belongs to one control
+    solver once; each :meth:`step` only updates its data. ``step(k, state)`` takes the
+    measured ``[iL, iR, wL, wR, x, y, alpha]`` at ``t = k·T`` (``[wL, wR, x, y, alpha]`` with
+    ``measured="no_currents"``) and returns the input to hold over the next sample; with an
+    estimator (``offset_free`` or ``measured="no_currents"``) the output also carries
+    ``estimated_state`` (7,) and ``disturbance`` (7,), named by ``DISTURBANCE_NAMES``. The GIL
+    is released while the solver runs. A controller keeps the previous step's input, so it belongs to one control
     loop; calls from several threads are serialised by a lock (each call sees a consistent
     controller), but their order is then the threads' order.
 
@@ -111,8 +123,9 @@ class Controller:
         ----------
         k : int
             Step index, ``0 <= k < n_steps``.
-        state : array_like, shape (7,)
-            Measured ``[iL, iR, wL, wR, x, y, alpha]`` at ``t = k·T``.
+        state : array_like, shape (7,) or (5,)
+            Measured ``[iL, iR, wL, wR, x, y, alpha]`` at ``t = k·T``; without the currents
+            (``measured="no_currents"``) ``[wL, wR, x, y, alpha]``.
 
         Returns
         -------
@@ -136,7 +149,14 @@ class Controller:
             solve_time_us=out.solve_time_us,
             step_time_us=out.step_time_us,
             error=out.error,
+            estimated_state=out.estimated_state,
+            disturbance=out.disturbance,
         )
+
+    @property
+    def measurement_len(self) -> int:
+        """Length of the measurement :meth:`step` takes (7, or 5 without currents)."""
+        return self._inner.measurement_len
 
     @property
     def n_steps(self) -> int:

@@ -97,6 +97,9 @@ class Plant:
         Sample time [s].
     substep : float
         Longest sub-step [s]; the motors are integrated exactly, the kinematics by RK4.
+    load_torque : tuple of float
+        Constant external torque on the wheel axles ``(τ_L, τ_R)`` [N·m] (positive drives
+        forward; a slope or a towed load is negative).
 
     Raises
     ------
@@ -104,8 +107,20 @@ class Plant:
         If ``T`` or ``substep`` is not positive, or a sample needs over 10⁶ sub-steps.
     """
 
-    def __init__(self, params: RobotParams, T: float, substep: float = 1e-4) -> None:
-        self._inner = _core.Plant(params.native, float(T), float(substep))
+    def __init__(
+        self,
+        params: RobotParams,
+        T: float,
+        substep: float = 1e-4,
+        load_torque: tuple[float, float] = (0.0, 0.0),
+    ) -> None:
+        tl, tr = load_torque
+        self._inner = _core.Plant(params.native, float(T), float(substep), (float(tl), float(tr)))
+
+    @property
+    def load_torque(self) -> tuple[float, float]:
+        """The external torque on the axles ``(τ_L, τ_R)`` [N·m]."""
+        return self._inner.load_torque
 
     def advance(self, state: ArrayLike, u: ArrayLike) -> tuple[FloatArray, float]:
         """One sample under the held input.

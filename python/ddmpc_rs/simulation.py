@@ -245,6 +245,7 @@ def simulate(
     plant_substep: float = 1e-4,
     initial_offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
     noise: MeasurementNoise | None = None,
+    load_torque: tuple[float, float] = (0.0, 0.0),
 ) -> SimulationResult:
     """Runs the closed loop from the reference's initial state (plus ``initial_offset``).
 
@@ -270,6 +271,9 @@ def simulate(
         ``(dx, dy, dα)`` [m, m, rad] added to the reference's initial pose.
     noise : MeasurementNoise, optional
         Gaussian noise on the state the controller measures.
+    load_torque : (float, float)
+        Constant external torque ``(τ_L, τ_R)`` [N·m] on the plant's wheel axles (positive
+        drives forward; a slope is negative) that the controller does not know.
 
     Returns
     -------
@@ -294,6 +298,7 @@ def simulate(
         float(plant_substep),
         (float(dx), float(dy), float(da)),
         None if noise is None else dataclasses.asdict(noise),
+        (float(load_torque[0]), float(load_torque[1])),
     )
     robot = params if plant_params is None else plant_params
     _, _, c = _core.dynamics_matrices(robot.native)
