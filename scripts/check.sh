@@ -33,6 +33,7 @@ in_venv python -c 'import ddmpc_rs, sys; sys.exit("not the wheel" if "check-venv
 
 step "cargo fmt";      cargo fmt --all --check
 step "cargo clippy";   cargo clippy --workspace --all-targets -- -D warnings
+step "cargo doc";      RUSTDOCFLAGS="-D warnings" cargo doc -p ddmpc --no-deps
 step "cargo test";     cargo test --workspace
 # The million-step memory and drift test runs its full length in release only.
 step "cargo test --release long_run"

@@ -141,3 +141,13 @@ def test_currents_between_samples_rejects_a_bad_grid(paper_run: dd.SimulationRes
     for bad in (0.0, -1e-3, float("nan")):
         with pytest.raises(dd.InvalidValueError, match="`substep`"):
             paper_run.currents_between_samples(substep=bad)
+
+
+def test_currents_between_samples_include_the_load_torque(params: dd.RobotParams) -> None:
+    # The plant integrates the load torque itself; the rebuilt fine-grid current must find
+    # the same peak on the plant's own read-out instants.
+    res = dd.simulate(params, dd.MpcConfig(), S, load_torque=(-0.04, -0.04))
+    _, i = res.currents_between_samples()
+    assert np.abs(i).max() == pytest.approx(res.peak_current_between_samples, rel=1e-9)
+    free = dd.simulate(params, dd.MpcConfig(), S)
+    assert abs(res.peak_current_between_samples - free.peak_current_between_samples) > 0.05

@@ -113,6 +113,8 @@ class SimulationResult:
     """Longest plant sub-step [s]: the grid of :attr:`peak_current_between_samples`."""
     trajectory: Trajectory | None = None
     """The reference trajectory (the figures draw it on a fine grid)."""
+    load_torque: tuple[float, float] = (0.0, 0.0)
+    """The external torque on the plant's axles ``(τ_L, τ_R)`` [N·m]."""
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -158,17 +160,22 @@ class SimulationResult:
         per = max(1, int(np.ceil(T / h - 1e-9)))
         robot = self.params if self.plant_params is None else self.plant_params
         a, b, _ = _core.dynamics_matrices(robot.native)
+        # the axle load torque enters like a third and fourth input (docs/model.md §8)
+        b_load = np.zeros((4, 2))
+        b_load[2:, :] = a[2:, :2] / (robot.K * robot.pG)
+        b = np.hstack([b, b_load])
         e1, g1 = _core.discretize(a, b, T / per)
         # e^{A jh} and Γ(jh) for j = 1..per by the semigroup property.
         e = np.empty((per, 4, 4))
-        g = np.empty((per, 4, 2))
+        g = np.empty((per, 4, 4))
         e[0], g[0] = e1, g1
         for j in range(1, per):
             e[j] = e1 @ e[j - 1]
             g[j] = e1 @ g[j - 1] + g1
         n = len(self) - 1
         x0 = self.state[:n, :4]
-        inside = np.einsum("jab,kb->kja", e, x0) + np.einsum("jab,kb->kja", g, self.u[:n])
+        inputs = np.hstack([self.u[:n], np.tile(np.asarray(self.load_torque, float), (n, 1))])
+        inside = np.einsum("jab,kb->kja", e, x0) + np.einsum("jab,kb->kja", g, inputs)
         t = self.t[:n, None] + T * np.arange(1, per + 1)[None, :] / per
         times = np.concatenate([self.t[:1], t.ravel()])
         current = np.concatenate([self.state[:1, :2], inside[:, :, :2].reshape(-1, 2)])
@@ -331,4 +338,5 @@ def simulate(
         plant_params=plant_params,
         plant_substep=float(plant_substep),
         trajectory=trajectory,
+        load_torque=(float(load_torque[0]), float(load_torque[1])),
     )

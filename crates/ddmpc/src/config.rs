@@ -159,9 +159,9 @@ impl Formulation {
 /// [`MpcConfig`] with [`MpcConfig::new`], which checks them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MpcSettings {
-    /// Sample time [s].
+    /// Sample time \[s\].
     pub T: f64,
-    /// Prediction and control horizon [samples] (eq 21 with `N₂ = N₃ = N`).
+    /// Prediction and control horizon \[samples\] (eq 21 with `N₂ = N₃ = N`).
     pub N: usize,
     /// Weights of the output errors `[x̄, ȳ, ᾱ]`.
     pub Qy: [f64; 3],
@@ -173,13 +173,13 @@ pub struct MpcSettings {
     pub u_max: f64,
     /// Hard bound on `|Δu|` per step; `None` for none.
     pub max_du: Option<f64>,
-    /// Soft limit on `|i_L|, |i_R|` [A] at the predicted samples; `None` for none.
+    /// Soft limit on `|i_L|, |i_R|` \[A\] at the predicted samples; `None` for none.
     pub max_current: Option<f64>,
     /// Also limit the current at instants inside each sample (exact intra-sample response).
     pub current_limit_between_samples: bool,
     /// How many instants per sample the between-samples current limit uses.
     pub intra_sample_points: usize,
-    /// Soft limit on `|ω_L|, |ω_R|` [rad/s] (motor shaft speeds); `None` for none.
+    /// Soft limit on `|ω_L|, |ω_R|` \[rad/s\] (motor shaft speeds); `None` for none.
     pub max_wheel_speed: Option<f64>,
     /// Soft lower bounds on the absolute predicted outputs `[x, y, α]` (eq 26); −∞ for none.
     pub output_min: [f64; 3],
@@ -191,7 +191,7 @@ pub struct MpcSettings {
     pub model: ModelKind,
     /// Iteration limit of the QP solver.
     pub max_iterations: u32,
-    /// Wall-time limit of one solve [s]; `None` for none. A solve that hits it falls back.
+    /// Wall-time limit of one solve \[s\]; `None` for none. A solve that hits it falls back.
     pub time_limit: Option<f64>,
     /// Try the unconstrained optimum (Riccati recursion, O(N)) first and skip the QP solve
     /// when it satisfies every constraint (it is then the QP's optimum).

@@ -36,9 +36,9 @@ pub struct StepOutput {
     pub status: StepStatus,
     /// Iterations of the QP solver (0 on the fast path).
     pub iterations: u32,
-    /// Wall time of the QP data update and solve [µs].
+    /// Wall time of the QP data update and solve \[µs\].
     pub solve_time_us: f64,
-    /// Wall time of the whole step [µs].
+    /// Wall time of the whole step \[µs\].
     pub step_time_us: f64,
     /// Which solver produced the input.
     pub path: SolvePath,

@@ -6,15 +6,21 @@ pub enum Error {
     /// A value a user passed is outside its domain; names the field and the value.
     #[error("invalid `{field}` = {value}: {reason}")]
     InvalidValue {
+        /// The field, as the user named it.
         field: String,
+        /// The value given.
         value: String,
+        /// What it must be instead.
         reason: String,
     },
     /// An array has the wrong length or shape.
     #[error("`{field}` has shape {got}, expected {expected}")]
     Shape {
+        /// The array, as the user named it.
         field: String,
+        /// The shape it must have.
         expected: String,
+        /// The shape given.
         got: String,
     },
     /// The reference cannot be followed: a stopping trajectory, unstable zero dynamics, a
@@ -45,7 +51,7 @@ pub enum Error {
     PlantDiverged {
         /// The step after which it happened.
         step: usize,
-        /// The time it happened [s].
+        /// The time it happened \[s\].
         t_s: f64,
     },
 }
@@ -78,6 +84,7 @@ impl Error {
     }
 }
 
+/// The crate's result type.
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// `Ok(v)` if `v` is finite, else an error naming `field`.

@@ -22,6 +22,8 @@
 //! # Ok::<(), ddmpc::Error>(())
 //! ```
 
+#![warn(missing_docs)]
+
 mod config;
 mod controller;
 mod error;

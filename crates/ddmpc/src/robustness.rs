@@ -10,7 +10,9 @@ use crate::simulation::{simulate, MeasurementNoise, SimulationOptions, Simulatio
 /// One perturbed run.
 #[derive(Debug, Clone)]
 pub struct Scenario {
+    /// What is perturbed.
     pub name: String,
+    /// How the run differs from the nominal one.
     pub options: SimulationOptions,
 }
 

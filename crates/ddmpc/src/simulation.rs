@@ -12,26 +12,32 @@ use crate::solvers::{SolvePath, StepStatus};
 /// Gaussian measurement noise (standard deviations); speeds and currents relative to their value.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MeasurementNoise {
+    /// On `x`, `y` (m).
     pub position_m: f64,
+    /// On `α` (rad).
     pub angle_rad: f64,
+    /// On the wheel speeds, relative to their value.
     pub relative_speed: f64,
+    /// On the currents, relative to their value.
     pub relative_current: f64,
+    /// Seed of the noise generator.
     pub seed: u64,
 }
 
 /// Everything about a run besides the robot, the controller config and the trajectory.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimulationOptions {
-    /// End time [s]; `None` runs the trajectory's duration.
+    /// End time \[s\]; `None` runs the trajectory's duration.
     pub t_end_s: Option<f64>,
     /// The real robot, if it differs from the controller's model.
     pub plant_params: Option<RobotParams>,
-    /// Longest plant sub-step [s]; the largest current between samples is read on this grid.
+    /// Longest plant sub-step \[s\]; the largest current between samples is read on this grid.
     pub plant_substep_s: f64,
     /// Initial pose offset from the reference `[dx, dy, dα]`.
     pub initial_offset: [f64; 3],
+    /// Noise on the measured state.
     pub noise: Option<MeasurementNoise>,
-    /// Constant external torque on the plant's wheel axles `[τ_L, τ_R]` [N·m] (positive drives
+    /// Constant external torque on the plant's wheel axles `[τ_L, τ_R]` \[N·m\] (positive drives
     /// forward; a slope is negative). The controller does not know it.
     pub load_torque: [f64; 2],
 }
@@ -52,6 +58,7 @@ impl Default for SimulationOptions {
 /// The logged run: row `k` is sample `t_k = k T`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimulationResult {
+    /// `t_k = k T` (s).
     pub t: Vec<f64>,
     /// True plant state `[i_L, i_R, ω_L, ω_R, x, y, α]` at `t_k`.
     pub state: Vec<[f64; 7]>,
@@ -63,13 +70,17 @@ pub struct SimulationResult {
     pub u_reference: Vec<[f64; 2]>,
     /// Reference `[v_r, ω_r]` at `t_k`.
     pub velocity_reference: Vec<[f64; 2]>,
+    /// QP update and solve time per step (µs).
     pub solve_time_us: Vec<f64>,
+    /// Whole step time per step (µs).
     pub step_time_us: Vec<f64>,
+    /// Solver iterations per step.
     pub iterations: Vec<u32>,
+    /// Solver status per step.
     pub status: Vec<StepStatus>,
     /// Which solver produced each step's input.
     pub path: Vec<SolvePath>,
-    /// Largest `|i|` of the plant on its sub-step grid over the whole run [A].
+    /// Largest `|i|` of the plant on its sub-step grid over the whole run \[A\].
     pub peak_current_between_samples_a: f64,
 }
 
@@ -81,11 +92,13 @@ impl SimulationResult {
             .map(|(s, r)| ((s[4] - r[0]).powi(2) + (s[5] - r[1]).powi(2)).sqrt())
     }
 
+    /// RMS distance to the reference point over the run (m).
     pub fn rms_position_error(&self) -> f64 {
         let n = self.state.len().max(1) as f64;
         (self.position_errors().map(|e| e * e).sum::<f64>() / n).sqrt()
     }
 
+    /// Largest distance to the reference point (m).
     pub fn max_position_error(&self) -> f64 {
         self.position_errors().fold(0.0, f64::max)
     }
@@ -98,6 +111,7 @@ impl SimulationResult {
             .fold(0.0, f64::max)
     }
 
+    /// Smallest input applied.
     pub fn u_min(&self) -> f64 {
         self.u
             .iter()
@@ -106,6 +120,7 @@ impl SimulationResult {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// Largest input applied.
     pub fn u_max(&self) -> f64 {
         self.u
             .iter()
@@ -114,16 +129,18 @@ impl SimulationResult {
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
-    /// Median of the per-step QP solve times [µs].
+    /// Median of the per-step QP solve times \[µs\].
     pub fn median_solve_time_us(&self) -> f64 {
         median(&self.solve_time_us)
     }
 
+    /// Steps that applied the fallback input.
     pub fn fallback_steps(&self) -> usize {
         self.status.iter().filter(|s| !s.is_solved()).count()
     }
 }
 
+/// Median of `v` (NaN when empty).
 pub fn median(v: &[f64]) -> f64 {
     if v.is_empty() {
         return f64::NAN;

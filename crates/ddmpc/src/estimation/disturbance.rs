@@ -11,14 +11,14 @@ use crate::reference::robot::Reference;
 pub enum Disturbance {
     /// Added to wheel `i`'s input (fraction of `U0`): motor parameters, supply voltage.
     Voltage(usize),
-    /// External torque on wheel `i`'s axle [N·m]: a slope, a towed load, friction.
+    /// External torque on wheel `i`'s axle \[N·m\]: a slope, a towed load, friction.
     WheelTorque(usize),
-    /// Added to the chassis' forward speed [m/s], in the body frame: wheel radius, gearing.
+    /// Added to the chassis' forward speed \[m/s\], in the body frame: wheel radius, gearing.
     BodyVelocity,
-    /// Sideways speed of point B [m/s], in the body frame: what the forward speed and yaw rate
+    /// Sideways speed of point B \[m/s\], in the body frame: what the forward speed and yaw rate
     /// cannot explain in the position (wheel distances, the chassis' inertia).
     LateralVelocity,
-    /// Added to the yaw rate [rad/s]: wheel distances, unequal wheels.
+    /// Added to the yaw rate \[rad/s\]: wheel distances, unequal wheels.
     YawRate,
 }
 
@@ -72,6 +72,7 @@ impl Disturbance {
 /// How the disturbances enter the stage models: `x̄(k+1) = A x̄ + B ū + c + B_d(k) d`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DisturbanceModel {
+    /// The disturbances, in the order of the estimate.
     pub kinds: Vec<Disturbance>,
     /// Zero-order hold of the axle torques into `x̄_D` (4×2).
     torque_d: Matrix4x2<f64>,
@@ -83,10 +84,12 @@ impl DisturbanceModel {
         Self { kinds, torque_d }
     }
 
+    /// Number of disturbances.
     pub fn len(&self) -> usize {
         self.kinds.len()
     }
 
+    /// Whether there are none.
     pub fn is_empty(&self) -> bool {
         self.kinds.is_empty()
     }

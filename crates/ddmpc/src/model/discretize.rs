@@ -50,9 +50,13 @@ pub fn zoh(a: &DMatrix<f64>, b: &DMatrix<f64>, t: f64) -> Result<(DMatrix<f64>, 
 /// The discrete dynamics `x_D(k+1) = A_d x_D(k) + B_d u(k)`, `y_D = C x_D`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DiscreteModel {
+    /// `A_Dd = e^{A_D T}`.
     pub a_d: Matrix4<f64>,
+    /// `B_Dd = ∫₀ᵀ e^{A_D s} ds B_D`.
     pub b_d: Matrix4x2<f64>,
+    /// `C_D`, unchanged by the discretisation.
     pub c_d: Matrix2x4<f64>,
+    /// `T` (s).
     pub sample_time_s: f64,
 }
 

@@ -11,8 +11,11 @@ use crate::model::params::RobotParams;
 /// `y_D = [v_B, ω_B]` (eq 10).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContinuousModel {
+    /// `A_D`.
     pub a: Matrix4<f64>,
+    /// `B_D` (inputs as fractions of `U0`).
     pub b: Matrix4x2<f64>,
+    /// `C_D`: `[v_B, ω_B]` from the state.
     pub c: Matrix2x4<f64>,
 }
 
@@ -55,7 +58,7 @@ pub fn dynamics_matrices(p: &RobotParams) -> Result<ContinuousModel> {
     })
 }
 
-/// How a constant external torque on each wheel's axle `[τ_L, τ_R]` [N·m] (positive drives
+/// How a constant external torque on each wheel's axle `[τ_L, τ_R]` \[N·m\] (positive drives
 /// forward, like the motor's) enters `dx_D/dt`: it adds `τ / p_G` to the motor torque `K i`,
 /// so its columns are the current columns of `A_D`'s mechanical rows over `K p_G`.
 pub fn load_torque_matrix(model: &ContinuousModel, p: &RobotParams) -> Matrix4x2<f64> {

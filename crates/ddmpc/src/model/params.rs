@@ -7,37 +7,37 @@ use crate::error::{non_negative, positive, Result};
 /// 10 V supply (the paper's source values are not published); see docs/model.md §9.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotParams {
-    /// Armature resistance [Ω].
+    /// Armature resistance \[Ω\].
     pub R: f64,
-    /// Shared resistance [Ω].
+    /// Shared resistance \[Ω\].
     pub Rz: f64,
-    /// Armature inductance [H].
+    /// Armature inductance \[H\].
     pub L: f64,
-    /// Back-EMF = torque constant [V·s/rad].
+    /// Back-EMF = torque constant \[V·s/rad\].
     pub K: f64,
-    /// Motor + wheel inertia, motor side [kg·m²].
+    /// Motor + wheel inertia, motor side \[kg·m²\].
     pub J: f64,
-    /// Motor rotational resistance [N·m·s/rad].
+    /// Motor rotational resistance \[N·m·s/rad\].
     pub kr: f64,
-    /// Supply voltage [V].
+    /// Supply voltage \[V\].
     pub U0: f64,
-    /// Wheel radius [m].
+    /// Wheel radius \[m\].
     pub r: f64,
-    /// Gearbox ratio [-].
+    /// Gearbox ratio \[-\].
     pub pG: f64,
-    /// Left wheel distance from B [m].
+    /// Left wheel distance from B \[m\].
     pub lL: f64,
-    /// Right wheel distance from B [m].
+    /// Right wheel distance from B \[m\].
     pub lR: f64,
-    /// Distance of the centre of gravity T from B [m].
+    /// Distance of the centre of gravity T from B \[m\].
     pub lT: f64,
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub m: f64,
-    /// Chassis inertia about T [kg·m²].
+    /// Chassis inertia about T \[kg·m²\].
     pub JT: f64,
-    /// Translational resistance [N·s/m].
+    /// Translational resistance \[N·s/m\].
     pub kv: f64,
-    /// Rotational resistance [N·m·s/rad].
+    /// Rotational resistance \[N·m·s/rad\].
     pub kw: f64,
 }
 

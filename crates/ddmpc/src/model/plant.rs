@@ -13,6 +13,8 @@ use crate::model::params::RobotParams;
 /// Plant state `[i_L, i_R, ω_L, ω_R, x, y, α]`.
 pub type PlantState = [f64; 7];
 
+/// The "real" robot in simulation: the nonlinear model with the input held over each sample,
+/// never the controller's linear model.
 #[derive(Debug, Clone)]
 pub struct Plant {
     c: Matrix2x4<f64>,
@@ -29,7 +31,7 @@ pub struct Plant {
 /// What one sample of plant motion reports besides the new state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampleExtremes {
-    /// Largest `|i_L|, |i_R|` at the sub-step instants inside the sample [A].
+    /// Largest `|i_L|, |i_R|` at the sub-step instants inside the sample \[A\].
     pub max_abs_current_a: f64,
 }
 
@@ -70,7 +72,7 @@ impl Plant {
         })
     }
 
-    /// The same plant with a constant external torque `[τ_L, τ_R]` [N·m] on the wheels' axles
+    /// The same plant with a constant external torque `[τ_L, τ_R]` \[N·m\] on the wheels' axles
     /// (positive drives forward; a slope or a towed load is negative).
     pub fn with_load_torque(mut self, load_torque: [f64; 2]) -> Result<Self> {
         for (i, &t) in load_torque.iter().enumerate() {
@@ -81,11 +83,12 @@ impl Plant {
         Ok(self)
     }
 
-    /// The external torque on the axles `[τ_L, τ_R]` [N·m].
+    /// The external torque on the axles `[τ_L, τ_R]` \[N·m\].
     pub fn load_torque(&self) -> [f64; 2] {
         self.load_torque
     }
 
+    /// Sub-steps per sample.
     pub fn substeps(&self) -> usize {
         self.substeps
     }

@@ -13,6 +13,7 @@ pub const NU: usize = 2;
 /// Precomputed stage matrices for every reference sample.
 #[derive(Debug, Clone)]
 pub struct LtvModel {
+    /// Which model the stages are.
     pub kind: ModelKind,
     /// State dimension of `x̄` (9 for the paper model).
     pub nx: usize,
@@ -78,6 +79,7 @@ impl LtvModel {
         }
     }
 
+    /// Number of stages held.
     pub fn n_stages(&self) -> usize {
         self.n_stages
     }

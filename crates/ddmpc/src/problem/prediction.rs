@@ -11,7 +11,9 @@ use crate::problem::StepData;
 /// Predicted incremental states as affine functions of `U = [Δu(k); …; Δu(k+N−1)]`.
 #[derive(Debug, Clone)]
 pub struct Prediction {
+    /// `N`.
     pub horizon: usize,
+    /// Length of `x_p`.
     pub np: usize,
     /// Column-major `((N+1)·np) × (2N)`; block `j` holds `∂x_p(k+j)/∂U`.
     sx: Vec<f64>,
@@ -20,6 +22,7 @@ pub struct Prediction {
 }
 
 impl Prediction {
+    /// Buffers for `x_p` of length `np` over `horizon` stages.
     pub fn new(np: usize, horizon: usize) -> Self {
         let rows = (horizon + 1) * np;
         Self {

@@ -9,7 +9,7 @@ use crate::model::dynamics::{wheel_speeds, ContinuousModel};
 use crate::model::params::RobotParams;
 use crate::reference::trajectory::Trajectory;
 
-/// Below this reference speed [m/s] the heading `α_r` is undefined.
+/// Below this reference speed \[m/s\] the heading `α_r` is undefined.
 pub const MIN_REFERENCE_SPEED: f64 = 1e-6;
 
 /// Wraps an angle to (−π, π].
@@ -26,13 +26,19 @@ pub fn wrap_angle(a: f64) -> f64 {
 /// The reference robot at one instant: pose, eqs (14)–(16), and the rates of `v_r`, `ω_r`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReferencePoint {
+    /// `x_r` (m).
     pub x: f64,
+    /// `y_r` (m).
     pub y: f64,
     /// `atan2(ẏ_r, ẋ_r)`, wrapped; unwrapped along time in [`Reference`].
     pub alpha: f64,
+    /// `v_r`, eq (14) (m/s).
     pub v: f64,
+    /// `ω_r`, eq (16) (rad/s).
     pub omega: f64,
+    /// `dv_r/dt` (m/s²).
     pub dv: f64,
+    /// `dω_r/dt` (rad/s²).
     pub domega: f64,
 }
 
@@ -89,10 +95,13 @@ pub fn reference_point(traj: &dyn Trajectory, t: f64) -> Result<ReferencePoint> 
 /// The reference sampled at `t_k = k T`, with the dynamic states that obey the discrete model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reference {
+    /// `T` (s).
     pub sample_time_s: f64,
     /// `[x_r, y_r, α_r]`, `α_r` unwrapped.
     pub pose: Vec<[f64; 3]>,
+    /// `v_r(k)` (m/s).
     pub v: Vec<f64>,
+    /// `ω_r(k)` (rad/s).
     pub omega: Vec<f64>,
     /// `x_D,r(k) = [i_L, i_R, ω_L, ω_R]`.
     pub x_d: Vec<Vector4<f64>>,
@@ -173,10 +182,12 @@ impl Reference {
         })
     }
 
+    /// Number of samples.
     pub fn len(&self) -> usize {
         self.pose.len()
     }
 
+    /// Whether there are no samples.
     pub fn is_empty(&self) -> bool {
         self.pose.is_empty()
     }

@@ -9,15 +9,18 @@ use crate::reference::jet::Jet;
 /// Position and derivatives at one instant: `x[k] = d^k x_r / dt^k`, `k = 0..=4`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PathPoint {
+    /// `x(t)` and its first four derivatives.
     pub x: [f64; 5],
+    /// `y(t)` and its first four derivatives.
     pub y: [f64; 5],
 }
 
 /// A reference trajectory. It must be defined (and smooth) a little past `duration_s` too:
 /// the prediction horizon looks beyond the last control step.
 pub trait Trajectory: Send + Sync + Debug {
+    /// The point and its derivatives at time `t` (s).
     fn eval(&self, t: f64) -> PathPoint;
-    /// Length of the run the trajectory describes [s].
+    /// Length of the run the trajectory describes \[s\].
     fn duration_s(&self) -> f64;
 }
 
@@ -45,10 +48,15 @@ impl Trajectory for PaperSCurve {
 /// `center + radius·(cos(ωt+φ), sin(ωt+φ))`: counter-clockwise for `angular_rate > 0`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Circle {
+    /// Radius (m).
     pub radius_m: f64,
+    /// Angular rate, positive counter-clockwise (rad/s).
     pub angular_rate_rad_s: f64,
+    /// Centre `[x, y]` (m).
     pub center: [f64; 2],
+    /// Angle at `t = 0` (rad).
     pub phase_rad: f64,
+    /// How long it runs (s).
     pub duration_s: f64,
 }
 
@@ -81,6 +89,7 @@ impl Circle {
         })
     }
 
+    /// The same circle run for `duration_s` seconds.
     pub fn with_duration(mut self, duration_s: f64) -> Result<Self> {
         self.duration_s = positive("duration", duration_s)?;
         Ok(self)
@@ -103,12 +112,16 @@ impl Trajectory for Circle {
 /// Figure eight `x = a sin ωt`, `y = (a/2) sin 2ωt` (never stops: `ẏ ≠ 0` where `ẋ = 0`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FigureEight {
+    /// Half the width of each lobe (m).
     pub amplitude_m: f64,
+    /// Angular rate of the parameter (rad/s).
     pub angular_rate_rad_s: f64,
+    /// One period (s).
     pub duration_s: f64,
 }
 
 impl FigureEight {
+    /// A figure eight of the given size and rate, run for one period.
     pub fn new(amplitude_m: f64, angular_rate_rad_s: f64) -> Result<Self> {
         positive("amplitude", amplitude_m)?;
         positive("angular_rate", angular_rate_rad_s)?;
@@ -135,12 +148,16 @@ impl Trajectory for FigureEight {
 /// `s = ωt + π/2`: it starts at the crossing point, heading down-right.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Lemniscate {
+    /// Half the width (m).
     pub half_width_m: f64,
+    /// Angular rate of the parameter (rad/s).
     pub angular_rate_rad_s: f64,
+    /// One period (s).
     pub duration_s: f64,
 }
 
 impl Lemniscate {
+    /// A lemniscate of the given size and rate, run for one period.
     pub fn new(half_width_m: f64, angular_rate_rad_s: f64) -> Result<Self> {
         positive("half_width", half_width_m)?;
         positive("angular_rate", angular_rate_rad_s)?;
@@ -210,6 +227,7 @@ impl PiecewisePolynomial {
         })
     }
 
+    /// The break points (s).
     pub fn breaks(&self) -> &[f64] {
         &self.breaks
     }

@@ -106,7 +106,9 @@ impl SolvePath {
 /// Outcome of one solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QpSolution {
+    /// How the solve ended.
     pub status: StepStatus,
+    /// Solver iterations.
     pub iterations: u32,
     /// `Δu*(k)`, the first increment.
     pub du0: [f64; 2],

@@ -55,7 +55,9 @@ pub enum Side {
 /// A row of the constraint matrix held at one of its bounds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct ActiveRow {
+    /// Index of the row.
     pub row: usize,
+    /// Which bound holds.
     pub side: Side,
 }
 
@@ -93,17 +95,45 @@ impl Default for ActiveSetSettings {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum InputProblem {
     /// The slice has `actual` entries, `expected` were due.
-    Length { expected: usize, actual: usize },
+    Length {
+        /// Entries due.
+        expected: usize,
+        /// Entries given.
+        actual: usize,
+    },
     /// More rows than the solver was built for.
-    TooManyRows { max: usize, actual: usize },
+    TooManyRows {
+        /// Rows the solver was built for.
+        max: usize,
+        /// Rows given.
+        actual: usize,
+    },
     /// `field[index]` is NaN or infinite.
-    NotFinite { index: usize, value: f64 },
+    NotFinite {
+        /// Position in the slice.
+        index: usize,
+        /// The entry.
+        value: f64,
+    },
     /// `lower[index] = +∞` or `upper[index] = −∞`: no point satisfies the row.
-    InfiniteBound { index: usize, value: f64 },
+    InfiniteBound {
+        /// The row.
+        index: usize,
+        /// The bound.
+        value: f64,
+    },
     /// The Cholesky pivot of `column` is not positive.
-    NotPositiveDefinite { column: usize, pivot: f64 },
+    NotPositiveDefinite {
+        /// The column.
+        column: usize,
+        /// Its pivot.
+        pivot: f64,
+    },
     /// A setting is outside its domain.
-    Setting { value: f64 },
+    Setting {
+        /// The value given.
+        value: f64,
+    },
     /// [`ActiveSetQp::solve_same_hessian`] before any Hessian was accepted.
     NoHessian,
 }
@@ -111,7 +141,9 @@ pub enum InputProblem {
 /// An input refused before solving; names the field and the value.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InputError {
+    /// The argument or setting.
     pub field: &'static str,
+    /// What is wrong with it.
     pub problem: InputProblem,
 }
 
@@ -173,6 +205,7 @@ pub enum ActiveSetStatus {
 /// Result of [`ActiveSetQp::solve`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActiveSetOutcome {
+    /// How the solve ended.
     pub status: ActiveSetStatus,
     /// Active-set changes (additions and removals) made by the dual iteration.
     pub iterations: usize,
@@ -181,6 +214,7 @@ pub struct ActiveSetOutcome {
 }
 
 impl ActiveSetOutcome {
+    /// Whether the optimum was certified.
     pub fn is_solved(&self) -> bool {
         self.status == ActiveSetStatus::Solved
     }
@@ -312,6 +346,7 @@ impl ActiveSetQp {
         self.m_max
     }
 
+    /// The settings it was built with.
     pub fn settings(&self) -> &ActiveSetSettings {
         &self.settings
     }
