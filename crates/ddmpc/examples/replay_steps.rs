@@ -1,0 +1,53 @@
+//! Replays the paper scenario's closed-loop states through `Controller::step`, for counting
+//! instructions per step (load-independent, unlike wall time):
+//! `valgrind --tool=callgrind --callgrind-out-file=/dev/null \
+//!   target/release/examples/replay_steps CONFIG N REPS`,
+//! CONFIG one of `fast`, `qp`, `binding`, `exact`, `current`. Subtracting the count of
+//! `REPS = 1` from a larger `REPS` leaves the steps alone.
+
+use ddmpc::{
+    simulate, Controller, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams,
+    SimulationOptions,
+};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let which = args.next().unwrap_or_else(|| "fast".into());
+    let n: usize = args.next().unwrap_or_else(|| "5".into()).parse()?;
+    let reps: usize = args.next().unwrap_or_else(|| "1".into()).parse()?;
+    let d = MpcSettings {
+        N: n,
+        ..Default::default()
+    };
+    let settings = match which.as_str() {
+        "fast" => d,
+        "qp" => MpcSettings {
+            fast_path: false,
+            ..d
+        },
+        "binding" => MpcSettings { u_max: 0.8, ..d },
+        "exact" => MpcSettings {
+            model: ModelKind::Exact,
+            ..d
+        },
+        "current" => MpcSettings {
+            max_current: Some(4.0),
+            fast_path: false,
+            ..d
+        },
+        other => return Err(format!("unknown config {other:?}").into()),
+    };
+    let cfg = MpcConfig::new(settings)?;
+    let p = RobotParams::default();
+    let run = simulate(p, cfg.clone(), &PaperSCurve, &SimulationOptions::default())?;
+    let mut ctrl = Controller::new(p, cfg, &PaperSCurve)?;
+    let mut acc = 0.0;
+    for _ in 0..reps {
+        for (k, s) in run.state.iter().enumerate() {
+            acc += ctrl.step(k, s)?.u[0];
+        }
+    }
+    // printed so the loop is not optimised away
+    println!("{acc}");
+    Ok(())
+}
