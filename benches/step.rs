@@ -21,7 +21,7 @@ use ddmpc::{
 const HORIZONS: [usize; 4] = [5, 10, 20, 50];
 
 /// The paper's S started `t0` seconds in: the window an online reference update would sample.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct Shifted {
     t0: f64,
 }
@@ -109,8 +109,12 @@ fn prediction_build(c: &mut Criterion) {
     let mut g = c.benchmark_group("ltv_prediction");
     for n in HORIZONS {
         let cfg = config(n, Formulation::Condensed);
-        let ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).expect("ctrl");
-        let model = internals::model(&ctrl);
+        let params = RobotParams::default();
+        let ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).expect("ctrl");
+        let (_, model) =
+            internals::precomputed(&params, &cfg, &PaperSCurve, ctrl.n_steps() + n + 1)
+                .expect("reference");
+        let model = &model;
         let mut pred = Prediction::new(model.np(), n);
         let mut xp = vec![0.0; model.np()];
         let mut k = 0usize;
@@ -131,9 +135,12 @@ fn qp_update_solve(c: &mut Criterion) {
     let mut g = c.benchmark_group("qp_update_solve");
     for n in HORIZONS {
         let cfg = config(n, Formulation::Condensed);
-        let ctrl =
-            Controller::new(RobotParams::default(), cfg.clone(), &PaperSCurve).expect("ctrl");
-        let (model, reference) = (internals::model(&ctrl), ctrl.reference());
+        let params = RobotParams::default();
+        let ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).expect("ctrl");
+        let (reference, model) =
+            internals::precomputed(&params, &cfg, &PaperSCurve, ctrl.n_steps() + n + 1)
+                .expect("reference");
+        let (model, reference) = (&model, &reference);
         let mut pred = Prediction::new(model.np(), n);
         let constraints = internals::constraints(&ctrl);
         let mut qp = CondensedQp::new(&cfg, constraints, model.pose_offset);

@@ -115,10 +115,11 @@ impl PyController {
         Ok(PyStepOutput { inner: out })
     }
 
-    /// Number of control steps `k = 0..n_steps`.
+    /// Number of control steps `k = 0..n_steps`; None for a trajectory without end.
     #[getter]
-    fn n_steps(&self) -> usize {
-        self.inner.n_steps()
+    fn n_steps(&self) -> Option<usize> {
+        let n = self.inner.n_steps();
+        (n != usize::MAX).then_some(n)
     }
 
     #[getter]
@@ -142,19 +143,83 @@ impl PyController {
         self.inner.reset();
     }
 
-    /// The sampled reference: `pose (n, 3)`, `velocity (n, 2)` = `[v_r, ω_r]`,
-    /// `x_d (n, 4)` dynamic states, `u_d (n-1, 2)` feed-forward inputs.
-    fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let r = self.inner.reference();
+    /// Follows `trajectory` from step `k_start` on, keeping the solver and the last input.
+    fn set_trajectory(
+        &mut self,
+        py: Python<'_>,
+        trajectory: &PyTrajectory,
+        k_start: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let k_start = convert::index("k_start", k_start)?;
+        let traj = trajectory.inner.clone();
+        let inner = &mut self.inner;
+        py.detach(|| inner.set_trajectory(traj.as_ref(), k_start))
+            .map_err(CoreError)?;
+        Ok(())
+    }
+
+    /// The reference at samples `start..stop` (default: every step plus one horizon of a
+    /// finite trajectory): `pose (n, 3)`, `velocity (n, 2)` = `[v_r, ω_r]`, `x_d (n, 4)`
+    /// dynamic states, `u_d (n-1, 2)` feed-forward inputs.
+    #[pyo3(signature = (start=None, stop=None))]
+    fn reference<'py>(
+        &self,
+        py: Python<'py>,
+        start: Option<&Bound<'py, PyAny>>,
+        stop: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let first = start
+            .map(|s| convert::index("start", s))
+            .transpose()?
+            .unwrap_or(0);
+        let end = match stop {
+            Some(s) => convert::index("stop", s)?,
+            None if self.inner.n_steps() == usize::MAX => {
+                return Err(invalid(
+                    "stop",
+                    "None",
+                    "is needed for a trajectory without end",
+                ))
+            }
+            None => self.inner.n_steps() + self.inner.config().N + 1,
+        };
+        let inner = &self.inner;
+        let r = py
+            .detach(|| inner.sample_reference(first, end))
+            .map_err(CoreError)?;
         let d = PyDict::new(py);
-        d.set_item("pose", rows(py, &r.pose))?;
-        let vel: Vec<[f64; 2]> = r.v.iter().zip(&r.omega).map(|(&v, &w)| [v, w]).collect();
+        let ks = first..end;
+        let pose: Vec<[f64; 3]> = ks.clone().map(|k| r.pose(k)).collect();
+        d.set_item("pose", rows(py, &pose))?;
+        let vel: Vec<[f64; 2]> = ks.clone().map(|k| [r.v(k), r.omega(k)]).collect();
         d.set_item("velocity", rows(py, &vel))?;
-        let x_d: Vec<[f64; 4]> = r.x_d.iter().map(|x| [x[0], x[1], x[2], x[3]]).collect();
+        let x_d: Vec<[f64; 4]> = ks
+            .clone()
+            .map(|k| {
+                let x = r.x_d(k);
+                [x[0], x[1], x[2], x[3]]
+            })
+            .collect();
         d.set_item("x_d", rows(py, &x_d))?;
-        let u_d: Vec<[f64; 2]> = r.u_d.iter().map(|u| [u[0], u[1]]).collect();
+        let u_d: Vec<[f64; 2]> = (first..end - 1)
+            .map(|k| {
+                let u = r.u_d(k);
+                [u[0], u[1]]
+            })
+            .collect();
         d.set_item("u_d", rows::<2>(py, &u_d))?;
         Ok(d)
+    }
+
+    /// `[iL, iR, wL, wR, x, y, alpha]` of the reference robot at step `k`.
+    fn reference_state<'py>(
+        &self,
+        py: Python<'py>,
+        k: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let k = convert::index("k", k)?;
+        let s = self.inner.reference_state(k).map_err(CoreError)?;
+        Ok(PyArray1::from_slice(py, &s))
     }
 
     fn __repr__(&self) -> String {
@@ -164,7 +229,8 @@ impl PyController {
             c.T,
             c.N,
             c.model.as_str(),
-            self.inner.n_steps()
+            self.n_steps()
+                .map_or_else(|| "None".to_string(), |n| n.to_string())
         )
     }
 }

@@ -21,8 +21,7 @@ fn main() -> Result<(), ddmpc::Error> {
     let t_s = config.T;
     let mut ctrl = Controller::new(params, config, &PaperSCurve)?;
     let plant = Plant::new(&params, t_s, 1e-4)?;
-    let (x0, p0) = (ctrl.reference().x_d[0], ctrl.reference().pose[0]);
-    let mut state = [x0[0], x0[1], x0[2], x0[3], p0[0], p0[1], p0[2]];
+    let mut state = ctrl.reference_state(0)?;
 
     let period = Duration::from_secs_f64(t_s / speedup);
     let mut deadline = Instant::now() + period;
@@ -49,8 +48,8 @@ fn main() -> Result<(), ddmpc::Error> {
             );
         }
     }
-    // the reference extends a horizon past the last step, so sample n_steps exists
-    let r = ctrl.reference().pose[ctrl.n_steps()];
+    // the window of the last step reaches a horizon past it, so sample n_steps is there
+    let r = ctrl.reference().pose(ctrl.n_steps());
     let err = ((state[4] - r[0]).powi(2) + (state[5] - r[1]).powi(2)).sqrt();
     println!("{} steps at {:.1} ms: worst step {worst_us:.0} µs, {misses} missed deadlines; final error {err:.4} m",
         ctrl.n_steps(), period.as_secs_f64() * 1e3);

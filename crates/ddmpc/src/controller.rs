@@ -1,6 +1,8 @@
-//! The real-time controller: reference, stage models and solver built once in `new`;
-//! `step` measures the deviation, fills the prediction and the QP in place and solves.
+//! The real-time controller: solver built once in `new`; `step` moves the rolling window of
+//! reference and stage models to its sample, measures the deviation, fills the prediction and
+//! the QP in place and solves. `set_trajectory` replaces the path between two steps.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::Vector4;
@@ -8,19 +10,15 @@ use nalgebra::Vector4;
 use crate::config::{ModelKind, MpcConfig};
 use crate::error::{Error, Result};
 use crate::model::discretize::DiscreteModel;
-use crate::model::dynamics::dynamics_matrices;
-use crate::model::exact;
 use crate::model::params::RobotParams;
 use crate::model::stage::{LtvModel, NU};
+use crate::model::window::{Parts, Window};
 use crate::problem::constraints::ConstraintSet;
 use crate::problem::StepData;
 use crate::reference::robot::{wrap_angle, Reference};
 use crate::reference::trajectory::Trajectory;
 use crate::solvers::riccati::RiccatiPath;
 use crate::solvers::{QpSolution, QpSolver, SolvePath, StepStatus};
-
-/// Most control steps one controller precomputes its reference for.
-pub const MAX_STEPS: usize = 100_000;
 
 /// Length of the measured state `[i_L, i_R, ω_L, ω_R, x, y, α]`.
 pub const STATE_LEN: usize = 7;
@@ -47,9 +45,8 @@ pub struct StepOutput {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Memory {
     k: usize,
-    /// Applied input deviation `ū(k) = u(k) − u_r(k)`.
-    du: [f64; 2],
-    /// Applied absolute input.
+    /// Applied absolute input; its deviation `ū(k) = u(k) − u_r(k)` is taken from the window,
+    /// so that it follows a replaced path's `u_r(k)`.
     u: [f64; 2],
     /// Velocity deviation `C_D x_D(k) − [v_r, ω_r](k)`.
     vel_dev: [f64; 2],
@@ -61,8 +58,7 @@ pub struct Controller {
     params: RobotParams,
     config: MpcConfig,
     discrete: DiscreteModel,
-    reference: Reference,
-    model: LtvModel,
+    window: Window,
     constraints: ConstraintSet,
     solver: QpSolver,
     /// Set when `config.fast_path`.
@@ -74,8 +70,9 @@ pub struct Controller {
 }
 
 impl Controller {
-    /// Validates everything, samples the reference for every step plus one horizon, builds
-    /// the stage models and the resident solver.
+    /// Validates everything, computes the reference and stage models of the first horizon and
+    /// builds the resident solver; the cost does not depend on the trajectory's duration. The
+    /// controller keeps its own copy of the trajectory.
     pub fn new(
         params: RobotParams,
         config: MpcConfig,
@@ -83,46 +80,27 @@ impl Controller {
     ) -> Result<Self> {
         params.validate()?;
         config.validate()?;
-        let duration = trajectory.duration_s();
-        if !duration.is_finite() || duration <= 0.0 {
-            return Err(Error::invalid(
-                "trajectory duration",
-                duration,
-                "must be finite and > 0",
-            ));
-        }
         let t_s = config.T;
-        let steps_f = (duration / t_s + 1e-9).floor() + 1.0;
-        // Stage models are stored per step (~1 kB each): bound the memory a reference may take.
-        if steps_f > MAX_STEPS as f64 {
-            return Err(Error::invalid(
-                "trajectory duration",
-                duration,
-                &format!("needs {steps_f} steps at T = {t_s}; at most {MAX_STEPS}"),
-            ));
-        }
-        let n_steps = steps_f as usize;
-        let n = config.N;
-        let continuous = dynamics_matrices(&params)?;
-        let discrete = DiscreteModel::new(&continuous, t_s)?;
-        let reference =
-            Reference::new(trajectory, &params, &continuous, &discrete, n_steps + n + 1)?;
-        let model = match config.model {
-            ModelKind::Paper => LtvModel::paper(&reference, &discrete),
-            ModelKind::Exact => {
-                exact::exact_model(&reference, &continuous, &discrete.a_d, &discrete.b_d)?
-            }
-        };
-        let constraints = ConstraintSet::new(&config, &model, &continuous)?;
-        let fast = config.fast_path.then(|| RiccatiPath::new(&config, &model));
-        let solver = QpSolver::new(&config, &model, &constraints, &reference)?;
+        let n_steps = steps_of(trajectory, t_s)?;
+        let Parts {
+            continuous,
+            discrete,
+            inversion,
+            builder,
+        } = Parts::new(&params, &config)?;
+        let own: Arc<dyn Trajectory> = Arc::from(trajectory.clone_box());
+        let mut window = Window::new(inversion, builder, config.N, t_s, own);
+        window.prepare(0)?;
+        let model = window.model();
+        let constraints = ConstraintSet::new(&config, model, &continuous)?;
+        let fast = config.fast_path.then(|| RiccatiPath::new(&config, model));
+        let solver = QpSolver::new(&config, model, &constraints, window.reference())?;
         let xp0 = vec![0.0; model.np()];
         Ok(Self {
             params,
             config,
             discrete,
-            reference,
-            model,
+            window,
             constraints,
             solver,
             fast,
@@ -133,7 +111,49 @@ impl Controller {
         })
     }
 
-    /// Number of control steps `k = 0..n_steps()`.
+    /// Follows `trajectory` from step `k_start` on, without rebuilding anything: the solver,
+    /// the previous input and the memory of the last steps stay, so the next step's input
+    /// change is bounded as on any other step (`max_du` included). `k_start` must not precede
+    /// the next step (`last k + 1`; any step after construction or [`Self::reset`]); steps
+    /// before `k_start` keep following the old path. Time stays the controller's: the new
+    /// trajectory is evaluated at `t = k·T`. The dynamic reference continues from the old
+    /// path's state at `k_start − 1`. On an error (the new path stops or turns too fast where
+    /// its first horizon reads it, ends before `k_start`, or `k_start` goes back in time) the
+    /// old path stays in force.
+    pub fn set_trajectory(&mut self, trajectory: &dyn Trajectory, k_start: usize) -> Result<()> {
+        let n_steps = steps_of(trajectory, self.config.T)?;
+        if k_start >= n_steps {
+            return Err(Error::invalid(
+                "k_start",
+                k_start,
+                &format!(
+                    "starts after the trajectory's end (duration {} s: steps 0..{n_steps})",
+                    trajectory.duration_s()
+                ),
+            ));
+        }
+        if let Some(m) = self.last {
+            if k_start <= m.k {
+                return Err(Error::invalid(
+                    "k_start",
+                    k_start,
+                    &format!(
+                        "goes back in time: step {} was taken, so the new path can start at step {} at the earliest",
+                        m.k,
+                        m.k + 1
+                    ),
+                ));
+            }
+        }
+        let next = self.last.map_or(k_start, |m| m.k + 1);
+        let own: Arc<dyn Trajectory> = Arc::from(trajectory.clone_box());
+        self.window.replace(own, k_start, next)?;
+        self.n_steps = n_steps;
+        Ok(())
+    }
+
+    /// Number of control steps `k = 0..n_steps()` of the path in force; `usize::MAX` for a
+    /// trajectory without end.
     pub fn n_steps(&self) -> usize {
         self.n_steps
     }
@@ -148,13 +168,36 @@ impl Controller {
         &self.params
     }
 
-    /// The reference sampled at every step plus one horizon.
+    /// The reference of the window the last step read: samples `k−1..=k+N` (after
+    /// construction, `0..=N`). For other samples use [`Self::sample_reference`].
     pub fn reference(&self) -> &Reference {
-        &self.reference
+        self.window.reference()
+    }
+
+    /// The reference at samples `first..end` of the paths in force, computed afresh by the
+    /// same recursion as the window (exactly the same numbers when `first` is within
+    /// `memory` samples of the path's start, else equal to rounding; see the window's notes).
+    /// Allocates O(end − first).
+    pub fn sample_reference(&self, first: usize, end: usize) -> Result<Reference> {
+        self.window.sample(first, end)
+    }
+
+    /// The reference robot's state `[i_L, i_R, ω_L, ω_R, x, y, α]` at step `k`.
+    pub fn reference_state(&self, k: usize) -> Result<[f64; 7]> {
+        self.check_k(k)?;
+        let own;
+        let r = if self.reference().contains(k) {
+            self.reference()
+        } else {
+            own = self.sample_reference(k, k + 1)?;
+            &own
+        };
+        let (x, p) = (r.x_d(k), r.pose(k));
+        Ok([x[0], x[1], x[2], x[3], p[0], p[1], p[2]])
     }
 
     pub(crate) fn model(&self) -> &LtvModel {
-        &self.model
+        self.window.model()
     }
 
     pub(crate) fn constraints(&self) -> &ConstraintSet {
@@ -179,7 +222,12 @@ impl Controller {
     /// Feed-forward `u_D,r(k)`.
     pub fn feedforward(&self, k: usize) -> Result<[f64; 2]> {
         self.check_k(k)?;
-        let u = self.reference.u_d[k];
+        let r = self.reference();
+        let u = if r.contains(k + 1) && r.contains(k) {
+            r.u_d(k)
+        } else {
+            self.sample_reference(k, k + 2)?.u_d(k)
+        };
         Ok([u[0], u[1]])
     }
 
@@ -189,6 +237,14 @@ impl Controller {
                 "k",
                 k,
                 &format!("past the end of the reference (steps 0..{})", self.n_steps),
+            ));
+        }
+        let first = self.window.first_step();
+        if k < first {
+            return Err(Error::invalid(
+                "k",
+                k,
+                &format!("precedes the oldest path kept, which starts at step {first}"),
             ));
         }
         Ok(())
@@ -212,21 +268,24 @@ impl Controller {
                 ));
             }
         }
+        self.window.prepare(k)?;
+        let reference = self.window.reference();
         // A repeated k re-uses the memory that step k saw, so the answer is the same.
         let prev = match (self.last, self.before_last) {
             (Some(m), _) if m.k + 1 == k => Some(m),
             (Some(m), b) if m.k == k => b.filter(|b| b.k + 1 == k),
             _ => None,
-        };
+        }
+        .filter(|m| reference.contains(m.k));
         let x_d = Vector4::new(state[0], state[1], state[2], state[3]);
-        let xr = self.reference.x_d[k];
-        let pose_r = self.reference.pose[k];
+        let xr = reference.x_d(k);
+        let pose_r = reference.pose(k);
         let y_now = self.discrete.c_d * x_d;
-        let vel_dev_now = [
-            y_now[0] - self.reference.v[k],
-            y_now[1] - self.reference.omega[k],
-        ];
-        let du_prev = prev.map_or([0.0; 2], |m| m.du);
+        let vel_dev_now = [y_now[0] - reference.v(k), y_now[1] - reference.omega(k)];
+        let du_prev = prev.map_or([0.0; 2], |m| {
+            let u_r = reference.u_d(m.k);
+            [m.u[0] - u_r[0], m.u[1] - u_r[1]]
+        });
         let pose_err = [
             state[4] - pose_r[0],
             state[5] - pose_r[1],
@@ -236,24 +295,25 @@ impl Controller {
         for i in 0..4 {
             xp[i] = x_d[i] - xr[i];
         }
-        let po = self.model.pose_offset;
-        if self.model.kind == ModelKind::Paper {
+        let model = self.window.model();
+        let po = model.pose_offset;
+        if model.kind == ModelKind::Paper {
             // ū_K(k) = C_D x_D(k−1) − [v_r, ω_r](k−1): the paper's one-step velocity delay.
             let vd = prev.map_or(vel_dev_now, |m| m.vel_dev);
             xp[4] = vd[0];
             xp[5] = vd[1];
         }
         xp[po..po + 3].copy_from_slice(&pose_err);
-        let nx = self.model.nx;
+        let nx = model.nx;
         xp[nx] = du_prev[0];
         xp[nx + 1] = du_prev[1];
 
         let t_solve;
         let t_fast = Instant::now();
         let data = StepData {
-            model: &self.model,
+            model,
             constraints: &self.constraints,
-            reference: &self.reference,
+            reference,
             k,
             xp0: &self.xp0,
         };
@@ -274,18 +334,16 @@ impl Controller {
             self.solver.solve()
         };
         let solve_time_us = t_solve.elapsed().as_secs_f64() * 1e6;
-        let u_r = self.reference.u_d[k];
+        let u_r = reference.u_d(k);
         let prev_u = prev.map(|m| m.u);
         let (status, du0, iterations, error) = match sol {
             Ok(s) => (s.status, s.du0, s.iterations, None),
             Err(e) => (StepStatus::SolverError, [f64::NAN; 2], 0, Some(e)),
         };
         let (u, status) = self.choose_input(status, du0, [u_r[0], u_r[1]], du_prev, prev_u);
-        let du = [u[0] - u_r[0], u[1] - u_r[1]];
         self.before_last = prev;
         self.last = Some(Memory {
             k,
-            du,
             u,
             vel_dev: vel_dev_now,
         });
@@ -344,6 +402,20 @@ impl Controller {
         }
         out
     }
+}
+
+/// Steps `0..n` of a trajectory's duration at sample time `t_s`; `usize::MAX` without end.
+fn steps_of(trajectory: &dyn Trajectory, t_s: f64) -> Result<usize> {
+    let duration = trajectory.duration_s();
+    if duration.is_nan() || duration <= 0.0 {
+        return Err(Error::invalid(
+            "trajectory duration",
+            duration,
+            "must be > 0 (infinite for a trajectory without end)",
+        ));
+    }
+    // saturates to usize::MAX for an infinite (or astronomically long) duration
+    Ok(((duration / t_s + 1e-9).floor() + 1.0) as usize)
 }
 
 #[cfg(test)]
@@ -430,15 +502,15 @@ mod tests {
             }
             _ => panic!("both controllers solve the condensed form"),
         }
-        let r = ctrl.reference().clone();
-        let (x, p) = (r.x_d[3], r.pose[3]);
+        let r = ctrl.sample_reference(0, 10).unwrap();
+        let (x, p) = (r.x_d(3), r.pose(3));
         let out = ctrl
             .step(3, &[x[0], x[1], x[2], x[3], p[0] + 0.1, p[1], p[2]])
             .unwrap();
         assert_eq!(out.status, StepStatus::SolverError);
         assert_eq!(
             out.u,
-            [r.u_d[3][0], r.u_d[3][1]],
+            [r.u_d(3)[0], r.u_d(3)[1]],
             "the feed-forward is applied"
         );
         match out.error {

@@ -35,15 +35,16 @@ mod solvers;
 pub use config::{
     FieldInfo, FieldKind, FieldValue, Formulation, ModelKind, MpcConfig, MpcSettings, MAX_HORIZON,
 };
-pub use controller::{Controller, StepOutput, MAX_STEPS, STATE_LEN};
+pub use controller::{Controller, StepOutput, STATE_LEN};
 pub use error::{Error, Result};
 pub use model::discretize::{zoh, DiscreteModel};
 pub use model::dynamics::{dynamics_matrices, steady_state, ContinuousModel};
 pub use model::params::RobotParams;
 pub use model::plant::{Plant, PlantState, SampleExtremes};
-pub use reference::robot::{reference_point, wrap_angle, Reference, ReferencePoint};
+pub use reference::robot::{reference_point, wrap_angle, Reference, ReferencePoint, Sample};
 pub use reference::trajectory::{
-    Circle, FigureEight, Lemniscate, PaperSCurve, PathPoint, PiecewisePolynomial, Trajectory,
+    sample_phase, Circle, CloneTrajectory, FigureEight, Lemniscate, PaperSCurve, PathPoint,
+    PiecewisePolynomial, Trajectory, Waypoints,
 };
 pub use simulation::{simulate, MeasurementNoise, SimulationOptions, SimulationResult};
 pub use solvers::{SolvePath, StepStatus};
@@ -63,7 +64,18 @@ pub mod internals {
     pub use crate::solvers::clarabel::ClarabelQp;
     pub use crate::solvers::riccati::RiccatiPath;
     pub use crate::solvers::QpSolution;
-    use crate::Controller;
+    use crate::{Controller, MpcConfig, Reference, Result, RobotParams, Trajectory};
+
+    /// The reference at samples `0..n_samples` and the stage models `0..n_samples − 1` of a
+    /// controller of this robot and config, all held at once.
+    pub fn precomputed(
+        params: &RobotParams,
+        config: &MpcConfig,
+        trajectory: &dyn Trajectory,
+        n_samples: usize,
+    ) -> Result<(Reference, LtvModel)> {
+        crate::model::window::precomputed(params, config, trajectory, n_samples)
+    }
 
     /// The controller's stage models.
     pub fn model(ctrl: &Controller) -> &LtvModel {

@@ -200,6 +200,13 @@ pub fn simulate(
     let t_s = config.T;
     let mut ctrl = Controller::new(params, config, trajectory)?;
     let n_rows = match options.t_end_s {
+        None if ctrl.n_steps() == usize::MAX => {
+            return Err(Error::invalid(
+                "t_end",
+                "None",
+                "is needed for a trajectory without end",
+            ))
+        }
         None => ctrl.n_steps(),
         Some(t_end) => {
             let n = (t_end / t_s + 1e-9).floor() as usize + 1;
@@ -221,18 +228,10 @@ pub fn simulate(
         t_s,
         options.plant_substep_s,
     )?;
-    let reference = ctrl.reference().clone();
-    let x0 = reference.x_d[0];
-    let p0 = reference.pose[0];
-    let mut state: PlantState = [
-        x0[0],
-        x0[1],
-        x0[2],
-        x0[3],
-        p0[0] + options.initial_offset[0],
-        p0[1] + options.initial_offset[1],
-        p0[2] + options.initial_offset[2],
-    ];
+    let mut state: PlantState = ctrl.reference_state(0)?;
+    for (s, off) in state[4..].iter_mut().zip(options.initial_offset) {
+        *s += off;
+    }
     let mut rng = options.noise.map(|n| (n, Normal::new(n.seed)));
     let mut out = SimulationResult {
         t: Vec::with_capacity(n_rows),
@@ -246,7 +245,7 @@ pub fn simulate(
         iterations: Vec::with_capacity(n_rows),
         status: Vec::with_capacity(n_rows),
         path: Vec::with_capacity(n_rows),
-        peak_current_between_samples_a: x0[0].abs().max(x0[1].abs()),
+        peak_current_between_samples_a: state[0].abs().max(state[1].abs()),
     };
     for k in 0..n_rows {
         let mut measured = state;
@@ -263,11 +262,12 @@ pub fn simulate(
         out.t.push(k as f64 * t_s);
         out.state.push(state);
         out.u.push(step.u);
-        out.reference.push(reference.pose[k]);
-        out.u_reference
-            .push([reference.u_d[k][0], reference.u_d[k][1]]);
-        out.velocity_reference
-            .push([reference.v[k], reference.omega[k]]);
+        // the window the step read holds sample k
+        let r = ctrl.reference();
+        let u_r = r.u_d(k);
+        out.reference.push(r.pose(k));
+        out.u_reference.push([u_r[0], u_r[1]]);
+        out.velocity_reference.push([r.v(k), r.omega(k)]);
         out.solve_time_us.push(step.solve_time_us);
         out.step_time_us.push(step.step_time_us);
         out.iterations.push(step.iterations);

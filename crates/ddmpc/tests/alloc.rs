@@ -59,8 +59,7 @@ fn closed_loop_counts(cfg: MpcConfig) -> Vec<(usize, SolvePath)> {
     let params = RobotParams::default();
     let mut ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
     let plant = Plant::new(&params, cfg.T, 1e-3).unwrap();
-    let (x0, p0) = (ctrl.reference().x_d[0], ctrl.reference().pose[0]);
-    let mut state = [x0[0], x0[1], x0[2], x0[3], p0[0], p0[1], p0[2]];
+    let mut state = ctrl.reference_state(0).unwrap();
     let mut per_step = Vec::new();
     for k in 0..ctrl.n_steps() {
         let (n, out) = count(|| ctrl.step(k, &state));
@@ -75,9 +74,12 @@ fn closed_loop_counts(cfg: MpcConfig) -> Vec<(usize, SolvePath)> {
 /// Allocations of each stage of the step, run by hand on the controller's model:
 /// `(prediction build, QP fill, Clarabel update + solve)` per step after the first.
 fn stage_counts(cfg: MpcConfig) -> Vec<(usize, usize, usize)> {
-    let ctrl = Controller::new(RobotParams::default(), cfg.clone(), &PaperSCurve).unwrap();
-    let model = internals::model(&ctrl);
-    let reference = ctrl.reference();
+    let params = RobotParams::default();
+    let ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
+    let n_steps = ctrl.n_steps();
+    let (reference, model) =
+        internals::precomputed(&params, &cfg, &PaperSCurve, n_steps + cfg.N + 1).unwrap();
+    let (reference, model) = (&reference, &model);
     let constraints = internals::constraints(&ctrl);
     let mut pred = Prediction::new(model.np(), cfg.N);
     let mut qp = CondensedQp::new(&cfg, constraints, model.pose_offset);
@@ -86,7 +88,7 @@ fn stage_counts(cfg: MpcConfig) -> Vec<(usize, usize, usize)> {
     qp.fill(&pred, constraints, reference, 0);
     let mut solver = ClarabelQp::new(qp.data(), &cfg, "condensed", true).unwrap();
     let mut out = Vec::new();
-    for k in 0..ctrl.n_steps() {
+    for k in 0..n_steps {
         // a state off the reference that moves with k, so every QP differs
         let d = 1e-3 * (k as f64 + 1.0);
         xp[0] = 0.1 * d;

@@ -8,8 +8,8 @@ use ddmpc::{
 };
 
 fn on_reference(ctrl: &Controller, k: usize) -> [f64; 7] {
-    let r = ctrl.reference();
-    let (x, q) = (r.x_d[k], r.pose[k]);
+    let r = ctrl.reference_state(k).unwrap();
+    let (x, q) = (&r[..4], &r[4..]);
     [
         x[0],
         x[1],

@@ -4,8 +4,7 @@
 
 use ddmpc::internals;
 use ddmpc::{
-    simulate, Controller, ModelKind, MpcConfig, MpcSettings, PaperSCurve, Plant, RobotParams,
-    SimulationOptions,
+    simulate, ModelKind, MpcConfig, MpcSettings, PaperSCurve, Plant, RobotParams, SimulationOptions,
 };
 
 fn exact_cfg(n: usize) -> MpcConfig {
@@ -20,15 +19,13 @@ fn exact_cfg(n: usize) -> MpcConfig {
 #[test]
 fn stage_matrices_and_drift_match_the_nonlinear_plant() {
     let p = RobotParams::default();
-    let ctrl = Controller::new(p, exact_cfg(5), &PaperSCurve).unwrap();
-    let model = internals::model(&ctrl);
-    let r = ctrl.reference();
+    let (r, model) = internals::precomputed(&p, &exact_cfg(5), &PaperSCurve, 40).unwrap();
     let plant = Plant::new(&p, 0.1, 2e-5).unwrap();
     assert_eq!(model.nx, 7);
     for k in [0, 7, 15, 30] {
         // deviation after one sample from reference state + dx with input u_r + du
         let next = |dx: [f64; 7], du: [f64; 2]| {
-            let (xr, q) = (r.x_d[k], r.pose[k]);
+            let (xr, q) = (r.x_d(k), r.pose(k));
             let mut s = [
                 xr[0] + dx[0],
                 xr[1] + dx[1],
@@ -38,8 +35,8 @@ fn stage_matrices_and_drift_match_the_nonlinear_plant() {
                 q[1] + dx[5],
                 q[2] + dx[6],
             ];
-            plant.advance(&mut s, [r.u_d[k][0] + du[0], r.u_d[k][1] + du[1]]);
-            let (xr1, q1) = (r.x_d[k + 1], r.pose[k + 1]);
+            plant.advance(&mut s, [r.u_d(k)[0] + du[0], r.u_d(k)[1] + du[1]]);
+            let (xr1, q1) = (r.x_d(k + 1), r.pose(k + 1));
             [
                 s[0] - xr1[0],
                 s[1] - xr1[1],
@@ -54,7 +51,7 @@ fn stage_matrices_and_drift_match_the_nonlinear_plant() {
         let zero = next([0.0; 7], [0.0; 2]);
         for i in 0..7 {
             let tol = if i < 4 {
-                1e-6 * (1.0 + r.x_d[k + 1].abs().max())
+                1e-6 * (1.0 + r.x_d(k + 1).abs().max())
             } else {
                 1e-7
             };

@@ -26,8 +26,8 @@ fn riccati_equals_the_dense_unconstrained_minimiser() {
                 Controller::new(RobotParams::default(), cfg.clone(), &PaperSCurve).unwrap();
             let mut fast = RiccatiPath::new(&cfg, internals::model(&ctrl));
             for k in [0, 6, 13] {
-                let r = ctrl.reference();
-                let (x, q) = (r.x_d[k], r.pose[k]);
+                let r = ctrl.reference_state(k).unwrap();
+                let (x, q) = (&r[..4], &r[4..]);
                 let s = [
                     x[0] + 0.2,
                     x[1] - 0.1,
@@ -140,8 +140,8 @@ fn active_constraints_go_to_clarabel() {
     .unwrap();
     let mut paths = Vec::new();
     for k in 0..ctrl.n_steps() {
-        let r = ctrl.reference();
-        let (x, q) = (r.x_d[k], r.pose[k]);
+        let r = ctrl.reference_state(k).unwrap();
+        let (x, q) = (&r[..4], &r[4..]);
         let out = ctrl
             .step(k, &[x[0], x[1], x[2], x[3], q[0], q[1], q[2]])
             .unwrap();

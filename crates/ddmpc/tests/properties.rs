@@ -92,8 +92,8 @@ proptest! {
         };
         let mut b = Controller::new(p, cfg.clone(), traj.as_ref()).unwrap();
         for (k, off) in offsets.iter().enumerate().take(a.n_steps()) {
-            let r = a.reference();
-            let (x, q) = (r.x_d[k], r.pose[k]);
+            let r = a.reference_state(k).unwrap();
+            let (x, q) = (&r[..4], &r[4..]);
             let s = [x[0] + off[0], x[1] + off[1], x[2] + 10.0 * off[2], x[3] + 10.0 * off[3],
                      q[0] + 0.3 * off[4], q[1] + 0.3 * off[5], q[2] + 0.3 * off[6]];
             let (oa, ob) = (a.step(k, &s).unwrap(), b.step(k, &s).unwrap());

@@ -51,8 +51,8 @@ fn clarabel_agrees_with_an_independent_admm_on_active_constraints() {
             (20, 1.0),
             (26, -1.0),
         ] {
-            let r = ctrl.reference();
-            let (x, pose) = (r.x_d[k], r.pose[k]);
+            let r = ctrl.reference_state(k).unwrap();
+            let (x, pose) = (&r[..4], &r[4..]);
             let s = [
                 x[0] + 0.5 * sg,
                 x[1] - 0.3 * sg,

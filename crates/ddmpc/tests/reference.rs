@@ -76,7 +76,7 @@ fn heading_is_unwrapped_on_two_laps_of_a_circle() {
     let laps = c.with_duration(2.0 * 2.0 * PI / 1.5).unwrap();
     let n = (laps.duration_s() / 0.1) as usize + 1;
     let r = Reference::new(&laps, &p, &cont, &disc, n).unwrap();
-    let alphas: Vec<f64> = r.pose.iter().map(|q| q[2]).collect();
+    let alphas: Vec<f64> = (0..r.len()).map(|k| r.pose(k)[2]).collect();
     for w in alphas.windows(2) {
         let d = w[1] - w[0];
         assert!((d - 1.5 * 0.1).abs() < 1e-9, "heading step {d}");
@@ -96,21 +96,21 @@ fn dynamic_reference_obeys_the_discrete_model_and_reproduces_v_and_omega() {
             let n = (traj.duration_s() / t_s) as usize + 6;
             let r = Reference::new(traj.as_ref(), &p, &cont, &disc, n).unwrap();
             for k in 0..n - 1 {
-                let next = disc.a_d * r.x_d[k] + disc.b_d * r.u_d[k];
-                let e = (next - r.x_d[k + 1]).abs().max();
+                let next = disc.a_d * r.x_d(k) + disc.b_d * r.u_d(k);
+                let e = (next - r.x_d(k + 1)).abs().max();
                 assert!(
-                    e < 1e-10 * (1.0 + r.x_d[k + 1].abs().max()),
+                    e < 1e-10 * (1.0 + r.x_d(k + 1).abs().max()),
                     "k = {k}: model residual {e}"
                 );
             }
             for k in 1..n {
-                let y = disc.c_d * r.x_d[k];
+                let y = disc.c_d * r.x_d(k);
                 assert!(
-                    (y[0] - r.v[k]).abs() < 1e-10 * (1.0 + r.v[k]),
+                    (y[0] - r.v(k)).abs() < 1e-10 * (1.0 + r.v(k)),
                     "v at k = {k}"
                 );
                 assert!(
-                    (y[1] - r.omega[k]).abs() < 1e-10 * (1.0 + r.omega[k].abs()),
+                    (y[1] - r.omega(k)).abs() < 1e-10 * (1.0 + r.omega(k).abs()),
                     "omega at k = {k}"
                 );
             }
@@ -125,7 +125,9 @@ fn feedforward_stays_in_the_input_range_and_open_loop_stays_near_the_path() {
     let disc = DiscreteModel::new(&cont, 0.1).unwrap();
     let n = 32;
     let r = Reference::new(&PaperSCurve, &p, &cont, &disc, n).unwrap();
-    let u: Vec<f64> = r.u_d.iter().flat_map(|u| [u[0], u[1]]).collect();
+    let u: Vec<f64> = (0..n - 1)
+        .flat_map(|k| [r.u_d(k)[0], r.u_d(k)[1]])
+        .collect();
     let (lo, hi) = u
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
@@ -134,13 +136,13 @@ fn feedforward_stays_in_the_input_range_and_open_loop_stays_near_the_path() {
     assert!(lo > 0.1 && hi < 0.9, "feed-forward range [{lo}, {hi}]");
     // Fed open loop into the nonlinear plant, started on the reference.
     let plant = Plant::new(&p, 0.1, 1e-4).unwrap();
-    let x0 = r.x_d[0];
-    let q0 = r.pose[0];
+    let x0 = r.x_d(0);
+    let q0 = r.pose(0);
     let mut s = [x0[0], x0[1], x0[2], x0[3], q0[0], q0[1], q0[2]];
     let mut worst: f64 = 0.0;
     for k in 0..n - 1 {
-        plant.advance(&mut s, [r.u_d[k][0], r.u_d[k][1]]);
-        let q = r.pose[k + 1];
+        plant.advance(&mut s, [r.u_d(k)[0], r.u_d(k)[1]]);
+        let q = r.pose(k + 1);
         worst = worst.max(((s[4] - q[0]).powi(2) + (s[5] - q[1]).powi(2)).sqrt());
     }
     assert!(worst < 0.1, "open-loop drift {worst} m");

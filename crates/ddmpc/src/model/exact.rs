@@ -79,6 +79,17 @@ fn graded_substeps(continuous: &ContinuousModel, t_s: f64) -> Vec<f64> {
     steps
 }
 
+/// One sub-step of the grid: its length, the motor response over half of it, and the
+/// sensitivities `S_D` at its start, middle and end with their velocity rows `C_D S_D` — the
+/// same for every stage, so they are computed once.
+#[derive(Debug, Clone)]
+struct SubStep {
+    h: f64,
+    e: Matrix4<f64>,
+    g: Matrix4x2<f64>,
+    cs: [SMatrix<f64, 2, 9>; 3],
+}
+
 /// Beyond the paper: `x̄ = [x̄_D, x̄_K]` (7 states) with the continuous error dynamics along the
 /// reference robot inside each sample,
 /// `d/dt [x̄_D; x̄_K] = [[A_D, 0], [B_K(t) C_D, A_K(t)]] [x̄_D; x̄_K] + [B_D; 0] ū`,
@@ -86,41 +97,32 @@ fn graded_substeps(continuous: &ContinuousModel, t_s: f64) -> Vec<f64> {
 /// the variational equations on graded sub-steps driven by the exact motor response. The affine
 /// term is where the reference robot (from `pose_r(k)`, `x_D,r(k)` under `u_D,r(k)`) lands minus
 /// `pose_r(k+1)`, so zero deviation is an equilibrium.
-pub fn exact_model(
-    reference: &Reference,
-    continuous: &ContinuousModel,
-    disc_a: &Matrix4<f64>,
-    disc_b: &Matrix4x2<f64>,
-) -> Result<LtvModel> {
-    let t_s = reference.sample_time_s;
-    let (nx, nu) = (7, 2);
-    let n_stages = reference.len() - 1;
-    let mut model = LtvModel::zeros(ModelKind::Exact, nx, 4, n_stages);
-    let a = DMatrix::from_column_slice(4, 4, continuous.a.as_slice());
-    let b = DMatrix::from_column_slice(4, 2, continuous.b.as_slice());
-    // (h, e^{A h/2}, Γ(h/2)) per sub-step; the grid is the same for every stage.
-    let mut grid = Vec::new();
-    for h in graded_substeps(continuous, t_s) {
-        let (e, g) = zoh(&a, &b, 0.5 * h)?;
-        grid.push((
-            h,
-            Matrix4::from_column_slice(e.as_slice()),
-            Matrix4x2::from_column_slice(g.as_slice()),
-        ));
-    }
-    let c = continuous.c;
-    for k in 0..n_stages {
-        let u_r = reference.u_d[k];
-        let mut x_r = reference.x_d[k];
-        let p0 = reference.pose[k];
-        let mut pose = Vector3::new(p0[0], p0[1], p0[2]);
-        // S_D: ∂x̄_D(τ)/∂[x̄_D0, x̄_K0, ū] (4×9), Z: ∂x̄_K(τ)/∂[...] (3×9).
+#[derive(Debug, Clone)]
+pub(crate) struct ExactStages {
+    c: nalgebra::Matrix2x4<f64>,
+    disc_a: Matrix4<f64>,
+    disc_b: Matrix4x2<f64>,
+    grid: Vec<SubStep>,
+}
+
+impl ExactStages {
+    pub fn new(
+        continuous: &ContinuousModel,
+        disc_a: &Matrix4<f64>,
+        disc_b: &Matrix4x2<f64>,
+        sample_time_s: f64,
+    ) -> Result<Self> {
+        let a = DMatrix::from_column_slice(4, 4, continuous.a.as_slice());
+        let b = DMatrix::from_column_slice(4, 2, continuous.b.as_slice());
+        let c = continuous.c;
+        // S_D: ∂x̄_D(τ)/∂[x̄_D0, x̄_K0, ū] (4×9)
         let mut s_d = SMatrix::<f64, 4, 9>::zeros();
         s_d.fixed_view_mut::<4, 4>(0, 0).fill_with_identity();
-        let mut z = SMatrix::<f64, 3, 9>::zeros();
-        z.fixed_view_mut::<3, 3>(0, 4).fill_with_identity();
-        for (h, e, g) in &grid {
-            let h = *h;
+        let mut grid = Vec::new();
+        for h in graded_substeps(continuous, sample_time_s) {
+            let (e, g) = zoh(&a, &b, 0.5 * h)?;
+            let e = Matrix4::from_column_slice(e.as_slice());
+            let g = Matrix4x2::from_column_slice(g.as_slice());
             let advance = |s: &SMatrix<f64, 4, 9>| {
                 let mut n = e * s;
                 let gi = n.fixed_view::<4, 2>(0, 7) + g;
@@ -129,16 +131,65 @@ pub fn exact_model(
             };
             let s_mid = advance(&s_d);
             let s_end = advance(&s_mid);
+            grid.push(SubStep {
+                h,
+                e,
+                g,
+                cs: [c * s_d, c * s_mid, c * s_end],
+            });
+            s_d = s_end;
+        }
+        Ok(Self {
+            c,
+            disc_a: *disc_a,
+            disc_b: *disc_b,
+            grid,
+        })
+    }
+
+    /// An empty ring of `capacity` stages; the pattern is the motor block's and full kinematic
+    /// rows.
+    pub fn ring(&self, capacity: usize) -> LtvModel {
+        let nx = 7;
+        let mut m = LtvModel::zeros(ModelKind::Exact, nx, 4, capacity);
+        let a = (0..nx * nx)
+            .map(|i| {
+                let (r, col) = (i % nx, i / nx);
+                r >= 4 || (col < 4 && self.disc_a[(r, col)] != 0.0)
+            })
+            .collect();
+        let b = (0..nx * 2)
+            .map(|i| {
+                let (r, col) = (i % nx, i / nx);
+                r >= 4 || self.disc_b[(r, col)] != 0.0
+            })
+            .collect();
+        m.set_structure(a, b);
+        m
+    }
+
+    /// Writes stage `k` into its slot from the reference at `k` and `k + 1`.
+    pub fn stage(&self, model: &mut LtvModel, k: usize, reference: &Reference) -> Result<()> {
+        let (nx, nu) = (7, 2);
+        let c = self.c;
+        let u_r = reference.u_d(k);
+        let mut x_r = reference.x_d(k);
+        let p0 = reference.pose(k);
+        let mut pose = Vector3::new(p0[0], p0[1], p0[2]);
+        // Z: ∂x̄_K(τ)/∂[x̄_D0, x̄_K0, ū] (3×9)
+        let mut z = SMatrix::<f64, 3, 9>::zeros();
+        z.fixed_view_mut::<3, 3>(0, 4).fill_with_identity();
+        for st in &self.grid {
+            let (h, e, g) = (st.h, &st.e, &st.g);
             let x_mid = e * x_r + g * u_r;
             let x_end = e * x_mid + g * u_r;
             let vel = [c * x_r, c * x_mid, c * x_end];
-            let sd = [s_d, s_mid, s_end];
             // d/dτ [pose; Z] with the kinematics linearised at the reference robot's own pose.
             let f = |q: &Vector3<f64>, zz: &SMatrix<f64, 3, 9>, i: usize| {
                 let (v, w) = (vel[i][0], vel[i][1]);
                 let (sa, ca) = q[2].sin_cos();
                 let dq = Vector3::new(v * ca, v * sa, w);
-                let cs = c * sd[i];
+                let cs = &st.cs[i];
                 let mut dz = SMatrix::<f64, 3, 9>::zeros();
                 for col in 0..9 {
                     let al = zz[(2, col)];
@@ -154,43 +205,39 @@ pub fn exact_model(
             let (q4, z4) = f(&(pose + h * q3), &(z + h * z3), 2);
             pose += h / 6.0 * (q1 + 2.0 * q2 + 2.0 * q3 + q4);
             z += h / 6.0 * (z1 + 2.0 * z2 + 2.0 * z3 + z4);
-            s_d = s_end;
             x_r = x_end;
         }
-        let am = model.a_mut(k);
+        let p1 = reference.pose(k + 1);
+        let (am, bm, cm) = model.slot_mut(k);
         for col in 0..nx {
             for r in 0..4 {
-                am[col * nx + r] = if col < 4 { disc_a[(r, col)] } else { 0.0 };
+                am[col * nx + r] = if col < 4 { self.disc_a[(r, col)] } else { 0.0 };
             }
             for r in 0..3 {
                 am[col * nx + 4 + r] = z[(r, col)];
             }
         }
-        let bm = model.b_mut(k);
         for col in 0..nu {
             for r in 0..4 {
-                bm[col * nx + r] = disc_b[(r, col)];
+                bm[col * nx + r] = self.disc_b[(r, col)];
             }
             for r in 0..3 {
                 bm[col * nx + 4 + r] = z[(r, 7 + col)];
             }
         }
-        let p1 = reference.pose[k + 1];
-        let cm = model.c_mut(k);
         cm[4] = pose[0] - p1[0];
         cm[5] = pose[1] - p1[1];
         cm[6] = pose[2] - p1[2];
-        if model
-            .c(k)
+        if cm
             .iter()
-            .chain(model.a(k))
-            .chain(model.b(k))
+            .chain(am.iter())
+            .chain(bm.iter())
             .any(|v| !v.is_finite())
         {
             return Err(Error::reference(format!(
                 "exact model is not finite at stage {k}"
             )));
         }
+        Ok(())
     }
-    Ok(model)
 }

@@ -8,3 +8,4 @@ pub(crate) mod exact;
 pub(crate) mod params;
 pub(crate) mod plant;
 pub(crate) mod stage;
+pub(crate) mod window;

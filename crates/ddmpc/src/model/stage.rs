@@ -1,16 +1,20 @@
 //! Stage models `x̄(k+1) = A(k) x̄(k) + B(k) ū(k) + c(k)` along the reference: the paper's
-//! augmented model, eqs (19)–(20). Stored flat (column-major) so `step` only looks them up.
+//! augmented model, eqs (19)–(20), or the exact error model. Stored flat (column-major) in a
+//! ring that holds the horizon's stages: each step writes one new stage.
 
 use nalgebra::DMatrix;
 
 use crate::config::ModelKind;
+use crate::error::Result;
 use crate::model::discretize::DiscreteModel;
-use crate::reference::robot::Reference;
+use crate::model::exact::ExactStages;
+use crate::reference::robot::{Reference, Sample};
 
 /// Number of inputs.
 pub const NU: usize = 2;
 
-/// Precomputed stage matrices for every reference sample.
+/// Stage matrices for consecutive stages `first_stage()..first_stage() + n_stages()`, in a ring
+/// of fixed capacity: stage `k` lives in slot `k mod capacity`.
 #[derive(Debug, Clone)]
 pub struct LtvModel {
     pub kind: ModelKind,
@@ -18,68 +22,202 @@ pub struct LtvModel {
     pub nx: usize,
     /// Index of `x̄_K = [x̄, ȳ, ᾱ]` inside `x̄`.
     pub pose_offset: usize,
+    capacity: usize,
+    first: usize,
     n_stages: usize,
     a: Vec<f64>,
     b: Vec<f64>,
     c: Vec<f64>,
+    /// Entries of `A(k)`, `B(k)` that any stage may fill (the rest are zero at every stage).
+    a_structure: Vec<bool>,
+    b_structure: Vec<bool>,
+}
+
+/// Writes the stage models one stage at a time: the paper's eq (20) or the exact error model.
+#[derive(Debug, Clone)]
+pub(crate) enum StageBuilder {
+    Paper(DiscreteModel),
+    Exact(ExactStages),
+}
+
+impl StageBuilder {
+    /// An empty ring of `capacity` stages of this builder's model.
+    pub fn ring(&self, capacity: usize) -> LtvModel {
+        match self {
+            StageBuilder::Paper(disc) => {
+                let mut m = LtvModel::zeros(ModelKind::Paper, 9, 6, capacity);
+                // the pattern of a stage at a generic heading and speed
+                let probe = Sample {
+                    pose: [0.0, 0.0, 1.0],
+                    v: 1.0,
+                    ..Default::default()
+                };
+                paper_stage(m.slot_mut(0), 9, &probe, disc);
+                m.a_structure = m.a[..81].iter().map(|&v| v != 0.0).collect();
+                m.b_structure = m.b[..18].iter().map(|&v| v != 0.0).collect();
+                m
+            }
+            StageBuilder::Exact(e) => e.ring(capacity),
+        }
+    }
+
+    /// Writes stage `k` from the reference at `k` and `k + 1` and appends it to the ring.
+    pub fn push(&self, model: &mut LtvModel, reference: &Reference) -> Result<()> {
+        let k = model.first + model.n_stages;
+        match self {
+            StageBuilder::Paper(disc) => {
+                let s = *reference.sample(k);
+                paper_stage(model.slot_mut(k), 9, &s, disc);
+            }
+            StageBuilder::Exact(e) => e.stage(model, k, reference)?,
+        }
+        model.commit(k);
+        Ok(())
+    }
+}
+
+/// Eq (20) with `x̄ = [x̄_D, ū_K, x̄_K]`: `x̄_D⁺ = A_d x̄_D + B_d ū`, `ū_K⁺ = C_D x̄_D`,
+/// `x̄_K⁺ = B_K(k) ū_K + A_K(k) x̄_K` (eq 19, forward Euler).
+fn paper_stage(
+    (a, b, _): (&mut [f64], &mut [f64], &mut [f64]),
+    nx: usize,
+    s: &Sample,
+    disc: &DiscreteModel,
+) {
+    let t = disc.sample_time_s;
+    let [_, _, alpha] = s.pose;
+    let v = s.v;
+    let (sn, c) = alpha.sin_cos();
+    let mut set = |r: usize, col: usize, v: f64| a[col * nx + r] = v;
+    for r in 0..4 {
+        for col in 0..4 {
+            set(r, col, disc.a_d[(r, col)]);
+        }
+    }
+    for r in 0..2 {
+        for col in 0..4 {
+            set(4 + r, col, disc.c_d[(r, col)]);
+        }
+    }
+    set(6, 4, c * t);
+    set(7, 4, sn * t);
+    set(8, 5, t);
+    set(6, 6, 1.0);
+    set(7, 7, 1.0);
+    set(8, 8, 1.0);
+    set(6, 8, -v * sn * t);
+    set(7, 8, v * c * t);
+    for r in 0..4 {
+        for col in 0..2 {
+            b[col * nx + r] = disc.b_d[(r, col)];
+        }
+    }
 }
 
 impl LtvModel {
-    /// Eq (20) with `x̄ = [x̄_D, ū_K, x̄_K]`: `x̄_D⁺ = A_d x̄_D + B_d ū`, `ū_K⁺ = C_D x̄_D`,
-    /// `x̄_K⁺ = B_K(k) ū_K + A_K(k) x̄_K` (eq 19, forward Euler).
+    /// Eq (20) at every stage the reference allows (`reference.len() − 1`, from its first
+    /// sample), in a ring that holds them all.
     pub fn paper(reference: &Reference, disc: &DiscreteModel) -> Self {
-        let nx = 9;
-        let n_stages = reference.len() - 1;
-        let t = disc.sample_time_s;
-        let mut model = Self::zeros(ModelKind::Paper, nx, 6, n_stages);
-        for k in 0..n_stages {
-            let [_, _, alpha] = reference.pose[k];
-            let v = reference.v[k];
-            let (s, c) = alpha.sin_cos();
-            let a = model.a_mut(k);
-            let mut set = |r: usize, col: usize, v: f64| a[col * nx + r] = v;
-            for r in 0..4 {
-                for col in 0..4 {
-                    set(r, col, disc.a_d[(r, col)]);
-                }
-            }
-            for r in 0..2 {
-                for col in 0..4 {
-                    set(4 + r, col, disc.c_d[(r, col)]);
-                }
-            }
-            set(6, 4, c * t);
-            set(7, 4, s * t);
-            set(8, 5, t);
-            set(6, 6, 1.0);
-            set(7, 7, 1.0);
-            set(8, 8, 1.0);
-            set(6, 8, -v * s * t);
-            set(7, 8, v * c * t);
-            let b = model.b_mut(k);
-            for r in 0..4 {
-                for col in 0..2 {
-                    b[col * nx + r] = disc.b_d[(r, col)];
-                }
-            }
+        let b = StageBuilder::Paper(*disc);
+        let mut m = b.ring(reference.len() - 1);
+        m.first = reference.first();
+        for _ in 0..reference.len() - 1 {
+            // the paper model cannot fail
+            let _ = b.push(&mut m, reference);
         }
-        model
+        m
     }
 
-    pub(crate) fn zeros(kind: ModelKind, nx: usize, pose_offset: usize, n_stages: usize) -> Self {
+    pub(crate) fn zeros(kind: ModelKind, nx: usize, pose_offset: usize, capacity: usize) -> Self {
+        let capacity = capacity.max(1);
         Self {
             kind,
             nx,
             pose_offset,
-            n_stages,
-            a: vec![0.0; n_stages * nx * nx],
-            b: vec![0.0; n_stages * nx * NU],
-            c: vec![0.0; n_stages * nx],
+            capacity,
+            first: 0,
+            n_stages: 0,
+            a: vec![0.0; capacity * nx * nx],
+            b: vec![0.0; capacity * nx * NU],
+            c: vec![0.0; capacity * nx],
+            a_structure: vec![true; nx * nx],
+            b_structure: vec![true; nx * NU],
         }
     }
 
+    /// Empties the ring; the next stage pushed is `k`.
+    pub(crate) fn restart(&mut self, k: usize) {
+        self.first = k;
+        self.n_stages = 0;
+    }
+
+    /// Drops the stages from `end` on.
+    pub(crate) fn truncate(&mut self, end: usize) {
+        self.n_stages = end.saturating_sub(self.first).min(self.n_stages);
+    }
+
+    /// Records stage `k` (just written) as held, dropping the oldest when full.
+    fn commit(&mut self, k: usize) {
+        debug_assert_eq!(k, self.first + self.n_stages);
+        if self.n_stages == self.capacity {
+            self.first += 1;
+        } else {
+            self.n_stages += 1;
+        }
+    }
+
+    /// The slot of stage `k`, zeroed where a stage may write.
+    pub(crate) fn slot_mut(&mut self, k: usize) -> (&mut [f64], &mut [f64], &mut [f64]) {
+        let i = k % self.capacity;
+        let (na, nb, nc) = (self.nx * self.nx, self.nx * NU, self.nx);
+        let a = &mut self.a[i * na..(i + 1) * na];
+        let b = &mut self.b[i * nb..(i + 1) * nb];
+        let c = &mut self.c[i * nc..(i + 1) * nc];
+        a.fill(0.0);
+        b.fill(0.0);
+        c.fill(0.0);
+        (a, b, c)
+    }
+
+    pub(crate) fn set_structure(&mut self, a: Vec<bool>, b: Vec<bool>) {
+        self.a_structure = a;
+        self.b_structure = b;
+    }
+
+    /// Entries of `A(k)` (column-major) that may be nonzero at some stage.
+    pub fn a_structure(&self) -> &[bool] {
+        &self.a_structure
+    }
+
+    /// Entries of `B(k)` that may be nonzero at some stage.
+    pub fn b_structure(&self) -> &[bool] {
+        &self.b_structure
+    }
+
+    /// The first stage held.
+    pub fn first_stage(&self) -> usize {
+        self.first
+    }
+
+    /// Whether stage `k` is held.
+    pub fn contains(&self, k: usize) -> bool {
+        k >= self.first && k < self.first + self.n_stages
+    }
+
+    /// Number of stages held.
     pub fn n_stages(&self) -> usize {
         self.n_stages
+    }
+
+    #[inline]
+    fn slot(&self, k: usize) -> usize {
+        debug_assert!(
+            self.contains(k),
+            "stage {k} outside {}..{}",
+            self.first,
+            self.first + self.n_stages
+        );
+        k % self.capacity
     }
 
     /// Incremental state dimension, eq (23): `x_p = [x̄; ū(k−1)]`.
@@ -88,34 +226,24 @@ impl LtvModel {
     }
 
     /// `A(k)`, column-major `nx × nx`.
+    #[inline]
     pub fn a(&self, k: usize) -> &[f64] {
-        let n = self.nx * self.nx;
-        &self.a[k * n..(k + 1) * n]
+        let (n, i) = (self.nx * self.nx, self.slot(k));
+        &self.a[i * n..(i + 1) * n]
     }
 
     /// `B(k)`, column-major `nx × 2`.
+    #[inline]
     pub fn b(&self, k: usize) -> &[f64] {
-        let n = self.nx * NU;
-        &self.b[k * n..(k + 1) * n]
+        let (n, i) = (self.nx * NU, self.slot(k));
+        &self.b[i * n..(i + 1) * n]
     }
 
     /// Affine term `c(k)` (zero for the paper model).
+    #[inline]
     pub fn c(&self, k: usize) -> &[f64] {
-        &self.c[k * self.nx..(k + 1) * self.nx]
-    }
-
-    pub(crate) fn a_mut(&mut self, k: usize) -> &mut [f64] {
-        let n = self.nx * self.nx;
-        &mut self.a[k * n..(k + 1) * n]
-    }
-
-    pub(crate) fn b_mut(&mut self, k: usize) -> &mut [f64] {
-        let n = self.nx * NU;
-        &mut self.b[k * n..(k + 1) * n]
-    }
-
-    pub(crate) fn c_mut(&mut self, k: usize) -> &mut [f64] {
-        &mut self.c[k * self.nx..(k + 1) * self.nx]
+        let i = self.slot(k);
+        &self.c[i * self.nx..(i + 1) * self.nx]
     }
 
     /// Eq (23) at stage `k`: `M = [[A, B], [0, I]]`, `P = [B; I]`, `O = [C̄, 0]`

@@ -8,8 +8,6 @@
 //! Soft rows carry one slack per row, shared over the horizon and penalised exactly (linearly,
 //! plus a tiny quadratic term that keeps the QP strictly convex).
 
-use nalgebra::Vector2;
-
 use crate::config::MpcConfig;
 use crate::error::Result;
 use crate::model::dynamics::ContinuousModel;
@@ -359,13 +357,13 @@ impl ConstraintSet {
     pub(crate) fn offset(&self, row: &Row, reference: &Reference, k: usize) -> f64 {
         let idx = k + row.stage;
         match self.spec(row).offset {
-            Offset::InputReference(i) => reference.u_d[idx][i],
-            Offset::InputReferenceChange(i) => reference_input_change(&reference.u_d, idx, i),
-            Offset::StateReference(i) => reference.x_d[idx][i],
-            Offset::PoseReference(i) => reference.pose[idx][i],
+            Offset::InputReference(i) => reference.u_d(idx)[i],
+            Offset::InputReferenceChange(i) => reference_input_change(reference, idx, i),
+            Offset::StateReference(i) => reference.x_d(idx)[i],
+            Offset::PoseReference(i) => reference.pose(idx)[i],
             Offset::IntraSample { e, g } => {
-                let x = reference.x_d[idx];
-                let u = reference.u_d[idx.min(reference.u_d.len() - 1)];
+                let x = reference.x_d(idx);
+                let u = reference.u_d(idx);
                 e[0] * x[0] + e[1] * x[1] + e[2] * x[2] + e[3] * x[3] + g[0] * u[0] + g[1] * u[1]
             }
         }
@@ -424,10 +422,10 @@ fn unit_du(i: usize) -> [f64; 2] {
 }
 
 /// `u_r(k) − u_r(k−1)` for input `i`, the reference's part of a voltage change; none is known
-/// before `k = 0`.
-pub(crate) fn reference_input_change(u_ref: &[Vector2<f64>], k: usize, i: usize) -> f64 {
-    if k >= 1 {
-        u_ref[k][i] - u_ref[k - 1][i]
+/// before the reference's first sample (`k = 0`).
+pub(crate) fn reference_input_change(reference: &Reference, k: usize, i: usize) -> f64 {
+    if k >= 1 && reference.contains(k - 1) {
+        reference.u_d(k)[i] - reference.u_d(k - 1)[i]
     } else {
         0.0
     }

@@ -52,8 +52,8 @@ pub struct SparseQp {
 }
 
 impl SparseQp {
-    /// Lays out the rows; the model entries' pattern is the union of the nonzeros of every
-    /// stage, so it is fixed for the whole run. Call [`Self::fill`] then [`Self::init_solver`].
+    /// Lays out the rows; the model entries' pattern is the stage models' structure (every
+    /// entry any stage may fill), so it is fixed for the whole run. Call [`Self::fill`] then [`Self::init_solver`].
     pub fn new(config: &MpcConfig, model: &LtvModel, constraints: &ConstraintSet) -> Self {
         let (n, nx, np) = (config.N, model.nx, model.np());
         let stride = NU + np;
@@ -61,16 +61,8 @@ impl SparseQp {
         let col_x = |j: usize| (j - 1) * stride + NU; // j ≥ 1
         let n_slack = constraints.n_slack();
         let n_var = n * stride + n_slack;
-        let mut a_used = vec![false; nx * nx];
-        let mut b_used = vec![false; nx * NU];
-        for s in 0..model.n_stages() {
-            for (u, &v) in a_used.iter_mut().zip(model.a(s)) {
-                *u |= v != 0.0;
-            }
-            for (u, &v) in b_used.iter_mut().zip(model.b(s)) {
-                *u |= v != 0.0;
-            }
-        }
+        // every entry any stage may fill, so the pattern holds for the whole run
+        let (a_used, b_used) = (model.a_structure(), model.b_structure());
         // (row, col, constant value or model source)
         let mut entries: Vec<(usize, usize, Value)> = Vec::new();
         let mut rhs = Vec::new();

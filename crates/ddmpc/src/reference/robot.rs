@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::model::discretize::DiscreteModel;
 use crate::model::dynamics::{wheel_speeds, ContinuousModel};
 use crate::model::params::RobotParams;
-use crate::reference::trajectory::Trajectory;
+use crate::reference::trajectory::{PathPoint, Trajectory};
 
 /// Below this reference speed [m/s] the heading `α_r` is undefined.
 pub const MIN_REFERENCE_SPEED: f64 = 1e-6;
@@ -28,7 +28,7 @@ pub fn wrap_angle(a: f64) -> f64 {
 pub struct ReferencePoint {
     pub x: f64,
     pub y: f64,
-    /// `atan2(ẏ_r, ẋ_r)`, wrapped; unwrapped along time in [`Reference`].
+    /// `atan2(ẏ_r, ẋ_r)`, wrapped; continuous along time in [`Reference`].
     pub alpha: f64,
     pub v: f64,
     pub omega: f64,
@@ -38,7 +38,11 @@ pub struct ReferencePoint {
 
 /// Eqs (14)–(16), eq (16) without the misprinted square root.
 pub fn reference_point(traj: &dyn Trajectory, t: f64) -> Result<ReferencePoint> {
-    let p = traj.eval(t);
+    point_from_path(&traj.eval(t), t)
+}
+
+/// Eqs (14)–(16) at one evaluated point of a trajectory (`t` only names it in errors).
+pub(crate) fn point_from_path(p: &PathPoint, t: f64) -> Result<ReferencePoint> {
     if let Some(v) = p.x.iter().chain(p.y.iter()).find(|v| !v.is_finite()) {
         return Err(Error::invalid(
             &format!("trajectory at t = {t}"),
@@ -86,23 +90,33 @@ pub fn reference_point(traj: &dyn Trajectory, t: f64) -> Result<ReferencePoint> 
     Ok(rp)
 }
 
-/// The reference sampled at `t_k = k T`, with the dynamic states that obey the discrete model.
+/// One sample of the reference robot: what the window keeps per step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Sample {
+    /// `[x_r, y_r, α_r]`, `α_r` continuous along the window.
+    pub pose: [f64; 3],
+    pub v: f64,
+    pub omega: f64,
+    /// `x_D,r(k) = [i_L, i_R, ω_L, ω_R]`.
+    pub x_d: Vector4<f64>,
+    /// `u_D,r(k)`; known once sample `k + 1` is.
+    pub u_d: Vector2<f64>,
+}
+
+/// The reference at consecutive samples `first()..end()` of `t_k = k T`, with the dynamic
+/// states that obey the discrete model, in a ring of fixed capacity: extending it past the
+/// capacity drops the oldest sample. `u_d(k)` is known for `first()..end() − 1`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reference {
     pub sample_time_s: f64,
-    /// `[x_r, y_r, α_r]`, `α_r` unwrapped.
-    pub pose: Vec<[f64; 3]>,
-    pub v: Vec<f64>,
-    pub omega: Vec<f64>,
-    /// `x_D,r(k) = [i_L, i_R, ω_L, ω_R]`.
-    pub x_d: Vec<Vector4<f64>>,
-    /// `u_D,r(k)`, one fewer than the states.
-    pub u_d: Vec<Vector2<f64>>,
+    first: usize,
+    len: usize,
+    slots: Vec<Sample>,
 }
 
 impl Reference {
-    /// Samples `0..n_samples` of the trajectory, then inverts the ZOH model:
-    /// `u_D,r(k) = (C B_d)⁻¹ ([v_r, ω_r](k+1) − C A_d x_D,r(k))`.
+    /// Samples `0..n_samples` of the trajectory (a ring large enough to hold them all), the
+    /// dynamic states by discrete inversion: `u_D,r(k) = (C B_d)⁻¹ ([v_r, ω_r](k+1) − C A_d x_D,r(k))`.
     pub fn new(
         traj: &dyn Trajectory,
         params: &RobotParams,
@@ -117,68 +131,216 @@ impl Reference {
                 "need at least 2",
             ));
         }
-        let t_s = disc.sample_time_s;
-        let mut pose: Vec<[f64; 3]> = Vec::with_capacity(n_samples);
-        let mut v = Vec::with_capacity(n_samples);
-        let mut omega = Vec::with_capacity(n_samples);
-        let mut first = None;
-        for k in 0..n_samples {
-            let t = k as f64 * t_s;
-            let rp = reference_point(traj, t)?;
-            let alpha = match pose.last() {
-                None => rp.alpha,
-                Some(&[_, _, prev]) => prev + wrap_angle(rp.alpha - prev),
-            };
-            if k > 0 && (rp.omega * t_s).abs() > std::f64::consts::FRAC_PI_2 {
-                return Err(Error::invalid(
-                    &format!("trajectory turn rate omega_r at t = {t}"),
-                    rp.omega,
-                    "turns more than pi/2 per sample; use a shorter sample time",
-                ));
-            }
-            if first.is_none() {
-                first = Some(rp);
-            }
-            pose.push([rp.x, rp.y, alpha]);
-            v.push(rp.v);
-            omega.push(rp.omega);
+        let inv = Inversion::new(params, cont, disc)?;
+        let mut r = Self::with_capacity(disc.sample_time_s, n_samples);
+        inv.restart(&mut r, traj, 0)?;
+        for _ in 1..n_samples {
+            inv.extend(&mut r, traj)?;
         }
-        let rp0 = first.ok_or_else(|| Error::reference("empty reference"))?;
+        Ok(r)
+    }
+
+    /// An empty ring for `capacity` samples.
+    pub(crate) fn with_capacity(sample_time_s: f64, capacity: usize) -> Self {
+        Self {
+            sample_time_s,
+            first: 0,
+            len: 0,
+            slots: vec![Sample::default(); capacity.max(2)],
+        }
+    }
+
+    /// Number of samples held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The first sample held.
+    pub fn first(&self) -> usize {
+        self.first
+    }
+
+    /// One past the last sample held.
+    pub fn end(&self) -> usize {
+        self.first + self.len
+    }
+
+    /// Whether sample `k` is held.
+    pub fn contains(&self, k: usize) -> bool {
+        k >= self.first && k < self.end()
+    }
+
+    /// Sample `k`; it must be held (see [`Self::contains`]).
+    #[inline]
+    pub fn sample(&self, k: usize) -> &Sample {
+        debug_assert!(
+            self.contains(k),
+            "sample {k} outside {}..{}",
+            self.first,
+            self.end()
+        );
+        &self.slots[k % self.slots.len()]
+    }
+
+    /// `[x_r, y_r, α_r](k)`.
+    #[inline]
+    pub fn pose(&self, k: usize) -> [f64; 3] {
+        self.sample(k).pose
+    }
+
+    /// `v_r(k)`.
+    #[inline]
+    pub fn v(&self, k: usize) -> f64 {
+        self.sample(k).v
+    }
+
+    /// `ω_r(k)`.
+    #[inline]
+    pub fn omega(&self, k: usize) -> f64 {
+        self.sample(k).omega
+    }
+
+    /// `x_D,r(k)`.
+    #[inline]
+    pub fn x_d(&self, k: usize) -> Vector4<f64> {
+        self.sample(k).x_d
+    }
+
+    /// `u_D,r(k)`, for `k < end() − 1`.
+    #[inline]
+    pub fn u_d(&self, k: usize) -> Vector2<f64> {
+        debug_assert!(k + 1 < self.end(), "u_d({k}) needs sample {}", k + 1);
+        self.sample(k).u_d
+    }
+
+    /// Restarts the ring at sample `k`.
+    pub(crate) fn reset(&mut self, k: usize, s: Sample) {
+        self.first = k;
+        self.len = 1;
+        let n = self.slots.len();
+        self.slots[k % n] = s;
+    }
+
+    /// Drops the samples from `end` on.
+    pub(crate) fn truncate(&mut self, end: usize) {
+        self.len = end.saturating_sub(self.first).min(self.len);
+    }
+
+    /// The last sample held, mutably (its `u_d` is written when the next one is known).
+    fn last_mut(&mut self) -> &mut Sample {
+        let (n, i) = (self.slots.len(), self.end() - 1);
+        &mut self.slots[i % n]
+    }
+
+    /// Appends the sample `end()`, dropping the oldest when full.
+    fn push(&mut self, s: Sample) {
+        let n = self.slots.len();
+        let k = self.end();
+        self.slots[k % n] = s;
+        if self.len == n {
+            self.first += 1;
+        } else {
+            self.len += 1;
+        }
+    }
+}
+
+/// The discrete inversion's constant part, and its recursion one sample at a time.
+#[derive(Debug, Clone)]
+pub(crate) struct Inversion {
+    params: RobotParams,
+    cont: ContinuousModel,
+    disc: DiscreteModel,
+    cb_inv: Matrix2<f64>,
+    ca: nalgebra::Matrix2x4<f64>,
+    /// Samples after which the recursion has forgotten its start to rounding: the zero
+    /// dynamics' spectral radius `ρ` raised to it is below `1e−17`.
+    pub memory_steps: usize,
+}
+
+/// Most samples a jump re-derives (a robot with zero dynamics near 1 would need more; its
+/// reference after a far jump then agrees with the forward recursion to `ρ^MAX_MEMORY_STEPS`).
+pub(crate) const MAX_MEMORY_STEPS: usize = 20_000;
+
+impl Inversion {
+    /// Checks that `C_D B_d` is invertible and the zero dynamics are stable.
+    pub fn new(params: &RobotParams, cont: &ContinuousModel, disc: &DiscreteModel) -> Result<Self> {
         let c = disc.c_d;
         let cb = c * disc.b_d;
         let cb_inv = cb.try_inverse().ok_or_else(|| {
             Error::reference("C_D B_d is singular: the inputs cannot steer v, omega")
         })?;
         let ca = c * disc.a_d;
-        check_zero_dynamics(&(disc.a_d - disc.b_d * cb_inv * ca))?;
-
-        let mut x = initial_dynamic_state(params, cont, &rp0)?;
-        let mut x_d = Vec::with_capacity(n_samples);
-        let mut u_d = Vec::with_capacity(n_samples - 1);
-        x_d.push(x);
-        for k in 0..n_samples - 1 {
-            let y_next = Vector2::new(v[k + 1], omega[k + 1]);
-            let u = cb_inv * (y_next - ca * x);
-            x = disc.a_d * x + disc.b_d * u;
-            u_d.push(u);
-            x_d.push(x);
-        }
+        let rho = check_zero_dynamics(&(disc.a_d - disc.b_d * cb_inv * ca))?;
+        let memory_steps = if rho <= 0.0 {
+            1
+        } else {
+            ((1e-17f64.ln() / rho.ln()).ceil() as usize + 10).min(MAX_MEMORY_STEPS)
+        };
         Ok(Self {
-            sample_time_s: t_s,
-            pose,
-            v,
-            omega,
-            x_d,
-            u_d,
+            params: *params,
+            cont: *cont,
+            disc: *disc,
+            cb_inv,
+            ca,
+            memory_steps,
         })
     }
 
-    pub fn len(&self) -> usize {
-        self.pose.len()
+    fn point(traj: &dyn Trajectory, k: usize, t_s: f64) -> Result<ReferencePoint> {
+        point_from_path(&traj.eval_sample(k as u64, t_s), k as f64 * t_s)
     }
 
-    pub fn is_empty(&self) -> bool {
-        self.pose.is_empty()
+    /// Starts the ring at sample `k` from the continuous model: `x_D,r(k)` from the wheel
+    /// speeds and accelerations there (exact at `k = 0`, where the reference is defined to
+    /// start; elsewhere the recursion forgets this start within `memory_steps`).
+    pub fn restart(&self, r: &mut Reference, traj: &dyn Trajectory, k: usize) -> Result<()> {
+        let rp = Self::point(traj, k, r.sample_time_s)?;
+        let x_d = initial_dynamic_state(&self.params, &self.cont, &rp)?;
+        r.reset(
+            k,
+            Sample {
+                pose: [rp.x, rp.y, rp.alpha],
+                v: rp.v,
+                omega: rp.omega,
+                x_d,
+                u_d: Vector2::zeros(),
+            },
+        );
+        Ok(())
+    }
+
+    /// Appends sample `r.end()` of `traj`: `u_D,r` of the last sample, then the model step.
+    /// On an error the ring is unchanged.
+    pub fn extend(&self, r: &mut Reference, traj: &dyn Trajectory) -> Result<()> {
+        let t_s = r.sample_time_s;
+        let k = r.end();
+        let rp = Self::point(traj, k, t_s)?;
+        if (rp.omega * t_s).abs() > std::f64::consts::FRAC_PI_2 {
+            return Err(Error::invalid(
+                &format!("trajectory turn rate omega_r at t = {}", k as f64 * t_s),
+                rp.omega,
+                "turns more than pi/2 per sample; use a shorter sample time",
+            ));
+        }
+        let last = r.last_mut();
+        let prev = last.pose[2];
+        let y_next = Vector2::new(rp.v, rp.omega);
+        let u = self.cb_inv * (y_next - self.ca * last.x_d);
+        let x = self.disc.a_d * last.x_d + self.disc.b_d * u;
+        last.u_d = u;
+        r.push(Sample {
+            pose: [rp.x, rp.y, prev + wrap_angle(rp.alpha - prev)],
+            v: rp.v,
+            omega: rp.omega,
+            x_d: x,
+            u_d: Vector2::zeros(),
+        });
+        Ok(())
     }
 }
 
@@ -200,8 +362,9 @@ fn initial_dynamic_state(
     Ok(Vector4::new(i[0], i[1], w[0], w[1]))
 }
 
-/// The zero dynamics of the inversion must be stable, or `x_D,r` diverges.
-fn check_zero_dynamics(z: &Matrix4<f64>) -> Result<()> {
+/// The zero dynamics of the inversion must be stable, or `x_D,r` diverges; returns their
+/// spectral radius.
+fn check_zero_dynamics(z: &Matrix4<f64>) -> Result<f64> {
     let rho = z
         .complex_eigenvalues()
         .iter()
@@ -213,7 +376,7 @@ fn check_zero_dynamics(z: &Matrix4<f64>) -> Result<()> {
              this robot and sample time cannot follow the reference exactly"
         )));
     }
-    Ok(())
+    Ok(rho)
 }
 
 /// Spectral radius of the inversion's zero dynamics `A_d − B_d (C B_d)⁻¹ C A_d`.
