@@ -13,9 +13,9 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ddmpc::internals;
 use ddmpc::internals::{ClarabelQp, CondensedQp, LtvModel, Prediction};
 use ddmpc::{
-    dynamics_matrices, simulate, Controller, DiscreteModel, Formulation, ModelKind, MpcConfig,
-    MpcSettings, PaperSCurve, PathPoint, Reference, RobotParams, SimulationOptions, SolvePath,
-    Trajectory,
+    dynamics_matrices, simulate, Circle, Controller, DiscreteModel, Formulation, ModelKind,
+    MpcConfig, MpcSettings, PaperSCurve, PathPoint, Reference, RobotParams, SimulationOptions,
+    SolvePath, Trajectory,
 };
 
 const HORIZONS: [usize; 4] = [5, 10, 20, 50];
@@ -276,8 +276,81 @@ fn model_step(c: &mut Criterion) {
     }
 }
 
+/// `Controller::new` for trajectories of any duration: the S (π s), a circle of 600 s and one
+/// without end, paper and exact model, at `T = 0.01` and `T = 0.1`.
+fn construction(c: &mut Criterion) {
+    let mut g = c.benchmark_group("construction");
+    let circle = Circle::new(1.5, 1.5, [0.0, 0.0], 0.0).expect("circle");
+    for (model, t_s) in [
+        (ModelKind::Paper, 0.01),
+        (ModelKind::Paper, 0.1),
+        (ModelKind::Exact, 0.01),
+        (ModelKind::Exact, 0.1),
+    ] {
+        let cfg = MpcConfig::new(MpcSettings {
+            model,
+            T: t_s,
+            ..Default::default()
+        })
+        .expect("valid config");
+        let paths: [(&str, Box<dyn Trajectory>); 3] = [
+            ("s_curve", Box::new(PaperSCurve)),
+            (
+                "circle_600s",
+                Box::new(circle.with_duration(600.0).expect("d")),
+            ),
+            (
+                "circle_endless",
+                Box::new(circle.with_duration(f64::INFINITY).expect("d")),
+            ),
+        ];
+        for (name, traj) in paths {
+            let id = format!("{}/T={t_s}/{name}", model.as_str());
+            g.bench_function(id, |b| {
+                b.iter(|| {
+                    black_box(Controller::new(
+                        RobotParams::default(),
+                        cfg.clone(),
+                        black_box(traj.as_ref()),
+                    ))
+                    .is_ok()
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+/// `set_trajectory` between two steps (N = 20, exact and paper model): two paths in turn, so
+/// each call computes the new window.
+fn replace_path(c: &mut Criterion) {
+    let mut g = c.benchmark_group("set_trajectory");
+    for model in [ModelKind::Exact, ModelKind::Paper] {
+        let cfg = MpcConfig::new(MpcSettings {
+            model,
+            N: 20,
+            ..Default::default()
+        })
+        .expect("valid config");
+        let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).expect("ctrl");
+        let s = ctrl.reference_state(0).expect("state");
+        ctrl.step(0, &s).expect("step");
+        let paths = [Shifted { t0: 0.0 }, Shifted { t0: 0.05 }];
+        let mut i = 0usize;
+        g.bench_function(format!("{}/20", model.as_str()), |b| {
+            b.iter(|| {
+                i += 1;
+                black_box(ctrl.set_trajectory(black_box(&paths[i % 2]), 1)).is_ok()
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group!(
     benches,
+    construction,
+    replace_path,
     discretisation,
     reference_update,
     prediction_build,

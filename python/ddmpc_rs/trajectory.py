@@ -22,6 +22,7 @@ __all__ = [
     "from_waypoints",
     "lemniscate",
     "paper_s_curve",
+    "waypoints",
 ]
 
 
@@ -39,7 +40,7 @@ def circle(
 ) -> Trajectory:
     """``center + radius·(cos(ωt+φ), sin(ωt+φ))``, counter-clockwise for ``angular_rate > 0``.
 
-    One lap unless ``duration`` [s] is given.
+    One lap unless ``duration`` [s] is given (``math.inf``: for ever).
     """
     cx, cy = center
     return _core.Trajectory.circle(
@@ -47,14 +48,31 @@ def circle(
     )
 
 
-def figure_eight(amplitude: float = 2.0, angular_rate: float = 0.8) -> Trajectory:
-    """``x = a sin ωt``, ``y = (a/2) sin 2ωt`` over one period ``2π/ω``."""
-    return _core.Trajectory.figure_eight(float(amplitude), float(angular_rate))
+def figure_eight(
+    amplitude: float = 2.0, angular_rate: float = 0.8, duration: float | None = None
+) -> Trajectory:
+    """``x = a sin ωt``, ``y = (a/2) sin 2ωt``; one period ``2π/ω`` unless ``duration`` [s]
+    is given (``math.inf``: for ever)."""
+    return _core.Trajectory.figure_eight(float(amplitude), float(angular_rate), duration)
 
 
-def lemniscate(half_width: float = 2.0, angular_rate: float = 0.8) -> Trajectory:
-    """Lemniscate of Bernoulli of half-width ``a``, one period, starting at the crossing."""
-    return _core.Trajectory.lemniscate(float(half_width), float(angular_rate))
+def lemniscate(
+    half_width: float = 2.0, angular_rate: float = 0.8, duration: float | None = None
+) -> Trajectory:
+    """Lemniscate of Bernoulli of half-width ``a``, starting at the crossing; one period
+    unless ``duration`` [s] is given (``math.inf``: for ever)."""
+    return _core.Trajectory.lemniscate(float(half_width), float(angular_rate), duration)
+
+
+def waypoints(t: ArrayLike, x: ArrayLike, y: ArrayLike) -> Trajectory:
+    """Timed waypoints for planners that stream them: the path is at ``(x[i], y[i])`` at the
+    controller's time ``t[i]`` (``t = k·T``), joined by quintic Hermite pieces (continuous to
+    the acceleration), straight beyond the ends. ``traj.append(t, x, y)`` adds a point and
+    changes only the last two pieces; hand the extended path to a running controller with
+    ``ctrl.set_trajectory(traj, k_start=k)``."""
+    return _core.Trajectory.waypoints(
+        _as_vector("t", t), _as_vector("x", x), _as_vector("y", y)
+    )
 
 
 def _as_vector(name: str, v: ArrayLike) -> NDArray[np.float64]:

@@ -9,11 +9,13 @@ use crate::convert::vector;
 use crate::errors::{invalid, shape, CoreError};
 
 /// A reference path `(x_r(t), y_r(t))` with derivatives to order 4, evaluated in Rust.
-#[pyclass(module = "ddmpc_rs._core", frozen, name = "Trajectory")]
+#[pyclass(module = "ddmpc_rs._core", name = "Trajectory")]
 #[derive(Debug, Clone)]
 pub struct PyTrajectory {
     pub inner: Arc<dyn ddmpc::Trajectory>,
     kind: &'static str,
+    /// The editable copy of a waypoint trajectory (`inner` is rebuilt from it on `append`).
+    waypoints: Option<ddmpc::Waypoints>,
 }
 
 /// The reference robot at one instant, eqs (14)–(16).
@@ -52,6 +54,7 @@ impl PyTrajectory {
         Self {
             inner: Arc::new(inner),
             kind,
+            waypoints: None,
         }
     }
 }
@@ -82,18 +85,54 @@ impl PyTrajectory {
         Ok(Self::new(c, "circle"))
     }
 
-    /// `x = a sin ωt`, `y = (a/2) sin 2ωt`, one period.
+    /// `x = a sin ωt`, `y = (a/2) sin 2ωt`; one period unless `duration` is given.
     #[staticmethod]
-    fn figure_eight(amplitude: f64, angular_rate: f64) -> PyResult<Self> {
-        let f = ddmpc::FigureEight::new(amplitude, angular_rate).map_err(CoreError)?;
+    #[pyo3(signature = (amplitude, angular_rate, duration=None))]
+    fn figure_eight(amplitude: f64, angular_rate: f64, duration: Option<f64>) -> PyResult<Self> {
+        let mut f = ddmpc::FigureEight::new(amplitude, angular_rate).map_err(CoreError)?;
+        if let Some(d) = duration {
+            f = f.with_duration(d).map_err(CoreError)?;
+        }
         Ok(Self::new(f, "figure_eight"))
     }
 
-    /// Lemniscate of Bernoulli of half-width `a`, one period.
+    /// Lemniscate of Bernoulli of half-width `a`; one period unless `duration` is given.
     #[staticmethod]
-    fn lemniscate(half_width: f64, angular_rate: f64) -> PyResult<Self> {
-        let l = ddmpc::Lemniscate::new(half_width, angular_rate).map_err(CoreError)?;
+    #[pyo3(signature = (half_width, angular_rate, duration=None))]
+    fn lemniscate(half_width: f64, angular_rate: f64, duration: Option<f64>) -> PyResult<Self> {
+        let mut l = ddmpc::Lemniscate::new(half_width, angular_rate).map_err(CoreError)?;
+        if let Some(d) = duration {
+            l = l.with_duration(d).map_err(CoreError)?;
+        }
         Ok(Self::new(l, "lemniscate"))
+    }
+
+    /// Timed waypoints joined by quintic Hermite pieces; extendable with `append`.
+    #[staticmethod]
+    fn waypoints(
+        t: PyReadonlyArray1<'_, f64>,
+        x: PyReadonlyArray1<'_, f64>,
+        y: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<Self> {
+        let (t, x, y) = (vector("t", &t)?, vector("x", &x)?, vector("y", &y)?);
+        let w = ddmpc::Waypoints::new(&t, &x, &y).map_err(CoreError)?;
+        let mut me = Self::new(w.clone(), "waypoints");
+        me.waypoints = Some(w);
+        Ok(me)
+    }
+
+    /// Adds the waypoint `(t, x, y)` after the last one; only the last two pieces change.
+    fn append(&mut self, t: f64, x: f64, y: f64) -> PyResult<()> {
+        let Some(w) = self.waypoints.as_mut() else {
+            return Err(invalid(
+                "append",
+                self.kind,
+                "only a waypoints trajectory can be extended",
+            ));
+        };
+        w.append(t, x, y).map_err(CoreError)?;
+        self.inner = Arc::new(w.clone());
+        Ok(())
     }
 
     /// Piecewise polynomial: `breaks` (n+1,), coefficients (n, 6) in ascending local powers.
