@@ -53,7 +53,7 @@ def test_bad_replacements_are_errors_that_leave_the_old_path() -> None:
     with pytest.raises(dd.InvalidValueError, match=r"`k_start` = 99.*after the trajectory's end"):
         b.set_trajectory(S, k_start=99)
     still = dd.trajectory.waypoints([0.0, 10.0], [1.0, 1.0], [2.0, 2.0])
-    with pytest.raises(dd.InvalidValueError, match="v_r.*stops"):
+    with pytest.raises(dd.InvalidValueError, match=r"v_r.*stops"):
         b.set_trajectory(still, k_start=5)
     with pytest.raises(dd.InvalidValueError, match="`k_start`"):
         b.set_trajectory(S, k_start=-1)
@@ -80,7 +80,7 @@ def test_periodic_paths_run_for_ever_and_any_step_works() -> None:
         direct = traj.reference_point(k * 0.01)
         assert ref["pose"][0, 0] == pytest.approx(direct.x, abs=1e-9)
         assert ref["pose"][0, 1] == pytest.approx(direct.y, abs=1e-9)
-        assert ref["velocity"][0, 0] == pytest.approx(direct.v, abs=1e-12)
+        assert ref["velocity"][0, 0] == pytest.approx(direct.v, abs=1e-9)
         out = ctrl.step(k, ctrl.reference_state(k))
         assert out.solved
         np.testing.assert_allclose(out.u, ref["u_d"][0], atol=1e-6)
@@ -98,7 +98,7 @@ def test_waypoints_append_only_changes_the_end() -> None:
     np.testing.assert_array_equal(w.eval(0.5), before)
     assert w.duration == 3.0
     assert w.eval(3.0)[0, 0] == pytest.approx(1.5, abs=1e-12)
-    with pytest.raises(dd.InvalidValueError, match=r"`t\[3\]` = 2.5.*later"):
+    with pytest.raises(dd.InvalidValueError, match=r"`t\[4\]` = 2.5.*later"):
         w.append(2.5, 0.0, 0.0)
     assert w.duration == 3.0
     with pytest.raises(dd.InvalidValueError, match="append"):

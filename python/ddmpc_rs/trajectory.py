@@ -70,9 +70,7 @@ def waypoints(t: ArrayLike, x: ArrayLike, y: ArrayLike) -> Trajectory:
     the acceleration), straight beyond the ends. ``traj.append(t, x, y)`` adds a point and
     changes only the last two pieces; hand the extended path to a running controller with
     ``ctrl.set_trajectory(traj, k_start=k)``."""
-    return _core.Trajectory.waypoints(
-        _as_vector("t", t), _as_vector("x", x), _as_vector("y", y)
-    )
+    return _core.Trajectory.waypoints(_as_vector("t", t), _as_vector("x", x), _as_vector("y", y))
 
 
 def _as_vector(name: str, v: ArrayLike) -> NDArray[np.float64]:
