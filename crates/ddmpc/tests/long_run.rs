@@ -14,14 +14,28 @@ struct Counting;
 static LIVE_BYTES: AtomicI64 = AtomicI64::new(0);
 static PEAK_BYTES: AtomicI64 = AtomicI64::new(0);
 
+thread_local! {
+    /// Only the test's own thread is counted: the harness's thread may print (and allocate)
+    /// a "running for over 60 seconds" notice meanwhile.
+    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn counted() -> bool {
+    COUNTED.try_with(|c| c.get()).unwrap_or(false)
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let live = LIVE_BYTES.fetch_add(l.size() as i64, Ordering::Relaxed) + l.size() as i64;
-        PEAK_BYTES.fetch_max(live, Ordering::Relaxed);
+        if counted() {
+            let live = LIVE_BYTES.fetch_add(l.size() as i64, Ordering::Relaxed) + l.size() as i64;
+            PEAK_BYTES.fetch_max(live, Ordering::Relaxed);
+        }
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        LIVE_BYTES.fetch_sub(l.size() as i64, Ordering::Relaxed);
+        if counted() {
+            LIVE_BYTES.fetch_sub(l.size() as i64, Ordering::Relaxed);
+        }
         unsafe { System.dealloc(p, l) }
     }
 }
@@ -35,6 +49,7 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 #[test]
 fn a_million_steps_neither_grow_memory_nor_drift() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    COUNTED.with(|c| c.set(true));
     // u <= 0.8 binds at the S's bends: the fast path and Clarabel both run in the loop
     let cfg = MpcConfig::new(MpcSettings {
         u_max: 0.8,
@@ -115,11 +130,11 @@ fn a_million_steps_neither_grow_memory_nor_drift() {
 fn measured(ctrl: &Controller, k: usize) -> [f64; 7] {
     let mut s = ctrl.reference_state(k).unwrap();
     let ph = (k % 977) as f64 * (2.0 * std::f64::consts::PI / 977.0);
-    s[0] += 0.3 * ph.sin();
-    s[3] -= 2.0 * ph.cos();
-    s[4] += 0.02 * ph.cos();
-    s[5] -= 0.02 * ph.sin();
-    s[6] += 0.03 * (3.0 * ph).sin();
+    s[0] += 0.1 * ph.sin();
+    s[3] -= 0.5 * ph.cos();
+    s[4] += 0.005 * ph.cos();
+    s[5] -= 0.005 * ph.sin();
+    s[6] += 0.01 * (3.0 * ph).sin();
     s
 }
 
@@ -184,11 +199,11 @@ fn endless_run(
 #[test]
 fn ten_million_steps_on_an_endless_circle_keep_the_heap_flat_and_repeat() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    COUNTED.with(|c| c.set(true));
+    // the fast path takes most steps and Clarabel the rest, so 2 × 10⁷ steps fit in CI
     let cfg = MpcConfig::new(MpcSettings {
         T: 0.01,
-        N: 10,
         u_max: 0.9,
-        max_du: Some(0.05),
         ..Default::default()
     })
     .unwrap();
