@@ -77,13 +77,15 @@ DISTURBANCE_NAMES: tuple[str, ...] = tuple(_core.DISTURBANCE_NAMES)
 class Controller:
     """Constrained LTV-MPC of the paper for one robot, configuration and trajectory.
 
-    Construction samples the reference for every step plus one horizon and builds the
-    solver once; each :meth:`step` only updates its data. ``step(k, state)`` takes the
-    measured ``[iL, iR, wL, wR, x, y, alpha]`` at ``t = k·T`` (``[wL, wR, x, y, alpha]`` with
-    ``measured="no_currents"``) and returns the input to hold over the next sample; with an
-    estimator (``offset_free`` or ``measured="no_currents"``) the output also carries
-    ``estimated_state`` (7,) and ``disturbance`` (7,), named by ``DISTURBANCE_NAMES``. The GIL
-    is released while the solver runs. A controller keeps the previous step's input, so it belongs to one control
+    Construction builds the solver once; the reference and the stage models are computed
+    for the horizon of each step only (one new stage per step), so any duration works,
+    trajectories without end included, and :meth:`set_trajectory` replaces the path while
+    the loop runs. ``step(k, state)`` takes the measured ``[iL, iR, wL, wR, x, y, alpha]`` at
+    ``t = k·T`` (``[wL, wR, x, y, alpha]`` with ``measured="no_currents"``) and returns the
+    input to hold over the next sample; with an estimator (``offset_free`` or
+    ``measured="no_currents"``) the output also carries ``estimated_state`` (7,) and
+    ``disturbance`` (7,), named by ``DISTURBANCE_NAMES``. The GIL is released while the
+    solver runs. A controller keeps the previous step's input, so it belongs to one control
     loop; calls from several threads are serialised by a lock (each call sees a consistent
     controller), but their order is then the threads' order.
 
@@ -111,7 +113,6 @@ class Controller:
         self.config = config
         self.trajectory = trajectory
         self._inner = _core.Controller(params.native, config.native, trajectory)
-        self._n_steps = self._inner.n_steps
         # The native controller is borrowed mutably while the GIL is released; a second
         # thread would otherwise get PyO3's bare "Already borrowed".
         self._lock = threading.Lock()
@@ -158,10 +159,21 @@ class Controller:
         """Length of the measurement :meth:`step` takes (7, or 5 without currents)."""
         return self._inner.measurement_len
 
+    def set_trajectory(self, trajectory: Trajectory, k_start: int) -> None:
+        """Follows ``trajectory`` from step ``k_start`` on (evaluated at ``t = k·T``), keeping
+        the solver and the last input, so the next step's change obeys ``max_du``.
+        ``k_start`` must come after the last step taken. On an error the old path stays."""
+        check_trajectory("trajectory", trajectory)
+        k0 = _index(k_start, "k_start")
+        with self._lock:
+            self._inner.set_trajectory(trajectory, k0)
+        self.trajectory = trajectory
+
     @property
-    def n_steps(self) -> int:
-        """Number of control steps ``k = 0 .. n_steps - 1``."""
-        return self._n_steps
+    def n_steps(self) -> int | None:
+        """Number of control steps ``k = 0 .. n_steps - 1``; None without end."""
+        with self._lock:
+            return self._inner.n_steps
 
     def feedforward(self, k: int) -> NDArray[np.float64]:
         """The reference input ``u_D,r(k)``.
@@ -189,23 +201,26 @@ class Controller:
         with self._lock:
             self._inner.reset()
 
-    def reference(self) -> dict[str, NDArray[np.float64]]:
-        """The sampled reference.
-
-        Returns
-        -------
-        dict of str to ndarray
-            ``pose (n, 3)`` = ``[x_r, y_r, α_r]``, ``velocity (n, 2)`` = ``[v_r, ω_r]``,
-            ``x_d (n, 4)`` and ``u_d (n-1, 2)`` (the reference robot's motor states and
-            inputs, see ``docs/model.md``).
-        """
+    def reference(
+        self, start: int | None = None, stop: int | None = None
+    ) -> dict[str, NDArray[np.float64]]:
+        """The reference at samples ``start .. stop - 1`` (default: every step plus one
+        horizon; ``stop`` is needed without end): ``pose (n, 3)``, ``velocity (n, 2)`` =
+        ``[v_r, ω_r]``, ``x_d (n, 4)`` and ``u_d (n-1, 2)``. Computed on demand, O(n)."""
+        first = None if start is None else _index(start, "start")
+        end = None if stop is None else _index(stop, "stop")
         with self._lock:
-            return self._inner.reference()
+            return self._inner.reference(first, end)
+
+    def reference_state(self, k: int) -> NDArray[np.float64]:
+        """``[iL, iR, wL, wR, x, y, alpha]`` of the reference robot at step ``k``."""
+        i = _index(k)
+        with self._lock:
+            return self._inner.reference_state(i)
 
     def initial_state(self) -> NDArray[np.float64]:
-        """``[iL, iR, wL, wR, x, y, alpha]`` (7,) of the reference robot at ``t = 0``."""
-        ref = self.reference()
-        return np.concatenate([ref["x_d"][0], ref["pose"][0]])
+        """``[iL, iR, wL, wR, x, y, alpha]`` of the reference robot at ``t = 0``."""
+        return self.reference_state(0)
 
     def _index(self, k: int) -> int:
         if isinstance(k, bool) or not isinstance(k, int | np.integer):
@@ -218,3 +233,9 @@ class Controller:
 
     def __repr__(self) -> str:
         return repr(self._inner)
+
+
+def _index(k: int, name: str = "k") -> int:
+    if isinstance(k, bool) or not isinstance(k, int | np.integer):
+        raise _core.InvalidValueError(f"invalid `{name}` = {k!r}: expected an integer step index")
+    return int(k)

@@ -22,6 +22,7 @@ __all__ = [
     "from_waypoints",
     "lemniscate",
     "paper_s_curve",
+    "waypoints",
 ]
 
 
@@ -55,7 +56,7 @@ def circle(
     phase : float
         ``φ`` [rad], the start angle.
     duration : float, optional
-        [s]; one lap ``2π/|ω|`` by default.
+        [s]; one lap ``2π/|ω|`` by default, ``math.inf`` for ever.
 
     Returns
     -------
@@ -73,8 +74,10 @@ def circle(
     )
 
 
-def figure_eight(amplitude: float = 2.0, angular_rate: float = 0.8) -> Trajectory:
-    """``x = a sin ωt``, ``y = (a/2) sin 2ωt`` over one period ``2π/ω``.
+def figure_eight(
+    amplitude: float = 2.0, angular_rate: float = 0.8, duration: float | None = None
+) -> Trajectory:
+    """``x = a sin ωt``, ``y = (a/2) sin 2ωt`` over one period ``2π/ω`` unless ``duration``.
 
     Parameters
     ----------
@@ -82,21 +85,25 @@ def figure_eight(amplitude: float = 2.0, angular_rate: float = 0.8) -> Trajector
         ``a`` [m], > 0.
     angular_rate : float
         ``ω`` [rad/s], > 0.
+    duration : float, optional
+        [s]; one period by default, ``math.inf`` for ever.
 
     Returns
     -------
     Trajectory
-        Its ``duration`` is one period.
+        Its ``duration`` is one period unless given.
 
     Raises
     ------
     InvalidValueError
         If ``amplitude`` or ``angular_rate`` is not a positive number.
     """
-    return _core.Trajectory.figure_eight(float(amplitude), float(angular_rate))
+    return _core.Trajectory.figure_eight(float(amplitude), float(angular_rate), duration)
 
 
-def lemniscate(half_width: float = 2.0, angular_rate: float = 0.8) -> Trajectory:
+def lemniscate(
+    half_width: float = 2.0, angular_rate: float = 0.8, duration: float | None = None
+) -> Trajectory:
     """Lemniscate of Bernoulli of half-width ``a``, one period, starting at the crossing.
 
     Parameters
@@ -105,6 +112,8 @@ def lemniscate(half_width: float = 2.0, angular_rate: float = 0.8) -> Trajectory
         ``a`` [m], > 0.
     angular_rate : float
         [rad/s], > 0.
+    duration : float, optional
+        [s]; one period by default, ``math.inf`` for ever.
 
     Returns
     -------
@@ -116,7 +125,16 @@ def lemniscate(half_width: float = 2.0, angular_rate: float = 0.8) -> Trajectory
     InvalidValueError
         Unless ``half_width`` and ``angular_rate`` are positive numbers.
     """
-    return _core.Trajectory.lemniscate(float(half_width), float(angular_rate))
+    return _core.Trajectory.lemniscate(float(half_width), float(angular_rate), duration)
+
+
+def waypoints(t: ArrayLike, x: ArrayLike, y: ArrayLike) -> Trajectory:
+    """Timed waypoints for planners that stream them: the path is at ``(x[i], y[i])`` at the
+    controller's time ``t[i]`` (``t = k·T``), joined by quintic Hermite pieces (continuous to
+    the acceleration), straight beyond the ends. ``traj.append(t, x, y)`` adds a point and
+    changes only the last two pieces; hand the extended path to a running controller with
+    ``ctrl.set_trajectory(traj, k_start=k)``."""
+    return _core.Trajectory.waypoints(_as_vector("t", t), _as_vector("x", x), _as_vector("y", y))
 
 
 def check_trajectory(name: str, traj: object) -> None:

@@ -77,8 +77,8 @@ fn every_form_and_the_fast_path_check_read_the_same_rows() {
         };
         let n = settings.N;
         let k = (rng.uniform() * (dense.n_steps() as f64 - 1.0)) as usize;
-        let r = dense.reference().clone();
-        let (x, pose) = (r.x_d[k], r.pose[k]);
+        let at_k = dense.sample_reference(k, k + 1).unwrap();
+        let (x, pose) = (at_k.x_d(k), at_k.pose(k));
         let state = [
             x[0] + rng.range(-1.0, 1.0),
             x[1] + rng.range(-1.0, 1.0),
@@ -90,6 +90,8 @@ fn every_form_and_the_fast_path_check_read_the_same_rows() {
         ];
         dense.step(k, &state).unwrap();
         sparse.step(k, &state).unwrap();
+        // the window the step read: samples k..k+N
+        let r = dense.reference().clone();
         let constraints = internals::constraints(&dense);
         let m = constraints.len();
         let n_slack = constraints.n_slack();

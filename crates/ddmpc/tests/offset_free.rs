@@ -46,14 +46,8 @@ fn a_bad_measurement_is_named_and_leaves_the_estimate_as_it_was() {
     let mut a = Controller::new(p, cfg(true, Measured::NoCurrents), &PaperSCurve).unwrap();
     let mut b = Controller::new(p, cfg(true, Measured::NoCurrents), &PaperSCurve).unwrap();
     let y = |c: &Controller, k: usize| {
-        let r = c.reference();
-        vec![
-            r.x_d[k][2],
-            r.x_d[k][3],
-            r.pose[k][0],
-            r.pose[k][1],
-            r.pose[k][2],
-        ]
+        let s = c.reference_state(k).unwrap();
+        vec![s[2], s[3], s[4], s[5], s[6]]
     };
     for k in 0..3 {
         let yk = y(&a, k);

@@ -103,7 +103,7 @@ impl DisturbanceModel {
         let (nx, po) = (model.nx, model.pose_offset);
         let t = reference.sample_time_s;
         out.fill(0.0);
-        let alpha = 0.5 * (reference.pose[k][2] + reference.pose[k + 1][2]);
+        let alpha = 0.5 * (reference.pose(k)[2] + reference.pose(k + 1)[2]);
         let (s, c) = alpha.sin_cos();
         let a = model.a(k);
         for (col, kind) in self.kinds.iter().enumerate() {

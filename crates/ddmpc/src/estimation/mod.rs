@@ -342,7 +342,7 @@ impl Estimator {
     pub fn estimate(&self, reference: &Reference, k: usize) -> Estimate {
         let x = &self.last.x;
         let po = self.pose_offset;
-        let (xr, pr) = (reference.x_d[k], reference.pose[k]);
+        let (xr, pr) = (reference.x_d(k), reference.pose(k));
         let mut state = [0.0; 7];
         for i in 0..4 {
             state[i] = xr[i] + x[i];
