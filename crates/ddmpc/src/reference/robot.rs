@@ -1,5 +1,5 @@
 //! The reference robot, eqs (14)–(16), and its dynamic states `x_D,r`, `u_D,r` by discrete
-//! inversion of the zero-order-hold model (SPEC §1).
+//! inversion of the zero-order-hold model (docs/model.md §3).
 
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
