@@ -47,15 +47,7 @@ impl Disturbance {
 
     /// Name in estimates and messages.
     pub fn name(self) -> &'static str {
-        [
-            "voltage_L",
-            "voltage_R",
-            "torque_L",
-            "torque_R",
-            "velocity",
-            "lateral_velocity",
-            "yaw_rate",
-        ][self.index()]
+        crate::estimation::DISTURBANCE_NAMES[self.index()]
     }
 
     /// Which of the four covariance groups (voltage, torque, velocity, yaw rate) it is in.

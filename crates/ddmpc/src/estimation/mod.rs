@@ -108,13 +108,11 @@ pub fn default_disturbances(offset_free: bool, measured: Measured) -> Vec<Distur
     match (offset_free, measured) {
         (false, _) => Vec::new(),
         (true, Measured::Full) => ALL_DISTURBANCES.to_vec(),
-        (true, Measured::NoCurrents) => vec![
-            Disturbance::Voltage(0),
-            Disturbance::Voltage(1),
-            Disturbance::BodyVelocity,
-            Disturbance::LateralVelocity,
-            Disturbance::YawRate,
-        ],
+        // the axle torques cannot be told apart from the voltages without the currents
+        (true, Measured::NoCurrents) => ALL_DISTURBANCES
+            .into_iter()
+            .filter(|d| !matches!(d, Disturbance::WheelTorque(_)))
+            .collect(),
     }
 }
 
