@@ -1,5 +1,5 @@
 //! The rolling window a step reads: the reference robot and its dynamic states at samples
-//! `k−1..=k+N`, and the stage models `k..k+N−1`, in rings of fixed size. Moving from step `k`
+//! `k−1..=k+N`, and the stage models `k−1..k+N−1` (the estimator predicts from the stage before the step), in rings of fixed size. Moving from step `k`
 //! to `k + 1` computes one new sample and one new stage, so memory is O(N) whatever the
 //! trajectory's duration and a step allocates nothing.
 //!
