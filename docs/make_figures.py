@@ -1,8 +1,9 @@
 """Regenerates the README's figures: ``python docs/make_figures.py`` (needs the package
 installed). Writes, next to this file, fig6_trajectory.png, fig8_currents.png,
-model_comparison.png and s_curve.gif, and prints the numbers the README quotes.
+model_comparison.png, offset_free_circle.png and s_curve.gif, and prints the numbers the
+README quotes.
 
-``--format svg`` (or pdf) writes the three figures as vector files instead of PNG.
+``--format svg`` (or pdf) writes the figures (not the GIF) as vector files instead of PNG.
 """
 
 import argparse
@@ -13,6 +14,13 @@ from matplotlib.figure import Figure
 import ddmpc_rs as dd
 
 HERE = Path(__file__).resolve().parent
+
+
+def alternating(p: dd.RobotParams) -> dd.RobotParams:
+    """Every other parameter +20 %, the rest -20 % (the robustness scenarios' order)."""
+    return p.replace(
+        **{n: v * (1.2 if i % 2 == 0 else 0.8) for i, (n, v) in enumerate(p.to_dict().items())}
+    )
 
 
 def main() -> None:
@@ -38,6 +46,17 @@ def main() -> None:
         fig.savefig(HERE / f"{stem}.{args.format}", dpi=args.dpi)
     fig, _ = dd.plotting.plot_model_comparison(runs, Figure(figsize=(7.0, 3.8)))
     fig.savefig(HERE / f"model_comparison.{args.format}", dpi=args.dpi)
+    # the circle with an asymmetric plant (controller nominal): exact model, N = 5
+    circle = dd.trajectory.circle(1.0, 0.5, duration=60.0)
+    plant = alternating(p)
+    without, offset_free = (
+        dd.simulate(p, dd.MpcConfig(model="exact", offset_free=on), circle, plant_params=plant)
+        for on in (False, True)
+    )
+    fig, _ = dd.plotting.plot_offset_free(
+        without, offset_free, Figure(figsize=(7.0, 3.8)), rms_from=30.0
+    )
+    fig.savefig(HERE / f"offset_free_circle.{args.format}", dpi=args.dpi)
     dd.plotting.animate(paper, HERE / "s_curve.gif", dpi=60)
     for name, r in runs.items():
         print(f"{name}: RMS {r.rms_position_error:.6f} m, max {r.max_position_error:.6f} m")
@@ -45,6 +64,10 @@ def main() -> None:
         f"4 A limit at the samples: peak {limited.peak_current_between_samples:.3f} A between "
         f"samples, {limited.peak_current:.3f} A at the samples"
     )
+    for name, r in (("without offset-free", without), ("offset-free", offset_free)):
+        late = r.position_error[r.t >= 30.0 - 1e-9]
+        rms = float((late**2).mean() ** 0.5)
+        print(f"circle, alternating ±20 % plant, {name}: RMS over t >= 30 s {rms:.6f} m")
 
 
 if __name__ == "__main__":

@@ -255,3 +255,28 @@ def test_circle_runs_a_closed_lap(tmp_path: Path) -> None:
     assert float(rows[-1][header.index("t")]) == pytest.approx(math.ceil(lap / 0.1) * 0.1)
     angle = np.unwrap(np.arctan2(xy[:, 1], xy[:, 0]))
     assert angle[-1] - angle[0] >= 2 * math.pi
+
+
+def test_offset_free_without_currents_from_the_schema_options(tmp_path: Path) -> None:
+    args = ("--offset-free", "--measured", "no_currents", "--model", "exact")
+    p = ddmpc(
+        "simulate", "--json", "--no-figures", "--out", str(tmp_path / "o"), *args, cwd=tmp_path
+    )
+    assert p.returncode == 0, p.stderr
+    m = json.loads(p.stdout)
+    assert (m["offset_free"], m["measured"], m["model"]) == (True, "no_currents", "exact")
+    cfg = dd.MpcConfig(model="exact", offset_free=True, measured="no_currents")
+    want = dd.simulate(dd.RobotParams(), cfg, dd.trajectory.paper_s_curve())
+    assert m["rms_position_error_m"] == want.rms_position_error
+    # the estimator changes the run: not the paper controller's answer
+    plain = dd.simulate(
+        dd.RobotParams(), dd.MpcConfig(model="exact"), dd.trajectory.paper_s_curve()
+    )
+    assert m["rms_position_error_m"] != plain.rms_position_error
+    assert m["fallback_steps"] == 0 and 0 <= m["u_min"] <= m["u_max"] <= 1
+    text = ddmpc("simulate", "--no-figures", "--out", str(tmp_path / "t"), *args, cwd=tmp_path)
+    assert text.returncode == 0, text.stderr
+    assert "offset-free True, measured no_currents" in text.stdout
+    # the wrong choice is named with the choices the schema gives
+    bad = ddmpc("simulate", "--measured", "currents", cwd=tmp_path)
+    assert bad.returncode == 2 and "no_currents" in bad.stderr

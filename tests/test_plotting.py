@@ -236,3 +236,34 @@ def test_model_comparison_plots_each_runs_error(paper_run: dd.SimulationResult) 
     # the exact model's error is well below the paper model's over the run
     assert np.median(got["exact"][1:, 1]) < 0.2 * np.median(got["paper"][1:, 1])
     plt.close(fig)
+
+
+def test_offset_free_figure_plots_both_runs_errors() -> None:
+    p = dd.RobotParams()
+    # every other parameter +20 %, the rest -20 % (as the README's figure), 20 s of the circle
+    factors = np.resize([1.2, 0.8], len(p.to_dict()))
+    plant = dd.RobotParams(
+        **{n: v * f for (n, v), f in zip(p.to_dict().items(), factors, strict=True)}
+    )
+    circle = dd.trajectory.circle(1.0, 0.5, duration=20.0)
+    runs = {
+        on: dd.simulate(p, dd.MpcConfig(model="exact", offset_free=on), circle, plant_params=plant)
+        for on in (False, True)
+    }
+    fig, ax = plotting.plot_offset_free(runs[False], runs[True], rms_from=10.0)
+    got = {k.split(" (")[0]: v for k, v in lines(ax).items() if not k.startswith("_")}
+    assert set(got) == {"without offset-free", "offset-free"}
+    for name, on in (("without offset-free", False), ("offset-free", True)):
+        run = runs[on]
+        err = np.hypot(run.state[:, 4] - run.reference[:, 0], run.state[:, 5] - run.reference[:, 1])
+        np.testing.assert_allclose(got[name][:, 0], run.t)
+        np.testing.assert_allclose(got[name][1:, 1], err[1:], rtol=1e-12)
+        rms = np.sqrt(np.mean(err[run.t >= 10.0 - 1e-9] ** 2))
+        # the legend carries the window's RMS, computed here by numpy
+        legend = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert f"{name} (RMS {plotting.format_length(rms)})" in legend
+    assert ax.get_yscale() == "log"
+    # the estimate removes the standing error the plant's asymmetry leaves
+    late = runs[True].t >= 10.0
+    assert np.max(got["offset-free"][late, 1]) < 0.1 * np.min(got["without offset-free"][late, 1])
+    plt.close(fig)

@@ -215,6 +215,9 @@ def _print_metrics(m: dict[str, Any], files: Sequence[Path]) -> None:
         f"steps                          {m['steps']} (T = {m['T']} s, "
         f"N = {m['N']}, model {m['model']})"
     )
+    if m["offset_free"] or m["measured"] != "full":
+        est = f"offset-free {m['offset_free']}, measured {m['measured']}"
+        print(f"estimator                      {est}")
     print(f"rms position error             {m['rms_position_error_m']:.4f} m")
     print(f"max position error             {m['max_position_error_m']:.4f} m")
     print(f"input range                    [{m['u_min']:.3f}, {m['u_max']:.3f}]")

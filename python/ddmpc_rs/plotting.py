@@ -296,6 +296,22 @@ def plot_tracking_error(
     return fig, axes
 
 
+def _semilogy_errors(
+    ax: Axes, runs: Mapping[str, SimulationResult], rms: Callable[[SimulationResult], float]
+) -> None:
+    """Each run's position error at the samples on a log axis, its RMS in the legend."""
+    styles = ("-", "--", "-.", ":")
+    for n, (name, res) in enumerate(runs.items()):
+        label = f"{name} (RMS {format_length(rms(res))})"
+        # an error of exactly zero (the start on the reference) has no place on a log axis
+        err = res.position_error
+        ax.semilogy(
+            res.t, np.where(err > 0, err, np.nan), linestyle=styles[n % len(styles)], label=label
+        )
+    ax.set_xlabel("t [s]")
+    _finish(ax, "position error [m]")
+
+
 def plot_model_comparison(
     runs: Mapping[str, SimulationResult], fig: Figure | None = None
 ) -> tuple[Figure, Axes]:
@@ -315,17 +331,51 @@ def plot_model_comparison(
     """
     fig = _figure(fig, figsize=(7.0, 3.8))
     ax = fig.add_subplot(1, 1, 1)
-    styles = ("-", "--", "-.", ":")
-    for n, (name, res) in enumerate(runs.items()):
-        label = f"{name} (RMS {format_length(res.rms_position_error)})"
-        # an error of exactly zero (the start on the reference) has no place on a log axis
-        err = res.position_error
-        ax.semilogy(
-            res.t, np.where(err > 0, err, np.nan), linestyle=styles[n % len(styles)], label=label
-        )
-    ax.set_xlabel("t [s]")
-    _finish(ax, "position error [m]")
+    _semilogy_errors(ax, runs, lambda r: r.rms_position_error)
     ax.set_title("Tracking error of the prediction models")
+    fig.tight_layout()
+    return fig, ax
+
+
+def plot_offset_free(
+    without: SimulationResult,
+    offset_free: SimulationResult,
+    fig: Figure | None = None,
+    *,
+    rms_from: float = 0.0,
+) -> tuple[Figure, Axes]:
+    """Position error over time of the same run without and with offset-free tracking
+    (``MpcConfig(offset_free=True)``), on a log scale; the legend gives each run's RMS over
+    ``t >= rms_from``, marked by a vertical line when it is after the start.
+
+    Parameters
+    ----------
+    without : SimulationResult
+        The run with ``offset_free=False``.
+    offset_free : SimulationResult
+        The same run with ``offset_free=True``.
+    fig : Figure, optional
+        Draw into this figure instead of a new pyplot figure.
+    rms_from : float
+        Start [s] of the window the legend's RMS is taken over.
+
+    Returns
+    -------
+    (Figure, Axes)
+    """
+
+    def rms(res: SimulationResult) -> float:
+        err = res.position_error[res.t >= rms_from - 1e-9]
+        return float(np.sqrt(np.mean(err**2))) if err.size else math.nan
+
+    fig = _figure(fig, figsize=(7.0, 3.8))
+    ax = fig.add_subplot(1, 1, 1)
+    runs = {"without offset-free": without, "offset-free": offset_free}
+    _semilogy_errors(ax, runs, rms)
+    if rms_from > without.t[0]:
+        ax.axvline(rms_from, color="0.5", linewidth=0.8, linestyle=":")
+    window = f", RMS over t ≥ {rms_from:g} s" if rms_from > without.t[0] else ""
+    ax.set_title(f"Tracking error without and with offset-free tracking{window}")
     fig.tight_layout()
     return fig, ax
 

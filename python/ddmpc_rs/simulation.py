@@ -196,6 +196,8 @@ class SimulationResult:
             "N": self.config.N,
             "T": self.config.T,
             "model": self.config.model,
+            "offset_free": self.config.offset_free,
+            "measured": self.config.measured,
             "max_current": self.config.max_current,
         }
 
