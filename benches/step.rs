@@ -269,6 +269,95 @@ fn model_step(c: &mut Criterion) {
     }
 }
 
+/// A step with the estimator against one without (issue 11: ≤ 1.3×): exact model, N = 5, the
+/// paper scenario, default config otherwise. The configs run interleaved, twice each, so a
+/// change of load on the shared machine hits all of them; the group also prints a paired
+/// ratio: the median over many rounds of one 32-step loop per config, back to back.
+fn estimator_step(c: &mut Criterion) {
+    use ddmpc::Measured;
+    let configs = [
+        ("offset_free=false,measured=full", false, Measured::Full),
+        ("offset_free=true,measured=full", true, Measured::Full),
+        (
+            "offset_free=false,measured=no_currents",
+            false,
+            Measured::NoCurrents,
+        ),
+        (
+            "offset_free=true,measured=no_currents",
+            true,
+            Measured::NoCurrents,
+        ),
+    ];
+    // controller and its loop's measurements per config
+    let mut loops: Vec<(&str, Controller, Vec<Vec<f64>>)> = configs
+        .iter()
+        .map(|&(name, offset_free, measured)| {
+            let cfg = MpcConfig::new(MpcSettings {
+                model: ModelKind::Exact,
+                offset_free,
+                measured,
+                ..config(5, Formulation::Auto).settings().clone()
+            })
+            .expect("valid config");
+            let ys: Vec<Vec<f64>> = closed_loop_states(&cfg)
+                .iter()
+                .map(|x| measured.plant_indices().iter().map(|&i| x[i]).collect())
+                .collect();
+            let ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).expect("ctrl");
+            (name, ctrl, ys)
+        })
+        .collect();
+    // one whole loop from a reset: the unit both measurements are made of
+    fn run_loop(ctrl: &mut Controller, ys: &[Vec<f64>]) -> SolvePath {
+        ctrl.reset();
+        let mut path = SolvePath::Unconstrained;
+        for (k, y) in ys.iter().enumerate() {
+            path = ctrl.step(k, black_box(y)).map_or(path, |o| o.path);
+        }
+        path
+    }
+    let rounds = 400;
+    let mut per_step = vec![Vec::with_capacity(rounds); loops.len()];
+    for _ in 0..rounds {
+        for (i, (_, ctrl, ys)) in loops.iter_mut().enumerate() {
+            let t = std::time::Instant::now();
+            black_box(run_loop(ctrl, ys));
+            per_step[i].push(t.elapsed().as_secs_f64() * 1e6 / ys.len().max(1) as f64);
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let base = median(&mut per_step[0]);
+    for (i, (name, _, ys)) in loops.iter().enumerate() {
+        let m = median(&mut per_step[i]);
+        eprintln!(
+            "step_estimator paired, {rounds} rounds of {} steps: {name}: median {m:.2} µs/step, {:.2}× the first",
+            ys.len(),
+            m / base
+        );
+    }
+    let mut g = c.benchmark_group("step_estimator");
+    for round in 1..=2 {
+        for (name, ctrl, ys) in loops.iter_mut() {
+            let mut k = 0usize;
+            g.bench_function(BenchmarkId::new(*name, round), |b| {
+                b.iter(|| {
+                    k += 1;
+                    if k >= ys.len() {
+                        k = 0;
+                        ctrl.reset();
+                    }
+                    black_box(ctrl.step(black_box(k), black_box(&ys[k])).map(|o| o.u))
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
 criterion_group!(
     benches,
     discretisation,
@@ -277,6 +366,7 @@ criterion_group!(
     qp_update_solve,
     whole_step,
     binding_step,
-    model_step
+    model_step,
+    estimator_step
 );
 criterion_main!(benches);

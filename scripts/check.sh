@@ -38,6 +38,9 @@ step "cargo test";     cargo test --workspace
 # The million-step memory and drift test runs its full length in release only.
 step "cargo test --release long_run"
 cargo test --release -p ddmpc --test long_run
+# The offset-free circles (eight 60 s closed loops) are ignored in debug, run here.
+step "cargo test --release offset_free"
+cargo test --release -p ddmpc --test offset_free
 step "ruff check";     in_venv python -m ruff check python tests benches docs
 step "ruff format";    in_venv python -m ruff format --check python tests benches docs
 step "mypy";           in_venv python -m mypy

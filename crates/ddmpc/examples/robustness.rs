@@ -1,5 +1,6 @@
 //! Prints the robustness table of the README:
 //! `cargo run --release --example robustness [-- --qy 1,10,10 --rdu 10,10 --horizon 5]`.
+//! Each model runs without and with offset-free tracking (`offset_free`, full measurement).
 
 use ddmpc::robustness::{run_scenarios, standard_scenarios};
 use ddmpc::{ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams};
@@ -34,17 +35,24 @@ fn main() -> Result<(), ddmpc::Error> {
             }
         }
     }
-    println!("| model | scenario | RMS error [m] | max error [m] | u range | peak current between samples [A] | fallbacks |");
-    println!("|---|---|---|---|---|---|---|");
-    for model in [ModelKind::Paper, ModelKind::Exact] {
+    println!("| model | offset-free | scenario | RMS error [m] | max error [m] | u range | peak current between samples [A] | fallbacks |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for (model, offset_free) in [
+        (ModelKind::Paper, false),
+        (ModelKind::Paper, true),
+        (ModelKind::Exact, false),
+        (ModelKind::Exact, true),
+    ] {
         let cfg = MpcConfig::new(MpcSettings {
             model,
+            offset_free,
             ..base.clone()
         })?;
         for (name, r) in run_scenarios(&p, &cfg, &PaperSCurve, &standard_scenarios(&p))? {
             println!(
-                "| {} | {name} | {:.4} | {:.4} | [{:.3}, {:.3}] | {:.2} | {} |",
+                "| {} | {} | {name} | {:.4} | {:.4} | [{:.3}, {:.3}] | {:.2} | {} |",
                 model.as_str(),
+                if offset_free { "yes" } else { "no" },
                 r.rms_position_error(),
                 r.max_position_error(),
                 r.u_min(),

@@ -79,6 +79,10 @@ fn a_bad_measurement_is_named_and_leaves_the_estimate_as_it_was() {
 }
 
 #[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "eight 60 s closed loops: scripts/check.sh runs this file in release"
+)]
 fn the_circle_has_no_standing_error_under_model_error_and_load() {
     // targets ≤ 2 mm; asserted with margin at 1 mm over the last 30 s of 60 s
     let p = RobotParams::default();

@@ -10,9 +10,16 @@ use ddmpc::{
 #[test]
 fn perturbed_runs_keep_inputs_in_bounds_and_errors_bounded() {
     let p = RobotParams::default();
-    for model in [ModelKind::Paper, ModelKind::Exact] {
+    // the README's table: each model without and with offset-free tracking
+    for (model, offset_free) in [
+        (ModelKind::Paper, false),
+        (ModelKind::Paper, true),
+        (ModelKind::Exact, false),
+        (ModelKind::Exact, true),
+    ] {
         let cfg = MpcConfig::new(MpcSettings {
             model,
+            offset_free,
             ..Default::default()
         })
         .unwrap();
@@ -21,20 +28,24 @@ fn perturbed_runs_keep_inputs_in_bounds_and_errors_bounded() {
         for (name, r) in &runs {
             assert!(
                 r.u_min() >= 0.0 && r.u_max() <= 1.0,
-                "{model:?} {name}: u in [{}, {}]",
+                "{model:?} offset_free={offset_free} {name}: u in [{}, {}]",
                 r.u_min(),
                 r.u_max()
             );
             assert!(
                 r.state.iter().flatten().all(|v| v.is_finite()),
-                "{model:?} {name}"
+                "{model:?} offset_free={offset_free} {name}"
             );
             assert!(
                 r.rms_position_error() < 2.0,
-                "{model:?} {name}: {}",
+                "{model:?} offset_free={offset_free} {name}: {}",
                 r.rms_position_error()
             );
-            assert_eq!(r.fallback_steps(), 0, "{model:?} {name}");
+            assert_eq!(
+                r.fallback_steps(),
+                0,
+                "{model:?} offset_free={offset_free} {name}"
+            );
         }
         // perturbation costs accuracy relative to the nominal run
         let nominal = runs[0].1.rms_position_error();
