@@ -161,7 +161,9 @@ def test_same_seed_same_table_whatever_the_threads_and_chunks(reference: pd.Data
 
 
 def test_processes_give_the_same_table(reference: pd.DataFrame) -> None:
-    assert_same_table(dd.sweep(P, C, TRAJS, backend="processes", workers=2, **SWEEP_ARGS), reference)
+    assert_same_table(
+        dd.sweep(P, C, TRAJS, backend="processes", workers=2, **SWEEP_ARGS), reference
+    )
 
 
 def test_dask_local_cluster_gives_the_same_table(reference: pd.DataFrame, client) -> None:
@@ -169,7 +171,9 @@ def test_dask_local_cluster_gives_the_same_table(reference: pd.DataFrame, client
     assert len(pids) == 2 and os.getpid() not in pids  # real worker processes
     assert_same_table(dd.sweep(P, C, TRAJS, backend="dask", client=client, **SWEEP_ARGS), reference)
     address = client.scheduler.address
-    assert_same_table(dd.sweep(P, C, TRAJS, backend="dask", client=address, **SWEEP_ARGS), reference)
+    assert_same_table(
+        dd.sweep(P, C, TRAJS, backend="dask", client=address, **SWEEP_ARGS), reference
+    )
 
 
 # Slower runs (finer plant sub-steps), so that the sweep is still going when a worker dies.

@@ -69,6 +69,7 @@ class StepOutput:
         """True when the solver's input was applied, False when the fallback was."""
         return self.status.solved
 
+
 #: Names of ``StepOutput.disturbance``'s entries: voltage offsets (fraction of ``U0``), axle
 #: torques [N·m], body-frame forward and lateral velocity [m/s], yaw rate [rad/s].
 DISTURBANCE_NAMES: tuple[str, ...] = tuple(_core.DISTURBANCE_NAMES)
