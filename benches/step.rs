@@ -15,7 +15,7 @@ use ddmpc::internals::{ClarabelQp, CondensedQp, LtvModel, Prediction};
 use ddmpc::{
     dynamics_matrices, simulate, Controller, DiscreteModel, Formulation, ModelKind, MpcConfig,
     MpcSettings, PaperSCurve, PathPoint, Reference, RobotParams, SimulationOptions, SolvePath,
-    Trajectory,
+    Solver, Trajectory,
 };
 
 const HORIZONS: [usize; 4] = [5, 10, 20, 50];
@@ -35,10 +35,12 @@ impl Trajectory for Shifted {
     }
 }
 
+/// Clarabel on the given form (the groups that predate the active set).
 fn config(n: usize, formulation: Formulation) -> MpcConfig {
     MpcConfig::new(MpcSettings {
         N: n,
         formulation,
+        solver: Solver::Clarabel,
         ..Default::default()
     })
     .expect("valid config")
@@ -169,18 +171,20 @@ fn qp_update_solve(c: &mut Criterion) {
 fn path_shares(cfg: &MpcConfig, states: &[[f64; 7]]) -> String {
     let mut ctrl =
         Controller::new(RobotParams::default(), cfg.clone(), &PaperSCurve).expect("ctrl");
-    let [mut unconstrained, mut condensed, mut sparse] = [0usize; 3];
+    let [mut unconstrained, mut condensed, mut sparse, mut active_set] = [0usize; 4];
     for (k, x) in states.iter().enumerate() {
         match ctrl.step(k, x).expect("step").path {
             SolvePath::Unconstrained => unconstrained += 1,
             SolvePath::Condensed => condensed += 1,
             SolvePath::Sparse => sparse += 1,
+            SolvePath::ActiveSet => active_set += 1,
         }
     }
     let pct = |c: usize| 100.0 * c as f64 / states.len().max(1) as f64;
     format!(
-        "paths: unconstrained {:.0}%, condensed {:.0}%, sparse {:.0}%",
+        "paths: unconstrained {:.0}%, active set {:.0}%, condensed {:.0}%, sparse {:.0}%",
         pct(unconstrained),
+        pct(active_set),
         pct(condensed),
         pct(sparse)
     )

@@ -51,13 +51,13 @@ def _states(ctrl: dd.Controller) -> list[np.ndarray]:
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="reads Linux's /proc")
 def test_100k_steps_keep_resident_memory_flat() -> None:
-    # u <= 0.8 binds at the S's bends, so both the fast path and Clarabel run
+    # u <= 0.8 binds at the S's bends, so both the fast path and the active set run
     ctrl = dd.Controller(dd.RobotParams(), dd.MpcConfig(u_max=0.8), S)
     states = _states(ctrl)
     n = ctrl.n_steps
     first = [ctrl.step(k, states[k]).u for k in range(n)]
     paths = {ctrl.step(k, states[k]).path for k in range(n)}
-    assert paths == {"unconstrained", "condensed"}, paths
+    assert paths == {"unconstrained", "active_set"}, paths
     for i in range(5_000):  # warm-up: allocator pools, numpy caches
         if i % n == 0:
             ctrl.reset()
@@ -186,8 +186,14 @@ def test_no_panic_reaches_python_on_extreme_states() -> None:
 @pytest.mark.parametrize(
     ("cfg", "status"),
     [
-        (dd.MpcConfig(max_iterations=1, fast_path=False), "fallback:max_iterations"),
-        (dd.MpcConfig(time_limit=1e-12, N=20, fast_path=False), "fallback:max_time"),
+        (
+            dd.MpcConfig(max_iterations=1, fast_path=False, solver="clarabel"),
+            "fallback:max_iterations",
+        ),
+        (
+            dd.MpcConfig(time_limit=1e-12, N=20, fast_path=False, solver="clarabel"),
+            "fallback:max_time",
+        ),
         (dd.MpcConfig(u_min=0.9, u_max=0.9, max_du=0.01), "fallback:infeasible"),
         (
             dd.MpcConfig(
@@ -196,6 +202,7 @@ def test_no_panic_reaches_python_on_extreme_states() -> None:
                 soft_constraint_weight=1e300,
                 max_current=4.0,
                 fast_path=False,
+                solver="clarabel",
             ),
             "fallback:numerical_error",
         ),

@@ -193,10 +193,14 @@ def test_simulation_releases_the_gil(params: dd.RobotParams) -> None:
 @pytest.mark.parametrize(
     ("cfg", "paths", "fast_paths"),
     [
-        (dd.MpcConfig(fast_path=False), {"condensed"}, {"unconstrained"}),
-        (dd.MpcConfig(fast_path=False, formulation="sparse"), {"sparse"}, {"unconstrained"}),
+        (dd.MpcConfig(fast_path=False), {"active_set"}, {"unconstrained"}),
+        (dd.MpcConfig(fast_path=False, solver="clarabel"), {"condensed"}, {"unconstrained"}),
+        (dd.MpcConfig(fast_path=False, solver="clarabel", formulation="sparse"), {"sparse"},
+         {"unconstrained"}),
         # With the current limit active some steps need the QP even on the fast path.
-        (dd.MpcConfig(max_current=4.0, fast_path=False), {"condensed"},
+        (dd.MpcConfig(max_current=4.0, fast_path=False), {"active_set"},
+         {"unconstrained", "active_set"}),
+        (dd.MpcConfig(max_current=4.0, fast_path=False, solver="clarabel"), {"condensed"},
          {"unconstrained", "condensed"}),
     ],
 )  # fmt: skip
@@ -224,7 +228,9 @@ def test_result_records_the_solver_path_of_every_step(params: dd.RobotParams) ->
     assert set(free.path) == {"unconstrained"}
     bound = dd.simulate(params, dd.MpcConfig(u_max=0.8), dd.trajectory.paper_s_curve())
     assert len(bound.path) == len(bound.t)
-    assert set(bound.path) == {"unconstrained", "condensed"}
-    # a QP step reports its iterations, a fast-path step none
+    assert set(bound.path) == {"unconstrained", "active_set"}
+    # a fast-path step reports no iterations; an active-set step its additions and removals
+    # (none when the warm start, last step's set one stage on, is already optimal)
     for p, it in zip(bound.path, bound.iterations, strict=True):
-        assert (it == 0) == (p == "unconstrained")
+        assert p != "unconstrained" or it == 0
+    assert any(it > 0 for p, it in zip(bound.path, bound.iterations, strict=True))

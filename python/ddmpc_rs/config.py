@@ -77,14 +77,17 @@ class MpcConfig:
     model: Literal["paper", "exact"] = _D["model"]
     """Prediction model: the paper's eqs (19)–(20), or the exactly discretised error model."""
     max_iterations: int = _D["max_iterations"]
-    """Iteration limit of the interior-point solver."""
+    """Iteration limit of the QP solver."""
     time_limit: float | None = _D["time_limit"]
     """Wall-time limit of one solve [s]; a solve that hits it falls back to the feed-forward."""
     fast_path: bool = _D["fast_path"]
     """Try the unconstrained optimum (Riccati recursion) first; skip the QP solve when it
     satisfies every constraint (it is then the QP's optimum)."""
     formulation: Literal["auto", "condensed", "sparse"] = _D["formulation"]
-    """Condensed or sparse QP; ``"auto"`` picks by the horizon."""
+    """Condensed or sparse QP for Clarabel; ``"auto"`` picks by the horizon."""
+    solver: Literal["auto", "active_set", "clarabel"] = _D["solver"]
+    """QP solver of the constrained steps: the warm-started active set (Clarabel when it
+    cannot certify the optimum) or Clarabel; ``"auto"`` picks by the horizon."""
 
     def __post_init__(self) -> None:
         for name, n in (("Qy", 3), ("Rdu", 2), ("output_min", 3), ("output_max", 3)):

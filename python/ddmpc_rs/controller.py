@@ -50,9 +50,11 @@ class StepOutput:
     status: StepStatus
     """How the step ended; equal to its string, e.g. ``"solved"``."""
     path: str
-    """``"unconstrained"`` (the fast path, no QP solve), ``"condensed"`` or ``"sparse"``."""
+    """``"unconstrained"`` (the fast path, no QP solve), ``"active_set"``, or ``"condensed"`` or
+    ``"sparse"`` (Clarabel)."""
     iterations: int
-    """Interior-point iterations (0 on the fast path)."""
+    """QP solver iterations: active-set changes or interior-point iterations (0 on the fast
+    path)."""
     solve_time_us: float
     """Wall time of the QP data update and solve [µs]."""
     step_time_us: float

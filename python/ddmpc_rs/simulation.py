@@ -91,7 +91,8 @@ class SimulationResult:
     status: tuple[StepStatus, ...]
     """Solver status per step (``"solved"``, ``"almost_solved"`` or ``"fallback:…"``)."""
     path: tuple[str, ...]
-    """Solver per step: ``"unconstrained"`` (the fast path), ``"condensed"`` or ``"sparse"``."""
+    """Solver per step: ``"unconstrained"`` (the fast path), ``"active_set"``, ``"condensed"`` or
+    ``"sparse"``."""
     rms_position_error: float
     """[m]"""
     max_position_error: float

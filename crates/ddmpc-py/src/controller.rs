@@ -33,7 +33,7 @@ impl PyStepOutput {
         self.inner.status.is_solved()
     }
     /// Which solver produced the input: `"unconstrained"` (Riccati, no QP solve),
-    /// `"condensed"` or `"sparse"` (Clarabel).
+    /// `"active_set"`, or `"condensed"` or `"sparse"` (Clarabel).
     #[getter]
     fn path(&self) -> &'static str {
         self.inner.path.as_str()

@@ -35,6 +35,19 @@ pub enum Formulation {
     Sparse,
 }
 
+/// Which QP solver a step that needs one uses. Both give the same optimum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Solver {
+    /// The active set up to [`Solver::ACTIVE_SET_UP_TO_HORIZON`], Clarabel beyond.
+    #[default]
+    Auto,
+    /// The warm-started dual active-set method on the condensed QP; Clarabel when it cannot
+    /// certify the optimum.
+    ActiveSet,
+    /// Clarabel's interior-point method, on the form `formulation` picks.
+    Clarabel,
+}
+
 /// A setting with a fixed set of names.
 trait Choice: Sized + Copy + 'static {
     const FIELD: &'static str;
@@ -73,6 +86,40 @@ impl Choice for Formulation {
         (Formulation::Condensed, "condensed"),
         (Formulation::Sparse, "sparse"),
     ];
+}
+
+impl Choice for Solver {
+    const FIELD: &'static str = "solver";
+    const ALL: &'static [(Self, &'static str)] = &[
+        (Solver::Auto, "auto"),
+        (Solver::ActiveSet, "active_set"),
+        (Solver::Clarabel, "clarabel"),
+    ];
+}
+
+impl Solver {
+    /// Longest horizon at which the active set is measured faster than Clarabel on the
+    /// constrained paper scenario (benches/README.md).
+    pub const ACTIVE_SET_UP_TO_HORIZON: usize = 50;
+
+    /// Whether horizon `n` is solved by the active set.
+    pub fn is_active_set(self, n: usize) -> bool {
+        match self {
+            Solver::Auto => n <= Self::ACTIVE_SET_UP_TO_HORIZON,
+            Solver::ActiveSet => true,
+            Solver::Clarabel => false,
+        }
+    }
+
+    /// The setting's name: `"auto"`, `"active_set"` or `"clarabel"`.
+    pub fn as_str(self) -> &'static str {
+        choice_name(self)
+    }
+
+    /// The solver named `s`; anything else is an error naming the field `solver`.
+    pub fn parse(s: &str) -> Result<Self> {
+        parse_choice(s)
+    }
 }
 
 impl ModelKind {
@@ -153,8 +200,10 @@ pub struct MpcSettings {
     /// Try the unconstrained optimum (Riccati recursion, O(N)) first and skip the QP solve
     /// when it satisfies every constraint (it is then the QP's optimum).
     pub fast_path: bool,
-    /// Condensed or sparse QP; `Auto` picks by the horizon.
+    /// Condensed or sparse QP for Clarabel; `Auto` picks by the horizon.
     pub formulation: Formulation,
+    /// Active set or Clarabel; `Auto` picks by the horizon.
+    pub solver: Solver,
 }
 
 impl Default for MpcSettings {
@@ -179,6 +228,7 @@ impl Default for MpcSettings {
             time_limit: None,
             fast_path: true,
             formulation: Formulation::Auto,
+            solver: Solver::Auto,
         }
     }
 }
@@ -265,6 +315,7 @@ const ITERATIONS_RANGE: &str = "must be >= 1";
 
 const MODELS: &[&str] = &["paper", "exact"];
 const FORMULATIONS: &[&str] = &["auto", "condensed", "sparse"];
+const SOLVERS: &[&str] = &["auto", "active_set", "clarabel"];
 
 impl MpcSettings {
     /// Every setting in declaration order.
@@ -367,7 +418,13 @@ impl MpcSettings {
             "formulation",
             FieldKind::Choice(FORMULATIONS),
             "",
-            "condensed or sparse QP",
+            "condensed or sparse QP (for Clarabel)",
+        ),
+        field(
+            "solver",
+            FieldKind::Choice(SOLVERS),
+            "",
+            "QP solver of the constrained steps: active set or Clarabel",
         ),
     ];
 
@@ -394,6 +451,7 @@ impl MpcSettings {
             "time_limit" => V::OptionalFloat(self.time_limit),
             "fast_path" => V::Flag(self.fast_path),
             "formulation" => V::Choice(self.formulation.as_str().into()),
+            "solver" => V::Choice(self.solver.as_str().into()),
             _ => return Err(unknown(name)),
         })
     }
@@ -430,6 +488,7 @@ impl MpcSettings {
             ("time_limit", V::OptionalFloat(v)) => self.time_limit = v,
             ("fast_path", V::Flag(v)) => self.fast_path = v,
             ("formulation", V::Choice(s)) => self.formulation = Formulation::parse(&s)?,
+            ("solver", V::Choice(s)) => self.solver = Solver::parse(&s)?,
             (n, v) if Self::FIELDS.iter().any(|f| f.name == n) => return Err(wrong(&v)),
             (n, _) => return Err(unknown(n)),
         }

@@ -268,10 +268,11 @@ impl Controller {
                 du0,
             })
         } else {
-            path = self.solver.path();
             self.solver.fill(&data);
             t_solve = Instant::now();
-            self.solver.solve()
+            let sol = self.solver.solve();
+            path = self.solver.path();
+            sol
         };
         let solve_time_us = t_solve.elapsed().as_secs_f64() * 1e6;
         let u_r = self.reference.u_d[k];
@@ -417,6 +418,7 @@ mod tests {
     fn a_solver_that_refuses_its_data_falls_back_and_says_why() {
         let settings = MpcSettings {
             fast_path: false,
+            solver: crate::config::Solver::Clarabel,
             ..Default::default()
         };
         let cfg = MpcConfig::new(settings.clone()).unwrap();

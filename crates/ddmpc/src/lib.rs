@@ -33,7 +33,8 @@ mod simulation;
 mod solvers;
 
 pub use config::{
-    FieldInfo, FieldKind, FieldValue, Formulation, ModelKind, MpcConfig, MpcSettings, MAX_HORIZON,
+    FieldInfo, FieldKind, FieldValue, Formulation, ModelKind, MpcConfig, MpcSettings, Solver,
+    MAX_HORIZON,
 };
 pub use controller::{Controller, StepOutput, MAX_STEPS, STATE_LEN};
 pub use error::{Error, Result};

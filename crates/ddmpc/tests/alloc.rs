@@ -16,7 +16,7 @@ use ddmpc::internals;
 use ddmpc::internals::{ClarabelQp, CondensedQp, Prediction};
 use ddmpc::{
     Controller, Formulation, MpcConfig, MpcSettings, PaperSCurve, Plant, RobotParams, SolvePath,
-    StepStatus,
+    Solver, StepStatus,
 };
 
 struct Counting;
@@ -168,7 +168,13 @@ fn steady_state_step_allocates_only_what_clarabel_does() {
         })
         .unwrap(),
     ];
-    for cfg in configs.map(|c| c.with(|s| s.fast_path = false).unwrap()) {
+    for cfg in configs.map(|c| {
+        c.with(|s| {
+            s.fast_path = false;
+            s.solver = Solver::Clarabel;
+        })
+        .unwrap()
+    }) {
         let counts = closed_loop_counts(cfg.clone());
         eprintln!(
             "N = {} ({}): allocations per step {counts:?}",
@@ -188,6 +194,47 @@ fn steady_state_step_allocates_only_what_clarabel_does() {
 }
 
 #[test]
+fn active_set_steps_allocate_nothing_at_all() {
+    // binding current limits at and between the samples, with and without the fast path
+    let base = MpcSettings {
+        max_current: Some(4.0),
+        solver: Solver::ActiveSet,
+        ..Default::default()
+    };
+    let mut active_set_steps = 0;
+    for (n, between, fast_path) in [
+        (5, false, false),
+        (20, false, true),
+        (5, true, false),
+        (20, true, true),
+        (50, false, false),
+    ] {
+        let cfg = MpcConfig::new(MpcSettings {
+            N: n,
+            current_limit_between_samples: between,
+            fast_path,
+            max_du: Some(0.3),
+            ..base.clone()
+        })
+        .unwrap();
+        let counts = closed_loop_counts(cfg);
+        eprintln!("N = {n}, between = {between}: (allocations, path) per step {counts:?}");
+        for (k, &(c, path)) in counts.iter().enumerate() {
+            assert_ne!(
+                path,
+                SolvePath::Condensed,
+                "N = {n}, k = {k}: Clarabel fallback"
+            );
+            if path == SolvePath::ActiveSet {
+                active_set_steps += 1;
+            }
+            assert_eq!(c, 0, "N = {n}, k = {k} ({path:?}): {c} allocations");
+        }
+    }
+    assert!(active_set_steps > 50, "{active_set_steps} active-set steps");
+}
+
+#[test]
 fn fast_path_steps_allocate_nothing_at_all() {
     for cfg in [
         MpcConfig::default(),
@@ -203,6 +250,7 @@ fn fast_path_steps_allocate_nothing_at_all() {
         })
         .unwrap(),
     ] {
+        let cfg = cfg.with(|s| s.solver = Solver::Clarabel).unwrap();
         let counts = closed_loop_counts(cfg.clone());
         eprintln!(
             "N = {} with the fast path: (allocations, path) per step {counts:?}",

@@ -4,7 +4,7 @@
 
 use ddmpc::{
     simulate, Circle, Controller, Error, MpcConfig, MpcSettings, PaperSCurve, PiecewisePolynomial,
-    RobotParams, SimulationOptions, StepStatus,
+    RobotParams, SimulationOptions, Solver, StepStatus,
 };
 
 fn on_reference(ctrl: &Controller, k: usize) -> [f64; 7] {
@@ -172,6 +172,7 @@ fn iteration_limit_falls_back_to_the_clamped_feedforward() {
         max_iterations: 1,
         // force the interior-point solve on every step
         fast_path: false,
+        solver: Solver::Clarabel,
         u_max: 0.8,
         ..Default::default()
     })
@@ -191,6 +192,7 @@ fn time_limit_falls_back() {
     let cfg = MpcConfig::new(MpcSettings {
         time_limit: Some(1e-12),
         fast_path: false,
+        solver: Solver::Clarabel,
         N: 20,
         ..Default::default()
     })
@@ -272,6 +274,7 @@ fn numerical_trouble_from_extreme_weights_is_reported_and_bounded() {
             soft_constraint_weight: w,
             max_current: Some(4.0),
             fast_path: false,
+            solver: Solver::Clarabel,
             ..Default::default()
         })
         .unwrap();

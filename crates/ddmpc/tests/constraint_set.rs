@@ -7,7 +7,7 @@ mod common;
 
 use common::Rng;
 use ddmpc::internals::{self, NU};
-use ddmpc::{Controller, Formulation, ModelKind, MpcConfig, MpcSettings, PaperSCurve};
+use ddmpc::{Controller, Formulation, ModelKind, MpcConfig, MpcSettings, PaperSCurve, Solver};
 use nalgebra::DVector;
 
 fn random_settings(rng: &mut Rng) -> MpcSettings {
@@ -64,6 +64,7 @@ fn every_form_and_the_fast_path_check_read_the_same_rows() {
         let make = |formulation| {
             let cfg = MpcConfig::new(MpcSettings {
                 formulation,
+                solver: Solver::Clarabel,
                 ..settings.clone()
             })
             .unwrap();

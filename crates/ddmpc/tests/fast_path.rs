@@ -127,7 +127,7 @@ fn closed_loops_with_and_without_the_fast_path_agree() {
 }
 
 #[test]
-fn active_constraints_go_to_clarabel() {
+fn active_constraints_go_to_the_qp_solver() {
     let mut ctrl = Controller::new(
         RobotParams::default(),
         MpcConfig::new(MpcSettings {
@@ -146,14 +146,17 @@ fn active_constraints_go_to_clarabel() {
             .step(k, &[x[0], x[1], x[2], x[3], q[0], q[1], q[2]])
             .unwrap();
         assert!(out.u[0] <= 0.8 && out.u[1] <= 0.8);
-        if out.path == SolvePath::Unconstrained {
-            assert_eq!(out.iterations, 0);
-        } else {
-            assert!(out.iterations > 0);
+        match out.path {
+            SolvePath::Unconstrained => assert_eq!(out.iterations, 0),
+            // a right warm start (the last set, one stage on) needs no iteration
+            SolvePath::ActiveSet => {}
+            _ => assert!(out.iterations > 0),
         }
         paths.push(out.path);
     }
-    // the feed-forward exceeds 0.8 around the S's bends: those steps need the QP
-    assert!(paths.contains(&SolvePath::Condensed));
+    // the feed-forward exceeds 0.8 around the S's bends: those steps need the QP (the
+    // active set at this horizon, with no Clarabel fallback)
+    assert!(paths.contains(&SolvePath::ActiveSet));
+    assert!(!paths.contains(&SolvePath::Condensed));
     assert!(paths.contains(&SolvePath::Unconstrained));
 }

@@ -5,7 +5,7 @@
 use ddmpc::internals;
 use ddmpc::{
     simulate, Controller, Formulation, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams,
-    SimulationOptions,
+    SimulationOptions, Solver,
 };
 
 fn same_control_on_the_same_states(cfg: MpcConfig, tol: f64) {
@@ -26,6 +26,7 @@ fn same_control_on_the_same_states(cfg: MpcConfig, tol: f64) {
             params,
             MpcConfig::new(MpcSettings {
                 formulation,
+                solver: Solver::Clarabel,
                 // both must solve their QP, not take the unconstrained shortcut
                 fast_path: false,
                 ..cfg.settings().clone()
@@ -110,6 +111,7 @@ fn auto_picks_by_horizon() {
     let at = |n| {
         let cfg = MpcConfig::new(MpcSettings {
             N: n,
+            solver: Solver::Clarabel,
             ..Default::default()
         })
         .unwrap();

@@ -1,10 +1,11 @@
 //! The solvers of the MPC problem behind one interface: the Riccati fast path for steps where
-//! no constraint binds, and a QP solver (Clarabel on the condensed or the sparse form) for the
-//! rest. Every solver reads the same [`ConstraintSet`]; the controller builds only the one its
+//! no constraint binds, and a QP solver (the warm-started active set on the condensed form, or
+//! Clarabel on the condensed or the sparse form) for the rest. Every solver reads the same [`ConstraintSet`]; the controller builds only the one its
 //! config asks for.
 
 pub(crate) mod active_set;
 pub(crate) mod clarabel;
+pub(crate) mod dense;
 pub(crate) mod riccati;
 
 use crate::config::MpcConfig;
@@ -17,6 +18,7 @@ use crate::problem::sparse::SparseQp;
 use crate::problem::{QpData, StepData};
 use crate::reference::Reference;
 use clarabel::ClarabelQp;
+use dense::ActiveSetPath;
 
 /// What a step reports about its solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -90,13 +92,16 @@ pub enum SolvePath {
     Condensed,
     /// Clarabel on the sparse QP.
     Sparse,
+    /// The dual active set on the condensed QP.
+    ActiveSet,
 }
 
 impl SolvePath {
-    /// `"unconstrained"`, `"condensed"` or `"sparse"`.
+    /// `"unconstrained"`, `"condensed"`, `"sparse"` or `"active_set"`.
     pub fn as_str(self) -> &'static str {
         match self {
             SolvePath::Unconstrained => "unconstrained",
+            SolvePath::ActiveSet => "active_set",
             SolvePath::Condensed => "condensed",
             SolvePath::Sparse => "sparse",
         }
@@ -123,6 +128,15 @@ pub(crate) enum QpSolver {
     },
     /// Clarabel on the sparse form (the stage models as equalities).
     Sparse { qp: SparseQp, clarabel: ClarabelQp },
+    /// The active set on the condensed form, Clarabel on the same data behind it.
+    ActiveSet {
+        prediction: Prediction,
+        qp: CondensedQp,
+        clarabel: ClarabelQp,
+        dense: Box<ActiveSetPath>,
+        /// The step last filled.
+        k: usize,
+    },
 }
 
 impl QpSolver {
@@ -135,7 +149,21 @@ impl QpSolver {
         reference: &Reference,
     ) -> Result<Self> {
         let xp0 = vec![0.0; model.np()];
-        Ok(if config.formulation.is_sparse(config.N) {
+        Ok(if config.solver.is_active_set(config.N) {
+            let mut prediction = Prediction::new(model.np(), config.N);
+            prediction.build(model, 0, &xp0);
+            let mut qp = CondensedQp::new(config, constraints, model.pose_offset);
+            qp.fill(&prediction, constraints, reference, 0);
+            let clarabel = ClarabelQp::new(qp.data(), config, "condensed", true)?;
+            let dense = Box::new(ActiveSetPath::new(config, constraints, qp.data())?);
+            QpSolver::ActiveSet {
+                prediction,
+                qp,
+                clarabel,
+                dense,
+                k: 0,
+            }
+        } else if config.formulation.is_sparse(config.N) {
             let mut qp = SparseQp::new(config, model, constraints);
             qp.fill(&StepData {
                 model,
@@ -160,11 +188,12 @@ impl QpSolver {
         })
     }
 
-    /// Which path a step solved here reports.
+    /// Which path the last solve here reports (the active set, or Clarabel behind it).
     pub fn path(&self) -> SolvePath {
         match self {
             QpSolver::Condensed { .. } => SolvePath::Condensed,
             QpSolver::Sparse { .. } => SolvePath::Sparse,
+            QpSolver::ActiveSet { dense, .. } => dense.path(),
         }
     }
 
@@ -176,6 +205,13 @@ impl QpSolver {
                 qp.fill(prediction, step.constraints, step.reference, step.k);
             }
             QpSolver::Sparse { qp, .. } => qp.fill(step),
+            QpSolver::ActiveSet {
+                prediction, qp, k, ..
+            } => {
+                prediction.build(step.model, step.k, step.xp0);
+                qp.fill(prediction, step.constraints, step.reference, step.k);
+                *k = step.k;
+            }
         }
     }
 
@@ -184,13 +220,20 @@ impl QpSolver {
         match self {
             QpSolver::Condensed { qp, clarabel, .. } => clarabel.solve(qp.data()),
             QpSolver::Sparse { qp, clarabel } => clarabel.solve(qp.data()),
+            QpSolver::ActiveSet {
+                qp,
+                clarabel,
+                dense,
+                k,
+                ..
+            } => dense.solve(qp.data(), *k, clarabel),
         }
     }
 
     /// The data last filled.
     pub fn data(&self) -> &QpData {
         match self {
-            QpSolver::Condensed { qp, .. } => qp.data(),
+            QpSolver::Condensed { qp, .. } | QpSolver::ActiveSet { qp, .. } => qp.data(),
             QpSolver::Sparse { qp, .. } => qp.data(),
         }
     }
@@ -201,13 +244,21 @@ impl QpSolver {
             QpSolver::Condensed { clarabel, .. } | QpSolver::Sparse { clarabel, .. } => {
                 clarabel.primal()
             }
+            QpSolver::ActiveSet {
+                clarabel, dense, ..
+            } => match dense.path() {
+                SolvePath::ActiveSet => dense.solution(),
+                _ => clarabel.primal(),
+            },
         }
     }
 
     /// The prediction of the last condensed fill.
     pub fn prediction(&self) -> Option<&Prediction> {
         match self {
-            QpSolver::Condensed { prediction, .. } => Some(prediction),
+            QpSolver::Condensed { prediction, .. } | QpSolver::ActiveSet { prediction, .. } => {
+                Some(prediction)
+            }
             QpSolver::Sparse { .. } => None,
         }
     }

@@ -1,0 +1,253 @@
+//! The active-set path: the condensed QP as the dense problem of [`ActiveSetQp`], warm-started
+//! from the previous step's active set shifted one stage, with Clarabel on the same data when
+//! the active set cannot certify the optimum.
+//!
+//! The dense rows are those of the condensed form (so of the [`ConstraintSet`]) read in `z`
+//! orientation: row `sign · z ≤ b` becomes `z ≤ b` or `z ≥ −b`. The two sides of a hard
+//! quantity at one stage are one two-sided row; a soft side keeps its own row, since its
+//! slack enters the two sides with opposite signs. The slacks' `s ≥ 0` are rows too, so the
+//! optimum is that of Clarabel on the same data.
+
+use std::collections::HashMap;
+
+use crate::config::MpcConfig;
+use crate::error::Result;
+use crate::problem::constraints::ConstraintSet;
+use crate::problem::QpData;
+use crate::solvers::active_set::{
+    ActiveRow, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, InputError,
+};
+use crate::solvers::clarabel::ClarabelQp;
+use crate::solvers::{QpSolution, SolvePath, StepStatus};
+
+/// No row: a side that does not exist, a row with no counterpart one stage earlier.
+const NONE: usize = usize::MAX;
+
+/// What a dense row is made of.
+#[derive(Debug, Clone, Copy)]
+struct DenseRow {
+    /// Row of the condensed data giving the upper bound (`sign = +1`), or [`NONE`].
+    upper: usize,
+    /// Row giving the lower bound (`sign = −1`), or [`NONE`].
+    lower: usize,
+}
+
+/// The dense copy of the condensed data, the active-set solver and its warm start.
+#[derive(Debug)]
+pub(crate) struct ActiveSetPath {
+    solver: ActiveSetQp,
+    /// Dense `P`, column-major, lower triangle written.
+    p: Vec<f64>,
+    /// Dense rows, row-major `rows.len() × n`.
+    a: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    rows: Vec<DenseRow>,
+    /// `(index into P's values, dense position)`.
+    p_scatter: Vec<(usize, usize)>,
+    /// `(index into A's values, dense position, sign)`; one side of each two-sided row.
+    a_scatter: Vec<(usize, usize, f64)>,
+    /// The dense row of the same quantity and side one stage earlier, or [`NONE`].
+    shift: Vec<usize>,
+    /// The warm start of the next solve, and the step it was found at.
+    warm: Vec<ActiveRow>,
+    warm_k: Option<usize>,
+    /// Which solver produced the last solution.
+    last_path: SolvePath,
+}
+
+/// The active set's settings for a QP with `n` variables: the iteration cap grows with the
+/// problem (each iteration adds or drops one row), never below the config's.
+fn settings(config: &MpcConfig, n: usize) -> ActiveSetSettings {
+    ActiveSetSettings {
+        max_iterations: (config.max_iterations as usize).max(10 * n),
+        ..ActiveSetSettings::default()
+    }
+}
+
+impl ActiveSetPath {
+    /// Lays out the dense rows from the condensed data's pattern and the constraint set.
+    pub fn new(config: &MpcConfig, constraints: &ConstraintSet, data: &QpData) -> Result<Self> {
+        let (n, m_csc) = (data.n, data.m);
+        let m0 = constraints.len();
+        // Dense row of each condensed row, and the quantity keys for the shift.
+        let mut rows: Vec<DenseRow> = Vec::new();
+        let mut dense_of = vec![NONE; m_csc];
+        let mut key_of_dense = Vec::new();
+        let mut ri = 0;
+        while ri < m0 {
+            let row = &constraints.rows[ri];
+            let key = (row.family, row.spec, row.stage, row.slack.is_some());
+            let pair = row.slack.is_none()
+                && row.sign > 0.0
+                && constraints.rows.get(ri + 1).is_some_and(|o| {
+                    (o.family, o.spec, o.stage) == (row.family, row.spec, row.stage) && o.sign < 0.0
+                });
+            let d = rows.len();
+            if pair {
+                rows.push(DenseRow {
+                    upper: ri,
+                    lower: ri + 1,
+                });
+                dense_of[ri] = d;
+                dense_of[ri + 1] = d;
+                key_of_dense.push(Some((key, 1)));
+                ri += 2;
+            } else {
+                let (upper, lower) = if row.sign > 0.0 {
+                    (ri, NONE)
+                } else {
+                    (NONE, ri)
+                };
+                rows.push(DenseRow { upper, lower });
+                dense_of[ri] = d;
+                key_of_dense.push(Some((key, if row.sign > 0.0 { 1 } else { -1 })));
+                ri += 1;
+            }
+        }
+        // the slacks' `−s ≤ 0`: the same row at every step
+        for r in m0..m_csc {
+            dense_of[r] = rows.len();
+            rows.push(DenseRow {
+                upper: r,
+                lower: NONE,
+            });
+            key_of_dense.push(None);
+        }
+        let md = rows.len();
+        let index: HashMap<_, usize> = key_of_dense
+            .iter()
+            .enumerate()
+            .filter_map(|(d, k)| k.map(|k| (k, d)))
+            .collect();
+        let shift = key_of_dense
+            .iter()
+            .enumerate()
+            .map(|(d, k)| match k {
+                None => d,
+                Some(((f, s, stage, soft), side)) => stage
+                    .checked_sub(1)
+                    .and_then(|st| index.get(&((*f, *s, st, *soft), *side)).copied())
+                    .unwrap_or(NONE),
+            })
+            .collect();
+        let mut a_scatter = Vec::new();
+        for c in 0..n {
+            for nz in data.a_colptr[c]..data.a_colptr[c + 1] {
+                let r = data.a_rowval[nz];
+                let d = dense_of[r];
+                let dr = rows[d];
+                // a two-sided row is written from its upper side only
+                if dr.upper != NONE && dr.upper != r {
+                    continue;
+                }
+                let sign = if dr.upper == r { 1.0 } else { -1.0 };
+                a_scatter.push((nz, d * n + c, sign));
+            }
+        }
+        let mut p_scatter = Vec::new();
+        for c in 0..n {
+            for nz in data.p_colptr[c]..data.p_colptr[c + 1] {
+                let r = data.p_rowval[nz];
+                // upper entry (r, c), r ≤ c, is the lower entry (c, r)
+                p_scatter.push((nz, c + r * n));
+            }
+        }
+        let solver = ActiveSetQp::new(n, md, settings(config, n)).map_err(crate::Error::from)?;
+        Ok(Self {
+            solver,
+            p: vec![0.0; n * n],
+            a: vec![0.0; md * n],
+            lower: vec![f64::NEG_INFINITY; md],
+            upper: vec![f64::INFINITY; md],
+            rows,
+            p_scatter,
+            a_scatter,
+            shift,
+            warm: Vec::with_capacity(n),
+            warm_k: None,
+            last_path: SolvePath::ActiveSet,
+        })
+    }
+
+    /// Which solver produced the last solution: the active set, or Clarabel after it.
+    pub fn path(&self) -> SolvePath {
+        self.last_path
+    }
+
+    /// The primal solution of the last solve by the active set.
+    pub fn solution(&self) -> &[f64] {
+        self.solver.solution()
+    }
+
+    /// Copies the condensed data into the dense arrays. Allocation-free.
+    fn load(&mut self, data: &QpData) {
+        for &(nz, pos) in &self.p_scatter {
+            self.p[pos] = data.p_nz[nz];
+        }
+        for &(nz, pos, sign) in &self.a_scatter {
+            self.a[pos] = sign * data.a_nz[nz];
+        }
+        for (d, dr) in self.rows.iter().enumerate() {
+            if dr.upper != NONE {
+                self.upper[d] = data.b[dr.upper];
+            }
+            if dr.lower != NONE {
+                self.lower[d] = -data.b[dr.lower];
+            }
+        }
+    }
+
+    /// Moves the last active set one stage on for step `k` (or keeps it for a repeated `k`);
+    /// rows without a counterpart are dropped, any other step starts cold.
+    fn shift_warm_start(&mut self, k: usize) {
+        match self.warm_k {
+            Some(w) if w == k => {}
+            Some(w) if w + 1 == k => {
+                let shift = &self.shift;
+                self.warm.retain_mut(|r| {
+                    r.row = shift[r.row];
+                    r.row != NONE
+                });
+            }
+            _ => self.warm.clear(),
+        }
+    }
+
+    /// Solves the data of step `k` by the active set; when it does not end `Solved`, by
+    /// `clarabel` on the same data.
+    pub fn solve(
+        &mut self,
+        data: &QpData,
+        k: usize,
+        clarabel: &mut ClarabelQp,
+    ) -> Result<QpSolution> {
+        self.load(data);
+        self.shift_warm_start(k);
+        let out = match self.solver.set_hessian(&self.p) {
+            Ok(()) => Some(self.solver.solve_same_hessian(
+                &data.q,
+                &self.a,
+                &self.lower,
+                &self.upper,
+                Some(&self.warm),
+            )),
+            Err(InputError { .. }) => None,
+        };
+        self.warm.clear();
+        self.warm_k = None;
+        if let Some(out) = out.filter(|o| o.status == ActiveSetStatus::Solved) {
+            self.warm.extend_from_slice(self.solver.active_set());
+            self.warm_k = Some(k);
+            self.last_path = SolvePath::ActiveSet;
+            let z = self.solver.solution();
+            return Ok(QpSolution {
+                status: StepStatus::Solved,
+                iterations: u32::try_from(out.iterations).unwrap_or(u32::MAX),
+                du0: [z[0], z[1]],
+            });
+        }
+        self.last_path = SolvePath::Condensed;
+        clarabel.solve(data)
+    }
+}
