@@ -8,6 +8,7 @@
 //! `cargo bench -p ddmpc --bench step`; one group: `cargo bench -p ddmpc --bench step -- step/`.
 
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ddmpc::internals;
@@ -273,8 +274,73 @@ fn model_step(c: &mut Criterion) {
     }
 }
 
+/// The 4 A current limit of the paper scenario, at the samples (and between them), with the
+/// fast path in front and the given QP solver behind it.
+fn limited(n: usize, between: bool, solver: Solver) -> MpcConfig {
+    MpcConfig::new(MpcSettings {
+        N: n,
+        max_current: Some(4.0),
+        current_limit_between_samples: between,
+        solver,
+        ..Default::default()
+    })
+    .expect("valid config")
+}
+
+/// Times only the steps where a constraint binds (the fast path declines), each right after
+/// its predecessor was stepped untimed, so the controller's memory and warm start are those
+/// of the closed loop.
+fn bench_binding_steps(c: &mut Criterion, name: &str, horizons: &[usize], between: bool) {
+    let mut g = c.benchmark_group(name);
+    for &n in horizons {
+        for solver in [Solver::ActiveSet, Solver::Clarabel] {
+            let cfg = limited(n, between, solver);
+            let states = closed_loop_states(&cfg);
+            let mut ctrl =
+                Controller::new(RobotParams::default(), cfg, &PaperSCurve).expect("ctrl");
+            let binding: Vec<usize> = (0..states.len())
+                .filter(|&k| {
+                    ctrl.step(k, &states[k]).expect("step").path != SolvePath::Unconstrained
+                })
+                .filter(|&k| k > 0)
+                .collect();
+            eprintln!(
+                "{name}/{}/{n}: {} of {} steps bind",
+                solver.as_str(),
+                binding.len(),
+                states.len()
+            );
+            let mut i = 0usize;
+            g.bench_with_input(BenchmarkId::new(solver.as_str(), n), &n, |b, _| {
+                b.iter_custom(|iters| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        i = (i + 1) % binding.len();
+                        let k = binding[i];
+                        let _ = black_box(ctrl.step(k - 1, &states[k - 1]));
+                        let t = Instant::now();
+                        black_box(ctrl.step(black_box(k), black_box(&states[k])).map(|o| o.u))
+                            .expect("step");
+                        total += t.elapsed();
+                    }
+                    total
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+/// Constrained steps, 4 A limit at the samples (N = 5…50) and between them (N = 5, 20):
+/// the active set against Clarabel.
+fn constrained_step(c: &mut Criterion) {
+    bench_binding_steps(c, "constrained_step", &HORIZONS, false);
+    bench_binding_steps(c, "constrained_step_between", &[5, 20], true);
+}
+
 criterion_group!(
     benches,
+    constrained_step,
     discretisation,
     reference_update,
     prediction_build,

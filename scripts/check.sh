@@ -37,6 +37,9 @@ step "cargo test";     cargo test --workspace
 # The million-step memory and drift test runs its full length in release only.
 step "cargo test --release long_run"
 cargo test --release -p ddmpc --test long_run
+# 10⁴ random MPC QPs of the active set against Clarabel: the full count in release only.
+step "cargo test --release active_set_mpc"
+cargo test --release -p ddmpc --test active_set_mpc
 step "ruff check";     in_venv python -m ruff check python tests benches docs
 step "ruff format";    in_venv python -m ruff format --check python tests benches docs
 step "mypy";           in_venv python -m mypy

@@ -63,6 +63,7 @@ pub mod internals {
     pub use crate::simulation::median;
     pub use crate::solvers::active_set::*;
     pub use crate::solvers::clarabel::ClarabelQp;
+    pub use crate::solvers::dense::ActiveSetPath;
     pub use crate::solvers::riccati::RiccatiPath;
     pub use crate::solvers::QpSolution;
     use crate::Controller;
@@ -90,6 +91,11 @@ pub mod internals {
     /// The prediction of the last condensed fill (`None` for the sparse form).
     pub fn prediction(ctrl: &Controller) -> Option<&Prediction> {
         ctrl.solver().prediction()
+    }
+
+    /// The controller's active-set path (`None` when it solves by Clarabel alone).
+    pub fn active_set(ctrl: &Controller) -> Option<&ActiveSetPath> {
+        ctrl.solver().active_set()
     }
 
     /// `x_p(k)` as measured by the last step.

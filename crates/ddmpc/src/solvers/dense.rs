@@ -34,7 +34,7 @@ struct DenseRow {
 
 /// The dense copy of the condensed data, the active-set solver and its warm start.
 #[derive(Debug)]
-pub(crate) struct ActiveSetPath {
+pub struct ActiveSetPath {
     solver: ActiveSetQp,
     /// Dense `P`, column-major, lower triangle written.
     p: Vec<f64>,
@@ -180,6 +180,16 @@ impl ActiveSetPath {
         self.solver.solution()
     }
 
+    /// The dense problem last solved: `(P` lower triangle, `A` row-major, `lower, upper)`.
+    pub fn problem(&self) -> (&[f64], &[f64], &[f64], &[f64]) {
+        (&self.p, &self.a, &self.lower, &self.upper)
+    }
+
+    /// The solver with its multipliers and active set of the last solve.
+    pub fn solver(&self) -> &ActiveSetQp {
+        &self.solver
+    }
+
     /// Copies the condensed data into the dense arrays. Allocation-free.
     fn load(&mut self, data: &QpData) {
         for &(nz, pos) in &self.p_scatter {
@@ -214,8 +224,8 @@ impl ActiveSetPath {
         }
     }
 
-    /// Solves the data of step `k` by the active set; when it does not end `Solved`, by
-    /// `clarabel` on the same data.
+    /// Solves the data of step `k` by the active set; when it neither certifies the optimum
+    /// nor infeasibility, by `clarabel` on the same data.
     pub fn solve(
         &mut self,
         data: &QpData,
@@ -236,6 +246,17 @@ impl ActiveSetPath {
         };
         self.warm.clear();
         self.warm_k = None;
+        // A certified infeasibility (a violated row dependent on the active ones with no
+        // multiplier left to decrease) needs no second opinion: Clarabel can report such a
+        // problem `Solved` at a point that violates the rows.
+        if out.is_some_and(|o| o.status == ActiveSetStatus::Infeasible) {
+            self.last_path = SolvePath::ActiveSet;
+            return Ok(QpSolution {
+                status: StepStatus::Infeasible,
+                iterations: u32::try_from(out.map_or(0, |o| o.iterations)).unwrap_or(u32::MAX),
+                du0: [f64::NAN; 2],
+            });
+        }
         if let Some(out) = out.filter(|o| o.status == ActiveSetStatus::Solved) {
             self.warm.extend_from_slice(self.solver.active_set());
             self.warm_k = Some(k);

@@ -253,6 +253,14 @@ impl QpSolver {
         }
     }
 
+    /// The active-set path, when this solver has one.
+    pub fn active_set(&self) -> Option<&ActiveSetPath> {
+        match self {
+            QpSolver::ActiveSet { dense, .. } => Some(dense),
+            _ => None,
+        }
+    }
+
     /// The prediction of the last condensed fill.
     pub fn prediction(&self) -> Option<&Prediction> {
         match self {

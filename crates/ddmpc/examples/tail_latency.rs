@@ -1,0 +1,93 @@
+//! Tail latency of the closed loop: a figure eight repeated for 999 s at `T = 0.01 s`
+//! (99 900 steps) with a 4 A current limit that binds on every lap, on the simulated plant.
+//! Prints the step-time percentiles over all steps and over the constrained ones (the fast
+//! path declined), the share of each solver path and the iteration histogram.
+//!
+//! `cargo run --release --example tail_latency -- --solver active_set --horizon 20 [--between]`
+
+use ddmpc::{
+    Controller, FigureEight, MpcConfig, MpcSettings, Plant, RobotParams, SolvePath, Solver,
+};
+
+fn arg(name: &str) -> Option<String> {
+    std::env::args().skip_while(|a| a != name).nth(1)
+}
+
+/// The `q`-quantile of sorted values (nearest rank).
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1;
+    sorted[i]
+}
+
+fn report(what: &str, times: &mut [f64]) {
+    times.sort_by(f64::total_cmp);
+    let p50 = quantile(times, 0.5);
+    let p999 = quantile(times, 0.999);
+    let max = times.last().copied().unwrap_or(f64::NAN);
+    println!(
+        "{what}: {} steps, p50 {p50:.1} µs, p99 {:.1} µs, p99.9 {p999:.1} µs, max {max:.1} µs \
+         (p99.9/p50 {:.2}, max/p50 {:.2})",
+        times.len(),
+        quantile(times, 0.99),
+        p999 / p50,
+        max / p50,
+    );
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let solver = Solver::parse(&arg("--solver").unwrap_or_else(|| "active_set".into()))?;
+    let horizon: usize = arg("--horizon").map_or(Ok(20), |v| v.parse())?;
+    let between = std::env::args().any(|a| a == "--between");
+    let config = MpcConfig::new(MpcSettings {
+        T: 0.01,
+        N: horizon,
+        max_current: Some(4.0),
+        current_limit_between_samples: between,
+        solver,
+        ..Default::default()
+    })?;
+    // 3 m wide, one lap in 6.3 s: the bends need more than 4 A
+    let path = FigureEight {
+        amplitude_m: 1.5,
+        angular_rate_rad_s: 1.0,
+        duration_s: 999.0,
+    };
+    let params = RobotParams::default();
+    let mut ctrl = Controller::new(params, config.clone(), &path)?;
+    let plant = Plant::new(&params, config.T, 1e-3)?;
+    let (x0, p0) = (ctrl.reference().x_d[0], ctrl.reference().pose[0]);
+    let mut state = [x0[0], x0[1], x0[2], x0[3], p0[0], p0[1], p0[2]];
+    let n = ctrl.n_steps();
+    let (mut all, mut constrained) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    let mut histogram = std::collections::BTreeMap::<u32, usize>::new();
+    let mut paths = std::collections::BTreeMap::<&str, usize>::new();
+    let mut unsolved = 0usize;
+    let mut peak_a = 0.0f64;
+    for k in 0..n {
+        let out = ctrl.step(k, &state)?;
+        all.push(out.step_time_us);
+        *paths.entry(out.path.as_str()).or_default() += 1;
+        if out.path != SolvePath::Unconstrained {
+            constrained.push(out.step_time_us);
+            *histogram.entry(out.iterations).or_default() += 1;
+        }
+        unsolved += usize::from(!out.status.is_solved());
+        plant.advance(&mut state, out.u);
+        peak_a = peak_a.max(state[0].abs()).max(state[1].abs());
+    }
+    println!(
+        "solver {}, N = {horizon}, limit {} samples, T = {} s: {n} steps, {unsolved} not solved, \
+         peak current at the samples {peak_a:.2} A",
+        solver.as_str(),
+        if between { "at and between" } else { "at" },
+        config.T
+    );
+    println!("paths: {paths:?}");
+    report("all steps", &mut all);
+    report("constrained steps", &mut constrained);
+    println!("iterations per constrained step (iterations: steps): {histogram:?}");
+    Ok(())
+}

@@ -1,0 +1,338 @@
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // a test fails loudly
+//! The active-set path against Clarabel on the MPC problems the controller builds: random
+//! robots, states and horizons 1..=30, every constraint family (with the rows between the
+//! samples), hard rows that cannot all hold, zero-width input bounds and duplicated rows. The
+//! reference is an independent Clarabel solve of the condensed data, so the dense rows the
+//! active set reads are checked too. The full count (10⁴ QPs) runs in release
+//! (scripts/check.sh); a debug build runs a twentieth of it.
+
+mod common;
+#[path = "active_set/problems.rs"]
+mod problems;
+
+use clarabel::solver::SolverStatus;
+use common::Rng;
+use ddmpc::internals::{self, ActiveSetQp, ActiveSetSettings, ActiveSetStatus};
+use ddmpc::{
+    simulate, Controller, Formulation, MpcConfig, MpcSettings, PaperSCurve, RobotParams,
+    SimulationOptions, SolvePath, Solver, StepStatus,
+};
+use problems::{kkt, Qp};
+
+/// QPs of the full run; a debug build runs a twentieth.
+const QPS: usize = 10_000;
+/// Consecutive steps per random controller, so the shifted warm start is exercised.
+const STEPS_PER_CONTROLLER: usize = 20;
+
+fn random_settings(rng: &mut Rng) -> MpcSettings {
+    let n = 1 + (rng.uniform() * 30.0) as usize;
+    let zero_width = rng.uniform() < 0.1;
+    let (u_min, u_max) = if zero_width {
+        let u = rng.range(0.3, 0.7);
+        (u, u)
+    } else {
+        (rng.range(0.0, 0.3), rng.range(0.6, 1.0))
+    };
+    let max_current = (rng.uniform() < 0.7).then(|| rng.range(2.0, 6.0));
+    MpcSettings {
+        N: n,
+        Qy: [
+            rng.range(0.1, 10.0),
+            rng.range(1.0, 30.0),
+            rng.range(1.0, 30.0),
+        ],
+        Rdu: [rng.range(0.5, 20.0), rng.range(0.5, 20.0)],
+        u_min,
+        u_max,
+        // a tiny rate bound cannot follow a zero-width input bound along the reference
+        max_du: (rng.uniform() < 0.5).then(|| {
+            if rng.uniform() < 0.3 {
+                rng.range(1e-4, 1e-2)
+            } else {
+                rng.range(0.02, 0.3)
+            }
+        }),
+        max_current,
+        current_limit_between_samples: max_current.is_some() && rng.uniform() < 0.5,
+        intra_sample_points: 1 + (rng.uniform() * 4.0) as usize,
+        max_wheel_speed: (rng.uniform() < 0.3).then(|| rng.range(40.0, 120.0)),
+        output_min: if rng.uniform() < 0.2 {
+            [-0.5, rng.range(-1.0, 3.0), f64::NEG_INFINITY]
+        } else {
+            [f64::NEG_INFINITY; 3]
+        },
+        output_max: [f64::INFINITY; 3],
+        soft_constraint_weight: 10f64.powf(rng.range(2.0, 5.0)),
+        fast_path: false,
+        solver: Solver::ActiveSet,
+        ..Default::default()
+    }
+}
+
+/// The condensed data as one-sided rows `A z ≤ b`, for Clarabel.
+fn condensed_qp(ctrl: &Controller) -> Qp {
+    let (p, q, a, b) = internals::qp_data(ctrl).dense();
+    let n = p.ncols();
+    Qp {
+        n,
+        p: p.as_slice().to_vec(),
+        q,
+        a: (0..a.nrows())
+            .flat_map(|r| (0..n).map(move |c| (r, c)))
+            .map(|(r, c)| a[(r, c)])
+            .collect(),
+        lower: vec![f64::NEG_INFINITY; b.len()],
+        upper: b,
+    }
+}
+
+/// The dense problem the active set solved, `P` made symmetric in full.
+fn dense_qp(ctrl: &Controller) -> Qp {
+    let path = internals::active_set(ctrl).expect("an active-set controller");
+    let (p_lower, a, lower, upper) = path.problem();
+    let n = path.solver().n();
+    let mut p = vec![0.0; n * n];
+    for c in 0..n {
+        for r in c..n {
+            p[r + c * n] = p_lower[r + c * n];
+            p[c + r * n] = p_lower[r + c * n];
+        }
+    }
+    Qp {
+        n,
+        p,
+        q: internals::qp_data(ctrl).dense().1,
+        a: a[..lower.len() * n].to_vec(),
+        lower: lower.to_vec(),
+        upper: upper.to_vec(),
+    }
+}
+
+#[derive(Debug, Default)]
+struct Tally {
+    qps: usize,
+    solved: usize,
+    infeasible: usize,
+    fallbacks: usize,
+    duplicated: usize,
+    /// Clarabel stopped short of its tight tolerances (`AlmostSolved` or worse).
+    reference_failed: usize,
+    worst_objective: f64,
+    worst_kkt: f64,
+}
+
+/// Objective gap relative to `1 + |reference|` (the objective can pass through 0).
+fn objective_gap(a: f64, reference: f64) -> f64 {
+    (a - reference).abs() / (1.0 + reference.abs())
+}
+
+/// The same dense problem with some rows repeated, solved from scratch by the bare solver
+/// (warm-started with the controller's set): the optimum must not move.
+fn check_duplicated_rows(rng: &mut Rng, ctrl: &Controller, objective: f64, what: &str) -> f64 {
+    let mut qp = dense_qp(ctrl);
+    let m = qp.m();
+    for _ in 0..1 + m / 8 {
+        let i = ((rng.uniform() * m as f64) as usize).min(m - 1);
+        let row = qp.row(i).to_vec();
+        let (lo, up) = (qp.lower[i], qp.upper[i]);
+        qp.push_row(&row, lo, up);
+    }
+    let path = internals::active_set(ctrl).unwrap();
+    let mut s = ActiveSetQp::new(qp.n, qp.m(), ActiveSetSettings::default()).unwrap();
+    let warm = path.solver().active_set().to_vec();
+    let out = s.solve(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, Some(&warm));
+    assert_eq!(
+        out.status,
+        ActiveSetStatus::Solved,
+        "{what}: duplicated rows"
+    );
+    let res = kkt(&qp, s.solution(), s.multipliers()).max();
+    assert!(res <= 1e-8, "{what}: duplicated rows, KKT residual {res:e}");
+    let gap = objective_gap(out.objective, objective);
+    assert!(
+        gap <= 1e-9,
+        "{what}: duplicated rows moved the optimum by {gap:e}"
+    );
+    gap
+}
+
+#[test]
+fn random_mpc_qps_agree_with_clarabel() {
+    let target = if cfg!(debug_assertions) {
+        QPS / 20
+    } else {
+        QPS
+    };
+    let mut rng = Rng(0xa5e7_0010);
+    let mut t = Tally::default();
+    while t.qps < target {
+        let params = rng.params();
+        let settings = random_settings(&mut rng);
+        let Ok(cfg) = MpcConfig::new(settings.clone()) else {
+            continue;
+        };
+        // some random robots cannot follow the S-curve (unstable zero dynamics): skip them
+        let Ok(mut ctrl) = Controller::new(params, cfg, &PaperSCurve) else {
+            continue;
+        };
+        let reference = ctrl.reference().clone();
+        let last = ctrl.n_steps() - 1;
+        let k0 = (rng.uniform() * last as f64) as usize;
+        // binding or not: an offset from the reference of random size
+        let size = 10f64.powf(rng.range(-3.0, 0.0));
+        for k in k0..(k0 + STEPS_PER_CONTROLLER).min(last + 1) {
+            let (x, pose) = (reference.x_d[k], reference.pose[k]);
+            let state = [
+                x[0] + size * rng.range(-4.0, 4.0),
+                x[1] + size * rng.range(-4.0, 4.0),
+                x[2] + size * rng.range(-40.0, 40.0),
+                x[3] + size * rng.range(-40.0, 40.0),
+                pose[0] + size * rng.range(-0.5, 0.5),
+                pose[1] + size * rng.range(-0.5, 0.5),
+                pose[2] + size * rng.range(-0.5, 0.5),
+            ];
+            let out = ctrl.step(k, &state).unwrap();
+            let what = format!("N = {}, k = {k}, {settings:?}", settings.N);
+            let reference_qp = condensed_qp(&ctrl);
+            let (status, objective, z_ref) = problems::clarabel(&reference_qp);
+            t.qps += 1;
+            match out.path {
+                SolvePath::ActiveSet if out.status == StepStatus::Infeasible => {
+                    // no point satisfies the hard rows: Clarabel says so, or its answer
+                    // violates them
+                    let violation = kkt(&reference_qp, &z_ref, &vec![0.0; reference_qp.m()]).primal;
+                    assert!(
+                        matches!(
+                            status,
+                            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+                        ) || violation > 1e-6,
+                        "{what}: infeasible, but Clarabel {status:?} violates by {violation:e}"
+                    );
+                    t.infeasible += 1;
+                }
+                SolvePath::ActiveSet => {
+                    assert!(out.status.is_solved(), "{what}: {:?}", out.status);
+                    let z = internals::qp_solution(&ctrl);
+                    let ours = reference_qp.objective(z);
+                    // optimal on the condensed data (when Clarabel reaches its tight
+                    // tolerances; the KKT check below needs no reference)…
+                    if status == SolverStatus::Solved {
+                        let gap = objective_gap(ours, objective);
+                        assert!(
+                            gap <= 1e-9,
+                            "{what}: objective {ours} vs Clarabel {objective}"
+                        );
+                        t.worst_objective = t.worst_objective.max(gap);
+                    } else {
+                        t.reference_failed += 1;
+                    }
+                    let primal = kkt(&reference_qp, z, &vec![0.0; reference_qp.m()]).primal;
+                    assert!(primal <= 1e-8, "{what}: row violated by {primal:e}");
+                    // …and a KKT point of the dense problem it solved
+                    let dense = dense_qp(&ctrl);
+                    let y = internals::active_set(&ctrl).unwrap().solver().multipliers();
+                    let res = kkt(&dense, z, y).max();
+                    assert!(res <= 1e-8, "{what}: KKT residual {res:e}");
+                    t.worst_kkt = t.worst_kkt.max(res);
+                    t.solved += 1;
+                    if rng.uniform() < 0.1 {
+                        let gap = check_duplicated_rows(&mut rng, &ctrl, ours, &what);
+                        t.worst_objective = t.worst_objective.max(gap);
+                        t.duplicated += 1;
+                    }
+                }
+                SolvePath::Condensed => {
+                    // Clarabel behind the active set: counted, so a regression shows
+                    t.fallbacks += 1;
+                }
+                p => panic!("{what}: path {p:?}"),
+            }
+        }
+    }
+    eprintln!("{t:?}");
+    assert!(t.solved > target / 2, "{t:?}");
+    assert!(t.infeasible > 0 && t.duplicated > 0, "{t:?}");
+    assert!(t.fallbacks * 100 <= t.qps, "{t:?}");
+    assert!(t.reference_failed * 20 <= t.solved, "{t:?}");
+}
+
+/// The paper scenario with 4 A at the samples and between them, at N = 5 and 20: along the
+/// active set's closed loop, a Clarabel controller given the same states applies the same
+/// inputs.
+#[test]
+fn closed_loops_match_clarabel() {
+    for n in [5, 20] {
+        for between in [false, true] {
+            let cfg = |solver| {
+                MpcConfig::new(MpcSettings {
+                    N: n,
+                    max_current: Some(4.0),
+                    current_limit_between_samples: between,
+                    formulation: Formulation::Condensed,
+                    solver,
+                    ..Default::default()
+                })
+                .unwrap()
+            };
+            let ours = simulate(
+                RobotParams::default(),
+                cfg(Solver::ActiveSet),
+                &PaperSCurve,
+                &SimulationOptions::default(),
+            )
+            .unwrap();
+            assert!(ours.path.contains(&SolvePath::ActiveSet));
+            assert!(!ours.path.contains(&SolvePath::Condensed));
+            assert!(ours.status.iter().all(|s| s.is_solved()));
+            let mut clarabel =
+                Controller::new(RobotParams::default(), cfg(Solver::Clarabel), &PaperSCurve)
+                    .unwrap();
+            let mut worst = 0.0f64;
+            for (k, (state, u)) in ours.state.iter().zip(&ours.u).enumerate() {
+                let theirs = clarabel.step(k, state).unwrap();
+                assert!(theirs.status.is_solved());
+                worst = worst
+                    .max((theirs.u[0] - u[0]).abs())
+                    .max((theirs.u[1] - u[1]).abs());
+            }
+            eprintln!("N = {n}, between = {between}: worst input difference {worst:e}");
+            // Clarabel's default tolerances (the path's) leave 1.4e-6 at N = 20 between samples
+            let tol = if n == 20 && between { 2e-6 } else { 1e-6 };
+            assert!(worst <= tol, "N = {n}, between = {between}: {worst:e}");
+        }
+    }
+}
+
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+        /// Any state, however far off, ends in a status and an admissible input.
+        #[test]
+        fn any_state_terminates_with_a_bounded_input(
+            n in 1usize..12,
+            between in any::<bool>(),
+            seed in any::<u64>(),
+            scale in prop_oneof![Just(1e-3), Just(1.0), Just(1e3), Just(1e8)],
+        ) {
+            let mut rng = Rng(seed | 1);
+            let cfg = MpcConfig::new(MpcSettings {
+                N: n,
+                max_current: Some(3.0),
+                current_limit_between_samples: between,
+                max_du: Some(0.2),
+                fast_path: false,
+                solver: Solver::ActiveSet,
+                ..Default::default()
+            }).unwrap();
+            let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
+            for k in 0..ctrl.n_steps().min(6) {
+                let state: Vec<f64> = (0..7).map(|_| scale * rng.range(-1.0, 1.0)).collect();
+                let out = ctrl.step(k, &state).unwrap();
+                prop_assert!(out.u.iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v)));
+            }
+        }
+    }
+}
