@@ -41,6 +41,9 @@ cargo test --release -p ddmpc --test long_run
 # The offset-free circles (eight 60 s closed loops) are ignored in debug, run here.
 step "cargo test --release offset_free"
 cargo test --release -p ddmpc --test offset_free
+# 10⁴ random MPC QPs of the active set against Clarabel: the full count in release only.
+step "cargo test --release active_set_mpc"
+cargo test --release -p ddmpc --test active_set_mpc
 step "ruff check";     in_venv python -m ruff check python tests benches docs
 step "ruff format";    in_venv python -m ruff format --check python tests benches docs
 step "mypy";           in_venv python -m mypy

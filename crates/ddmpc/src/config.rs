@@ -35,6 +35,19 @@ pub enum Formulation {
     Sparse,
 }
 
+/// Which QP solver a step that needs one uses. Both give the same optimum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Solver {
+    /// The active set up to [`Solver::ACTIVE_SET_UP_TO_HORIZON`], Clarabel beyond.
+    #[default]
+    Auto,
+    /// The warm-started dual active-set method on the condensed QP; Clarabel when it cannot
+    /// certify the optimum.
+    ActiveSet,
+    /// Clarabel's interior-point method, on the form `formulation` picks.
+    Clarabel,
+}
+
 /// A setting with a fixed set of names.
 trait Choice: Sized + Copy + 'static {
     const FIELD: &'static str;
@@ -118,6 +131,40 @@ impl Measured {
     }
 }
 
+impl Choice for Solver {
+    const FIELD: &'static str = "solver";
+    const ALL: &'static [(Self, &'static str)] = &[
+        (Solver::Auto, "auto"),
+        (Solver::ActiveSet, "active_set"),
+        (Solver::Clarabel, "clarabel"),
+    ];
+}
+
+impl Solver {
+    /// Longest horizon at which the active set is measured faster than Clarabel on the
+    /// constrained paper scenario (benches/README.md).
+    pub const ACTIVE_SET_UP_TO_HORIZON: usize = 50;
+
+    /// Whether horizon `n` is solved by the active set.
+    pub fn is_active_set(self, n: usize) -> bool {
+        match self {
+            Solver::Auto => n <= Self::ACTIVE_SET_UP_TO_HORIZON,
+            Solver::ActiveSet => true,
+            Solver::Clarabel => false,
+        }
+    }
+
+    /// The setting's name: `"auto"`, `"active_set"` or `"clarabel"`.
+    pub fn as_str(self) -> &'static str {
+        choice_name(self)
+    }
+
+    /// The solver named `s`; anything else is an error naming the field `solver`.
+    pub fn parse(s: &str) -> Result<Self> {
+        parse_choice(s)
+    }
+}
+
 impl ModelKind {
     /// The setting's name: `"paper"` or `"exact"`.
     pub fn as_str(self) -> &'static str {
@@ -196,8 +243,10 @@ pub struct MpcSettings {
     /// Try the unconstrained optimum (Riccati recursion, O(N)) first and skip the QP solve
     /// when it satisfies every constraint (it is then the QP's optimum).
     pub fast_path: bool,
-    /// Condensed or sparse QP; `Auto` picks by the horizon.
+    /// Condensed or sparse QP for Clarabel; `Auto` picks by the horizon.
     pub formulation: Formulation,
+    /// Active set or Clarabel; `Auto` picks by the horizon.
+    pub solver: Solver,
     /// Estimate integrating disturbances and predict with them (offset-free tracking); off is
     /// the paper's controller.
     pub offset_free: bool,
@@ -236,6 +285,7 @@ impl Default for MpcSettings {
             time_limit: None,
             fast_path: true,
             formulation: Formulation::Auto,
+            solver: Solver::Auto,
             offset_free: false,
             measured: Measured::Full,
             kf_state_noise: [0.5, 5.0, 0.01, 0.01],
@@ -327,6 +377,7 @@ const ITERATIONS_RANGE: &str = "must be >= 1";
 
 const MODELS: &[&str] = &["paper", "exact"];
 const FORMULATIONS: &[&str] = &["auto", "condensed", "sparse"];
+const SOLVERS: &[&str] = &["auto", "active_set", "clarabel"];
 const MEASURED: &[&str] = &["full", "no_currents"];
 
 impl MpcSettings {
@@ -433,6 +484,12 @@ impl MpcSettings {
             "condensed or sparse QP",
         ),
         field(
+            "solver",
+            FieldKind::Choice(SOLVERS),
+            "",
+            "QP solver of the constrained steps: active set or Clarabel",
+        ),
+        field(
             "offset_free",
             FieldKind::Flag,
             "",
@@ -487,6 +544,7 @@ impl MpcSettings {
             "time_limit" => V::OptionalFloat(self.time_limit),
             "fast_path" => V::Flag(self.fast_path),
             "formulation" => V::Choice(self.formulation.as_str().into()),
+            "solver" => V::Choice(self.solver.as_str().into()),
             "offset_free" => V::Flag(self.offset_free),
             "measured" => V::Choice(self.measured.as_str().into()),
             "kf_state_noise" => V::Floats(self.kf_state_noise.to_vec()),
@@ -528,6 +586,7 @@ impl MpcSettings {
             ("time_limit", V::OptionalFloat(v)) => self.time_limit = v,
             ("fast_path", V::Flag(v)) => self.fast_path = v,
             ("formulation", V::Choice(s)) => self.formulation = Formulation::parse(&s)?,
+            ("solver", V::Choice(s)) => self.solver = Solver::parse(&s)?,
             ("offset_free", V::Flag(v)) => self.offset_free = v,
             ("measured", V::Choice(s)) => self.measured = Measured::parse(&s)?,
             ("kf_state_noise", V::Floats(v)) => self.kf_state_noise = array(name, &v)?,

@@ -37,7 +37,7 @@ mod solvers;
 
 pub use config::{
     FieldInfo, FieldKind, FieldValue, Formulation, Measured, ModelKind, MpcConfig, MpcSettings,
-    MAX_HORIZON,
+    Solver, MAX_HORIZON,
 };
 pub use controller::{Controller, StepOutput, STATE_LEN};
 pub use error::{Error, Result};
@@ -71,6 +71,7 @@ pub mod internals {
     pub use crate::simulation::median;
     pub use crate::solvers::active_set::*;
     pub use crate::solvers::clarabel::ClarabelQp;
+    pub use crate::solvers::dense::ActiveSetPath;
     pub use crate::solvers::riccati::RiccatiPath;
     pub use crate::solvers::QpSolution;
     use crate::{Controller, MpcConfig, Reference, Result, RobotParams, Trajectory};
@@ -109,6 +110,11 @@ pub mod internals {
     /// The prediction of the last condensed fill (`None` for the sparse form).
     pub fn prediction(ctrl: &Controller) -> Option<&Prediction> {
         ctrl.solver().prediction()
+    }
+
+    /// The controller's active-set path (`None` when it solves by Clarabel alone).
+    pub fn active_set(ctrl: &Controller) -> Option<&ActiveSetPath> {
+        ctrl.solver().active_set()
     }
 
     /// `x_p(k)` as measured by the last step.
