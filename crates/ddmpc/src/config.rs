@@ -98,8 +98,8 @@ impl Choice for Solver {
 }
 
 impl Solver {
-    /// Longest horizon at which the active set is measured faster than Clarabel on the
-    /// constrained paper scenario (benches/README.md).
+    /// Longest horizon at which the active set was measured faster than Clarabel on the
+    /// constrained paper scenario (benches/README.md, section 6: at N = 5, 10, 20 and 50).
     pub const ACTIVE_SET_UP_TO_HORIZON: usize = 50;
 
     /// Whether horizon `n` is solved by the active set.

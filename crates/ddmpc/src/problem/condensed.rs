@@ -16,6 +16,9 @@ use crate::reference::Reference;
 struct RowEntries {
     entries: Vec<(usize, usize)>,
     n_u_entries: usize,
+    /// The nonzero `(index, value)` of the row's `c`: most rows read one state, so the
+    /// products with the prediction's columns skip the zeros.
+    coeffs: Vec<(usize, f64)>,
 }
 
 /// The condensed QP's data, filled in place each step.
@@ -58,9 +61,20 @@ impl CondensedQp {
         let n_var = n_u + n_slack;
         let (a_colptr, a_rowval, index) = csc_pattern(n_var, &pairs);
         let mut next = index.into_iter();
+        let row_coeffs = constraints.rows.iter().map(|row| {
+            let spec = constraints.spec(row);
+            spec.coeffs
+                .iter()
+                .enumerate()
+                .filter(|(_, &c)| c != 0.0)
+                .map(|(i, &c)| (i, c))
+                .collect::<Vec<_>>()
+        });
         let rows = row_cols
             .into_iter()
-            .map(|cols| RowEntries {
+            .zip(row_coeffs.chain(std::iter::repeat_with(Vec::new)))
+            .map(|(cols, coeffs)| RowEntries {
+                coeffs,
                 n_u_entries: cols.iter().filter(|&&c| c < n_u).count(),
                 entries: cols
                     .into_iter()
@@ -180,18 +194,15 @@ impl CondensedQp {
             let j = row.stage;
             let re = &self.rows[ri];
             for &(col, nzi) in &re.entries[..re.n_u_entries] {
-                let mut v: f64 = spec
-                    .coeffs
-                    .iter()
-                    .zip(pred.s_col(j, col))
-                    .map(|(a, b)| a * b)
-                    .sum();
+                let s_col = pred.s_col(j, col);
+                let mut v: f64 = re.coeffs.iter().map(|&(i, c)| c * s_col[i]).sum();
                 if col >= NU * j && col < NU * (j + 1) {
                     v += spec.du[col - NU * j];
                 }
                 d.a_nz[nzi] = row.sign * v;
             }
-            let fixed: f64 = spec.coeffs.iter().zip(pred.f(j)).map(|(a, b)| a * b).sum();
+            let f = pred.f(j);
+            let fixed: f64 = re.coeffs.iter().map(|&(i, c)| c * f[i]).sum();
             d.b[ri] = constraints.rhs(row, reference, k, fixed);
         }
     }
