@@ -220,8 +220,9 @@ fn bench_step(
     g.finish();
 }
 
-/// The whole step: the default (fast path first, QP by `Auto`), and Clarabel at every step in
-/// each formulation (`fast_path: false`).
+/// The whole step: fast path first with Clarabel behind it (as recorded before the active
+/// set), and Clarabel at every step in each formulation (`fast_path: false`); the active set
+/// is timed by `constrained_step*`.
 fn whole_step(c: &mut Criterion) {
     bench_step(c, "step", &HORIZONS, |n| config(n, Formulation::Auto));
     for (name, formulation) in [
@@ -296,14 +297,22 @@ fn bench_binding_steps(c: &mut Criterion, name: &str, horizons: &[usize], betwee
         for solver in [Solver::ActiveSet, Solver::Clarabel] {
             let cfg = limited(n, between, solver);
             let states = closed_loop_states(&cfg);
-            let mut ctrl =
-                Controller::new(RobotParams::default(), cfg, &PaperSCurve).expect("ctrl");
+            // binding: the unconstrained optimum violates a row (Clarabel's controller tries
+            // it at every step; the active set's skips it after a constrained step)
+            let mut probe = Controller::new(
+                RobotParams::default(),
+                limited(n, between, Solver::Clarabel),
+                &PaperSCurve,
+            )
+            .expect("ctrl");
             let binding: Vec<usize> = (0..states.len())
                 .filter(|&k| {
-                    ctrl.step(k, &states[k]).expect("step").path != SolvePath::Unconstrained
+                    probe.step(k, &states[k]).expect("step").path != SolvePath::Unconstrained
                 })
                 .filter(|&k| k > 0)
                 .collect();
+            let mut ctrl =
+                Controller::new(RobotParams::default(), cfg, &PaperSCurve).expect("ctrl");
             eprintln!(
                 "{name}/{}/{n}: {} of {} steps bind",
                 solver.as_str(),

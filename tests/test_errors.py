@@ -61,6 +61,7 @@ def test_bad_params(kwargs: dict[str, float], text: str) -> None:
         ({"soft_constraint_weight": -1.0}, "`soft_constraint_weight` = -1"),
         ({"time_limit": 0.0}, "`time_limit` = 0"),
         ({"formulation": "dense"}, "`formulation` = dense"),
+        ({"solver": "qpoases"}, "`solver` = qpoases"),
     ],
 )
 def test_bad_config(kwargs: dict[str, object], text: str) -> None:

@@ -198,7 +198,8 @@ pub struct MpcSettings {
     /// Wall-time limit of one solve [s]; `None` for none. A solve that hits it falls back.
     pub time_limit: Option<f64>,
     /// Try the unconstrained optimum (Riccati recursion, O(N)) first and skip the QP solve
-    /// when it satisfies every constraint (it is then the QP's optimum).
+    /// when it satisfies every constraint (it is then the QP's optimum). The active set skips
+    /// the try right after a step it solved with rows active.
     pub fast_path: bool,
     /// Condensed or sparse QP for Clarabel; `Auto` picks by the horizon.
     pub formulation: Formulation,

@@ -257,7 +257,10 @@ impl Controller {
             k,
             xp0: &self.xp0,
         };
-        let fast = self.fast.as_mut().and_then(|f| f.solve(&data));
+        let fast = match self.fast.as_mut() {
+            Some(f) if !self.solver.skips_fast_path(k) => f.solve(&data),
+            _ => None,
+        };
         let path;
         let sol = if let Some(du0) = fast {
             t_solve = t_fast;

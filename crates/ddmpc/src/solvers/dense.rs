@@ -54,6 +54,8 @@ pub struct ActiveSetPath {
     warm_k: Option<usize>,
     /// Which solver produced the last solution.
     last_path: SolvePath,
+    /// The dense rows from here on are the slacks' `s ≥ 0`.
+    first_slack_row: usize,
 }
 
 /// The active set's settings for a QP with `n` variables: the iteration cap grows with the
@@ -106,6 +108,7 @@ impl ActiveSetPath {
             }
         }
         // the slacks' `−s ≤ 0`: the same row at every step
+        let first_slack_row = rows.len();
         for r in m0..m_csc {
             dense_of[r] = rows.len();
             rows.push(DenseRow {
@@ -167,7 +170,16 @@ impl ActiveSetPath {
             warm: Vec::with_capacity(n),
             warm_k: None,
             last_path: SolvePath::ActiveSet,
+            first_slack_row,
         })
+    }
+
+    /// Whether step `k` follows a step this solver solved with rows active: the unconstrained
+    /// optimum would then most likely violate a row, and the warm start is the better guess.
+    pub fn binds_before(&self, k: usize) -> bool {
+        // the slacks' own `s ≥ 0` are active whenever nothing binds
+        self.warm_k.is_some_and(|w| w + 1 == k)
+            && self.warm.iter().any(|r| r.row < self.first_slack_row)
     }
 
     /// Which solver produced the last solution: the active set, or Clarabel after it.

@@ -253,6 +253,15 @@ impl QpSolver {
         }
     }
 
+    /// Whether step `k` should skip the fast path: the active set solved step `k − 1` with
+    /// rows active (it finds the unconstrained optimum too, should nothing bind).
+    pub fn skips_fast_path(&self, k: usize) -> bool {
+        match self {
+            QpSolver::ActiveSet { dense, .. } => dense.binds_before(k),
+            _ => false,
+        }
+    }
+
     /// The active-set path, when this solver has one.
     pub fn active_set(&self) -> Option<&ActiveSetPath> {
         match self {
