@@ -141,8 +141,8 @@ impl Choice for Solver {
 }
 
 impl Solver {
-    /// Longest horizon at which the active set is measured faster than Clarabel on the
-    /// constrained paper scenario (benches/README.md).
+    /// Longest horizon at which the active set was measured faster than Clarabel on the
+    /// constrained paper scenario (benches/README.md, section 10: at N = 5, 10, 20 and 50).
     pub const ACTIVE_SET_UP_TO_HORIZON: usize = 50;
 
     /// Whether horizon `n` is solved by the active set.
@@ -241,7 +241,8 @@ pub struct MpcSettings {
     /// Wall-time limit of one solve \[s\]; `None` for none. A solve that hits it falls back.
     pub time_limit: Option<f64>,
     /// Try the unconstrained optimum (Riccati recursion, O(N)) first and skip the QP solve
-    /// when it satisfies every constraint (it is then the QP's optimum).
+    /// when it satisfies every constraint (it is then the QP's optimum). The active set skips
+    /// the try right after a step it solved with rows active.
     pub fast_path: bool,
     /// Condensed or sparse QP for Clarabel; `Auto` picks by the horizon.
     pub formulation: Formulation,

@@ -397,7 +397,10 @@ impl Controller {
             xp0: &self.xp0,
             extra_affine: self.estimator.as_ref().map_or(&[], |e| e.extra_affine()),
         };
-        let fast = self.fast.as_mut().and_then(|f| f.solve(&data));
+        let fast = match self.fast.as_mut() {
+            Some(f) if !self.solver.skips_fast_path(k) => f.solve(&data),
+            _ => None,
+        };
         let path;
         let sol = if let Some(du0) = fast {
             t_solve = t_fast;
