@@ -61,7 +61,15 @@ def wrapper_share(runs: int = 3, repeats: int = 200) -> None:
         native = min(
             seconds(
                 lambda r=r: _core.simulate(
-                    r.params, r.config, traj, None, r.plant, 1e-4, (0.0, 0.0, 0.0), None
+                    dd.RobotParams(**r.params).native,
+                    dd.MpcConfig(**r.config).native,
+                    traj,
+                    None,
+                    dd.RobotParams(**r.plant).native,
+                    r.plant_substep,
+                    (0.0, 0.0, 0.0),
+                    None,
+                    (0.0, 0.0),
                 )
             )
             for _ in range(repeats)

@@ -1,6 +1,6 @@
 //! Beyond the paper: the exactly discretised error model and currents bounded inside samples.
 
-use nalgebra::{DMatrix, Matrix4, Matrix4x2, SMatrix, Vector3};
+use nalgebra::{DMatrix, Matrix4, Matrix4x2, Matrix6, SMatrix, Vector3};
 
 use crate::config::ModelKind;
 use crate::error::{Error, Result};
@@ -79,30 +79,29 @@ fn graded_substeps(continuous: &ContinuousModel, t_s: f64) -> Vec<f64> {
     steps
 }
 
-/// One sub-step of the grid: its length, the motor response over half of it, and the
-/// sensitivities `S_D` at its start, middle and end with their velocity rows `C_D S_D` — the
-/// same for every stage, so they are computed once.
-#[derive(Debug, Clone)]
-struct SubStep {
-    h: f64,
-    e: Matrix4<f64>,
-    g: Matrix4x2<f64>,
-    cs: [SMatrix<f64, 2, 9>; 3],
-}
-
 /// Beyond the paper: `x̄ = [x̄_D, x̄_K]` (7 states) with the continuous error dynamics along the
 /// reference robot inside each sample,
 /// `d/dt [x̄_D; x̄_K] = [[A_D, 0], [B_K(t) C_D, A_K(t)]] [x̄_D; x̄_K] + [B_D; 0] ū`,
-/// discretised exactly: the motor block by the matrix exponential, the kinematic rows by RK4 of
-/// the variational equations on graded sub-steps driven by the exact motor response. The affine
-/// term is where the reference robot (from `pose_r(k)`, `x_D,r(k)` under `u_D,r(k)`) lands minus
-/// `pose_r(k+1)`, so zero deviation is an equilibrium.
+/// discretised exactly: the motor block by the matrix exponential; the kinematic rows by
+/// quadrature, since they are integrals of known functions. With `ξ = [x_D,r(k); u_D,r(k)]`, the
+/// reference robot's velocities `v(τ) = r_v(τ)·ξ` and heading `α(τ) = α_r(k) + r_α(τ)·ξ`, where
+/// `r_v = c_v [e^{A τ}, Γ(τ)]` and `r_α = ∫₀^τ c_ω [e^{A s}, Γ(s)] ds` do not depend on the
+/// stage. The heading's sensitivity is `r_α` itself, and the position's, written as
+/// `w = z_x + i z_y`, obeys `dw/dτ = e^{iα} (r_v + i v r_α)`, so
+/// `w(T) = w(0) + Σ_n ω_n e^{iα(τ_n)} (r_v(τ_n) + i v(τ_n) r_α(τ_n))` by Simpson's rule on graded
+/// sub-steps. The tables `r_v`, `r_α` at the nodes `τ_n` are computed once, and a stage costs
+/// a rotation and a few multiply-adds per node, in blocks that vectorise. The affine term is where the
+/// reference robot (from `pose_r(k)`, `x_D,r(k)` under `u_D,r(k)`) lands minus `pose_r(k+1)`,
+/// so zero deviation is an equilibrium.
 #[derive(Debug, Clone)]
 pub(crate) struct ExactStages {
-    c: nalgebra::Matrix2x4<f64>,
     disc_a: Matrix4<f64>,
     disc_b: Matrix4x2<f64>,
-    grid: Vec<SubStep>,
+    /// The Simpson weight of each node.
+    weights: Vec<f64>,
+    /// `r_v(τ_n)` and `r_α(τ_n)`, entry by entry over the nodes.
+    r_v: [Vec<f64>; 6],
+    r_a: [Vec<f64>; 6],
 }
 
 impl ExactStages {
@@ -112,38 +111,40 @@ impl ExactStages {
         disc_b: &Matrix4x2<f64>,
         sample_time_s: f64,
     ) -> Result<Self> {
-        let a = DMatrix::from_column_slice(4, 4, continuous.a.as_slice());
-        let b = DMatrix::from_column_slice(4, 2, continuous.b.as_slice());
+        // Φ(τ) = e^{[[A, B], [0, 0]] τ} = [[e^{Aτ}, Γ(τ)], [0, I]] and Ψ(τ) = ∫₀^τ Φ, advanced
+        // by half sub-steps: Φ(τ+δ) = Φ(τ) Φ(δ), Ψ(τ+δ) = Ψ(τ) + Φ(τ) Ψ(δ).
+        let mut aug = DMatrix::<f64>::zeros(6, 6);
+        aug.view_mut((0, 0), (4, 4))
+            .copy_from(&DMatrix::from_column_slice(4, 4, continuous.a.as_slice()));
+        aug.view_mut((0, 4), (4, 2))
+            .copy_from(&DMatrix::from_column_slice(4, 2, continuous.b.as_slice()));
+        let eye = DMatrix::<f64>::identity(6, 6);
         let c = continuous.c;
-        // S_D: ∂x̄_D(τ)/∂[x̄_D0, x̄_K0, ū] (4×9)
-        let mut s_d = SMatrix::<f64, 4, 9>::zeros();
-        s_d.fixed_view_mut::<4, 4>(0, 0).fill_with_identity();
-        let mut grid = Vec::new();
+        let row = |r: usize, m: &Matrix6<f64>| -> [f64; 6] {
+            std::array::from_fn(|j| (0..4).map(|i| c[(r, i)] * m[(i, j)]).sum())
+        };
+        let mut phi = Matrix6::<f64>::identity();
+        let mut psi = Matrix6::<f64>::zeros();
+        let mut nodes = vec![(0.0, row(0, &phi), row(1, &psi))];
         for h in graded_substeps(continuous, sample_time_s) {
-            let (e, g) = zoh(&a, &b, 0.5 * h)?;
-            let e = Matrix4::from_column_slice(e.as_slice());
-            let g = Matrix4x2::from_column_slice(g.as_slice());
-            let advance = |s: &SMatrix<f64, 4, 9>| {
-                let mut n = e * s;
-                let gi = n.fixed_view::<4, 2>(0, 7) + g;
-                n.fixed_view_mut::<4, 2>(0, 7).copy_from(&gi);
-                n
-            };
-            let s_mid = advance(&s_d);
-            let s_end = advance(&s_mid);
-            grid.push(SubStep {
-                h,
-                e,
-                g,
-                cs: [c * s_d, c * s_mid, c * s_end],
-            });
-            s_d = s_end;
+            let (e, g) = zoh(&aug, &eye, 0.5 * h)?;
+            let (e, g) = (
+                Matrix6::from_column_slice(e.as_slice()),
+                Matrix6::from_column_slice(g.as_slice()),
+            );
+            nodes.last_mut().expect("the first node").0 += h / 6.0;
+            for weight in [4.0 * h / 6.0, h / 6.0] {
+                psi += phi * g;
+                phi *= e;
+                nodes.push((weight, row(0, &phi), row(1, &psi)));
+            }
         }
         Ok(Self {
-            c,
             disc_a: *disc_a,
             disc_b: *disc_b,
-            grid,
+            weights: nodes.iter().map(|n| n.0).collect(),
+            r_v: std::array::from_fn(|j| nodes.iter().map(|n| n.1[j]).collect()),
+            r_a: std::array::from_fn(|j| nodes.iter().map(|n| n.2[j]).collect()),
         })
     }
 
@@ -171,42 +172,61 @@ impl ExactStages {
     /// Writes stage `k` into its slot from the reference at `k` and `k + 1`.
     pub fn stage(&self, model: &mut LtvModel, k: usize, reference: &Reference) -> Result<()> {
         let (nx, nu) = (7, 2);
-        let c = self.c;
-        let u_r = reference.u_d(k);
-        let mut x_r = reference.x_d(k);
+        let (x_r, u_r) = (reference.x_d(k), reference.u_d(k));
+        let xi = [x_r[0], x_r[1], x_r[2], x_r[3], u_r[0], u_r[1]];
         let p0 = reference.pose(k);
-        let mut pose = Vector3::new(p0[0], p0[1], p0[2]);
-        // Z: ∂x̄_K(τ)/∂[x̄_D0, x̄_K0, ū] (3×9)
-        let mut z = SMatrix::<f64, 3, 9>::zeros();
-        z.fixed_view_mut::<3, 3>(0, 4).fill_with_identity();
-        for st in &self.grid {
-            let (h, e, g) = (st.h, &st.e, &st.g);
-            let x_mid = e * x_r + g * u_r;
-            let x_end = e * x_mid + g * u_r;
-            let vel = [c * x_r, c * x_mid, c * x_end];
-            // d/dτ [pose; Z] with the kinematics linearised at the reference robot's own pose.
-            let f = |q: &Vector3<f64>, zz: &SMatrix<f64, 3, 9>, i: usize| {
-                let (v, w) = (vel[i][0], vel[i][1]);
-                let (sa, ca) = q[2].sin_cos();
-                let dq = Vector3::new(v * ca, v * sa, w);
-                let cs = &st.cs[i];
-                let mut dz = SMatrix::<f64, 3, 9>::zeros();
-                for col in 0..9 {
-                    let al = zz[(2, col)];
-                    dz[(0, col)] = ca * cs[(0, col)] - v * sa * al;
-                    dz[(1, col)] = sa * cs[(0, col)] + v * ca * al;
-                    dz[(2, col)] = cs[(1, col)];
-                }
-                (dq, dz)
-            };
-            let (q1, z1) = f(&pose, &z, 0);
-            let (q2, z2) = f(&(pose + 0.5 * h * q1), &(z + 0.5 * h * z1), 1);
-            let (q3, z3) = f(&(pose + 0.5 * h * q2), &(z + 0.5 * h * z2), 1);
-            let (q4, z4) = f(&(pose + h * q3), &(z + h * z3), 2);
-            pose += h / 6.0 * (q1 + 2.0 * q2 + 2.0 * q3 + q4);
-            z += h / 6.0 * (z1 + 2.0 * z2 + 2.0 * z3 + z4);
-            x_r = x_end;
+        // Σ ω e^{iα} r_v and Σ ω v e^{iα} r_α, real and imaginary parts, and Σ ω v e^{iα}.
+        let (mut a_re, mut a_im, mut b_re, mut b_im) = ([0.0; 6], [0.0; 6], [0.0; 6], [0.0; 6]);
+        let (mut sum_re, mut sum_im) = (0.0, 0.0);
+        let (mut sa, mut ca) = p0[2].sin_cos();
+        let mut turned = 0.0;
+        const BLOCK: usize = 64;
+        let n_nodes = self.weights.len();
+        for start in (0..n_nodes).step_by(BLOCK) {
+            let len = BLOCK.min(n_nodes - start);
+            let range = start..start + len;
+            let (mut v, mut al) = ([0.0; BLOCK], [0.0; BLOCK]);
+            for j in 0..6 {
+                axpy(xi[j], &self.r_v[j][range.clone()], &mut v[..len]);
+                axpy(xi[j], &self.r_a[j][range.clone()], &mut al[..len]);
+            }
+            let (mut er, mut ei, mut vr, mut vi) =
+                ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+            for (i, w) in self.weights[range.clone()].iter().enumerate() {
+                // e^{iα} advanced by the small turn since the last node (a node is at most
+                // T/100 after the last one): cheaper than a sine and a cosine per node
+                let (sd, cd) = small_sin_cos(al[i] - turned);
+                turned = al[i];
+                (sa, ca) = (sa * cd + ca * sd, ca * cd - sa * sd);
+                (er[i], ei[i]) = (w * ca, w * sa);
+                (vr[i], vi[i]) = (er[i] * v[i], ei[i] * v[i]);
+            }
+            for j in 0..6 {
+                a_re[j] += dot(&er[..len], &self.r_v[j][range.clone()]);
+                a_im[j] += dot(&ei[..len], &self.r_v[j][range.clone()]);
+                b_re[j] += dot(&vr[..len], &self.r_a[j][range.clone()]);
+                b_im[j] += dot(&vi[..len], &self.r_a[j][range.clone()]);
+            }
+            sum_re += vr[..len].iter().sum::<f64>();
+            sum_im += vi[..len].iter().sum::<f64>();
         }
+        let r_end: [f64; 6] = std::array::from_fn(|j| self.r_a[j][n_nodes - 1]);
+        // z: ∂x̄_K(T)/∂[x̄_D0, x̄_K0, ū] (3×9); ξ's entry j is column j (x̄_D0) or j + 3 (ū).
+        let mut z = SMatrix::<f64, 3, 9>::zeros();
+        for j in 0..6 {
+            let col = if j < 4 { j } else { j + 3 };
+            z[(0, col)] = a_re[j] - b_im[j];
+            z[(1, col)] = a_im[j] + b_re[j];
+            z[(2, col)] = r_end[j];
+        }
+        z.fixed_view_mut::<3, 3>(0, 4).fill_with_identity();
+        z[(0, 6)] = -sum_im;
+        z[(1, 6)] = sum_re;
+        let pose = Vector3::new(
+            p0[0] + sum_re,
+            p0[1] + sum_im,
+            p0[2] + r_end.iter().zip(&xi).map(|(a, b)| a * b).sum::<f64>(),
+        );
         let p1 = reference.pose(k + 1);
         let (am, bm, cm) = model.slot_mut(k);
         for col in 0..nx {
@@ -239,5 +259,138 @@ impl ExactStages {
             )));
         }
         Ok(())
+    }
+}
+
+/// `y ← y + a x`.
+fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for (y, x) in y.iter_mut().zip(x) {
+        *y += a * x;
+    }
+}
+
+/// `x·y` with four partial sums, so that it vectorises.
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+    let tail: f64 = xc
+        .remainder()
+        .iter()
+        .zip(yc.remainder())
+        .map(|(a, b)| a * b)
+        .sum();
+    for (a, b) in xc.zip(yc) {
+        for l in 0..4 {
+            acc[l] += a[l] * b[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// `(sin δ, cos δ)`, by their series where `|δ| ≤ 0.1` (truncation below 1e-17).
+fn small_sin_cos(d: f64) -> (f64, f64) {
+    if d.abs() > 0.1 {
+        return d.sin_cos();
+    }
+    let d2 = d * d;
+    let s = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))));
+    let c = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+    (s, c)
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{SMatrix, SVector};
+
+    use crate::config::{MpcConfig, MpcSettings};
+    use crate::model::dynamics::dynamics_matrices;
+    use crate::model::params::RobotParams;
+    use crate::model::window::precomputed;
+    use crate::reference::trajectory::PaperSCurve;
+    use crate::ModelKind;
+
+    /// The reference robot and the sensitivities `∂[x̄_D, x̄_K](T)/∂[x̄_D0, x̄_K0, ū]` by plain
+    /// RK4 of the full variational system on a uniform grid far finer than the motor's time
+    /// constants — nothing shared with the quadrature but the continuous model.
+    #[test]
+    fn stages_match_a_fine_integration_of_the_variational_system() {
+        let p = RobotParams::default();
+        let cm = dynamics_matrices(&p).unwrap();
+        // Simpson's error grows with the longest sub-step, T/50.
+        for (t, steps, tol) in [
+            (0.1, 40_000, 2e-10),
+            (0.01, 4_000, 2e-11),
+            (0.5, 200_000, 1e-8),
+        ] {
+            let cfg = MpcConfig::new(MpcSettings {
+                T: t,
+                model: ModelKind::Exact,
+                ..Default::default()
+            })
+            .unwrap();
+            let n = ((3.0 / t) as usize).max(8);
+            let (r, m) = precomputed(&p, &cfg, &PaperSCurve::default(), n).unwrap();
+            // state: x_D,r (4), pose (3), Φ (7×9, column-major)
+            type S = SVector<f64, 70>;
+            let f = |s: &S, u: &[f64; 2]| -> S {
+                let mut d = S::zeros();
+                let x = s.fixed_rows::<4>(0);
+                let xd = cm.a * x + cm.b * nalgebra::Vector2::new(u[0], u[1]);
+                let vel = cm.c * x;
+                let (sa, ca) = s[6].sin_cos();
+                d.fixed_rows_mut::<4>(0).copy_from(&xd);
+                d[4] = vel[0] * ca;
+                d[5] = vel[0] * sa;
+                d[6] = vel[1];
+                let mut j = SMatrix::<f64, 7, 7>::zeros();
+                j.fixed_view_mut::<4, 4>(0, 0).copy_from(&cm.a);
+                for col in 0..4 {
+                    j[(4, col)] = ca * cm.c[(0, col)];
+                    j[(5, col)] = sa * cm.c[(0, col)];
+                    j[(6, col)] = cm.c[(1, col)];
+                }
+                j[(4, 6)] = -vel[0] * sa;
+                j[(5, 6)] = vel[0] * ca;
+                let phi = SMatrix::<f64, 7, 9>::from_column_slice(&s.as_slice()[7..]);
+                let mut dphi = j * phi;
+                for col in 0..2 {
+                    for row in 0..4 {
+                        dphi[(row, 7 + col)] += cm.b[(row, col)];
+                    }
+                }
+                d.rows_mut(7, 63).copy_from_slice(dphi.as_slice());
+                d
+            };
+            for k in [0, n / 3, n - 2] {
+                let (xd, ud, pose) = (r.x_d(k), r.u_d(k), r.pose(k));
+                let u = [ud[0], ud[1]];
+                let mut s = S::zeros();
+                s.fixed_rows_mut::<4>(0).copy_from(&xd);
+                s[4] = pose[0];
+                s[5] = pose[1];
+                s[6] = pose[2];
+                for i in 0..7 {
+                    s[7 + i * 7 + i] = 1.0;
+                }
+                let h = t / steps as f64;
+                for _ in 0..steps {
+                    let k1 = f(&s, &u);
+                    let k2 = f(&(s + 0.5 * h * k1), &u);
+                    let k3 = f(&(s + 0.5 * h * k2), &u);
+                    let k4 = f(&(s + h * k3), &u);
+                    s += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+                }
+                let p1 = r.pose(k + 1);
+                let want_c = [0.0, 0.0, 0.0, 0.0, s[4] - p1[0], s[5] - p1[1], s[6] - p1[2]];
+                let got = m.a(k).iter().chain(m.b(k)).chain(m.c(k));
+                let want = s.as_slice()[7..].iter().chain(&want_c);
+                for (i, (g, w)) in got.zip(want).enumerate() {
+                    assert!(
+                        (g - w).abs() <= tol * (1.0 + w.abs()),
+                        "T = {t}, k = {k}, entry {i}: quadrature {g:e}, fine RK4 {w:e}"
+                    );
+                }
+            }
+        }
     }
 }
