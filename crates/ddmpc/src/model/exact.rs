@@ -1,6 +1,6 @@
 //! Beyond the paper: the exactly discretised error model and currents bounded inside samples.
 
-use nalgebra::{DMatrix, Matrix4, Matrix4x2, Matrix6, SMatrix, Vector3};
+use nalgebra::{DMatrix, Matrix4, Matrix4x2, SMatrix, Vector3};
 
 use crate::config::ModelKind;
 use crate::error::{Error, Result};
@@ -57,51 +57,68 @@ pub(crate) fn intra_sample_response(
         .collect()
 }
 
-/// Sub-steps of one sample for the variational integration: graded, fine over the electrical
-/// transient (`h·|λ_max| ≤ 0.05`) and growing by 15 % up to `T/50`.
-fn graded_substeps(continuous: &ContinuousModel, t_s: f64) -> Vec<f64> {
-    let lam = continuous
+/// Panels of one sample for the quadrature: graded over the electrical transient, from
+/// `h·|λ_max| = 0.5` growing by half each panel, up to `T/10` and to `0.5/|λ_min|`, so that every
+/// mode still alive is resolved (four Gauss–Legendre nodes per panel are exact to degree 7).
+fn graded_panels(continuous: &ContinuousModel, t_s: f64) -> Vec<(f64, f64)> {
+    let mags: Vec<f64> = continuous
         .a
         .complex_eigenvalues()
         .iter()
         .map(|e| e.norm())
-        .fold(0.0, f64::max);
-    let h_max = t_s / 50.0;
-    let mut h = (0.05 / lam.max(1e-12)).min(h_max);
-    let mut steps = Vec::new();
+        .collect();
+    let fastest = mags.iter().copied().fold(0.0, f64::max).max(1e-12);
+    let slowest = mags
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+        .max(1e-12);
+    let h_max = (t_s / 10.0).min(0.5 / slowest);
+    let mut h = (0.5 / fastest).min(h_max);
+    let mut panels = Vec::new();
     let mut t = 0.0;
     while t < t_s * (1.0 - 1e-12) {
         let step = h.min(t_s - t);
-        steps.push(step);
+        panels.push((t, step));
         t += step;
-        h = (h * 1.15).min(h_max);
+        h = (h * 1.5).min(h_max);
     }
-    steps
+    panels
 }
+
+/// Gauss–Legendre nodes on `[−1, 1]` and their weights, four points.
+const GAUSS_4: [(f64, f64); 4] = [
+    (-0.861_136_311_594_052_6, 0.347_854_845_137_453_85),
+    (-0.339_981_043_584_856_26, 0.652_145_154_862_546_1),
+    (0.339_981_043_584_856_26, 0.652_145_154_862_546_1),
+    (0.861_136_311_594_052_6, 0.347_854_845_137_453_85),
+];
 
 /// Beyond the paper: `x̄ = [x̄_D, x̄_K]` (7 states) with the continuous error dynamics along the
 /// reference robot inside each sample,
 /// `d/dt [x̄_D; x̄_K] = [[A_D, 0], [B_K(t) C_D, A_K(t)]] [x̄_D; x̄_K] + [B_D; 0] ū`,
-/// discretised exactly: the motor block by the matrix exponential; the kinematic rows by
-/// quadrature, since they are integrals of known functions. With `ξ = [x_D,r(k); u_D,r(k)]`, the
-/// reference robot's velocities `v(τ) = r_v(τ)·ξ` and heading `α(τ) = α_r(k) + r_α(τ)·ξ`, where
-/// `r_v = c_v [e^{A τ}, Γ(τ)]` and `r_α = ∫₀^τ c_ω [e^{A s}, Γ(s)] ds` do not depend on the
-/// stage. The heading's sensitivity is `r_α` itself, and the position's, written as
+/// discretised exactly: the motor block by the matrix exponential, the kinematic rows by
+/// quadrature, since they are integrals of known functions. With `ξ = [x_D,r(k); u_D,r(k)]`,
+/// the reference robot's speed is `v(τ) = r_v(τ)·ξ` and its heading `α(τ) = α_r(k) + r_α(τ)·ξ`,
+/// where `r_v = c_v [e^{Aτ}, Γ(τ)]` and `r_α = ∫₀^τ c_ω [e^{As}, Γ(s)] ds` are the same for
+/// every stage. The heading's sensitivity is `r_α` itself; the position's, written as
 /// `w = z_x + i z_y`, obeys `dw/dτ = e^{iα} (r_v + i v r_α)`, so
-/// `w(T) = w(0) + Σ_n ω_n e^{iα(τ_n)} (r_v(τ_n) + i v(τ_n) r_α(τ_n))` by Simpson's rule on graded
-/// sub-steps. The tables `r_v`, `r_α` at the nodes `τ_n` are computed once, and a stage costs
-/// a rotation and a few multiply-adds per node, in blocks that vectorise. The affine term is where the
-/// reference robot (from `pose_r(k)`, `x_D,r(k)` under `u_D,r(k)`) lands minus `pose_r(k+1)`,
-/// so zero deviation is an equilibrium.
+/// `w(T) = w(0) + Σ_n ω_n e^{iα(τ_n)} (r_v(τ_n) + i v(τ_n) r_α(τ_n))` by Gauss–Legendre
+/// quadrature on graded panels. The tables of `r_v`, `r_α` at the nodes are computed once; a
+/// stage costs a rotation and a few multiply-adds per node, in blocks that vectorise. The
+/// affine term is where the reference robot (from `pose_r(k)`, `x_D,r(k)` under `u_D,r(k)`)
+/// lands minus `pose_r(k+1)`, so zero deviation is an equilibrium.
 #[derive(Debug, Clone)]
 pub(crate) struct ExactStages {
     disc_a: Matrix4<f64>,
     disc_b: Matrix4x2<f64>,
-    /// The Simpson weight of each node.
+    /// The quadrature weight of each node.
     weights: Vec<f64>,
-    /// `r_v(τ_n)` and `r_α(τ_n)`, entry by entry over the nodes.
-    r_v: [Vec<f64>; 6],
-    r_a: [Vec<f64>; 6],
+    /// `r_v(τ_n)` and `r_α(τ_n)`, entry by entry over the nodes: entry `j` of `r_v` at
+    /// `j·n..(j+1)·n`, of `r_α` at `(6+j)·n..(7+j)·n` for `n` nodes.
+    table: Vec<f64>,
+    /// `r_α(T)`: the heading's sensitivity over the whole sample.
+    r_a_end: [f64; 6],
 }
 
 impl ExactStages {
@@ -111,8 +128,7 @@ impl ExactStages {
         disc_b: &Matrix4x2<f64>,
         sample_time_s: f64,
     ) -> Result<Self> {
-        // Φ(τ) = e^{[[A, B], [0, 0]] τ} = [[e^{Aτ}, Γ(τ)], [0, I]] and Ψ(τ) = ∫₀^τ Φ, advanced
-        // by half sub-steps: Φ(τ+δ) = Φ(τ) Φ(δ), Ψ(τ+δ) = Ψ(τ) + Φ(τ) Ψ(δ).
+        // Φ(τ) = e^{[[A, B], [0, 0]] τ} = [[e^{Aτ}, Γ(τ)], [0, I]] and Ψ(τ) = ∫₀^τ Φ at each node
         let mut aug = DMatrix::<f64>::zeros(6, 6);
         aug.view_mut((0, 0), (4, 4))
             .copy_from(&DMatrix::from_column_slice(4, 4, continuous.a.as_slice()));
@@ -120,31 +136,29 @@ impl ExactStages {
             .copy_from(&DMatrix::from_column_slice(4, 2, continuous.b.as_slice()));
         let eye = DMatrix::<f64>::identity(6, 6);
         let c = continuous.c;
-        let row = |r: usize, m: &Matrix6<f64>| -> [f64; 6] {
+        let row = |r: usize, m: &DMatrix<f64>| -> [f64; 6] {
             std::array::from_fn(|j| (0..4).map(|i| c[(r, i)] * m[(i, j)]).sum())
         };
-        let mut phi = Matrix6::<f64>::identity();
-        let mut psi = Matrix6::<f64>::zeros();
-        let mut nodes = vec![(0.0, row(0, &phi), row(1, &psi))];
-        for h in graded_substeps(continuous, sample_time_s) {
-            let (e, g) = zoh(&aug, &eye, 0.5 * h)?;
-            let (e, g) = (
-                Matrix6::from_column_slice(e.as_slice()),
-                Matrix6::from_column_slice(g.as_slice()),
-            );
-            nodes.last_mut().expect("the first node").0 += h / 6.0;
-            for weight in [4.0 * h / 6.0, h / 6.0] {
-                psi += phi * g;
-                phi *= e;
-                nodes.push((weight, row(0, &phi), row(1, &psi)));
+        let mut nodes = Vec::new();
+        for (t0, h) in graded_panels(continuous, sample_time_s) {
+            for (x, w) in GAUSS_4 {
+                let (phi, psi) = zoh(&aug, &eye, t0 + 0.5 * h * (1.0 + x))?;
+                nodes.push((0.5 * h * w, row(0, &phi), row(1, &psi)));
             }
         }
+        let r_a_end = row(1, &zoh(&aug, &eye, sample_time_s)?.1);
         Ok(Self {
             disc_a: *disc_a,
             disc_b: *disc_b,
             weights: nodes.iter().map(|n| n.0).collect(),
-            r_v: std::array::from_fn(|j| nodes.iter().map(|n| n.1[j]).collect()),
-            r_a: std::array::from_fn(|j| nodes.iter().map(|n| n.2[j]).collect()),
+            table: (0..12)
+                .flat_map(|j| {
+                    nodes
+                        .iter()
+                        .map(move |n| if j < 6 { n.1[j] } else { n.2[j - 6] })
+                })
+                .collect(),
+            r_a_end,
         })
     }
 
@@ -187,14 +201,22 @@ impl ExactStages {
             let range = start..start + len;
             let (mut v, mut al) = ([0.0; BLOCK], [0.0; BLOCK]);
             for j in 0..6 {
-                axpy(xi[j], &self.r_v[j][range.clone()], &mut v[..len]);
-                axpy(xi[j], &self.r_a[j][range.clone()], &mut al[..len]);
+                axpy(
+                    xi[j],
+                    &self.table[j * n_nodes..][range.clone()],
+                    &mut v[..len],
+                );
+                axpy(
+                    xi[j],
+                    &self.table[(6 + j) * n_nodes..][range.clone()],
+                    &mut al[..len],
+                );
             }
             let (mut er, mut ei, mut vr, mut vi) =
                 ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
             for (i, w) in self.weights[range.clone()].iter().enumerate() {
-                // e^{iα} advanced by the small turn since the last node (a node is at most
-                // T/100 after the last one): cheaper than a sine and a cosine per node
+                // e^{iα} advanced by the small turn since the last node (nodes are at most
+                // T/10 apart): cheaper than a sine and a cosine per node
                 let (sd, cd) = small_sin_cos(al[i] - turned);
                 turned = al[i];
                 (sa, ca) = (sa * cd + ca * sd, ca * cd - sa * sd);
@@ -202,15 +224,15 @@ impl ExactStages {
                 (vr[i], vi[i]) = (er[i] * v[i], ei[i] * v[i]);
             }
             for j in 0..6 {
-                a_re[j] += dot(&er[..len], &self.r_v[j][range.clone()]);
-                a_im[j] += dot(&ei[..len], &self.r_v[j][range.clone()]);
-                b_re[j] += dot(&vr[..len], &self.r_a[j][range.clone()]);
-                b_im[j] += dot(&vi[..len], &self.r_a[j][range.clone()]);
+                a_re[j] += dot(&er[..len], &self.table[j * n_nodes..][range.clone()]);
+                a_im[j] += dot(&ei[..len], &self.table[j * n_nodes..][range.clone()]);
+                b_re[j] += dot(&vr[..len], &self.table[(6 + j) * n_nodes..][range.clone()]);
+                b_im[j] += dot(&vi[..len], &self.table[(6 + j) * n_nodes..][range.clone()]);
             }
             sum_re += vr[..len].iter().sum::<f64>();
             sum_im += vi[..len].iter().sum::<f64>();
         }
-        let r_end: [f64; 6] = std::array::from_fn(|j| self.r_a[j][n_nodes - 1]);
+        let r_end = &self.r_a_end;
         // z: ∂x̄_K(T)/∂[x̄_D0, x̄_K0, ū] (3×9); ξ's entry j is column j (x̄_D0) or j + 3 (ū).
         let mut z = SMatrix::<f64, 3, 9>::zeros();
         for j in 0..6 {
@@ -316,12 +338,7 @@ mod tests {
     fn stages_match_a_fine_integration_of_the_variational_system() {
         let p = RobotParams::default();
         let cm = dynamics_matrices(&p).unwrap();
-        // Simpson's error grows with the longest sub-step, T/50.
-        for (t, steps, tol) in [
-            (0.1, 40_000, 2e-10),
-            (0.01, 4_000, 2e-11),
-            (0.5, 200_000, 1e-8),
-        ] {
+        for (t, steps) in [(0.1, 40_000), (0.01, 4_000), (0.5, 200_000)] {
             let cfg = MpcConfig::new(MpcSettings {
                 T: t,
                 model: ModelKind::Exact,
@@ -329,7 +346,7 @@ mod tests {
             })
             .unwrap();
             let n = ((3.0 / t) as usize).max(8);
-            let (r, m) = precomputed(&p, &cfg, &PaperSCurve::default(), n).unwrap();
+            let (r, m) = precomputed(&p, &cfg, &PaperSCurve, n).unwrap();
             // state: x_D,r (4), pose (3), Φ (7×9, column-major)
             type S = SVector<f64, 70>;
             let f = |s: &S, u: &[f64; 2]| -> S {
@@ -386,7 +403,7 @@ mod tests {
                 let want = s.as_slice()[7..].iter().chain(&want_c);
                 for (i, (g, w)) in got.zip(want).enumerate() {
                     assert!(
-                        (g - w).abs() <= tol * (1.0 + w.abs()),
+                        (g - w).abs() <= 5e-12 * (1.0 + w.abs()),
                         "T = {t}, k = {k}, entry {i}: quadrature {g:e}, fine RK4 {w:e}"
                     );
                 }
