@@ -106,6 +106,59 @@ fn switching_paths_mid_run_respects_the_rate_limit_and_follows_the_new_path() {
     }
 }
 
+/// The window computes, one stage per step, exactly what computing the whole trajectory's
+/// reference and stage models at once gives, so the closed loop is that of a precomputed
+/// controller bit for bit: every step of the paper scenario, both models, with a current
+/// limit and a rate limit so that the QP path runs too.
+#[test]
+fn the_window_holds_the_precomputed_reference_and_stages_bit_for_bit() {
+    for (model, n) in [
+        (ModelKind::Paper, 5),
+        (ModelKind::Exact, 5),
+        (ModelKind::Exact, 20),
+    ] {
+        let cfg = MpcConfig::new(MpcSettings {
+            model,
+            N: n,
+            max_current: Some(3.0),
+            max_du: Some(0.05),
+            ..Default::default()
+        })
+        .unwrap();
+        let params = RobotParams::default();
+        let mut ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
+        let steps = ctrl.n_steps();
+        let (r_all, m_all) =
+            ddmpc::internals::precomputed(&params, &cfg, &PaperSCurve, steps + n + 1).unwrap();
+        let plant = Plant::new(&params, cfg.T, 1e-4).unwrap();
+        let mut state = ctrl.reference_state(0).unwrap();
+        for k in 0..steps {
+            let out = ctrl.step(k, &state).unwrap();
+            let (r, m) = (ctrl.reference(), ddmpc::internals::model(&ctrl));
+            for s in k..k + n {
+                assert_eq!(
+                    r.sample(s),
+                    r_all.sample(s),
+                    "{model:?} N = {n}, k = {k}: sample {s}"
+                );
+            }
+            // the window's last sample has no input yet: that needs the sample after it
+            let (last, want) = (r.sample(k + n), r_all.sample(k + n));
+            assert!(
+                last.pose == want.pose && last.x_d == want.x_d,
+                "{model:?} k = {k}"
+            );
+            for s in k..k + n {
+                assert!(
+                    m.a(s) == m_all.a(s) && m.b(s) == m_all.b(s) && m.c(s) == m_all.c(s),
+                    "{model:?} N = {n}, k = {k}: stage {s}"
+                );
+            }
+            plant.advance(&mut state, out.u);
+        }
+    }
+}
+
 #[test]
 fn replacing_the_path_by_itself_changes_no_bit() {
     for model in [ModelKind::Paper, ModelKind::Exact] {
