@@ -28,6 +28,7 @@ from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg import expm
 
 import ddmpc_rs as dd
 from ddmpc_rs import _core
@@ -39,9 +40,45 @@ def wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+# The core's quadratic weight on each slack of a soft row (`P` carries 2·1e-6), which keeps
+# the QP strictly convex; the linear weight is `soft_constraint_weight`.
+SLACK_QUADRATIC = 1e-6
+
+
+def intra_sample_instants(a: np.ndarray, t: float, count: int) -> np.ndarray:
+    """The instants inside a sample where the current is bounded (docs/model.md, section 7):
+    geometric from half the fastest time constant to ten of the second fastest."""
+    mags = np.sort(np.abs(np.linalg.eigvals(a)))[::-1]
+    lo = min(0.5 / max(mags[0], 1e-12), 0.5 * t)
+    hi = max(min(10.0 / max(mags[1], 1e-12), t), lo)
+    if count == 1:
+        return np.array([lo])
+    return lo * (hi / lo) ** (np.arange(count) / (count - 1))
+
+
+def intra_sample_response(
+    a: np.ndarray, b: np.ndarray, taus: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Current rows of `e^{Aτ}` (m, 2, 4) and of `Γ(τ) = ∫₀^τ e^{As} ds B` (m, 2, 2), from
+    the exponential of `[[A, B], [0, 0]] τ` (its upper right block is the integral)."""
+    aug = np.zeros((6, 6))
+    aug[:4, :4], aug[:4, 4:] = a, b
+    blocks = [expm(aug * tau) for tau in taus]
+    return (
+        np.array([blk[:2, :4] for blk in blocks]),
+        np.array([blk[:2, 4:] for blk in blocks]),
+    )
+
+
 class PaperQp:
     """The condensed QP of the paper model at step k (`P = 2(GᵀQG + R)`, `q = 2GᵀQf`, input
-    bounds as affine rows in `U`), built in numpy, and the controller's memory around it."""
+    bounds as affine rows in `U`), built in numpy, and the controller's memory around it.
+
+    With `max_current` the variables are `z = [U; s]`: the currents at the predicted samples
+    (states of the prediction, stages 1..N) and, with `current_limit_between_samples`, the
+    intra-sample response at stages 0..N-1 are soft rows `±i − s ≤ i_max`, one slack per
+    bounded quantity shared over the horizon and both sides, penalised by
+    `soft_constraint_weight · s + 1e-6 s²`, and `s ≥ 0`."""
 
     def __init__(self, ctrl: dd.Controller, cfg: dd.MpcConfig, p: dd.RobotParams) -> None:
         a, b, c = dd.dynamics_matrices(p)
@@ -59,10 +96,52 @@ class PaperQp:
         self.rdu = np.array(cfg.Rdu, dtype=float)
         self.u_min, self.u_max = cfg.u_min, cfg.u_max
         n = self.n
+        nu = NU * n
         self.qbar = np.kron(np.eye(n), np.diag(self.qy))
         self.rbar = np.kron(np.eye(n), np.diag(self.rdu))
         lower = np.kron(np.tril(np.ones((n, n))), np.eye(NU))  # Σ_{s≤j} Δu(s)
         self.a_in = np.vstack([lower, -lower])
+        # soft current rows: quantities (2 at the samples, 2 per intra-sample instant)
+        self.i_max = cfg.max_current
+        self.nq = 0
+        self.e_rows = self.g_rows = None
+        if self.i_max is not None:
+            self.nq = 2
+            if cfg.current_limit_between_samples:
+                taus = intra_sample_instants(a, cfg.T, cfg.intra_sample_points)
+                self.e_rows, self.g_rows = intra_sample_response(a, b, taus)
+                self.nq += 2 * len(taus)
+        nq = self.nq
+        self.nv = nu + nq
+        self.m = 2 * nu + 2 * nq * n + nq
+        # sparsity patterns (fixed over the loop) for the solvers that take CSC data
+        p_mask = np.zeros((self.nv, self.nv), dtype=bool)
+        p_mask[:nu, :nu] = np.triu(np.ones((nu, nu), dtype=bool))
+        a_mask = np.zeros((self.m, self.nv), dtype=bool)
+        a_mask[: 2 * nu, :nu] = self.a_in != 0
+        if nq:
+            idx = np.arange(nq)
+            p_mask[nu + idx, nu + idx] = True
+            self.p_base = np.zeros((self.nv, self.nv))
+            self.p_base[nu + idx, nu + idx] = 2.0 * SLACK_QUADRATIC
+            self.q_slack = np.full(nq, cfg.soft_constraint_weight)
+            # row r of quantity r // n at stage index r % n depends on Δu(0..r % n)
+            r = np.arange(nq * n)
+            deps = np.arange(nu)[None, :] < NU * (r % n + 1)[:, None]
+            self.a_base = np.zeros((self.m, self.nv))
+            self.a_base[: 2 * nu, :nu] = self.a_in
+            for side in range(2):
+                rows = 2 * nu + side * nq * n + r
+                a_mask[rows, :nu] = deps
+                a_mask[rows, nu + r // n] = True
+                self.a_base[rows, nu + r // n] = -1.0
+            a_mask[2 * nu + 2 * nq * n + idx, nu + idx] = True
+            self.a_base[2 * nu + 2 * nq * n + idx, nu + idx] = -1.0
+            self.dsel = np.zeros((n, NU, nu))  # x_p(j) ↦ Δu(j)
+            for j in range(n):
+                self.dsel[j, :, NU * j : NU * j + NU] = np.eye(NU)
+        self.p_mask, self.a_mask = p_mask, a_mask
+        self.a_const = nq == 0  # only the input rows: A never changes
         self.reset()
 
     def reset(self) -> None:
@@ -87,7 +166,7 @@ class PaperQp:
     def build(
         self, k: int, state: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(P, q, A, b) of `min ½UᵀPU + qᵀU s.t. AU ≤ b` at step k from the measured state."""
+        """(P, q, A, b) of `min ½zᵀPz + qᵀz s.t. Az ≤ b` at step k from the measured state."""
         n = self.n
         prev = self.last if self.last is not None and self.last[0] + 1 == k else None
         vel_now = self.cd @ state[:4] - self.vel[k]
@@ -102,6 +181,7 @@ class PaperQp:
         f = xp
         g = np.zeros((3 * n, NU * n))
         fo = np.zeros(3 * n)
+        s_all, f_all = [s], [f]  # x_p(j) = S_j U + F_j, j = 0..N
         for j in range(n):
             m, pm = self.stage(k + j)
             s = m @ s
@@ -109,6 +189,8 @@ class PaperQp:
             f = m @ f
             g[3 * j : 3 * j + 3] = s[6:9]
             fo[3 * j : 3 * j + 3] = f[6:9]
+            s_all.append(s)
+            f_all.append(f)
         gq = g.T @ self.qbar
         p = 2.0 * (gq @ g + self.rbar)
         q = 2.0 * gq @ fo
@@ -117,7 +199,46 @@ class PaperQp:
         b = np.concatenate([self.u_max - ur - dp, -self.u_min + ur + dp])
         self._pending = (k, du_prev, vel_now)
         self.last_xp, self.last_g_f = xp, (g, fo)  # for the peers that take the model
-        return p, q, self.a_in, b
+        if not self.nq:
+            return p, q, self.a_in, b
+        rows, fixed = self.current_rows(k, np.array(s_all), np.array(f_all))
+        nu, nr = NU * n, self.nq * n
+        pz = self.p_base.copy()
+        pz[:nu, :nu] = p
+        az = self.a_base.copy()
+        az[2 * nu : 2 * nu + nr, :nu] = rows
+        az[2 * nu + nr : 2 * nu + 2 * nr, :nu] = -rows
+        bz = np.concatenate([b, self.i_max - fixed, self.i_max + fixed, np.zeros(self.nq)])
+        return pz, np.concatenate([q, self.q_slack]), az, bz
+
+    def current_rows(
+        self, k: int, s_all: np.ndarray, f_all: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The bounded currents as `rows @ U + fixed` (quantity-major, nq·N rows): at the
+        samples `i(k+j)`, j = 1..N, the motor states of `x_p(j)` plus the reference's; between
+        them `E x_D(k+j) + Γ u(k+j)`, j = 0..N-1, with `u(k+j) = u_r(k+j) + ū(k+j-1) + Δu(j)`
+        (docs/model.md, section 7)."""
+        n = self.n
+        rows = [s_all[1:, 0:2].transpose(1, 0, 2)]
+        fixed = [(f_all[1:, 0:2] + self.xdr[k + 1 : k + n + 1, 0:2]).T]
+        if self.e_rows is not None:
+            e, g = self.e_rows, self.g_rows
+            su = s_all[:n, 9:11] + self.dsel
+            rb = np.einsum("mia,jab->mijb", e, s_all[:n, 0:4]) + np.einsum(
+                "mia,jab->mijb", g, su
+            )
+            xd = f_all[:n, 0:4] + self.xdr[k : k + n]
+            ud = f_all[:n, 9:11] + self.udr[k : k + n]
+            fb = np.einsum("mia,ja->mij", e, xd) + np.einsum("mia,ja->mij", g, ud)
+            rows.append(rb.reshape(-1, n, NU * n))
+            fixed.append(fb.reshape(-1, n))
+        return np.concatenate(rows).reshape(-1, NU * n), np.concatenate(fixed).reshape(-1)
+
+    def binds(self, p: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+        """Whether the unconstrained optimum (`s = 0`) violates a row of the QP."""
+        nu = NU * self.n
+        u = -np.linalg.solve(p[:nu, :nu], q[:nu])
+        return bool(np.max(a[:, :nu] @ u - b) > 1e-9)
 
     def apply(self, du0: np.ndarray) -> np.ndarray:
         """The input `u_r(k) + ū(k-1) + Δu*(k)`, clamped, and the memory for the next step."""
@@ -125,6 +246,17 @@ class PaperQp:
         u = np.clip(self.udr[k] + du_prev + du0, self.u_min, self.u_max)
         self.last = (k, u - self.udr[k], vel_now)
         return u
+
+    def follow(self, u: np.ndarray) -> None:
+        """Memory as if input `u` had been applied at the pending step."""
+        k, du_prev, _ = self._pending
+        self.apply(np.asarray(u) - self.udr[k] - du_prev)
+
+
+def csc_order(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(rows, cols, colptr) of a fixed CSC pattern: `x[rows, cols]` are its values."""
+    cols, rows = np.nonzero(mask.T)
+    return rows, cols, np.concatenate([[0], np.cumsum(mask.sum(axis=0))])
 
 
 # ---- peers: each makes a `step(k, state) -> u` -------------------------------------------
@@ -156,15 +288,20 @@ def peer_clarabel(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
     settings.presolve_enable = False
     settings.input_sparse_dropzeros = False
     state = {"solver": None}
-    cones = [clarabel.NonnegativeConeT(2 * NU * qp.n)]
+    cones = [clarabel.NonnegativeConeT(qp.m)]
+    pr, pc, pptr = csc_order(qp.p_mask)
+    ar, ac, aptr = csc_order(qp.a_mask)
 
     def step(k: int, x: np.ndarray) -> np.ndarray:
         p, q, a, b = qp.build(k, x)
-        pu = sp.csc_matrix(np.triu(p))
         if state["solver"] is None:
-            state["solver"] = clarabel.DefaultSolver(pu, q, sp.csc_matrix(a), b, cones, settings)
+            pu = sp.csc_matrix((p[pr, pc], pr, pptr), shape=p.shape)
+            au = sp.csc_matrix((a[ar, ac], ar, aptr), shape=a.shape)
+            state["solver"] = clarabel.DefaultSolver(pu, q, au, b, cones, settings)
+        elif qp.a_const:
+            state["solver"].update(P=p[pr, pc], q=q, b=b)
         else:
-            state["solver"].update(P=pu, q=q, b=b)  # A is constant
+            state["solver"].update(P=p[pr, pc], q=q, A=a[ar, ac], b=b)
         sol = state["solver"].solve()
         return qp.apply(np.asarray(sol.x)[:2])
 
@@ -175,21 +312,18 @@ def peer_osqp(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
     import osqp
 
     state: dict = {"solver": None}
-    iu = np.triu_indices(NU * qp.n)
-    # CSC order of a full upper triangle: column by column, rows 0..c
-    order = np.lexsort((iu[0], iu[1]))
-    rows, cols = iu[0][order], iu[1][order]
+    pr, pc, pptr = csc_order(qp.p_mask)
+    ar, ac, aptr = csc_order(qp.a_mask)
 
     def step(k: int, x: np.ndarray) -> np.ndarray:
         p, q, a, b = qp.build(k, x)
-        px = p[rows, cols]
+        px = p[pr, pc]
         if state["solver"] is None:
             s = osqp.OSQP()
-            pu = sp.csc_matrix((px, (rows, cols)), shape=p.shape)
             s.setup(
-                P=pu,
+                P=sp.csc_matrix((px, pr, pptr), shape=p.shape),
                 q=q,
-                A=sp.csc_matrix(a),
+                A=sp.csc_matrix((a[ar, ac], ar, aptr), shape=a.shape),
                 l=np.full(len(b), -np.inf),
                 u=b,
                 warm_starting=True,
@@ -200,8 +334,10 @@ def peer_osqp(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
                 max_iter=20000,
             )
             state["solver"] = s
-        else:
+        elif qp.a_const:
             state["solver"].update(Px=px, q=q, u=b)
+        else:
+            state["solver"].update(Px=px, q=q, Ax=a[ar, ac], u=b)
         res = state["solver"].solve()
         return qp.apply(res.x[:2])
 
@@ -211,8 +347,8 @@ def peer_osqp(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
 def peer_daqp(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
     import daqp
 
-    lo = np.full(2 * NU * qp.n, -1e30)
-    sense = np.zeros(2 * NU * qp.n, dtype=np.int32)
+    lo = np.full(qp.m, -1e30)
+    sense = np.zeros(qp.m, dtype=np.int32)
 
     def step(k: int, x: np.ndarray) -> np.ndarray:
         p, q, a, b = qp.build(k, x)
@@ -391,7 +527,7 @@ def main() -> int:
             "cvxpy": lambda q: peer_cvxpy(q, args.cvxpy_solver),
             "do-mpc": lambda q: peer_do_mpc(q),
         }
-        core = _core.Controller(p.to_dict(), cfg.to_dict(), traj)
+        core = _core.Controller(p.native, cfg.native, traj)
 
         def core_step(k: int, x: np.ndarray, c=core) -> np.ndarray:
             if k == 0:
@@ -441,7 +577,7 @@ def main() -> int:
                         label,
                         {
                             k: paths.count(k) / len(paths)
-                            for k in ("unconstrained", "condensed", "sparse")
+                            for k in ("unconstrained", "active_set", "condensed", "sparse")
                         },
                     )
                 )
