@@ -76,7 +76,7 @@ class PaperQp:
 
     With `max_current` the variables are `z = [U; s]`: the currents at the predicted samples
     (states of the prediction, stages 1..N) and, with `current_limit_between_samples`, the
-    intra-sample response at stages 0..N-1 are soft rows `±i − s ≤ i_max`, one slack per
+    intra-sample response at stages 0..N-1 are soft rows `±i - s ≤ i_max`, one slack per
     bounded quantity shared over the horizon and both sides, penalised by
     `soft_constraint_weight · s + 1e-6 s²`, and `s ≥ 0`."""
 
@@ -224,9 +224,7 @@ class PaperQp:
         if self.e_rows is not None:
             e, g = self.e_rows, self.g_rows
             su = s_all[:n, 9:11] + self.dsel
-            rb = np.einsum("mia,jab->mijb", e, s_all[:n, 0:4]) + np.einsum(
-                "mia,jab->mijb", g, su
-            )
+            rb = np.einsum("mia,jab->mijb", e, s_all[:n, 0:4]) + np.einsum("mia,jab->mijb", g, su)
             xd = f_all[:n, 0:4] + self.xdr[k : k + n]
             ud = f_all[:n, 9:11] + self.udr[k : k + n]
             fb = np.einsum("mia,ja->mij", e, xd) + np.einsum("mia,ja->mij", g, ud)
@@ -308,7 +306,11 @@ def peer_clarabel(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
     return step
 
 
-def peer_osqp(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
+def peer_osqp(
+    qp: PaperQp, eps: float = 1e-9, polish: bool = False
+) -> Callable[[int, np.ndarray], np.ndarray]:
+    """OSQP; with soft rows (slack weight 1e4 against 2e-6 on s²) ADMM converges slowly, and
+    polishing (a solve on the identified active set) is what reaches the optimum."""
     import osqp
 
     state: dict = {"solver": None}
@@ -327,10 +329,11 @@ def peer_osqp(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
                 l=np.full(len(b), -np.inf),
                 u=b,
                 warm_starting=True,
-                polishing=False,
+                polishing=polish,
+                polish_refine_iter=10,
                 verbose=False,
-                eps_abs=1e-9,
-                eps_rel=1e-9,
+                eps_abs=eps,
+                eps_rel=eps,
                 max_iter=20000,
             )
             state["solver"] = s
@@ -496,24 +499,33 @@ def stats(t: np.ndarray) -> tuple[float, float, float]:
     return float(np.median(t)), float(np.mean(t)), float(np.percentile(t, 99))
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--horizons", type=int, nargs="+", default=[5, 20, 50])
-    ap.add_argument("--passes", type=int, default=30, help="timed runs of the 32-step loop")
-    ap.add_argument("--peers", nargs="+", default=["clarabel", "osqp", "daqp", "cvxpy", "do-mpc"])
-    ap.add_argument("--cvxpy-solver", default="CLARABEL")
-    ap.add_argument("--do-mpc-passes", type=int, default=3)
-    ap.add_argument(
-        "--u-max",
-        type=float,
-        default=1.0,
-        help="input bound; 0.8 binds on part of the loop (QP path)",
-    )
-    args = ap.parse_args()
-    warnings.filterwarnings("ignore")
+def check_and_time(
+    label: str, step: Callable, qp: PaperQp | None, xs: np.ndarray, us: np.ndarray, passes: int
+) -> tuple[float, np.ndarray, np.ndarray | None, list[str] | None] | None:
+    """Runs the loop once on the plant states (the reproduction check), then `passes` timed
+    runs: (max |Δu| against ddmpc_rs, times (passes, steps) [µs], and for ddmpc_rs rows the
+    Rust-side step times and the paths of the check pass). None when the peer fails."""
+    if qp is not None:
+        qp.reset()
+    try:
+        got = np.array([step(k, x) for k, x in enumerate(xs)])
+    except Exception as e:
+        print(f"{label} failed: {type(e).__name__}: {e}", file=sys.stderr)
+        return None
+    err = float(np.max(np.abs(got - us)))
+    if qp is not None:
+        qp.reset()
+    t = time_peer(step, xs, passes).reshape(passes, len(xs))
+    rust = getattr(step, "rust_us", None)
+    if rust is None:
+        return err, t, None, None
+    # the check pass and the warm-up pass left out
+    skip = 2 * len(xs)
+    return err, t, np.array(rust[skip:]).reshape(passes, len(xs)), step.paths[: len(xs)]
 
-    p = dd.RobotParams()
-    traj = dd.trajectory.paper_s_curve()
+
+def unconstrained(args: argparse.Namespace, p: dd.RobotParams, traj: dd.Trajectory) -> None:
+    """The paper scenario with input bounds only; ratios to the Rust step."""
     rows = []
     shares: list[tuple[int, str, dict[str, float]]] = []
     for n in args.horizons:
@@ -551,36 +563,18 @@ def main() -> int:
                 print(f"N = {n}: {name} not set up: {type(e).__name__}: {e}", file=sys.stderr)
 
         for name, step, qp in peers:
-            if qp is not None:
-                qp.reset()
-            try:
-                got = np.array([step(k, x) for k, x in enumerate(xs)])
-            except Exception as e:
-                print(f"N = {n}: {name} failed: {type(e).__name__}: {e}", file=sys.stderr)
-                continue
-            err = float(np.max(np.abs(got - us)))
             passes = args.do_mpc_passes if name == "do-mpc" else args.passes
-            if qp is not None:
-                qp.reset()
-            t = time_peer(step, xs, passes)
-            rust = getattr(step, "rust_us", None)
+            got = check_and_time(f"N = {n}: {name}", step, qp, xs, us, passes)
+            if got is None:
+                continue
+            err, t, rust, _ = got
             if rust is not None:
-                # Rust-side step time of the same calls (StepOutput.step_time_us), warm-up
-                # (the check pass and the first timed pass) left out
-                r = np.array(rust[2 * len(xs) :])
+                # Rust-side step time of the same calls (StepOutput.step_time_us)
                 label = "ddmpc_rs Rust step" + name.removeprefix("ddmpc_rs Controller.step")
-                rows.append((n, label, *stats(r), 0.0))
-                paths = step.paths[2 * len(xs) :]
-                shares.append(
-                    (
-                        n,
-                        label,
-                        {
-                            k: paths.count(k) / len(paths)
-                            for k in ("unconstrained", "active_set", "condensed", "sparse")
-                        },
-                    )
-                )
+                rows.append((n, label, *stats(rust), 0.0))
+                timed = step.paths[2 * len(xs) :]
+                keys = ("unconstrained", "active_set", "condensed", "sparse")
+                shares.append((n, label, {k: timed.count(k) / len(timed) for k in keys}))
             rows.append((n, name, *stats(t), err))
     fast = {r[0]: r[2] for r in rows if r[1] == "ddmpc_rs Rust step"}
     slow = {r[0]: r[2] for r in rows if r[1] == "ddmpc_rs Rust step fast_path=False"}
@@ -600,6 +594,166 @@ def main() -> int:
     print("\nshare of timed steps per solver path")
     for n, label, sh in shares:
         print(f"{n:>3}  {label:<42} " + ", ".join(f"{k} {100 * v:.0f}%" for k, v in sh.items()))
+
+
+CONSTRAINED_CASES = {"at": False, "between": True}  # current_limit_between_samples
+
+
+def binding_steps(qp: PaperQp, xs: np.ndarray, us: np.ndarray) -> np.ndarray:
+    """Per step of the ddmpc_rs loop: whether the unconstrained optimum of the numpy QP
+    violates a row (the memory follows ddmpc_rs's inputs)."""
+    qp.reset()
+    out = []
+    for k, x in enumerate(xs):
+        out.append(qp.binds(*qp.build(k, x)))
+        qp.follow(us[k])
+    return np.array(out)
+
+
+def constrained(args: argparse.Namespace, p: dd.RobotParams, traj: dd.Trajectory) -> None:
+    """The paper scenario with the current limit (default settings otherwise), at the samples
+    and between them: ddmpc_rs with each solver against numpy-built QPs with their solvers,
+    on the steps where a row binds."""
+    make = {
+        "daqp": peer_daqp,
+        "clarabel": peer_clarabel,
+        "osqp": lambda q: peer_osqp(q, eps=1e-6, polish=True),
+    }
+    table = []
+    for case in args.cases:
+        for n in args.horizons:
+            cfg = dd.MpcConfig(
+                N=n,
+                max_current=args.max_current,
+                current_limit_between_samples=CONSTRAINED_CASES[case],
+            )
+            xs, us = closed_loop_states(p, cfg, traj)
+            bind = binding_steps(PaperQp(dd.Controller(p, cfg, traj), cfg, p), xs, us)
+            where = f"{case} samples, N = {n}"
+            print(f"{where}: {bind.sum()} of {len(xs)} steps bind", file=sys.stderr)
+            entries: list[tuple[str, Callable, PaperQp | None]] = []
+            for solver in ("active_set", "clarabel", "auto"):
+                c = cfg.replace(solver=solver)
+                entries.append(
+                    (f"ddmpc_rs {solver}", peer_ddmpc(lambda c=c: dd.Controller(p, c, traj)), None)
+                )
+            for name in args.peers:
+                qp = PaperQp(dd.Controller(p, cfg, traj), cfg, p)
+                entries.append((f"numpy + {name}", make[name](qp), qp))
+            results: dict[str, dict] = {}
+            first_paths: dict[str, list[str]] = {}
+            for label, step, qp in entries:
+                if label == "ddmpc_rs auto":
+                    # `auto` picks a solver by the horizon: timed only if it does not run
+                    # the active set's loop
+                    got_u = np.array([step(k, x) for k, x in enumerate(xs)])
+                    if np.array_equal(got_u, us) and step.paths == first_paths.get(
+                        "ddmpc_rs active_set"
+                    ):
+                        print(f"{where}: auto = active_set at every step", file=sys.stderr)
+                        continue
+                got = check_and_time(f"{where}: {label}", step, qp, xs, us, args.passes)
+                if got is None:
+                    continue
+                err, t, rust, paths = got
+                ok = err <= args.match_tol
+                if not ok:
+                    print(f"{where}: {label} does NOT match (max |Δu| {err:.1e})", file=sys.stderr)
+                results[label] = {"err": err, "ok": ok, "t": t}
+                if rust is not None and paths is not None:
+                    first_paths[label] = paths
+                    on_bind = [pa for pa, b in zip(paths, bind, strict=True) if b]
+                    results[label]["qp"] = sum(pa != "unconstrained" for pa in on_bind)
+                    results[label]["qp_all"] = sum(pa != "unconstrained" for pa in paths)
+                    results[f"{label}, Rust step"] = {"err": None, "ok": True, "t": rust}
+            table.append((case, n, bind, results))
+    report_constrained(table, args)
+
+
+def report_constrained(table: list, args: argparse.Namespace) -> None:
+    print(
+        f"\nmax_current = {args.max_current} A, default settings otherwise; times [µs] over "
+        "the binding steps only (the numpy QP's unconstrained optimum violates a row), "
+        f"{args.passes} timed passes of the loop. worst = the binding step with the largest "
+        "median over the passes; max = the slowest single call; xDAQP = numpy + daqp's "
+        "median (worst) over the row's. QP = binding steps on which ddmpc_rs solved a QP "
+        "(all steps in brackets)."
+    )
+    print(
+        f"{'case':<8} {'N':>3} {'bind':>5}  {'row':<30} {'median':>8} {'worst':>8} "
+        f"{'max':>8} {'xDAQP med':>10} {'xDAQP worst':>12} {'max |Δu|':>18} {'QP':>8}"
+    )
+    for case, n, bind, results in table:
+        ref = results.get("numpy + daqp")
+        ref_med = ref_worst = float("nan")
+        if ref is not None:
+            ref_med = float(np.median(ref["t"][:, bind]))
+            ref_worst = float(np.median(ref["t"][:, bind], axis=0).max())
+        for label, r in results.items():
+            t = r["t"][:, bind]
+            med = float(np.median(t))
+            worst = float(np.median(t, axis=0).max())
+            err = "—" if r["err"] is None else f"{r['err']:.1e}"
+            if not r["ok"]:
+                err += " MISMATCH"
+            qp = f"{r['qp']} ({r['qp_all']})" if "qp" in r else ""
+            print(
+                f"{case:<8} {n:>3} {f'{bind.sum()}/{len(bind)}':>5}  {label:<30} {med:>8.1f} "
+                f"{worst:>8.1f} {float(t.max()):>8.1f} {ref_med / med:>10.1f} "
+                f"{ref_worst / worst:>12.1f} {err:>18} {qp:>8}"
+            )
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", choices=["unconstrained", "constrained"], default="unconstrained")
+    ap.add_argument("--horizons", type=int, nargs="+", help="default 5 20 50 (constrained: 5 20)")
+    ap.add_argument("--passes", type=int, default=30, help="timed runs of the 32-step loop")
+    ap.add_argument(
+        "--peers",
+        nargs="+",
+        help="default clarabel osqp daqp cvxpy do-mpc; constrained: daqp clarabel osqp",
+    )
+    ap.add_argument("--cvxpy-solver", default="CLARABEL")
+    ap.add_argument("--do-mpc-passes", type=int, default=3)
+    ap.add_argument(
+        "--u-max",
+        type=float,
+        default=1.0,
+        help="input bound; 0.8 binds on part of the loop (QP path); unconstrained scenario",
+    )
+    ap.add_argument("--max-current", type=float, default=4.0, help="[A], constrained scenario")
+    ap.add_argument(
+        "--cases",
+        nargs="+",
+        choices=list(CONSTRAINED_CASES),
+        default=list(CONSTRAINED_CASES),
+        help="the limit at the samples, and also between them; constrained scenario",
+    )
+    ap.add_argument(
+        "--match-tol",
+        type=float,
+        default=1e-5,
+        help="largest |Δu| (fraction of U0) against ddmpc_rs to count as the same QP's optimum",
+    )
+    args = ap.parse_args()
+    constrained_run = args.scenario == "constrained"
+    if args.horizons is None:
+        args.horizons = [5, 20] if constrained_run else [5, 20, 50]
+    if args.peers is None:
+        args.peers = ["daqp", "clarabel", "osqp"]
+        if not constrained_run:
+            args.peers = ["clarabel", "osqp", "daqp", "cvxpy", "do-mpc"]
+    elif constrained_run and not set(args.peers) <= {"daqp", "clarabel", "osqp"}:
+        ap.error("the constrained scenario's peers are daqp, clarabel and osqp")
+    warnings.filterwarnings("ignore")
+
+    p = dd.RobotParams()
+    traj = dd.trajectory.paper_s_curve()
+    if constrained_run:
+        constrained(args, p, traj)
+    else:
+        unconstrained(args, p, traj)
     return 0
 
 
