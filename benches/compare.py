@@ -5,10 +5,19 @@ per step in this one process, so the ratios come from the same run.
 
     pip install -e .[bench]        # or: maturin develop --release; pip install clarabel osqp ...
     python benches/compare.py      # --horizons 5 20 50 --passes 30 --peers ... --u-max 0.8
+    python benches/compare.py --scenario constrained   # --horizons 5 20 --cases at between
 
-ddmpc_rs runs twice: its default (the unconstrained Riccati optimum first, Clarabel only when
-that violates a row of the QP) and `fast_path=False` (Clarabel at every step, as the peers).
-The peers only condense and call their QP solver; none takes such a shortcut.
+Unconstrained scenario (input bounds only): ddmpc_rs runs twice, its default (the
+unconstrained Riccati optimum first, the QP solver only when that violates a row) and
+`fast_path=False` (the QP solver at every step, as the peers). The peers only condense and call
+their QP solver; none takes such a shortcut.
+
+Constrained scenario: the 4 A current limit (`max_current`) at the samples, and with
+`current_limit_between_samples`, default settings otherwise. ddmpc_rs runs with
+`solver="active_set"`, `"clarabel"` and `"auto"` (timed only where it differs from the
+active set); the peers build the same QP with the current rows as soft rows and their slacks
+(`PaperQp.current_rows`, the intra-sample response from scipy's matrix exponential). Figures
+are over the binding steps: those where the numpy QP's unconstrained optimum violates a row.
 
 Peers rebuild the QP in numpy from the paper's model (eq 20) with the controller's own
 `A_d, B_d, C_D` and reference; that is an independent check of the Rust condensing too.
