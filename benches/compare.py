@@ -675,8 +675,38 @@ def constrained(args: argparse.Namespace, p: dd.RobotParams, traj: dd.Trajectory
                     results[label]["qp"] = sum(pa != "unconstrained" for pa in on_bind)
                     results[label]["qp_all"] = sum(pa != "unconstrained" for pa in paths)
                     results[f"{label}, Rust step"] = {"err": None, "ok": True, "t": rust}
+            if args.split:
+                qp = PaperQp(dd.Controller(p, cfg, traj), cfg, p)
+                split = daqp_split(qp, xs, us, bind, args.passes)
+                print(f"{where}: numpy + daqp: {split}", file=sys.stderr)
             table.append((case, n, bind, results))
     report_constrained(table, args)
+
+
+def daqp_split(qp: PaperQp, xs: np.ndarray, us: np.ndarray, bind: np.ndarray, passes: int) -> str:
+    """Medians over the binding steps of numpy + DAQP's two parts: the numpy build of the QP
+    and the `daqp.solve` call, and DAQP's iterations."""
+    import daqp
+
+    lo, sense = np.full(qp.m, -1e30), np.zeros(qp.m, dtype=np.int32)
+    build, solve, iters = [], [], []
+    for _ in range(passes):
+        qp.reset()
+        for k, x in enumerate(xs):
+            t0 = time.perf_counter_ns()
+            p, q, a, b = qp.build(k, x)
+            t1 = time.perf_counter_ns()
+            _, _, _, info = daqp.solve(p, q, a, b, lo, sense)
+            t2 = time.perf_counter_ns()
+            if bind[k]:
+                build.append((t1 - t0) / 1e3)
+                solve.append((t2 - t1) / 1e3)
+                iters.append(info["iterations"])
+            qp.follow(us[k])
+    return (
+        f"{qp.nv} variables, {qp.m} rows: build {np.median(build):.1f} µs, daqp.solve "
+        f"{np.median(solve):.1f} µs, {min(iters)}–{max(iters)} iterations"
+    )
 
 
 def report_constrained(table: list, args: argparse.Namespace) -> None:
@@ -744,6 +774,11 @@ def main() -> int:
         type=float,
         default=1e-5,
         help="largest |Δu| (fraction of U0) against ddmpc_rs to count as the same QP's optimum",
+    )
+    ap.add_argument(
+        "--split",
+        action="store_true",
+        help="constrained: also time numpy + daqp's build and solve apart",
     )
     args = ap.parse_args()
     constrained_run = args.scenario == "constrained"
