@@ -318,8 +318,8 @@ def peer_clarabel(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
 def peer_osqp(
     qp: PaperQp, eps: float = 1e-9, polish: bool = False
 ) -> Callable[[int, np.ndarray], np.ndarray]:
-    """OSQP; with soft rows (slack weight 1e4 against 2e-6 on s²) ADMM converges slowly, and
-    polishing (a solve on the identified active set) is what reaches the optimum."""
+    """OSQP. On the QPs with soft current rows ADMM converges slowly; polishing (a solve on
+    the identified active set) is what gets it close to the optimum there."""
     import osqp
 
     state: dict = {"solver": None}
