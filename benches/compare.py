@@ -5,10 +5,19 @@ per step in this one process, so the ratios come from the same run.
 
     pip install -e .[bench]        # or: maturin develop --release; pip install clarabel osqp ...
     python benches/compare.py      # --horizons 5 20 50 --passes 30 --peers ... --u-max 0.8
+    python benches/compare.py --scenario constrained   # --horizons 5 20 --cases at between
 
-ddmpc_rs runs twice: its default (the unconstrained Riccati optimum first, Clarabel only when
-that violates a row of the QP) and `fast_path=False` (Clarabel at every step, as the peers).
-The peers only condense and call their QP solver; none takes such a shortcut.
+Unconstrained scenario (input bounds only): ddmpc_rs runs twice, its default (the
+unconstrained Riccati optimum first, the QP solver only when that violates a row) and
+`fast_path=False` (the QP solver at every step, as the peers). The peers only condense and call
+their QP solver; none takes such a shortcut.
+
+Constrained scenario: the 4 A current limit (`max_current`) at the samples, and with
+`current_limit_between_samples`, default settings otherwise. ddmpc_rs runs with
+`solver="active_set"`, `"clarabel"` and `"auto"` (timed only where it differs from the
+active set); the peers build the same QP with the current rows as soft rows and their slacks
+(`PaperQp.current_rows`, the intra-sample response from scipy's matrix exponential). Figures
+are over the binding steps: those where the numpy QP's unconstrained optimum violates a row.
 
 Peers rebuild the QP in numpy from the paper's model (eq 20) with the controller's own
 `A_d, B_d, C_D` and reference; that is an independent check of the Rust condensing too.
@@ -28,6 +37,7 @@ from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg import expm
 
 import ddmpc_rs as dd
 from ddmpc_rs import _core
@@ -39,9 +49,45 @@ def wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+# The core's quadratic weight on each slack of a soft row (`P` carries 2·1e-6), which keeps
+# the QP strictly convex; the linear weight is `soft_constraint_weight`.
+SLACK_QUADRATIC = 1e-6
+
+
+def intra_sample_instants(a: np.ndarray, t: float, count: int) -> np.ndarray:
+    """The instants inside a sample where the current is bounded (docs/model.md, section 7):
+    geometric from half the fastest time constant to ten of the second fastest."""
+    mags = np.sort(np.abs(np.linalg.eigvals(a)))[::-1]
+    lo = min(0.5 / max(mags[0], 1e-12), 0.5 * t)
+    hi = max(min(10.0 / max(mags[1], 1e-12), t), lo)
+    if count == 1:
+        return np.array([lo])
+    return lo * (hi / lo) ** (np.arange(count) / (count - 1))
+
+
+def intra_sample_response(
+    a: np.ndarray, b: np.ndarray, taus: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Current rows of `e^{Aτ}` (m, 2, 4) and of `Γ(τ) = ∫₀^τ e^{As} ds B` (m, 2, 2), from
+    the exponential of `[[A, B], [0, 0]] τ` (its upper right block is the integral)."""
+    aug = np.zeros((6, 6))
+    aug[:4, :4], aug[:4, 4:] = a, b
+    blocks = [expm(aug * tau) for tau in taus]
+    return (
+        np.array([blk[:2, :4] for blk in blocks]),
+        np.array([blk[:2, 4:] for blk in blocks]),
+    )
+
+
 class PaperQp:
     """The condensed QP of the paper model at step k (`P = 2(GᵀQG + R)`, `q = 2GᵀQf`, input
-    bounds as affine rows in `U`), built in numpy, and the controller's memory around it."""
+    bounds as affine rows in `U`), built in numpy, and the controller's memory around it.
+
+    With `max_current` the variables are `z = [U; s]`: the currents at the predicted samples
+    (states of the prediction, stages 1..N) and, with `current_limit_between_samples`, the
+    intra-sample response at stages 0..N-1 are soft rows `±i - s ≤ i_max`, one slack per
+    bounded quantity shared over the horizon and both sides, penalised by
+    `soft_constraint_weight · s + 1e-6 s²`, and `s ≥ 0`."""
 
     def __init__(self, ctrl: dd.Controller, cfg: dd.MpcConfig, p: dd.RobotParams) -> None:
         a, b, c = dd.dynamics_matrices(p)
@@ -59,10 +105,52 @@ class PaperQp:
         self.rdu = np.array(cfg.Rdu, dtype=float)
         self.u_min, self.u_max = cfg.u_min, cfg.u_max
         n = self.n
+        nu = NU * n
         self.qbar = np.kron(np.eye(n), np.diag(self.qy))
         self.rbar = np.kron(np.eye(n), np.diag(self.rdu))
         lower = np.kron(np.tril(np.ones((n, n))), np.eye(NU))  # Σ_{s≤j} Δu(s)
         self.a_in = np.vstack([lower, -lower])
+        # soft current rows: quantities (2 at the samples, 2 per intra-sample instant)
+        self.i_max = cfg.max_current
+        self.nq = 0
+        self.e_rows = self.g_rows = None
+        if self.i_max is not None:
+            self.nq = 2
+            if cfg.current_limit_between_samples:
+                taus = intra_sample_instants(a, cfg.T, cfg.intra_sample_points)
+                self.e_rows, self.g_rows = intra_sample_response(a, b, taus)
+                self.nq += 2 * len(taus)
+        nq = self.nq
+        self.nv = nu + nq
+        self.m = 2 * nu + 2 * nq * n + nq
+        # sparsity patterns (fixed over the loop) for the solvers that take CSC data
+        p_mask = np.zeros((self.nv, self.nv), dtype=bool)
+        p_mask[:nu, :nu] = np.triu(np.ones((nu, nu), dtype=bool))
+        a_mask = np.zeros((self.m, self.nv), dtype=bool)
+        a_mask[: 2 * nu, :nu] = self.a_in != 0
+        if nq:
+            idx = np.arange(nq)
+            p_mask[nu + idx, nu + idx] = True
+            self.p_base = np.zeros((self.nv, self.nv))
+            self.p_base[nu + idx, nu + idx] = 2.0 * SLACK_QUADRATIC
+            self.q_slack = np.full(nq, cfg.soft_constraint_weight)
+            # row r of quantity r // n at stage index r % n depends on Δu(0..r % n)
+            r = np.arange(nq * n)
+            deps = np.arange(nu)[None, :] < NU * (r % n + 1)[:, None]
+            self.a_base = np.zeros((self.m, self.nv))
+            self.a_base[: 2 * nu, :nu] = self.a_in
+            for side in range(2):
+                rows = 2 * nu + side * nq * n + r
+                a_mask[rows, :nu] = deps
+                a_mask[rows, nu + r // n] = True
+                self.a_base[rows, nu + r // n] = -1.0
+            a_mask[2 * nu + 2 * nq * n + idx, nu + idx] = True
+            self.a_base[2 * nu + 2 * nq * n + idx, nu + idx] = -1.0
+            self.dsel = np.zeros((n, NU, nu))  # x_p(j) ↦ Δu(j)
+            for j in range(n):
+                self.dsel[j, :, NU * j : NU * j + NU] = np.eye(NU)
+        self.p_mask, self.a_mask = p_mask, a_mask
+        self.a_const = nq == 0  # only the input rows: A never changes
         self.reset()
 
     def reset(self) -> None:
@@ -87,7 +175,7 @@ class PaperQp:
     def build(
         self, k: int, state: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(P, q, A, b) of `min ½UᵀPU + qᵀU s.t. AU ≤ b` at step k from the measured state."""
+        """(P, q, A, b) of `min ½zᵀPz + qᵀz s.t. Az ≤ b` at step k from the measured state."""
         n = self.n
         prev = self.last if self.last is not None and self.last[0] + 1 == k else None
         vel_now = self.cd @ state[:4] - self.vel[k]
@@ -102,6 +190,7 @@ class PaperQp:
         f = xp
         g = np.zeros((3 * n, NU * n))
         fo = np.zeros(3 * n)
+        s_all, f_all = [s], [f]  # x_p(j) = S_j U + F_j, j = 0..N
         for j in range(n):
             m, pm = self.stage(k + j)
             s = m @ s
@@ -109,6 +198,8 @@ class PaperQp:
             f = m @ f
             g[3 * j : 3 * j + 3] = s[6:9]
             fo[3 * j : 3 * j + 3] = f[6:9]
+            s_all.append(s)
+            f_all.append(f)
         gq = g.T @ self.qbar
         p = 2.0 * (gq @ g + self.rbar)
         q = 2.0 * gq @ fo
@@ -117,7 +208,44 @@ class PaperQp:
         b = np.concatenate([self.u_max - ur - dp, -self.u_min + ur + dp])
         self._pending = (k, du_prev, vel_now)
         self.last_xp, self.last_g_f = xp, (g, fo)  # for the peers that take the model
-        return p, q, self.a_in, b
+        if not self.nq:
+            return p, q, self.a_in, b
+        rows, fixed = self.current_rows(k, np.array(s_all), np.array(f_all))
+        nu, nr = NU * n, self.nq * n
+        pz = self.p_base.copy()
+        pz[:nu, :nu] = p
+        az = self.a_base.copy()
+        az[2 * nu : 2 * nu + nr, :nu] = rows
+        az[2 * nu + nr : 2 * nu + 2 * nr, :nu] = -rows
+        bz = np.concatenate([b, self.i_max - fixed, self.i_max + fixed, np.zeros(self.nq)])
+        return pz, np.concatenate([q, self.q_slack]), az, bz
+
+    def current_rows(
+        self, k: int, s_all: np.ndarray, f_all: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The bounded currents as `rows @ U + fixed` (quantity-major, nq·N rows): at the
+        samples `i(k+j)`, j = 1..N, the motor states of `x_p(j)` plus the reference's; between
+        them `E x_D(k+j) + Γ u(k+j)`, j = 0..N-1, with `u(k+j) = u_r(k+j) + ū(k+j-1) + Δu(j)`
+        (docs/model.md, section 7)."""
+        n = self.n
+        rows = [s_all[1:, 0:2].transpose(1, 0, 2)]
+        fixed = [(f_all[1:, 0:2] + self.xdr[k + 1 : k + n + 1, 0:2]).T]
+        if self.e_rows is not None:
+            e, g = self.e_rows, self.g_rows
+            su = s_all[:n, 9:11] + self.dsel
+            rb = np.einsum("mia,jab->mijb", e, s_all[:n, 0:4]) + np.einsum("mia,jab->mijb", g, su)
+            xd = f_all[:n, 0:4] + self.xdr[k : k + n]
+            ud = f_all[:n, 9:11] + self.udr[k : k + n]
+            fb = np.einsum("mia,ja->mij", e, xd) + np.einsum("mia,ja->mij", g, ud)
+            rows.append(rb.reshape(-1, n, NU * n))
+            fixed.append(fb.reshape(-1, n))
+        return np.concatenate(rows).reshape(-1, NU * n), np.concatenate(fixed).reshape(-1)
+
+    def binds(self, p: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+        """Whether the unconstrained optimum (`s = 0`) violates a row of the QP."""
+        nu = NU * self.n
+        u = -np.linalg.solve(p[:nu, :nu], q[:nu])
+        return bool(np.max(a[:, :nu] @ u - b) > 1e-9)
 
     def apply(self, du0: np.ndarray) -> np.ndarray:
         """The input `u_r(k) + ū(k-1) + Δu*(k)`, clamped, and the memory for the next step."""
@@ -125,6 +253,17 @@ class PaperQp:
         u = np.clip(self.udr[k] + du_prev + du0, self.u_min, self.u_max)
         self.last = (k, u - self.udr[k], vel_now)
         return u
+
+    def follow(self, u: np.ndarray) -> None:
+        """Memory as if input `u` had been applied at the pending step."""
+        k, du_prev, _ = self._pending
+        self.apply(np.asarray(u) - self.udr[k] - du_prev)
+
+
+def csc_order(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(rows, cols, colptr) of a fixed CSC pattern: `x[rows, cols]` are its values."""
+    cols, rows = np.nonzero(mask.T)
+    return rows, cols, np.concatenate([[0], np.cumsum(mask.sum(axis=0))])
 
 
 # ---- peers: each makes a `step(k, state) -> u` -------------------------------------------
@@ -156,52 +295,61 @@ def peer_clarabel(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
     settings.presolve_enable = False
     settings.input_sparse_dropzeros = False
     state = {"solver": None}
-    cones = [clarabel.NonnegativeConeT(2 * NU * qp.n)]
+    cones = [clarabel.NonnegativeConeT(qp.m)]
+    pr, pc, pptr = csc_order(qp.p_mask)
+    ar, ac, aptr = csc_order(qp.a_mask)
 
     def step(k: int, x: np.ndarray) -> np.ndarray:
         p, q, a, b = qp.build(k, x)
-        pu = sp.csc_matrix(np.triu(p))
         if state["solver"] is None:
-            state["solver"] = clarabel.DefaultSolver(pu, q, sp.csc_matrix(a), b, cones, settings)
+            pu = sp.csc_matrix((p[pr, pc], pr, pptr), shape=p.shape)
+            au = sp.csc_matrix((a[ar, ac], ar, aptr), shape=a.shape)
+            state["solver"] = clarabel.DefaultSolver(pu, q, au, b, cones, settings)
+        elif qp.a_const:
+            state["solver"].update(P=p[pr, pc], q=q, b=b)
         else:
-            state["solver"].update(P=pu, q=q, b=b)  # A is constant
+            state["solver"].update(P=p[pr, pc], q=q, A=a[ar, ac], b=b)
         sol = state["solver"].solve()
         return qp.apply(np.asarray(sol.x)[:2])
 
     return step
 
 
-def peer_osqp(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
+def peer_osqp(
+    qp: PaperQp, eps: float = 1e-9, polish: bool = False
+) -> Callable[[int, np.ndarray], np.ndarray]:
+    """OSQP. On the QPs with soft current rows ADMM converges slowly; polishing (a solve on
+    the identified active set) is what gets it close to the optimum there."""
     import osqp
 
     state: dict = {"solver": None}
-    iu = np.triu_indices(NU * qp.n)
-    # CSC order of a full upper triangle: column by column, rows 0..c
-    order = np.lexsort((iu[0], iu[1]))
-    rows, cols = iu[0][order], iu[1][order]
+    pr, pc, pptr = csc_order(qp.p_mask)
+    ar, ac, aptr = csc_order(qp.a_mask)
 
     def step(k: int, x: np.ndarray) -> np.ndarray:
         p, q, a, b = qp.build(k, x)
-        px = p[rows, cols]
+        px = p[pr, pc]
         if state["solver"] is None:
             s = osqp.OSQP()
-            pu = sp.csc_matrix((px, (rows, cols)), shape=p.shape)
             s.setup(
-                P=pu,
+                P=sp.csc_matrix((px, pr, pptr), shape=p.shape),
                 q=q,
-                A=sp.csc_matrix(a),
+                A=sp.csc_matrix((a[ar, ac], ar, aptr), shape=a.shape),
                 l=np.full(len(b), -np.inf),
                 u=b,
                 warm_starting=True,
-                polishing=False,
+                polishing=polish,
+                polish_refine_iter=10,
                 verbose=False,
-                eps_abs=1e-9,
-                eps_rel=1e-9,
+                eps_abs=eps,
+                eps_rel=eps,
                 max_iter=20000,
             )
             state["solver"] = s
-        else:
+        elif qp.a_const:
             state["solver"].update(Px=px, q=q, u=b)
+        else:
+            state["solver"].update(Px=px, q=q, Ax=a[ar, ac], u=b)
         res = state["solver"].solve()
         return qp.apply(res.x[:2])
 
@@ -211,8 +359,8 @@ def peer_osqp(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
 def peer_daqp(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
     import daqp
 
-    lo = np.full(2 * NU * qp.n, -1e30)
-    sense = np.zeros(2 * NU * qp.n, dtype=np.int32)
+    lo = np.full(qp.m, -1e30)
+    sense = np.zeros(qp.m, dtype=np.int32)
 
     def step(k: int, x: np.ndarray) -> np.ndarray:
         p, q, a, b = qp.build(k, x)
@@ -360,24 +508,33 @@ def stats(t: np.ndarray) -> tuple[float, float, float]:
     return float(np.median(t)), float(np.mean(t)), float(np.percentile(t, 99))
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--horizons", type=int, nargs="+", default=[5, 20, 50])
-    ap.add_argument("--passes", type=int, default=30, help="timed runs of the 32-step loop")
-    ap.add_argument("--peers", nargs="+", default=["clarabel", "osqp", "daqp", "cvxpy", "do-mpc"])
-    ap.add_argument("--cvxpy-solver", default="CLARABEL")
-    ap.add_argument("--do-mpc-passes", type=int, default=3)
-    ap.add_argument(
-        "--u-max",
-        type=float,
-        default=1.0,
-        help="input bound; 0.8 binds on part of the loop (QP path)",
-    )
-    args = ap.parse_args()
-    warnings.filterwarnings("ignore")
+def check_and_time(
+    label: str, step: Callable, qp: PaperQp | None, xs: np.ndarray, us: np.ndarray, passes: int
+) -> tuple[float, np.ndarray, np.ndarray | None, list[str] | None] | None:
+    """Runs the loop once on the plant states (the reproduction check), then `passes` timed
+    runs: (max |Δu| against ddmpc_rs, times (passes, steps) [µs], and for ddmpc_rs rows the
+    Rust-side step times and the paths of the check pass). None when the peer fails."""
+    if qp is not None:
+        qp.reset()
+    try:
+        got = np.array([step(k, x) for k, x in enumerate(xs)])
+    except Exception as e:
+        print(f"{label} failed: {type(e).__name__}: {e}", file=sys.stderr)
+        return None
+    err = float(np.max(np.abs(got - us)))
+    if qp is not None:
+        qp.reset()
+    t = time_peer(step, xs, passes).reshape(passes, len(xs))
+    rust = getattr(step, "rust_us", None)
+    if rust is None:
+        return err, t, None, None
+    # the check pass and the warm-up pass left out
+    skip = 2 * len(xs)
+    return err, t, np.array(rust[skip:]).reshape(passes, len(xs)), step.paths[: len(xs)]
 
-    p = dd.RobotParams()
-    traj = dd.trajectory.paper_s_curve()
+
+def unconstrained(args: argparse.Namespace, p: dd.RobotParams, traj: dd.Trajectory) -> None:
+    """The paper scenario with input bounds only; ratios to the Rust step."""
     rows = []
     shares: list[tuple[int, str, dict[str, float]]] = []
     for n in args.horizons:
@@ -391,7 +548,7 @@ def main() -> int:
             "cvxpy": lambda q: peer_cvxpy(q, args.cvxpy_solver),
             "do-mpc": lambda q: peer_do_mpc(q),
         }
-        core = _core.Controller(p.to_dict(), cfg.to_dict(), traj)
+        core = _core.Controller(p.native, cfg.native, traj)
 
         def core_step(k: int, x: np.ndarray, c=core) -> np.ndarray:
             if k == 0:
@@ -415,36 +572,18 @@ def main() -> int:
                 print(f"N = {n}: {name} not set up: {type(e).__name__}: {e}", file=sys.stderr)
 
         for name, step, qp in peers:
-            if qp is not None:
-                qp.reset()
-            try:
-                got = np.array([step(k, x) for k, x in enumerate(xs)])
-            except Exception as e:
-                print(f"N = {n}: {name} failed: {type(e).__name__}: {e}", file=sys.stderr)
-                continue
-            err = float(np.max(np.abs(got - us)))
             passes = args.do_mpc_passes if name == "do-mpc" else args.passes
-            if qp is not None:
-                qp.reset()
-            t = time_peer(step, xs, passes)
-            rust = getattr(step, "rust_us", None)
+            got = check_and_time(f"N = {n}: {name}", step, qp, xs, us, passes)
+            if got is None:
+                continue
+            err, t, rust, _ = got
             if rust is not None:
-                # Rust-side step time of the same calls (StepOutput.step_time_us), warm-up
-                # (the check pass and the first timed pass) left out
-                r = np.array(rust[2 * len(xs) :])
+                # Rust-side step time of the same calls (StepOutput.step_time_us)
                 label = "ddmpc_rs Rust step" + name.removeprefix("ddmpc_rs Controller.step")
-                rows.append((n, label, *stats(r), 0.0))
-                paths = step.paths[2 * len(xs) :]
-                shares.append(
-                    (
-                        n,
-                        label,
-                        {
-                            k: paths.count(k) / len(paths)
-                            for k in ("unconstrained", "condensed", "sparse")
-                        },
-                    )
-                )
+                rows.append((n, label, *stats(rust), 0.0))
+                timed = step.paths[2 * len(xs) :]
+                keys = ("unconstrained", "active_set", "condensed", "sparse")
+                shares.append((n, label, {k: timed.count(k) / len(timed) for k in keys}))
             rows.append((n, name, *stats(t), err))
     fast = {r[0]: r[2] for r in rows if r[1] == "ddmpc_rs Rust step"}
     slow = {r[0]: r[2] for r in rows if r[1] == "ddmpc_rs Rust step fast_path=False"}
@@ -464,6 +603,201 @@ def main() -> int:
     print("\nshare of timed steps per solver path")
     for n, label, sh in shares:
         print(f"{n:>3}  {label:<42} " + ", ".join(f"{k} {100 * v:.0f}%" for k, v in sh.items()))
+
+
+CONSTRAINED_CASES = {"at": False, "between": True}  # current_limit_between_samples
+
+
+def binding_steps(qp: PaperQp, xs: np.ndarray, us: np.ndarray) -> np.ndarray:
+    """Per step of the ddmpc_rs loop: whether the unconstrained optimum of the numpy QP
+    violates a row (the memory follows ddmpc_rs's inputs)."""
+    qp.reset()
+    out = []
+    for k, x in enumerate(xs):
+        out.append(qp.binds(*qp.build(k, x)))
+        qp.follow(us[k])
+    return np.array(out)
+
+
+def constrained(args: argparse.Namespace, p: dd.RobotParams, traj: dd.Trajectory) -> None:
+    """The paper scenario with the current limit (default settings otherwise), at the samples
+    and between them: ddmpc_rs with each solver against numpy-built QPs with their solvers,
+    on the steps where a row binds."""
+    make = {
+        "daqp": peer_daqp,
+        "clarabel": peer_clarabel,
+        "osqp": lambda q: peer_osqp(q, eps=1e-6, polish=True),
+    }
+    table = []
+    for case in args.cases:
+        for n in args.horizons:
+            cfg = dd.MpcConfig(
+                N=n,
+                max_current=args.max_current,
+                current_limit_between_samples=CONSTRAINED_CASES[case],
+            )
+            xs, us = closed_loop_states(p, cfg, traj)
+            bind = binding_steps(PaperQp(dd.Controller(p, cfg, traj), cfg, p), xs, us)
+            where = f"{case} samples, N = {n}"
+            print(f"{where}: {bind.sum()} of {len(xs)} steps bind", file=sys.stderr)
+            entries: list[tuple[str, Callable, PaperQp | None]] = []
+            for solver in ("active_set", "clarabel", "auto"):
+                c = cfg.replace(solver=solver)
+                entries.append(
+                    (f"ddmpc_rs {solver}", peer_ddmpc(lambda c=c: dd.Controller(p, c, traj)), None)
+                )
+            for name in args.peers:
+                qp = PaperQp(dd.Controller(p, cfg, traj), cfg, p)
+                entries.append((f"numpy + {name}", make[name](qp), qp))
+            results: dict[str, dict] = {}
+            first_paths: dict[str, list[str]] = {}
+            for label, step, qp in entries:
+                if label == "ddmpc_rs auto":
+                    # `auto` picks a solver by the horizon: timed only if it does not run
+                    # the active set's loop
+                    got_u = np.array([step(k, x) for k, x in enumerate(xs)])
+                    if np.array_equal(got_u, us) and step.paths == first_paths.get(
+                        "ddmpc_rs active_set"
+                    ):
+                        print(f"{where}: auto = active_set at every step", file=sys.stderr)
+                        continue
+                got = check_and_time(f"{where}: {label}", step, qp, xs, us, args.passes)
+                if got is None:
+                    continue
+                err, t, rust, paths = got
+                ok = err <= args.match_tol
+                if not ok:
+                    print(f"{where}: {label} does NOT match (max |Δu| {err:.1e})", file=sys.stderr)
+                results[label] = {"err": err, "ok": ok, "t": t}
+                if rust is not None and paths is not None:
+                    first_paths[label] = paths
+                    on_bind = [pa for pa, b in zip(paths, bind, strict=True) if b]
+                    results[label]["qp"] = sum(pa != "unconstrained" for pa in on_bind)
+                    results[label]["qp_all"] = sum(pa != "unconstrained" for pa in paths)
+                    results[f"{label}, Rust step"] = {"err": None, "ok": True, "t": rust}
+            if args.split:
+                qp = PaperQp(dd.Controller(p, cfg, traj), cfg, p)
+                split = daqp_split(qp, xs, us, bind, args.passes)
+                print(f"{where}: numpy + daqp: {split}", file=sys.stderr)
+            table.append((case, n, bind, results))
+    report_constrained(table, args)
+
+
+def daqp_split(qp: PaperQp, xs: np.ndarray, us: np.ndarray, bind: np.ndarray, passes: int) -> str:
+    """Medians over the binding steps of numpy + DAQP's two parts: the numpy build of the QP
+    and the `daqp.solve` call, and DAQP's iterations."""
+    import daqp
+
+    lo, sense = np.full(qp.m, -1e30), np.zeros(qp.m, dtype=np.int32)
+    build, solve, iters = [], [], []
+    for _ in range(passes):
+        qp.reset()
+        for k, x in enumerate(xs):
+            t0 = time.perf_counter_ns()
+            p, q, a, b = qp.build(k, x)
+            t1 = time.perf_counter_ns()
+            _, _, _, info = daqp.solve(p, q, a, b, lo, sense)
+            t2 = time.perf_counter_ns()
+            if bind[k]:
+                build.append((t1 - t0) / 1e3)
+                solve.append((t2 - t1) / 1e3)
+                iters.append(info["iterations"])
+            qp.follow(us[k])
+    return (
+        f"{qp.nv} variables, {qp.m} rows: build {np.median(build):.1f} µs, daqp.solve "
+        f"{np.median(solve):.1f} µs, {min(iters)}–{max(iters)} iterations"
+    )
+
+
+def report_constrained(table: list, args: argparse.Namespace) -> None:
+    print(
+        f"\nmax_current = {args.max_current} A, default settings otherwise; times [µs] over "
+        "the binding steps only (the numpy QP's unconstrained optimum violates a row), "
+        f"{args.passes} timed passes of the loop. worst = the binding step with the largest "
+        "median over the passes; max = the slowest single call; xDAQP = numpy + daqp's "
+        "median (worst) over the row's. QP = binding steps on which ddmpc_rs solved a QP "
+        "(all steps in brackets)."
+    )
+    print(
+        f"{'case':<8} {'N':>3} {'bind':>5}  {'row':<30} {'median':>8} {'worst':>8} "
+        f"{'max':>8} {'xDAQP med':>10} {'xDAQP worst':>12} {'max |Δu|':>18} {'QP':>8}"
+    )
+    for case, n, bind, results in table:
+        ref = results.get("numpy + daqp")
+        ref_med = ref_worst = float("nan")
+        if ref is not None:
+            ref_med = float(np.median(ref["t"][:, bind]))
+            ref_worst = float(np.median(ref["t"][:, bind], axis=0).max())
+        for label, r in results.items():
+            t = r["t"][:, bind]
+            med = float(np.median(t))
+            worst = float(np.median(t, axis=0).max())
+            err = "—" if r["err"] is None else f"{r['err']:.1e}"
+            if not r["ok"]:
+                err += " MISMATCH"
+            qp = f"{r['qp']} ({r['qp_all']})" if "qp" in r else ""
+            print(
+                f"{case:<8} {n:>3} {f'{bind.sum()}/{len(bind)}':>5}  {label:<30} {med:>8.1f} "
+                f"{worst:>8.1f} {float(t.max()):>8.1f} {ref_med / med:>10.1f} "
+                f"{ref_worst / worst:>12.1f} {err:>18} {qp:>8}"
+            )
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", choices=["unconstrained", "constrained"], default="unconstrained")
+    ap.add_argument("--horizons", type=int, nargs="+", help="default 5 20 50 (constrained: 5 20)")
+    ap.add_argument("--passes", type=int, default=30, help="timed runs of the 32-step loop")
+    ap.add_argument(
+        "--peers",
+        nargs="+",
+        help="default clarabel osqp daqp cvxpy do-mpc; constrained: daqp clarabel osqp",
+    )
+    ap.add_argument("--cvxpy-solver", default="CLARABEL")
+    ap.add_argument("--do-mpc-passes", type=int, default=3)
+    ap.add_argument(
+        "--u-max",
+        type=float,
+        default=1.0,
+        help="input bound; 0.8 binds on part of the loop (QP path); unconstrained scenario",
+    )
+    ap.add_argument("--max-current", type=float, default=4.0, help="[A], constrained scenario")
+    ap.add_argument(
+        "--cases",
+        nargs="+",
+        choices=list(CONSTRAINED_CASES),
+        default=list(CONSTRAINED_CASES),
+        help="the limit at the samples, and also between them; constrained scenario",
+    )
+    ap.add_argument(
+        "--match-tol",
+        type=float,
+        default=1e-5,
+        help="largest |Δu| (fraction of U0) against ddmpc_rs to count as the same QP's optimum",
+    )
+    ap.add_argument(
+        "--split",
+        action="store_true",
+        help="constrained: also time numpy + daqp's build and solve apart",
+    )
+    args = ap.parse_args()
+    constrained_run = args.scenario == "constrained"
+    if args.horizons is None:
+        args.horizons = [5, 20] if constrained_run else [5, 20, 50]
+    if args.peers is None:
+        args.peers = ["daqp", "clarabel", "osqp"]
+        if not constrained_run:
+            args.peers = ["clarabel", "osqp", "daqp", "cvxpy", "do-mpc"]
+    elif constrained_run and not set(args.peers) <= {"daqp", "clarabel", "osqp"}:
+        ap.error("the constrained scenario's peers are daqp, clarabel and osqp")
+    warnings.filterwarnings("ignore")
+
+    p = dd.RobotParams()
+    traj = dd.trajectory.paper_s_curve()
+    if constrained_run:
+        constrained(args, p, traj)
+    else:
+        unconstrained(args, p, traj)
     return 0
 
 
