@@ -1,6 +1,6 @@
 //! Offset-free tracking against the paper's controller under plant errors, loads and noise:
 //! `cargo run --release --example offset_free [-- --kf-state a,b,c,d --kf-disturbance a,b,c,d
-//! --kf-measurement a,b,c,d --only circle|s-curve|eight]`. The controller is nominal (exact
+//! --kf-measurement a,b,c,d --only circle|s-curve|eight|eight-laps]`. The controller is nominal (exact
 //! model, N = 5, the paper's weights); only the plant is perturbed.
 
 use ddmpc::robustness::{offset_free_scenarios, rms_after};
@@ -43,7 +43,9 @@ fn main() -> Result<(), ddmpc::Error> {
     }
     let circle = Circle::new(1.0, 0.5, [0.0, 0.0], 0.0)?.with_duration(60.0)?;
     let eight = FigureEight::new(2.0, 0.8)?;
-    let runs: [(&str, &str, &dyn Trajectory, f64); 3] = [
+    let lap = eight.duration_s();
+    let eights = FigureEight::new(2.0, 0.8)?.with_duration(3.0 * lap)?;
+    let runs: [(&str, &str, &dyn Trajectory, f64); 4] = [
         (
             "circle",
             "circle r = 1 m, 0.5 rad/s, 60 s (RMS over the last 30 s)",
@@ -52,6 +54,12 @@ fn main() -> Result<(), ddmpc::Error> {
         ),
         ("s-curve", "paper S-curve", &PaperSCurve, 0.0),
         ("eight", "figure eight a = 2 m, 0.8 rad/s", &eight, 0.0),
+        (
+            "eight-laps",
+            "figure eight, 3 laps (RMS over the last lap)",
+            &eights,
+            2.0 * lap,
+        ),
     ];
     println!("| trajectory | plant | RMS paper controller [m] | RMS offset-free [m] | offset-free no currents [m] | fallbacks | u range (offset-free) |");
     println!("|---|---|---|---|---|---|---|");

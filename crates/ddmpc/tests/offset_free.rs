@@ -5,8 +5,8 @@
 use ddmpc::internals::{self, Disturbance};
 use ddmpc::robustness::{offset_free_scenarios, rms_after, scaled_params};
 use ddmpc::{
-    simulate, Circle, Controller, Measured, ModelKind, MpcConfig, MpcSettings, PaperSCurve,
-    RobotParams, SimulationOptions,
+    simulate, Circle, Controller, FigureEight, Measured, ModelKind, MpcConfig, MpcSettings,
+    PaperSCurve, RobotParams, SimulationOptions, Trajectory,
 };
 
 fn cfg(offset_free: bool, measured: Measured) -> MpcConfig {
@@ -91,6 +91,30 @@ fn the_circle_has_no_standing_error_under_model_error_and_load() {
         let (e_off, e_on) = (rms_after(&off, 30.0), rms_after(&on, 30.0));
         assert!(e_on < 1e-3, "{}: {e_on}", s.name);
         assert!(e_off > 50.0 * e_on, "{}: {e_off} vs {e_on}", s.name);
+        assert_eq!(on.fallback_steps(), 0, "{}", s.name);
+        assert!(on.u_min() >= 0.0 && on.u_max() <= 1.0, "{}", s.name);
+    }
+}
+
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "three-lap closed loops: scripts/check.sh runs this file in release"
+)]
+fn the_figure_eight_error_halves_over_a_steady_lap() {
+    // the eight's speed and turn rate change all the time, so the plant error acts as a
+    // varying disturbance: measured over the third lap, once the estimate has settled
+    let p = RobotParams::default();
+    let lap = FigureEight::new(2.0, 0.8).unwrap().duration_s();
+    let eights = FigureEight::new(2.0, 0.8)
+        .unwrap()
+        .with_duration(3.0 * lap)
+        .unwrap();
+    for s in &offset_free_scenarios(&p)[1..4] {
+        let off = simulate(p, cfg(false, Measured::Full), &eights, &s.options).unwrap();
+        let on = simulate(p, cfg(true, Measured::Full), &eights, &s.options).unwrap();
+        let (e_off, e_on) = (rms_after(&off, 2.0 * lap), rms_after(&on, 2.0 * lap));
+        assert!(e_on < 0.45 * e_off, "{}: {e_on} vs {e_off}", s.name);
         assert_eq!(on.fallback_steps(), 0, "{}", s.name);
         assert!(on.u_min() >= 0.0 && on.u_max() <= 1.0, "{}", s.name);
     }
