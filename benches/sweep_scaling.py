@@ -80,6 +80,50 @@ def wrapper_share(runs: int = 3, repeats: int = 200) -> None:
         )
 
 
+def native_ceiling(runs: int, repeats: int) -> tuple[float, float]:
+    """Runs per second of the bare native `simulate` on 1 and 2 threads, nothing of the sweep
+    around it: what the machine allows a threads backend at best (best of `repeats`, the two
+    alternating)."""
+    import threading
+
+    from ddmpc_rs import _core
+    from ddmpc_rs.sweep import plan_sweep
+
+    plan = plan_sweep(P, C, "paper", samples=runs, perturb=0.2, seed=1)
+    traj = dd.trajectory.paper_s_curve()
+    calls = [
+        (
+            dd.RobotParams(**r.params).native,
+            dd.MpcConfig(**r.config).native,
+            traj,
+            None,
+            dd.RobotParams(**r.plant).native,
+            r.plant_substep,
+            (0.0, 0.0, 0.0),
+            None,
+            (0.0, 0.0),
+        )
+        for r in plan.runs
+    ]
+
+    def work(part: list[tuple[object, ...]]) -> None:
+        for c in part:
+            _core.simulate(*c)
+
+    def threaded(n: int) -> None:
+        threads = [threading.Thread(target=work, args=(calls[i::n],)) for i in range(n)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+
+    best = {1: float("inf"), 2: float("inf")}
+    for _ in range(repeats):
+        for n in (1, 2):
+            best[n] = min(best[n], seconds(lambda n=n: threaded(n)))
+    return runs / best[1], runs / best[2]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1000, help="runs per sweep")
@@ -100,6 +144,11 @@ def main() -> None:
     print()
     print("| backend | 1 worker runs/s | 2 workers runs/s | speed-up | load (1 min) |")
     print("|---|---|---|---|---|")
+    one, two = native_ceiling(args.runs, args.repeats)
+    print(
+        f"| bare native simulate on threads (ceiling) | {one:.0f} | {two:.0f} | {two / one:.2f}x "
+        f"| {os.getloadavg()[0]:.2f} |"
+    )
     for backend in args.backends:
         best = {1: float("inf"), 2: float("inf")}
         with clients(backend) as client:
