@@ -37,6 +37,7 @@
 //! constraint on predicted states and the fast path's check see it. The fallback applies the
 //! feed-forward corrected by the estimated voltage offset.
 
+pub(crate) mod augmented;
 pub(crate) mod disturbance;
 pub(crate) mod kalman;
 
@@ -46,8 +47,8 @@ use crate::config::{Measured, MpcConfig};
 use crate::error::Result;
 use crate::model::stage::LtvModel;
 use crate::reference::robot::{wrap_angle, Reference};
+use augmented::AugmentedFilter;
 use disturbance::{Disturbance, DisturbanceModel, ALL_DISTURBANCES};
-use kalman::KalmanFilter;
 
 /// What the estimator holds after a step: the plant state and the disturbances.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,15 +90,17 @@ pub struct Estimator {
     pose_offset: usize,
     horizon: usize,
     c_d: Matrix2x4<f64>,
-    f: DMatrix<f64>,
-    w: DVector<f64>,
     q: DMatrix<f64>,
-    h: DMatrix<f64>,
     r: DMatrix<f64>,
     p0: DMatrix<f64>,
-    e: DVector<f64>,
+    filter: AugmentedFilter,
+    /// Work buffers of a step: `[x̄; d]`, its covariance (column-major), the innovation,
+    /// `B ū + c` and `B_d` (column-major) of one stage.
+    z: Vec<f64>,
+    p: Vec<f64>,
+    e: Vec<f64>,
+    w: Vec<f64>,
     b_d: Vec<f64>,
-    kf: KalmanFilter,
     last: Snapshot,
     before_last: Snapshot,
     extra_affine: Vec<f64>,
@@ -168,12 +171,16 @@ impl Estimator {
             q[(nx + j, nx + j)] = s * s;
             p0[(nx + j, nx + j)] = (100.0 * s).powi(2);
         }
-        let mut h = DMatrix::zeros(ny, nz);
         let mut r = DMatrix::zeros(ny, ny);
         for (row, &i) in measured_states.iter().enumerate() {
-            h[(row, i)] = 1.0;
             r[(row, row)] = meas_sigma(i).powi(2);
         }
+        let filter = AugmentedFilter::new(
+            nx,
+            measured_states.clone(),
+            q.diagonal().as_slice().to_vec(),
+            r.diagonal().as_slice().to_vec(),
+        );
         let snapshot = || Snapshot {
             k: None,
             x: DVector::zeros(nz),
@@ -186,15 +193,15 @@ impl Estimator {
             pose_offset: po,
             horizon: config.N,
             c_d,
-            f: DMatrix::zeros(nz, nz),
-            w: DVector::zeros(nz),
             q,
-            h,
             r,
             p0,
-            e: DVector::zeros(ny),
+            filter,
+            z: vec![0.0; nz],
+            p: vec![0.0; nz * nz],
+            e: vec![0.0; ny],
+            w: vec![0.0; nx],
             b_d: vec![0.0; nx * nd],
-            kf: KalmanFilter::new(nz, ny),
             last: snapshot(),
             before_last: snapshot(),
             extra_affine: vec![0.0; config.N * nx],
@@ -238,38 +245,38 @@ impl Estimator {
                 } else {
                     &self.before_last
                 };
-                self.kf.x.copy_from(&base.x);
-                self.kf.p.copy_from(&base.p);
+                self.z.copy_from_slice(base.x.as_slice());
+                self.p.copy_from_slice(base.p.as_slice());
                 self.load_transition(model, reference, k - 1, du);
-                self.kf.predict(&self.f, &self.w, &self.q);
+                self.filter
+                    .predict(&mut self.z, &mut self.p, model.a(k - 1), &self.b_d, &self.w);
                 for (row, &s) in self.measured_states.iter().enumerate() {
-                    self.e[row] = y_dev[row] - self.kf.x[s];
+                    self.e[row] = y_dev[row] - self.z[s];
                 }
                 self.e[self.heading] = wrap_angle(self.e[self.heading]);
-                self.kf.update(&self.h, &self.r, &self.e)?;
+                self.filter.update(&mut self.z, &mut self.p, &mut self.e)?;
                 if i == 0 {
                     std::mem::swap(&mut self.last, &mut self.before_last);
                 }
             }
             None => {
-                self.kf.x.fill(0.0);
+                self.z.fill(0.0);
                 for (row, &s) in self.measured_states.iter().enumerate() {
-                    self.kf.x[s] = y_dev[row];
+                    self.z[s] = y_dev[row];
                 }
                 if self.pose_offset > 4 {
                     // the paper model's delayed velocity: assume it held over the last sample
-                    let xd = nalgebra::Vector4::from_iterator(self.kf.x.iter().take(4).copied());
-                    let v = self.c_d * xd;
-                    self.kf.x[4] = v[0];
-                    self.kf.x[5] = v[1];
+                    let v = self.c_d * nalgebra::Vector4::from_column_slice(&self.z[..4]);
+                    self.z[4] = v[0];
+                    self.z[5] = v[1];
                 }
-                self.kf.p.copy_from(&self.p0);
+                self.p.copy_from_slice(self.p0.as_slice());
                 self.before_last.k = None;
             }
         }
         self.last.k = Some(k);
-        self.last.x.copy_from(&self.kf.x);
-        self.last.p.copy_from(&self.kf.p);
+        self.last.x.copy_from_slice(&self.z);
+        self.last.p.copy_from_slice(&self.p);
         // B_d(k+j) d̂ along the horizon
         let nd = self.disturbances.len();
         for j in 0..self.horizon {
@@ -280,7 +287,7 @@ impl Estimator {
             }
             self.disturbances
                 .fill(model, reference, k + j, &mut self.b_d);
-            for (col, &d) in self.kf.x.as_slice()[nx..].iter().enumerate() {
+            for (col, &d) in self.z[nx..].iter().enumerate() {
                 for (o, &b) in out.iter_mut().zip(&self.b_d[col * nx..(col + 1) * nx]) {
                     *o += b * d;
                 }
@@ -289,30 +296,15 @@ impl Estimator {
         Ok(())
     }
 
-    /// `F = [[A, B_d], [0, I]]` and `w = [B ū + c; 0]` of stage `k`.
+    /// `B_d` and `w = B ū + c` of stage `k`: with `A(k)`, the transition
+    /// `F = [[A, B_d], [0, I]]`, `[w; 0]`.
     fn load_transition(&mut self, model: &LtvModel, reference: &Reference, k: usize, du: [f64; 2]) {
-        let (nx, nd) = (self.nx, self.disturbances.len());
-        let nz = nx + nd;
-        self.f.fill(0.0);
-        let a = model.a(k);
-        for col in 0..nx {
-            for r in 0..nx {
-                self.f[(r, col)] = a[col * nx + r];
-            }
-        }
+        let nx = self.nx;
         self.disturbances.fill(model, reference, k, &mut self.b_d);
-        for col in 0..nd {
-            for r in 0..nx {
-                self.f[(r, nx + col)] = self.b_d[col * nx + r];
-            }
-            self.f[(nx + col, nx + col)] = 1.0;
-        }
         let (b, c) = (model.b(k), model.c(k));
-        self.w.fill(0.0);
         for r in 0..nx {
             self.w[r] = c[r] + b[r] * du[0] + b[nx + r] * du[1];
         }
-        debug_assert_eq!(self.w.len(), nz);
     }
 
     /// The estimated deviation `x̄(k)` of the last step.
@@ -378,13 +370,17 @@ impl Estimator {
         DMatrix<f64>,
     ) {
         self.load_transition(model, reference, k, du);
-        (
-            self.f.clone(),
-            self.w.clone(),
-            self.q.clone(),
-            self.h.clone(),
-            self.r.clone(),
-            self.p0.clone(),
-        )
+        let (nx, nz) = (self.nx, self.z.len());
+        let mut f = DMatrix::identity(nz, nz);
+        f.view_mut((0, 0), (nx, nx)).copy_from_slice(model.a(k));
+        f.view_mut((0, nx), (nx, nz - nx))
+            .copy_from_slice(&self.b_d);
+        let mut w = DVector::zeros(nz);
+        w.rows_mut(0, nx).copy_from_slice(&self.w);
+        let mut h = DMatrix::zeros(self.e.len(), nz);
+        for (row, &i) in self.measured_states.iter().enumerate() {
+            h[(row, i)] = 1.0;
+        }
+        (f, w, self.q.clone(), h, self.r.clone(), self.p0.clone())
     }
 }

@@ -1,0 +1,179 @@
+//! The Kalman filter of the estimator, written for its block structure: on `z = [x̄; d]` with
+//! `F = [[A, B_d], [0, I]]`, diagonal `Q` and `R`, and `H` selecting measured states. The same
+//! update as [`KalmanFilter`](super::kalman::KalmanFilter) on those matrices, in about a
+//! quarter of the flops: the disturbance rows of `F` are an identity, and `H` only picks
+//! rows and columns of `P`. Buffers are allocated once; a step does not allocate.
+
+use crate::error::{Error, Result};
+
+/// Dimensions, noise and work buffers; the state and covariance are the caller's.
+#[derive(Debug, Clone)]
+pub struct AugmentedFilter {
+    nx: usize,
+    nz: usize,
+    /// State measured by each measurement row (all `< nx`).
+    measured: Vec<usize>,
+    /// Diagonal of `Q` (`nz`) and of `R` (`ny`).
+    q: Vec<f64>,
+    r: Vec<f64>,
+    /// `[A, B_d] P`, `nx × nz` column-major.
+    t: Vec<f64>,
+    x_top: Vec<f64>,
+    /// Cholesky factor of `S = H P Hᵀ + R`, `ny × ny` column-major (lower triangle).
+    l: Vec<f64>,
+    /// `P Hᵀ L⁻ᵀ`, `nz × ny` column-major.
+    w: Vec<f64>,
+}
+
+impl AugmentedFilter {
+    /// A filter of `nx` states and `q.len() − nx` disturbances, measuring `measured`.
+    pub fn new(nx: usize, measured: Vec<usize>, q: Vec<f64>, r: Vec<f64>) -> Self {
+        let (nz, ny) = (q.len(), measured.len());
+        debug_assert!(measured.iter().all(|&s| s < nx) && r.len() == ny && nz >= nx);
+        Self {
+            nx,
+            nz,
+            measured,
+            q,
+            r,
+            t: vec![0.0; nx * nz],
+            x_top: vec![0.0; nx],
+            l: vec![0.0; ny * ny],
+            w: vec![0.0; nz * ny],
+        }
+    }
+
+    /// Time update `z ← F z + [w; 0]`, `P ← F P Fᵀ + Q` with `F = [[A, B_d], [0, I]]`; `a` is
+    /// `nx × nx`, `b_d` is `nx × n_d`, both column-major, `p` is `nz × nz` column-major.
+    pub fn predict(&mut self, z: &mut [f64], p: &mut [f64], a: &[f64], b_d: &[f64], w: &[f64]) {
+        let (nx, nz) = (self.nx, self.nz);
+        // column q of M = [A, B_d]
+        let m_col = |q: usize| -> &[f64] {
+            if q < nx {
+                &a[q * nx..(q + 1) * nx]
+            } else {
+                &b_d[(q - nx) * nx..(q - nx + 1) * nx]
+            }
+        };
+        self.x_top.copy_from_slice(&w[..nx]);
+        for (q, &zq) in z.iter().enumerate() {
+            axpy(zq, m_col(q), &mut self.x_top);
+        }
+        z[..nx].copy_from_slice(&self.x_top);
+        // T = M P: the top rows of F P (its bottom rows are P's own)
+        self.t.fill(0.0);
+        for c in 0..nz {
+            let tc = &mut self.t[c * nx..(c + 1) * nx];
+            for q in 0..nz {
+                axpy(p[c * nz + q], m_col(q), tc);
+            }
+        }
+        // P11 = T Mᵀ, P12 = T[:, nx..] (F's right columns are [B_d; I]), P22 unchanged
+        for c in 0..nx {
+            let pc = &mut p[c * nz..c * nz + nx];
+            pc.fill(0.0);
+            for q in 0..nz {
+                let mcq = m_col(q)[c];
+                if mcq != 0.0 {
+                    axpy(mcq, &self.t[q * nx..(q + 1) * nx], pc);
+                }
+            }
+        }
+        for c in nx..nz {
+            for r in 0..nx {
+                let v = self.t[c * nx + r];
+                p[c * nz + r] = v;
+                p[r * nz + c] = v;
+            }
+        }
+        for c in 0..nx {
+            for r in 0..c {
+                let v = 0.5 * (p[c * nz + r] + p[r * nz + c]);
+                p[c * nz + r] = v;
+                p[r * nz + c] = v;
+            }
+        }
+        for (i, &qi) in self.q.iter().enumerate() {
+            p[i * nz + i] += qi;
+        }
+    }
+
+    /// Measurement update with the innovation `e = y − H z` (the caller forms it, so an angle
+    /// can be wrapped): with `S = H P Hᵀ + R = L Lᵀ` and `W = P Hᵀ L⁻ᵀ`, `z ← z + W L⁻¹ e`
+    /// and `P ← P − W Wᵀ` (the gain `K = W L⁻¹`). `e` is overwritten. On an innovation
+    /// covariance that is not positive definite, `z` and `p` are unchanged.
+    pub fn update(&mut self, z: &mut [f64], p: &mut [f64], e: &mut [f64]) -> Result<()> {
+        let (nz, ny) = (self.nz, self.measured.len());
+        // S = P[sel, sel] + R, factored in place (lower triangle, column-major)
+        for (j, &sj) in self.measured.iter().enumerate() {
+            for (i, &si) in self.measured.iter().enumerate().skip(j) {
+                self.l[j * ny + i] = p[sj * nz + si];
+            }
+            self.l[j * ny + j] += self.r[j];
+        }
+        for j in 0..ny {
+            let mut d = self.l[j * ny + j];
+            for k in 0..j {
+                d -= self.l[k * ny + j] * self.l[k * ny + j];
+            }
+            if !(d > 0.0 && d.is_finite()) {
+                return Err(Error::invalid(
+                    "Kalman filter",
+                    "H P Hᵀ + R",
+                    "innovation covariance is not positive definite",
+                ));
+            }
+            let d = d.sqrt();
+            self.l[j * ny + j] = d;
+            for i in j + 1..ny {
+                let mut v = self.l[j * ny + i];
+                for k in 0..j {
+                    v -= self.l[k * ny + i] * self.l[k * ny + j];
+                }
+                self.l[j * ny + i] = v / d;
+            }
+        }
+        // W[:, i] = (P[:, sel_i] − Σ_{j<i} L[i, j] W[:, j]) / L[i, i]; the same on e
+        for (i, &si) in self.measured.iter().enumerate() {
+            let (done, rest) = self.w.split_at_mut(i * nz);
+            let wi = &mut rest[..nz];
+            wi.copy_from_slice(&p[si * nz..(si + 1) * nz]);
+            for j in 0..i {
+                let lij = self.l[j * ny + i];
+                axpy(-lij, &done[j * nz..(j + 1) * nz], wi);
+                e[i] -= lij * e[j];
+            }
+            let inv = 1.0 / self.l[i * ny + i];
+            wi.iter_mut().for_each(|v| *v *= inv);
+            e[i] *= inv;
+        }
+        for (i, &ei) in e.iter().enumerate() {
+            axpy(ei, &self.w[i * nz..(i + 1) * nz], z);
+        }
+        // P −= W Wᵀ on the lower triangle, mirrored
+        for c in 0..nz {
+            for i in 0..ny {
+                let wci = -self.w[i * nz + c];
+                if wci != 0.0 {
+                    axpy(
+                        wci,
+                        &self.w[i * nz + c..(i + 1) * nz],
+                        &mut p[c * nz + c..(c + 1) * nz],
+                    );
+                }
+            }
+            for r in c + 1..nz {
+                p[r * nz + c] = p[c * nz + r];
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `y += a x`.
+#[inline]
+fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, &xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
