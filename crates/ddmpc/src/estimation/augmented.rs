@@ -18,6 +18,8 @@ pub struct AugmentedFilter {
     r: Vec<f64>,
     /// `[A, B_d] P`, `nx × nz` column-major.
     t: Vec<f64>,
+    /// Nonzero rows `lo..hi` of each column of `M` at this step.
+    rows: Vec<(usize, usize)>,
     x_top: Vec<f64>,
     /// Cholesky factor of `S = H P Hᵀ + R`, `ny × ny` column-major (lower triangle).
     l: Vec<f64>,
@@ -37,6 +39,7 @@ impl AugmentedFilter {
             q,
             r,
             t: vec![0.0; nx * nz],
+            rows: vec![(0, 0); nz],
             x_top: vec![0.0; nx],
             l: vec![0.0; ny * ny],
             w: vec![0.0; nz * ny],
@@ -44,51 +47,48 @@ impl AugmentedFilter {
     }
 
     /// Time update `z ← F z + [w; 0]`, `P ← F P Fᵀ + Q` with `F = [[A, B_d], [0, I]]`; `a` is
-    /// `nx × nx`, `b_d` is `nx × n_d`, both column-major, `p` is `nz × nz` column-major.
+    /// `nx × nx`, `b_d` is `nx × n_d`, both column-major, `p` is `nz × nz` column-major and
+    /// symmetric.
     pub fn predict(&mut self, z: &mut [f64], p: &mut [f64], a: &[f64], b_d: &[f64], w: &[f64]) {
         let (nx, nz) = (self.nx, self.nz);
-        // column q of M = [A, B_d]
-        let m_col = |q: usize| -> &[f64] {
-            if q < nx {
-                &a[q * nx..(q + 1) * nx]
-            } else {
-                &b_d[(q - nx) * nx..(q - nx + 1) * nx]
-            }
-        };
+        // column q of M = [A, B_d], cut to its nonzero rows (A is block triangular, B_d sparse)
+        for q in 0..nz {
+            let col = m_col(a, b_d, nx, q);
+            let lo = col.iter().position(|&v| v != 0.0).unwrap_or(nx);
+            let hi = col.iter().rposition(|&v| v != 0.0).map_or(lo, |i| i + 1);
+            self.rows[q] = (lo, hi);
+        }
         self.x_top.copy_from_slice(&w[..nx]);
-        for (q, &zq) in z.iter().enumerate() {
-            axpy(zq, m_col(q), &mut self.x_top);
+        for (q, &(lo, hi)) in self.rows.iter().enumerate() {
+            axpy(z[q], &m_col(a, b_d, nx, q)[lo..hi], &mut self.x_top[lo..hi]);
         }
         z[..nx].copy_from_slice(&self.x_top);
-        // T = M P: the top rows of F P (its bottom rows are P's own)
+        // T = M P, the top rows of F P (its bottom rows are P's own); row q of P is its column
         self.t.fill(0.0);
-        for c in 0..nz {
-            let tc = &mut self.t[c * nx..(c + 1) * nx];
-            for q in 0..nz {
-                axpy(p[c * nz + q], m_col(q), tc);
+        for (q, &(lo, hi)) in self.rows.iter().enumerate() {
+            let col = &m_col(a, b_d, nx, q)[lo..hi];
+            for (c, &pqc) in p[q * nz..(q + 1) * nz].iter().enumerate() {
+                axpy(pqc, col, &mut self.t[c * nx + lo..c * nx + hi]);
             }
         }
-        // P11 = T Mᵀ, P12 = T[:, nx..] (F's right columns are [B_d; I]), P22 unchanged
+        // P11 = T Mᵀ (lower triangle, mirrored), P12 = T[:, nx..] (F's right columns are
+        // [B_d; I]), P22 unchanged
         for c in 0..nx {
-            let pc = &mut p[c * nz..c * nz + nx];
+            let pc = &mut p[c * nz + c..c * nz + nx];
             pc.fill(0.0);
-            for q in 0..nz {
-                let mcq = m_col(q)[c];
-                if mcq != 0.0 {
-                    axpy(mcq, &self.t[q * nx..(q + 1) * nx], pc);
+            for (q, &(lo, hi)) in self.rows.iter().enumerate() {
+                if (lo..hi).contains(&c) {
+                    let mcq = m_col(a, b_d, nx, q)[c];
+                    axpy(mcq, &self.t[q * nx + c..(q + 1) * nx], pc);
                 }
+            }
+            for r in c + 1..nx {
+                p[r * nz + c] = p[c * nz + r];
             }
         }
         for c in nx..nz {
             for r in 0..nx {
                 let v = self.t[c * nx + r];
-                p[c * nz + r] = v;
-                p[r * nz + c] = v;
-            }
-        }
-        for c in 0..nx {
-            for r in 0..c {
-                let v = 0.5 * (p[c * nz + r] + p[r * nz + c]);
                 p[c * nz + r] = v;
                 p[r * nz + c] = v;
             }
@@ -167,6 +167,16 @@ impl AugmentedFilter {
             }
         }
         Ok(())
+    }
+}
+
+/// Column `q` of `M = [A, B_d]` (`nx` rows).
+#[inline]
+fn m_col<'a>(a: &'a [f64], b_d: &'a [f64], nx: usize, q: usize) -> &'a [f64] {
+    if q < nx {
+        &a[q * nx..(q + 1) * nx]
+    } else {
+        &b_d[(q - nx) * nx..(q - nx + 1) * nx]
     }
 }
 
