@@ -16,7 +16,7 @@ pub struct AugmentedFilter {
     /// Diagonal of `Q` (`nz`) and of `R` (`ny`).
     q: Vec<f64>,
     r: Vec<f64>,
-    /// `[A, B_d] P`, `nx × nz` column-major.
+    /// `[A, B_d] P`, `nx × nz` row-major.
     t: Vec<f64>,
     /// Nonzero rows `lo..hi` of each column of `M` at this step.
     rows: Vec<(usize, usize)>,
@@ -63,34 +63,35 @@ impl AugmentedFilter {
             axpy(z[q], &m_col(a, b_d, nx, q)[lo..hi], &mut self.x_top[lo..hi]);
         }
         z[..nx].copy_from_slice(&self.x_top);
-        // T = M P, the top rows of F P (its bottom rows are P's own); row q of P is its column
+        // T = M P, the top rows of F P (its bottom rows are P's own), row-major: row r is
+        // Σ_q M[r, q] P[q, :], and P[q, :] is column q
         self.t.fill(0.0);
         for (q, &(lo, hi)) in self.rows.iter().enumerate() {
-            let col = &m_col(a, b_d, nx, q)[lo..hi];
-            for (c, &pqc) in p[q * nz..(q + 1) * nz].iter().enumerate() {
-                axpy(pqc, col, &mut self.t[c * nx + lo..c * nx + hi]);
+            let (col, pq) = (m_col(a, b_d, nx, q), &p[q * nz..(q + 1) * nz]);
+            for r in lo..hi {
+                if col[r] != 0.0 {
+                    axpy(col[r], pq, &mut self.t[r * nz..(r + 1) * nz]);
+                }
             }
         }
-        // P11 = T Mᵀ (lower triangle, mirrored), P12 = T[:, nx..] (F's right columns are
+        // P11 = M Tᵀ (lower triangle, mirrored), P12 = T[:, nx..] (F's right columns are
         // [B_d; I]), P22 unchanged
         for c in 0..nx {
-            let pc = &mut p[c * nz + c..c * nz + nx];
-            pc.fill(0.0);
+            p[c * nz + c..c * nz + nx].fill(0.0);
             for (q, &(lo, hi)) in self.rows.iter().enumerate() {
-                if (lo..hi).contains(&c) {
-                    let mcq = m_col(a, b_d, nx, q)[c];
-                    axpy(mcq, &self.t[q * nx + c..(q + 1) * nx], pc);
+                let lo = lo.max(c);
+                if lo < hi {
+                    let col = &m_col(a, b_d, nx, q)[lo..hi];
+                    axpy(self.t[c * nz + q], col, &mut p[c * nz + lo..c * nz + hi]);
                 }
             }
             for r in c + 1..nx {
                 p[r * nz + c] = p[c * nz + r];
             }
-        }
-        for c in nx..nz {
-            for r in 0..nx {
-                let v = self.t[c * nx + r];
-                p[c * nz + r] = v;
-                p[r * nz + c] = v;
+            for j in nx..nz {
+                let v = self.t[c * nz + j];
+                p[j * nz + c] = v;
+                p[c * nz + j] = v;
             }
         }
         for (i, &qi) in self.q.iter().enumerate() {
@@ -150,20 +151,13 @@ impl AugmentedFilter {
         for (i, &ei) in e.iter().enumerate() {
             axpy(ei, &self.w[i * nz..(i + 1) * nz], z);
         }
-        // P −= W Wᵀ on the lower triangle, mirrored
-        for c in 0..nz {
-            for i in 0..ny {
-                let wci = -self.w[i * nz + c];
+        // P −= W Wᵀ; entries (r, c) and (c, r) sum the same products, so P stays symmetric
+        for i in 0..ny {
+            let wi = &self.w[i * nz..(i + 1) * nz];
+            for (c, &wci) in wi.iter().enumerate() {
                 if wci != 0.0 {
-                    axpy(
-                        wci,
-                        &self.w[i * nz + c..(i + 1) * nz],
-                        &mut p[c * nz + c..(c + 1) * nz],
-                    );
+                    axpy(-wci, wi, &mut p[c * nz..(c + 1) * nz]);
                 }
-            }
-            for r in c + 1..nz {
-                p[r * nz + c] = p[c * nz + r];
             }
         }
         Ok(())
