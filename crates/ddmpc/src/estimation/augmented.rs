@@ -181,3 +181,143 @@ fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
         *yi += a * xi;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{DMatrix, DVector};
+    use proptest::prelude::*;
+
+    use super::*;
+    use crate::estimation::kalman::KalmanFilter;
+
+    /// Uniform in [-1, 1) from a 64-bit LCG.
+    fn uniform(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+
+    /// A case shaped like the estimator's: `A` block lower triangular, `B_d` with zero rows,
+    /// `P` symmetric positive definite, `Q` and `R` diagonal.
+    #[allow(clippy::type_complexity)]
+    fn case(
+        seed: &mut u64,
+        nx: usize,
+        nd: usize,
+        measured: &[usize],
+    ) -> (
+        Vec<f64>,
+        Vec<f64>,
+        Vec<f64>,
+        Vec<f64>,
+        Vec<f64>,
+        Vec<f64>,
+        Vec<f64>,
+    ) {
+        let nz = nx + nd;
+        let a: Vec<f64> = (0..nx * nx)
+            .map(|i| {
+                let (r, c) = (i % nx, i / nx);
+                if c >= 4 && r < 4 {
+                    0.0
+                } else {
+                    uniform(seed) + if r == c { 1.0 } else { 0.0 }
+                }
+            })
+            .collect();
+        let b_d: Vec<f64> = (0..nx * nd)
+            .map(|i| {
+                if (i / nx + i % nx) % 3 == 0 {
+                    0.0
+                } else {
+                    uniform(seed)
+                }
+            })
+            .collect();
+        let g = DMatrix::from_fn(nz, nz, |_, _| uniform(seed));
+        let p = (&g * g.transpose() + DMatrix::identity(nz, nz) * 0.1)
+            .as_slice()
+            .to_vec();
+        let q = (0..nz).map(|_| 0.01 + uniform(seed).abs()).collect();
+        let r = measured
+            .iter()
+            .map(|_| 0.01 + uniform(seed).abs())
+            .collect();
+        let z = (0..nz).map(|_| uniform(seed)).collect();
+        let w = (0..nx).map(|_| uniform(seed)).collect();
+        (a, b_d, p, q, r, z, w)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn predict_and_update_match_the_dense_filter(
+            mut seed in any::<u64>(),
+            nx in prop::sample::select(vec![7usize, 9]),
+            nd in 0usize..=7,
+            mask in 1u32..(1 << 7),
+        ) {
+            let measured: Vec<usize> = (0..7).filter(|i| mask & (1 << i) != 0).collect();
+            let nz = nx + nd;
+            let (a, b_d, p0, q, r, z0, w) = case(&mut seed, nx, nd, &measured);
+            let mut f = DMatrix::identity(nz, nz);
+            f.view_mut((0, 0), (nx, nx)).copy_from_slice(&a);
+            f.view_mut((0, nx), (nx, nd)).copy_from_slice(&b_d);
+            let mut h = DMatrix::zeros(measured.len(), nz);
+            for (row, &s) in measured.iter().enumerate() {
+                h[(row, s)] = 1.0;
+            }
+            let y = DVector::from_fn(measured.len(), |_, _| uniform(&mut seed));
+
+            let mut dense = KalmanFilter::new(nz, measured.len());
+            dense.x.copy_from_slice(&z0);
+            dense.p.copy_from_slice(&p0);
+            let mut w_full = DVector::zeros(nz);
+            w_full.rows_mut(0, nx).copy_from_slice(&w);
+            dense.predict(&f, &w_full, &DMatrix::from_diagonal(&DVector::from_vec(q.clone())));
+            let mut e_dense = y.clone();
+            e_dense.gemv(-1.0, &h, &dense.x, 1.0);
+
+            let mut filter = AugmentedFilter::new(nx, measured.clone(), q, r.clone());
+            let (mut z, mut p) = (z0, p0);
+            filter.predict(&mut z, &mut p, &a, &b_d, &w);
+            let scale = dense.p.amax();
+            for (u, v) in z.iter().zip(dense.x.iter()) {
+                prop_assert!((u - v).abs() <= 1e-12 * (1.0 + v.abs()), "predicted z {u} vs {v}");
+            }
+            for (u, v) in p.iter().zip(dense.p.iter()) {
+                prop_assert!((u - v).abs() <= 1e-12 * scale, "predicted P {u} vs {v}");
+            }
+
+            dense
+                .update(&h, &DMatrix::from_diagonal(&DVector::from_vec(r)), &e_dense)
+                .unwrap();
+            let mut e: Vec<f64> = measured.iter().enumerate().map(|(i, &s)| y[i] - z[s]).collect();
+            filter.update(&mut z, &mut p, &mut e).unwrap();
+            for (u, v) in z.iter().zip(dense.x.iter()) {
+                prop_assert!((u - v).abs() <= 1e-10 * (1.0 + v.abs()), "updated z {u} vs {v}");
+            }
+            for (u, v) in p.iter().zip(dense.p.iter()) {
+                prop_assert!((u - v).abs() <= 1e-10 * scale, "updated P {u} vs {v}");
+            }
+            for c in 0..nz {
+                for row in 0..c {
+                    prop_assert_eq!(p[c * nz + row], p[row * nz + c]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn an_innovation_covariance_that_is_not_positive_definite_changes_nothing() {
+        // P = 0 on the measured state and R = 0: S = 0
+        let mut filter = AugmentedFilter::new(2, vec![1], vec![0.0; 3], vec![0.0]);
+        let mut p = vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+        let mut z = vec![1.0, 2.0, 3.0];
+        let (p0, z0) = (p.clone(), z.clone());
+        let err = filter.update(&mut z, &mut p, &mut [1.0]).unwrap_err();
+        assert!(err.to_string().contains("positive definite"), "{err}");
+        assert_eq!((z, p), (z0, p0));
+    }
+}
