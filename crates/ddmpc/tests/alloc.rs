@@ -15,8 +15,8 @@ use std::cell::Cell;
 use ddmpc::internals;
 use ddmpc::internals::{ClarabelQp, CondensedQp, Prediction};
 use ddmpc::{
-    Controller, Formulation, MpcConfig, MpcSettings, PaperSCurve, Plant, RobotParams, SolvePath,
-    Solver, StepStatus,
+    Controller, Formulation, Measured, ModelKind, MpcConfig, MpcSettings, PaperSCurve, Plant,
+    RobotParams, SolvePath, Solver, StepStatus,
 };
 
 struct Counting;
@@ -61,8 +61,12 @@ fn closed_loop_counts(cfg: MpcConfig) -> Vec<(usize, SolvePath)> {
     let plant = Plant::new(&params, cfg.T, 1e-3).unwrap();
     let mut state = ctrl.reference_state(0).unwrap();
     let mut per_step = Vec::new();
+    let measured = cfg.measured.plant_indices();
+    let mut y = Vec::with_capacity(measured.len());
     for k in 0..ctrl.n_steps() {
-        let (n, out) = count(|| ctrl.step(k, &state));
+        y.clear();
+        y.extend(measured.iter().map(|&i| state[i]));
+        let (n, out) = count(|| ctrl.step(k, &y));
         let out = out.unwrap();
         assert!(out.status.is_solved(), "k = {k}: {:?}", out.status);
         per_step.push((n, out.path));
@@ -273,6 +277,38 @@ fn fast_path_steps_allocate_nothing_at_all() {
                 c <= expected,
                 "N = {}, k = {k} ({path:?}): {c} allocations",
                 cfg.N
+            );
+        }
+    }
+}
+
+#[test]
+fn estimator_steps_allocate_nothing_at_all() {
+    // the Kalman filter on [x̄; d] every step, from the first (its prior) on, with binding
+    // current limits so the active set runs too
+    for (model, offset_free, measured) in [
+        (ModelKind::Exact, true, Measured::Full),
+        (ModelKind::Exact, true, Measured::NoCurrents),
+        (ModelKind::Exact, false, Measured::NoCurrents),
+        (ModelKind::Paper, true, Measured::Full),
+        (ModelKind::Paper, true, Measured::NoCurrents),
+    ] {
+        let cfg = MpcConfig::new(MpcSettings {
+            model,
+            offset_free,
+            measured,
+            max_current: Some(4.0),
+            solver: Solver::ActiveSet,
+            ..Default::default()
+        })
+        .unwrap();
+        let counts = closed_loop_counts(cfg);
+        eprintln!("{model:?}, offset_free = {offset_free}, {measured:?}: {counts:?}");
+        for (k, &(c, path)) in counts.iter().enumerate() {
+            assert_ne!(path, SolvePath::Condensed, "k = {k}: Clarabel fallback");
+            assert_eq!(
+                c, 0,
+                "{model:?}, {measured:?}, k = {k} ({path:?}): {c} allocations"
             );
         }
     }
