@@ -1,5 +1,8 @@
-//! A Kalman filter on given matrices: the time-varying model is handed in each step, the
-//! buffers are allocated once, so a step does not allocate.
+//! A dense Kalman filter on given matrices (the time-varying model is handed in each step):
+//! [`run_kalman_filter`], and the reference the estimator's structured filter
+//! ([`super::augmented`]) is tested against. Its buffers are allocated once, but its dense
+//! products allocate work space inside nalgebra (4 allocations per estimator step when the
+//! estimator ran on it), so the estimator does not use it.
 
 use nalgebra::linalg::Cholesky;
 use nalgebra::{DMatrix, DVector};

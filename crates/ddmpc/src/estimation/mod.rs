@@ -29,7 +29,10 @@
 //! A Kalman filter on `[x̄; d]`: the stage models `x̄(k+1) = A(k) x̄ + B(k) ū + c(k) + B_d(k) d`,
 //! `d(k+1) = d(k)`, driven by the input deviation actually applied, with the measured
 //! deviations from the reference (heading wrapped). The covariances come from the settings
-//! `kf_state_noise`, `kf_disturbance_noise`, `kf_measurement_noise`.
+//! `kf_state_noise`, `kf_disturbance_noise`, `kf_measurement_noise`. The filter
+//! ([`augmented`]) works on the blocks: the disturbance rows of the transition are an
+//! identity and the measurement picks states, so a step costs a fraction of the dense
+//! filter's products and allocates nothing.
 //!
 //! # Use in the MPC
 //! The estimate replaces the measured `x̄(k)` in `x_p(k)`, and `B_d(k+j) d̂` is added to the
