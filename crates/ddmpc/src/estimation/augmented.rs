@@ -151,13 +151,16 @@ impl AugmentedFilter {
         for (i, &ei) in e.iter().enumerate() {
             axpy(ei, &self.w[i * nz..(i + 1) * nz], z);
         }
-        // P −= W Wᵀ; entries (r, c) and (c, r) sum the same products, so P stays symmetric
-        for i in 0..ny {
-            let wi = &self.w[i * nz..(i + 1) * nz];
-            for (c, &wci) in wi.iter().enumerate() {
-                if wci != 0.0 {
-                    axpy(-wci, wi, &mut p[c * nz..(c + 1) * nz]);
+        // P −= W Wᵀ on the lower triangle, mirrored
+        for c in 0..nz {
+            for i in 0..ny {
+                let wi = &self.w[i * nz..(i + 1) * nz];
+                if wi[c] != 0.0 {
+                    axpy(-wi[c], &wi[c..], &mut p[c * nz + c..(c + 1) * nz]);
                 }
+            }
+            for r in c + 1..nz {
+                p[r * nz + c] = p[c * nz + r];
             }
         }
         Ok(())
