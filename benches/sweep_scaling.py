@@ -61,8 +61,12 @@ def wrapper_share(runs: int = 3, repeats: int = 200) -> None:
         native = min(
             seconds(
                 lambda r=r: _core.simulate(
-                    dd.RobotParams(**r.params).native,
-                    dd.MpcConfig(**r.config).native,
+                    (
+                        r.params
+                        if isinstance(r.params, dd.RobotParams)
+                        else dd.RobotParams(**r.params)
+                    ).native,
+                    r.config.native,
                     traj,
                     None,
                     dd.RobotParams(**r.plant).native,
@@ -93,8 +97,10 @@ def native_ceiling(runs: int, repeats: int) -> tuple[float, float]:
     traj = dd.trajectory.paper_s_curve()
     calls = [
         (
-            dd.RobotParams(**r.params).native,
-            dd.MpcConfig(**r.config).native,
+            (
+                r.params if isinstance(r.params, dd.RobotParams) else dd.RobotParams(**r.params)
+            ).native,
+            r.config.native,
             traj,
             None,
             dd.RobotParams(**r.plant).native,

@@ -134,9 +134,10 @@ class _Run:
 
     run: int
     trajectory: TrajectorySpec | Trajectory  # native only on the threads backend
-    params: dict[str, float]
+    params: RobotParams | dict[str, float]
     plant: dict[str, float]
-    config: dict[str, Any]
+    # one object for all runs of a grid point: checked once, not per run under the GIL
+    config: MpcConfig
     noise: dict[str, Any] | None
     t_end: float | None
     plant_substep: float
@@ -146,8 +147,8 @@ def _simulate_run(r: _Run) -> SimulationResult:
     traj = _built(r.trajectory) if isinstance(r.trajectory, TrajectorySpec) else r.trajectory
     try:
         return simulate(
-            RobotParams(**r.params),
-            MpcConfig(**r.config),
+            r.params if isinstance(r.params, RobotParams) else RobotParams(**r.params),
+            r.config,
             traj,
             r.t_end,
             plant_params=RobotParams(**r.plant),
@@ -387,9 +388,9 @@ def plan_sweep(
                 _Run(
                     run=run,
                     trajectory=traj,
-                    params=plant if perturbed == "both" else nominal,
+                    params=plant if perturbed == "both" else params,
                     plant=plant,
-                    config=cfg_dict,
+                    config=cfg,
                     noise=noise_dict,
                     t_end=None if t_end is None else float(t_end),
                     plant_substep=float(plant_substep),
