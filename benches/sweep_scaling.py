@@ -17,6 +17,7 @@ import contextlib
 import os
 import time
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import ddmpc_rs as dd
 
@@ -49,6 +50,25 @@ def clients(backend: str) -> Iterator[dict[int, object]]:
         yield out
 
 
+def native_args(r: Any, traj: object) -> tuple[object, ...]:
+    """The arguments of the native `_core.simulate` for one planned run: what the sweep's
+    wrapper hands it."""
+    params = r.params
+    if not isinstance(params, dd.RobotParams):
+        params = dd.RobotParams(**params)
+    return (
+        params.native,
+        r.config.native,
+        traj,
+        None,
+        dd.RobotParams(**r.plant).native,
+        r.plant_substep,
+        (0.0, 0.0, 0.0),
+        None,
+        (0.0, 0.0),
+    )
+
+
 def wrapper_share(runs: int = 3, repeats: int = 200) -> None:
     """The part of a run that holds the GIL: the Python around the native simulation."""
     from ddmpc_rs import _core
@@ -59,24 +79,7 @@ def wrapper_share(runs: int = 3, repeats: int = 200) -> None:
     for r in plan.runs:
         whole = min(seconds(lambda r=r: _run_chunk([r])) for _ in range(repeats))
         native = min(
-            seconds(
-                lambda r=r: _core.simulate(
-                    (
-                        r.params
-                        if isinstance(r.params, dd.RobotParams)
-                        else dd.RobotParams(**r.params)
-                    ).native,
-                    r.config.native,
-                    traj,
-                    None,
-                    dd.RobotParams(**r.plant).native,
-                    r.plant_substep,
-                    (0.0, 0.0, 0.0),
-                    None,
-                    (0.0, 0.0),
-                )
-            )
-            for _ in range(repeats)
+            seconds(lambda r=r: _core.simulate(*native_args(r, traj))) for _ in range(repeats)
         )
         print(
             f"run {r.run}: whole {whole * 1e3:.3f} ms, native simulate {native * 1e3:.3f} ms, "
@@ -95,22 +98,7 @@ def native_ceiling(runs: int, repeats: int) -> tuple[float, float]:
 
     plan = plan_sweep(P, C, "paper", samples=runs, perturb=0.2, seed=1)
     traj = dd.trajectory.paper_s_curve()
-    calls = [
-        (
-            (
-                r.params if isinstance(r.params, dd.RobotParams) else dd.RobotParams(**r.params)
-            ).native,
-            r.config.native,
-            traj,
-            None,
-            dd.RobotParams(**r.plant).native,
-            r.plant_substep,
-            (0.0, 0.0, 0.0),
-            None,
-            (0.0, 0.0),
-        )
-        for r in plan.runs
-    ]
+    calls = [native_args(r, traj) for r in plan.runs]
 
     def work(part: list[tuple[object, ...]]) -> None:
         for c in part:
