@@ -1,14 +1,15 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
-#![allow(unsafe_code)] // a global allocator is unsafe by nature
 //! The active-set QP solver against Clarabel on random QPs (objective, solution, its own KKT
 //! residuals), infeasible problems, warm starts of every quality, arbitrary inputs, and its
 //! heap allocations per solve.
 
+mod common;
+#[path = "common/counting.rs"]
+mod counting;
 #[path = "active_set/problems.rs"]
 mod problems;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use counting::allocs;
 
 use clarabel::solver::SolverStatus;
 use ddmpc::internals::{
@@ -16,34 +17,6 @@ use ddmpc::internals::{
 };
 use problems::{clarabel, kkt, make_infeasible, random_feasible, random_slack_mpc, Qp, Rng};
 use proptest::prelude::*;
-
-struct Counting;
-
-thread_local! {
-    // Per thread, so the harness's other threads do not leak into the count.
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        System.realloc(ptr, layout, new_size)
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocs() -> usize {
-    ALLOCS.with(|c| c.get())
-}
 
 fn solver_for(qp: &Qp) -> ActiveSetQp {
     ActiveSetQp::new(qp.n, qp.m() + 2, ActiveSetSettings::default()).unwrap()

@@ -1,5 +1,4 @@
 #![allow(clippy::unwrap_used)] // a test fails loudly on an unexpected error
-#![allow(unsafe_code)] // a global allocator is unsafe by nature
 //! Heap allocations per steady-state `Controller::step`, counted by a global allocator.
 //! ddmpc's own stages (measurement, prediction, QP fill) must allocate nothing; what the
 //! Clarabel solve allocates is reported and bounded, so a regression (or a solver rebuilt per
@@ -9,43 +8,16 @@
 //! start of `solve` and re-insert into it (`SubTimersMap::start_subtimer`). No setting turns
 //! the timers off.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+#[path = "common/counting.rs"]
+mod counting;
 
+use counting::allocs;
 use ddmpc::internals;
 use ddmpc::internals::{ClarabelQp, CondensedQp, Prediction};
 use ddmpc::{
     Controller, Formulation, Measured, ModelKind, MpcConfig, MpcSettings, PaperSCurve, Plant,
     RobotParams, SolvePath, Solver, StepStatus,
 };
-
-struct Counting;
-
-thread_local! {
-    // Per thread, so the test harness's other threads do not leak into the count.
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        System.realloc(ptr, layout, new_size)
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocs() -> usize {
-    ALLOCS.with(|c| c.get())
-}
 
 /// Allocations made by `f`.
 fn count<R>(f: impl FnOnce() -> R) -> (usize, R) {

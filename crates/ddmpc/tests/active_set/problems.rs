@@ -7,28 +7,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-/// Deterministic uniform numbers (xorshift64*).
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let x = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
-        (x >> 11) as f64 / (1u64 << 53) as f64
-    }
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.uniform()
-    }
-    /// Uniform in `0..k` (`k ≥ 1`).
-    pub fn below(&mut self, k: usize) -> usize {
-        ((self.uniform() * k as f64) as usize).min(k - 1)
-    }
-    pub fn chance(&mut self, p: f64) -> bool {
-        self.uniform() < p
-    }
-}
+pub use crate::common::Rng;
 
 /// `min ½ zᵀPz + qᵀz, lower ≤ A z ≤ upper`; `p` column-major, `a` row-major.
 #[derive(Debug, Clone)]

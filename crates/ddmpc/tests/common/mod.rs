@@ -20,6 +20,15 @@ impl Rng {
         lo + (hi - lo) * self.uniform()
     }
 
+    /// Uniform in `0..k` (`k ≥ 1`).
+    pub fn below(&mut self, k: usize) -> usize {
+        ((self.uniform() * k as f64) as usize).min(k - 1)
+    }
+
+    pub fn chance(&mut self, p: f64) -> bool {
+        self.uniform() < p
+    }
+
     /// Every parameter scaled by a random factor in [0.5, 2].
     pub fn params(&mut self) -> RobotParams {
         let mut p = RobotParams::default();
