@@ -2,6 +2,8 @@
 //! augmented model, eqs (19)–(20), or the exact error model. Stored flat (column-major) in a
 //! ring that holds the horizon's stages: each step writes one new stage.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use nalgebra::DMatrix;
 
 use crate::config::ModelKind;
@@ -12,6 +14,13 @@ use crate::reference::robot::{Reference, Sample};
 
 /// Number of inputs.
 pub const NU: usize = 2;
+
+/// Source of [`LtvModel::revision`]: unique across every model of the process.
+static REVISIONS: AtomicU64 = AtomicU64::new(0);
+
+fn next_revision() -> u64 {
+    REVISIONS.fetch_add(1, Ordering::Relaxed)
+}
 
 /// Stage matrices for consecutive stages `first_stage()..first_stage() + n_stages()`, in a ring
 /// of fixed capacity: stage `k` lives in slot `k mod capacity`.
@@ -32,6 +41,8 @@ pub struct LtvModel {
     /// Entries of `A(k)`, `B(k)` that any stage may fill (the rest are zero at every stage).
     a_structure: Vec<bool>,
     b_structure: Vec<bool>,
+    /// See [`Self::revision`].
+    revision: u64,
 }
 
 /// Writes the stage models one stage at a time: the paper's eq (20) or the exact error model.
@@ -143,6 +154,7 @@ impl LtvModel {
             c: vec![0.0; capacity * nx],
             a_structure: vec![true; nx * nx],
             b_structure: vec![true; nx * NU],
+            revision: next_revision(),
         }
     }
 
@@ -150,11 +162,21 @@ impl LtvModel {
     pub(crate) fn restart(&mut self, k: usize) {
         self.first = k;
         self.n_stages = 0;
+        self.revision = next_revision();
     }
 
     /// Drops the stages from `end` on.
     pub(crate) fn truncate(&mut self, end: usize) {
         self.n_stages = end.saturating_sub(self.first).min(self.n_stages);
+        self.revision = next_revision();
+    }
+
+    /// Stays the same as long as every stage written stays as it is (stages are only
+    /// appended); a restart or a truncation changes it. Two models of one revision hold the
+    /// same stage `k` wherever both hold it, so what was computed from stages of one
+    /// revision can be reused at the next step.
+    pub fn revision(&self) -> u64 {
+        self.revision
     }
 
     /// Records stage `k` (just written) as held, dropping the oldest when full.

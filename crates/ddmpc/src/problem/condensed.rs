@@ -34,6 +34,8 @@ pub struct CondensedQp {
     rows: Vec<RowEntries>,
     data: QpData,
     h: Vec<f64>,
+    /// The prediction's step and model revision `h` was summed for.
+    h_for: Option<(usize, u64)>,
 }
 
 impl CondensedQp {
@@ -129,6 +131,7 @@ impl CondensedQp {
             rows,
             data,
             h: vec![0.0; n_u * n_u],
+            h_for: None,
         }
     }
 
@@ -142,6 +145,28 @@ impl CondensedQp {
         &self.data
     }
 
+    /// Adds stage `j`'s `G_jᵀ Qy G_j` to the upper triangle of `h`.
+    fn add_stage(&mut self, pred: &Prediction, j: usize) {
+        let (n_u, po) = (self.n_u, self.pose_offset);
+        for r in 0..3 {
+            let w = self.qy[r];
+            if w == 0.0 {
+                continue;
+            }
+            for c2 in 0..NU * j {
+                let g2 = pred.s(j, po + r, c2);
+                if g2 == 0.0 {
+                    continue;
+                }
+                let wg2 = w * g2;
+                let hcol = &mut self.h[c2 * n_u..c2 * n_u + c2 + 1];
+                for (c1, hv) in hcol.iter_mut().enumerate() {
+                    *hv += wg2 * pred.s(j, po + r, c1);
+                }
+            }
+        }
+    }
+
     /// Writes `P, q, A, b` for step `k` from the prediction. Allocation-free.
     pub fn fill(
         &mut self,
@@ -151,33 +176,46 @@ impl CondensedQp {
         k: usize,
     ) {
         let (n, n_u, po) = (self.horizon, self.n_u, self.pose_offset);
-        let d = &mut self.data;
         // H = Σ_j G_jᵀ Qy G_j + Rdu (upper triangle used), g = Σ_j G_jᵀ Qy f_j.
-        self.h.fill(0.0);
-        d.q[..n_u].fill(0.0);
+        let key = pred.built_for();
+        match (self.h_for, key) {
+            (Some(h), Some(p)) if h == p => {}
+            // S at k is S at k − 1 one stage on (Prediction::build), so the sum over j is
+            // the last one's shifted plus the new block N: the same terms in the same order.
+            (Some((kh, rh)), Some((kp, rp))) if rh == rp && kh + 1 == kp => {
+                let offset = NU * n_u + NU;
+                if self.h.len() > offset {
+                    self.h.copy_within(offset.., 0);
+                }
+                self.h[NU * (n - 1) * n_u..].fill(0.0);
+                self.add_stage(pred, n);
+            }
+            _ => {
+                self.h.fill(0.0);
+                for j in 1..=n {
+                    self.add_stage(pred, j);
+                }
+            }
+        }
+        self.h_for = key;
+        self.data.q[..n_u].fill(0.0);
         for j in 1..=n {
             let f = pred.f(j);
-            let n_cols = NU * j;
             for r in 0..3 {
                 let w = self.qy[r];
                 if w == 0.0 {
                     continue;
                 }
                 let fr = f[po + r];
-                for c2 in 0..n_cols {
+                for c2 in 0..NU * j {
                     let g2 = pred.s(j, po + r, c2);
-                    if g2 == 0.0 {
-                        continue;
-                    }
-                    d.q[c2] += 2.0 * w * g2 * fr;
-                    let wg2 = w * g2;
-                    let hcol = &mut self.h[c2 * n_u..c2 * n_u + c2 + 1];
-                    for (c1, hv) in hcol.iter_mut().enumerate() {
-                        *hv += wg2 * pred.s(j, po + r, c1);
+                    if g2 != 0.0 {
+                        self.data.q[c2] += 2.0 * w * g2 * fr;
                     }
                 }
             }
         }
+        let d = &mut self.data;
         let mut nz = 0;
         for c in 0..n_u {
             for r in 0..=c {

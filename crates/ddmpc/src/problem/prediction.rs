@@ -19,6 +19,8 @@ pub struct Prediction {
     sx: Vec<f64>,
     /// `(N+1)·np`; block `j` is the free response `x_p(k+j)` at `U = 0`.
     fx: Vec<f64>,
+    /// The step and model revision `sx` holds.
+    built: Option<(usize, u64)>,
 }
 
 impl Prediction {
@@ -30,6 +32,7 @@ impl Prediction {
             np,
             sx: vec![0.0; rows * NU * horizon],
             fx: vec![0.0; rows],
+            built: None,
         }
     }
 
@@ -40,14 +43,38 @@ impl Prediction {
     /// Fills `S_j, F_j` for the model stages `k..k+N` from the measured `x_p(k)`, with
     /// `extra_affine` (block `j` added to `c(k+j)`, empty for none) as in [`StepData`].
     /// Allocation-free; `model` must have stages up to `k + N − 1`.
+    ///
+    /// `S` depends on the stages alone: at the step after the last build on the same
+    /// [`LtvModel::revision`], block `(j, s)` is the last build's block `(j+1, s+1)`, so only
+    /// block `N` is new (O(N) instead of O(N²) columns), and the result is the full build's
+    /// bit for bit (the same products in the same order).
     pub fn build(&mut self, model: &LtvModel, k: usize, xp0: &[f64], extra_affine: &[f64]) {
-        let (np, nx, n) = (self.np, model.nx, self.horizon);
-        let rows = self.rows();
+        let key = (k, model.revision());
+        match self.built {
+            Some(b) if b == key => {}
+            Some((kb, rev)) if rev == key.1 && kb + 1 == k => self.shift_forced(model, k),
+            _ => {
+                for j in 1..=self.horizon {
+                    self.forced_block(model, k, j);
+                }
+            }
+        }
+        self.built = Some(key);
+        self.free(model, k, xp0, extra_affine);
+    }
+
+    /// The step and model revision `S` was last built for.
+    pub fn built_for(&self) -> Option<(usize, u64)> {
+        self.built
+    }
+
+    /// Free response `F_j`: `x⁺ = A x + B ū_prev + c`, `ū_prev⁺ = ū_prev`.
+    fn free(&mut self, model: &LtvModel, k: usize, xp0: &[f64], extra_affine: &[f64]) {
+        let (np, nx) = (self.np, model.nx);
         self.fx[..np].copy_from_slice(xp0);
-        for j in 1..=n {
+        for j in 1..=self.horizon {
             let stage = k + j - 1;
             let (a, b, c) = (model.a(stage), model.b(stage), model.c(stage));
-            // free response: x⁺ = A x + B ū_prev + c, ū_prev⁺ = ū_prev
             let (prev, next) = self.fx.split_at_mut(j * np);
             let z = &prev[(j - 1) * np..];
             apply_m(a, b, nx, z, &mut next[..np]);
@@ -59,22 +86,43 @@ impl Prediction {
                     *o += ei;
                 }
             }
-            // forced response: columns of earlier increments propagate through M,
-            // the increment of this stage enters through P = [B; I].
-            for col in 0..NU * j {
-                let base = col * rows;
-                let (prev, next) = self.sx[base..base + rows].split_at_mut(j * np);
-                let out = &mut next[..np];
-                if col < NU * (j - 1) {
-                    apply_m(a, b, nx, &prev[(j - 1) * np..], out);
-                } else {
-                    let i = col - NU * (j - 1);
-                    out[..nx].copy_from_slice(&b[i * nx..(i + 1) * nx]);
-                    out[nx..].fill(0.0);
-                    out[nx + i] = 1.0;
-                }
+        }
+    }
+
+    /// Block `j` of `S` from block `j − 1`: the columns of earlier increments propagate
+    /// through `M(k+j−1)`, the increment of stage `j − 1` enters through `P = [B; I]`.
+    fn forced_block(&mut self, model: &LtvModel, k: usize, j: usize) {
+        let (np, nx, rows) = (self.np, model.nx, self.rows());
+        let stage = k + j - 1;
+        let (a, b) = (model.a(stage), model.b(stage));
+        for col in 0..NU * j {
+            let base = col * rows;
+            let (prev, next) = self.sx[base..base + rows].split_at_mut(j * np);
+            let out = &mut next[..np];
+            if col < NU * (j - 1) {
+                apply_m(a, b, nx, &prev[(j - 1) * np..], out);
+            } else {
+                let i = col - NU * (j - 1);
+                out[..nx].copy_from_slice(&b[i * nx..(i + 1) * nx]);
+                out[nx..].fill(0.0);
+                out[nx + i] = 1.0;
             }
         }
+    }
+
+    /// `S` of step `k` from that of step `k − 1` on the same stages. Block `(j, col)` sits at
+    /// `col · rows + j · np`, so moving every block one stage and one increment back is one
+    /// move by `NU · rows + np`; what it leaves stale (the last increment's columns and
+    /// block `N`) is rewritten.
+    fn shift_forced(&mut self, model: &LtvModel, k: usize) {
+        let (n, rows) = (self.horizon, self.rows());
+        let offset = NU * rows + self.np;
+        if self.sx.len() > offset {
+            self.sx.copy_within(offset.., 0);
+        }
+        // the newest increment Δu(k+N−1) reaches x_p(k+N) only
+        self.sx[NU * (n - 1) * rows..].fill(0.0);
+        self.forced_block(model, k, n);
     }
 
     /// `∂x_p(k+j)[r] / ∂U[col]`.
