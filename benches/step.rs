@@ -247,6 +247,23 @@ fn whole_step(c: &mut Criterion) {
     }
 }
 
+/// The default scenario (nothing binds) with the active set as the QP solver: the Riccati
+/// fast path first, or the active set alone (its first iterate is the unconstrained
+/// optimum), to place the horizon up to which the active set is the faster first try.
+fn first_try(c: &mut Criterion) {
+    for (name, fast_path) in [("first_try_riccati", true), ("first_try_active_set", false)] {
+        bench_step(c, name, &HORIZONS, |n| {
+            MpcConfig::new(MpcSettings {
+                N: n,
+                solver: Solver::ActiveSet,
+                fast_path,
+                ..Default::default()
+            })
+            .expect("valid config")
+        });
+    }
+}
+
 /// A binding input bound (`u_max = 0.8`), so part of the loop falls back to the QP: the mixed
 /// cost of the default config, and Clarabel at every step for comparison.
 fn binding_step(c: &mut Criterion) {
@@ -519,6 +536,7 @@ criterion_group!(
     construction,
     replace_path,
     constrained_step,
+    first_try,
     discretisation,
     reference_update,
     prediction_build,

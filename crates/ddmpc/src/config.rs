@@ -145,6 +145,18 @@ impl Solver {
     /// constrained paper scenario (benches/README.md, section 10: at N = 5, 10, 20 and 50).
     pub const ACTIVE_SET_UP_TO_HORIZON: usize = 50;
 
+    /// Longest horizon at which the active set alone (its first iterate is the unconstrained
+    /// optimum) was measured faster than the Riccati fast path on steps where nothing binds
+    /// (benches/README.md, section 10: at N = 5, 10 and 20, not at 50). Up to it the fast
+    /// path is the active set's first iterate, so a step that binds pays no Riccati try.
+    pub const ACTIVE_SET_FIRST_UP_TO_HORIZON: usize = 20;
+
+    /// Whether horizon `n` takes the unconstrained optimum from the active set instead of the
+    /// Riccati recursion.
+    pub fn tries_active_set_first(self, n: usize) -> bool {
+        self.is_active_set(n) && n <= Self::ACTIVE_SET_FIRST_UP_TO_HORIZON
+    }
+
     /// Whether horizon `n` is solved by the active set.
     pub fn is_active_set(self, n: usize) -> bool {
         match self {

@@ -66,7 +66,8 @@ pub struct Controller {
     window: Window,
     constraints: ConstraintSet,
     solver: QpSolver,
-    /// Set when `config.fast_path`.
+    /// Set when `config.fast_path` and the solver does not find the unconstrained optimum
+    /// itself first ([`crate::Solver::tries_active_set_first`]).
     fast: Option<RiccatiPath>,
     /// Set when `offset_free` or the state is not fully measured.
     estimator: Option<Estimator>,
@@ -100,7 +101,9 @@ impl Controller {
         window.prepare(0)?;
         let model = window.model();
         let constraints = ConstraintSet::new(&config, model, &continuous)?;
-        let fast = config.fast_path.then(|| RiccatiPath::new(&config, model));
+        // up to a measured horizon the active set's first iterate is the cheaper fast path
+        let fast = (config.fast_path && !config.solver.tries_active_set_first(config.N))
+            .then(|| RiccatiPath::new(&config, model));
         let solver = QpSolver::new(&config, model, &constraints, window.reference())?;
         let estimator = if config.offset_free || config.measured != Measured::Full {
             let kinds = default_disturbances(config.offset_free, config.measured);
@@ -414,7 +417,11 @@ impl Controller {
             self.solver.fill(&data);
             t_solve = Instant::now();
             let sol = self.solver.solve();
-            path = self.solver.path();
+            path = if self.config.fast_path && self.solver.found_unconstrained() {
+                SolvePath::Unconstrained
+            } else {
+                self.solver.path()
+            };
             sol
         };
         let solve_time_us = t_solve.elapsed().as_secs_f64() * 1e6;

@@ -182,6 +182,12 @@ impl ActiveSetPath {
             && self.warm.iter().any(|r| r.row < self.first_slack_row)
     }
 
+    /// Whether the last solve by the active set certified an optimum with no row active but
+    /// the slacks' `s ≥ 0`: the unconstrained optimum.
+    pub fn solved_unconstrained(&self) -> bool {
+        self.warm_k.is_some() && !self.warm.iter().any(|r| r.row < self.first_slack_row)
+    }
+
     /// Which solver produced the last solution: the active set, or Clarabel after it.
     pub fn path(&self) -> SolvePath {
         self.last_path

@@ -86,7 +86,8 @@ impl StepStatus {
 /// Which solver produced the step's input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SolvePath {
-    /// The unconstrained optimum (Riccati) satisfied every constraint: no QP solve was needed.
+    /// The unconstrained optimum satisfied every constraint: the Riccati recursion's, or the
+    /// active set's first iterate (up to [`crate::Solver::ACTIVE_SET_FIRST_UP_TO_HORIZON`]).
     Unconstrained,
     /// Clarabel on the condensed QP.
     Condensed,
@@ -261,6 +262,17 @@ impl QpSolver {
     pub fn skips_fast_path(&self, k: usize) -> bool {
         match self {
             QpSolver::ActiveSet { dense, .. } => dense.binds_before(k),
+            _ => false,
+        }
+    }
+
+    /// Whether the last solve was the active set's and ended with no row active but the
+    /// slacks' `s ≥ 0`, so its optimum is the unconstrained one.
+    pub fn found_unconstrained(&self) -> bool {
+        match self {
+            QpSolver::ActiveSet { dense, .. } => {
+                dense.path() == SolvePath::ActiveSet && dense.solved_unconstrained()
+            }
             _ => false,
         }
     }
