@@ -19,8 +19,6 @@ pub(super) struct Factor {
     pub(super) j: Vec<f64>,
     r: Vec<f64>,
     nact: usize,
-    /// Scratch column for `L⁻¹`.
-    w: Vec<f64>,
 }
 
 /// `aᵀ b` with four accumulators: one running sum would make every product wait for the
@@ -103,7 +101,6 @@ impl Factor {
             j: vec![0.0; n * n],
             r: vec![0.0; n * n],
             nact: 0,
-            w: vec![0.0; n],
         }
     }
 
@@ -146,24 +143,15 @@ impl Factor {
                 }
             }
         }
-        // Column k of L⁻¹ solves L y = e_k, by columns of L (axpy form); L⁻ᵀ is its transpose.
-        let y = &mut self.w;
+        // Column k of L⁻ᵀ solves Lᵀ x = e_k by back substitution; row i reads column i of
+        // L below the diagonal, so every product is a contiguous dot.
         for k in 0..n {
-            y.iter_mut().for_each(|v| *v = 0.0);
-            y[k] = 1.0;
-            for t in k..n {
-                let col = &l[t * n..(t + 1) * n];
-                let yt = y[t] / col[t];
-                y[t] = yt;
-                if yt != 0.0 {
-                    for (yi, &li) in y[t + 1..].iter_mut().zip(&col[t + 1..]) {
-                        *yi -= yt * li;
-                    }
-                }
-            }
-            // Row k of L⁻ᵀ.
-            for i in 0..n {
-                self.j0[k + i * n] = y[i];
+            let col = &mut self.j0[k * n..(k + 1) * n];
+            col[k + 1..].fill(0.0);
+            col[k] = 1.0 / l[k + k * n];
+            for i in (0..k).rev() {
+                let li = &l[i * n + i + 1..i * n + k + 1];
+                col[i] = -dot(li, &col[i + 1..=k]) / l[i + i * n];
             }
         }
         self.reset();
