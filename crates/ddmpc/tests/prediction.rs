@@ -132,7 +132,7 @@ fn one_stage_on_equals_a_build_from_scratch_bit_for_bit() {
         let plant = Plant::new(&params, cfg.T, 1e-4).unwrap();
         let mut state = ctrl.reference_state(0).unwrap();
         state[4] += 0.03;
-        let steps: Vec<usize> = (0..12).chain([12, 12, 15]).chain(16..30).collect();
+        let steps: Vec<usize> = (0..12).chain([12, 12, 15]).chain(16..50).collect();
         let mut reused = 0;
         for (i, &k) in steps.iter().enumerate() {
             if k == 20 && steps[i - 1] != 20 {

@@ -147,21 +147,22 @@ impl CondensedQp {
 
     /// Adds stage `j`'s `G_jᵀ Qy G_j` to the upper triangle of `h`.
     fn add_stage(&mut self, pred: &Prediction, j: usize) {
-        let (n_u, po) = (self.n_u, self.pose_offset);
+        let n_u = self.n_u;
         for r in 0..3 {
             let w = self.qy[r];
             if w == 0.0 {
                 continue;
             }
+            let g = pred.pose_row(j, r);
             for c2 in 0..NU * j {
-                let g2 = pred.s(j, po + r, c2);
+                let g2 = g[c2];
                 if g2 == 0.0 {
                     continue;
                 }
                 let wg2 = w * g2;
                 let hcol = &mut self.h[c2 * n_u..c2 * n_u + c2 + 1];
-                for (c1, hv) in hcol.iter_mut().enumerate() {
-                    *hv += wg2 * pred.s(j, po + r, c1);
+                for (hv, &g1) in hcol.iter_mut().zip(&g[..=c2]) {
+                    *hv += wg2 * g1;
                 }
             }
         }
@@ -207,8 +208,8 @@ impl CondensedQp {
                     continue;
                 }
                 let fr = f[po + r];
-                for c2 in 0..NU * j {
-                    let g2 = pred.s(j, po + r, c2);
+                let g = pred.pose_row(j, r);
+                for (c2, &g2) in g[..NU * j].iter().enumerate() {
                     if g2 != 0.0 {
                         self.data.q[c2] += 2.0 * w * g2 * fr;
                     }

@@ -15,10 +15,17 @@ pub struct Prediction {
     pub horizon: usize,
     /// Length of `x_p`.
     pub np: usize,
-    /// Column-major `((N+1)·np) × (2N)`; block `j` holds `∂x_p(k+j)/∂U`.
+    /// Column-major `((N+1)·np) × (2N)` from `sx[base]` on; block `j` holds `∂x_p(k+j)/∂U`.
+    /// Twice that long, so a step on moves `base` instead of the data, and the data moves
+    /// back to the front only once every ~N steps.
     sx: Vec<f64>,
+    base: usize,
     /// `(N+1)·np`; block `j` is the free response `x_p(k+j)` at `U = 0`.
     fx: Vec<f64>,
+    /// The pose rows of `S` again, row-major `((N+1)·3) × (2N)`: the condensed Hessian's
+    /// products run along them.
+    pose: Vec<f64>,
+    pose_offset: usize,
     /// The step and model revision `sx` holds.
     built: Option<(usize, u64)>,
 }
@@ -30,10 +37,18 @@ impl Prediction {
         Self {
             horizon,
             np,
-            sx: vec![0.0; rows * NU * horizon],
+            sx: vec![0.0; 2 * rows * NU * horizon],
+            base: 0,
+            pose: vec![0.0; (horizon + 1) * 3 * NU * horizon],
+            pose_offset: 0,
             fx: vec![0.0; rows],
             built: None,
         }
+    }
+
+    /// Length of `S`.
+    fn total(&self) -> usize {
+        self.rows() * NU * self.horizon
     }
 
     fn rows(&self) -> usize {
@@ -50,12 +65,31 @@ impl Prediction {
     /// bit for bit (the same products in the same order).
     pub fn build(&mut self, model: &LtvModel, k: usize, xp0: &[f64], extra_affine: &[f64]) {
         let key = (k, model.revision());
+        self.pose_offset = model.pose_offset;
         match self.built {
             Some(b) if b == key => {}
-            Some((kb, rev)) if rev == key.1 && kb + 1 == k => self.shift_forced(model, k),
+            Some((kb, rev)) if rev == key.1 && kb + 1 == k => {
+                self.shift_forced(model, k);
+                let w = NU * self.horizon;
+                let offset = 3 * w + NU;
+                if self.pose.len() > offset {
+                    self.pose.copy_within(offset.., 0);
+                }
+                for row in self.pose.chunks_exact_mut(w) {
+                    row[w - NU..].fill(0.0);
+                }
+                self.copy_pose_rows(self.horizon);
+            }
             _ => {
+                // a block writes only the columns that reach it: the rest must be zero
+                self.base = 0;
+                let total = self.total();
+                self.sx[..total].fill(0.0);
                 for j in 1..=self.horizon {
                     self.forced_block(model, k, j);
+                }
+                for j in 0..=self.horizon {
+                    self.copy_pose_rows(j);
                 }
             }
         }
@@ -66,6 +100,23 @@ impl Prediction {
     /// The step and model revision `S` was last built for.
     pub fn built_for(&self) -> Option<(usize, u64)> {
         self.built
+    }
+
+    /// Rows `j` of `pose` from `S`.
+    fn copy_pose_rows(&mut self, j: usize) {
+        let (w, po) = (NU * self.horizon, self.pose_offset);
+        for r in 0..3 {
+            for col in 0..w {
+                self.pose[(3 * j + r) * w + col] = self.s(j, po + r, col);
+            }
+        }
+    }
+
+    /// `∂x̄_K(k+j)[r] / ∂U`, the pose row `r` of block `j` (all `2N` columns).
+    #[inline]
+    pub fn pose_row(&self, j: usize, r: usize) -> &[f64] {
+        let w = NU * self.horizon;
+        &self.pose[(3 * j + r) * w..(3 * j + r + 1) * w]
     }
 
     /// Free response `F_j`: `x⁺ = A x + B ū_prev + c`, `ū_prev⁺ = ū_prev`.
@@ -96,7 +147,7 @@ impl Prediction {
         let stage = k + j - 1;
         let (a, b) = (model.a(stage), model.b(stage));
         for col in 0..NU * j {
-            let base = col * rows;
+            let base = self.base + col * rows;
             let (prev, next) = self.sx[base..base + rows].split_at_mut(j * np);
             let out = &mut next[..np];
             if col < NU * (j - 1) {
@@ -111,30 +162,37 @@ impl Prediction {
     }
 
     /// `S` of step `k` from that of step `k − 1` on the same stages. Block `(j, col)` sits at
-    /// `col · rows + j · np`, so moving every block one stage and one increment back is one
-    /// move by `NU · rows + np`; what it leaves stale (the last increment's columns and
+    /// `base + col · rows + j · np`, so every block one stage and one increment back is `base`
+    /// moved by `NU · rows + np`; what that leaves stale (the last increment's columns and
     /// block `N`) is rewritten.
     fn shift_forced(&mut self, model: &LtvModel, k: usize) {
-        let (n, rows) = (self.horizon, self.rows());
+        let (n, rows, total) = (self.horizon, self.rows(), self.total());
         let offset = NU * rows + self.np;
-        if self.sx.len() > offset {
-            self.sx.copy_within(offset.., 0);
+        if offset >= total {
+            // N = 1: nothing carries over
+        } else if self.base + offset + total > self.sx.len() {
+            let b = self.base;
+            self.sx.copy_within(b + offset..b + total, 0);
+            self.base = 0;
+        } else {
+            self.base += offset;
         }
         // the newest increment Δu(k+N−1) reaches x_p(k+N) only
-        self.sx[NU * (n - 1) * rows..].fill(0.0);
+        let b = self.base;
+        self.sx[b + NU * (n - 1) * rows..b + total].fill(0.0);
         self.forced_block(model, k, n);
     }
 
     /// `∂x_p(k+j)[r] / ∂U[col]`.
     #[inline]
     pub fn s(&self, j: usize, r: usize, col: usize) -> f64 {
-        self.sx[col * self.rows() + j * self.np + r]
+        self.sx[self.base + col * self.rows() + j * self.np + r]
     }
 
     /// Column `col` of block `j` of `S`.
     #[inline]
     pub fn s_col(&self, j: usize, col: usize) -> &[f64] {
-        let start = col * self.rows() + j * self.np;
+        let start = self.base + col * self.rows() + j * self.np;
         &self.sx[start..start + self.np]
     }
 

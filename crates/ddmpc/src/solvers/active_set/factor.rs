@@ -109,16 +109,14 @@ impl Factor {
         self.nact
     }
 
-    /// Cholesky of `D P D` (lower triangle of the column-major `p`, `D = diag(scale)`); on
+    /// Cholesky of `h` (the lower triangle of the column-major, already scaled Hessian); on
     /// success stores `L⁻ᵀ`. On failure returns the column and its pivot and keeps the
     /// previous `L⁻ᵀ`. `self.j` serves as scratch.
-    pub(super) fn set_hessian(&mut self, p: &[f64], scale: &[f64]) -> Result<(), (usize, f64)> {
+    pub(super) fn set_hessian(&mut self, h: &[f64]) -> Result<(), (usize, f64)> {
         let n = self.n;
         let l = &mut self.j;
         for c in 0..n {
-            for r in c..n {
-                l[r + c * n] = p[r + c * n] * scale[r] * scale[c];
-            }
+            l[c * n + c..(c + 1) * n].copy_from_slice(&h[c * n + c..(c + 1) * n]);
         }
         // Right-looking, column-oriented: every inner loop runs down a contiguous column.
         for k in 0..n {
@@ -128,17 +126,17 @@ impl Factor {
             }
             let d = pivot.sqrt();
             l[k + k * n] = d;
-            for i in k + 1..n {
-                l[i + k * n] /= d;
-            }
+            let inv = 1.0 / d;
+            l[k * n + k + 1..(k + 1) * n]
+                .iter_mut()
+                .for_each(|v| *v *= inv);
             for c in k + 1..n {
                 let lck = l[c + k * n];
                 if lck != 0.0 {
                     let (head, tail) = l.split_at_mut(c * n);
-                    let colk = &head[k * n..(k + 1) * n];
-                    let colc = &mut tail[..n];
-                    for i in c..n {
-                        colc[i] -= colk[i] * lck;
+                    let colk = &head[k * n + c..(k + 1) * n];
+                    for (lc, &lk) in tail[c..n].iter_mut().zip(colk) {
+                        *lc -= lk * lck;
                     }
                 }
             }

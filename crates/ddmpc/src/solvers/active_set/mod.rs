@@ -248,6 +248,8 @@ pub struct ActiveSetQp {
     scale: Vec<f64>,
     /// `D P D` (lower triangle read) and `D q`.
     h: Vec<f64>,
+    /// The next Hessian's `D P D` until the factorisation accepts it.
+    factor_scratch: Vec<f64>,
     qs: Vec<f64>,
     // Rows of the current problem: sparse, columns scaled by D.
     m: usize,
@@ -314,6 +316,7 @@ impl ActiveSetQp {
             hessian_set: false,
             scale: vec![1.0; n],
             h: vec![0.0; n * n],
+            factor_scratch: vec![0.0; n * n],
             qs: vec![0.0; n],
             m: 0,
             row_start: vec![0; m_max + 1],
@@ -394,17 +397,22 @@ impl ActiveSetQp {
             }
             self.w[k] = 1.0 / pkk.sqrt();
         }
-        if let Err((column, pivot)) = self.factor.set_hessian(p, &self.w) {
+        // Scaled into `self.w`'s metric in a copy first: `h` itself must survive a refusal.
+        let h = &mut self.factor_scratch;
+        for c in 0..n {
+            let wc = self.w[c];
+            let col = c * n + c..(c + 1) * n;
+            for ((hv, &pv), &wr) in h[col.clone()].iter_mut().zip(&p[col]).zip(&self.w[c..]) {
+                *hv = pv * wr * wc;
+            }
+        }
+        if let Err((column, pivot)) = self.factor.set_hessian(&self.factor_scratch) {
             return Err(InputError {
                 field: "p",
                 problem: InputProblem::NotPositiveDefinite { column, pivot },
             });
         }
-        for c in 0..n {
-            for r in c..n {
-                self.h[r + c * n] = p[r + c * n] * self.w[r] * self.w[c];
-            }
-        }
+        std::mem::swap(&mut self.h, &mut self.factor_scratch);
         self.scale.copy_from_slice(&self.w);
         self.hessian_set = true;
         Ok(())

@@ -38,7 +38,7 @@ fn updates_keep_the_factorisation_exact() {
         let h = random_pd(&mut rng, n);
         let h_inv = h.clone().try_inverse().unwrap();
         let mut f = Factor::new(n);
-        f.set_hessian(h.as_slice(), &vec![1.0; n]).unwrap();
+        f.set_hessian(h.as_slice()).unwrap();
         let cols: Vec<usize> = (0..n).collect();
         let mut normals: Vec<DVector<f64>> = Vec::new();
         let mut d = vec![0.0; n];
@@ -85,9 +85,9 @@ fn updates_keep_the_factorisation_exact() {
 #[test]
 fn a_non_positive_definite_hessian_is_refused_and_the_previous_one_kept() {
     let mut f = Factor::new(2);
-    f.set_hessian(&[2.0, 0.0, 0.0, 2.0], &[1.0, 1.0]).unwrap();
+    f.set_hessian(&[2.0, 0.0, 0.0, 2.0]).unwrap();
     let err = f
-        .set_hessian(&[1.0, 2.0, 2.0, 1.0], &[1.0, 1.0])
+        .set_hessian(&[1.0, 2.0, 2.0, 1.0])
         .unwrap_err();
     assert_eq!(err.0, 1);
     assert!(err.1 < 0.0);
