@@ -14,6 +14,7 @@ use counting::allocs;
 use clarabel::solver::SolverStatus;
 use ddmpc::internals::{
     ActiveRow, ActiveSetOutcome, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, Side,
+    SparseRows,
 };
 use problems::{clarabel, kkt, make_infeasible, random_feasible, random_slack_mpc, Qp, Rng};
 use proptest::prelude::*;
@@ -281,6 +282,105 @@ fn solve_same_hessian_reuses_the_factor() {
     let mut s = ActiveSetQp::new(2, 0, ActiveSetSettings::default()).unwrap();
     let out = s.solve_same_hessian(&[0.0, 0.0], &[], &[], &[], None);
     assert!(matches!(out.status, ActiveSetStatus::InvalidInput(_)));
+}
+
+/// Row-compressed copies of `qp`'s rows: the nonzeros in column order, and with every
+/// `extra_zero`-th zero kept as an explicit entry.
+fn compressed(qp: &Qp, extra_zero: usize) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+    let (mut start, mut cols, mut vals) = (vec![0], Vec::new(), Vec::new());
+    let mut zeros = 0;
+    for i in 0..qp.m() {
+        for (c, &v) in qp.row(i).iter().enumerate() {
+            let keep_zero = v == 0.0 && {
+                zeros += 1;
+                zeros % extra_zero == 0
+            };
+            if v != 0.0 || keep_zero {
+                cols.push(c);
+                vals.push(v);
+            }
+        }
+        start.push(cols.len());
+    }
+    (start, cols, vals)
+}
+
+/// The same rows given row-compressed give the dense path's result bit for bit, on
+/// feasible, slack-structured and infeasible problems, cold and warm.
+#[test]
+fn row_compressed_rows_give_the_dense_result_bit_for_bit() {
+    let mut rng = Rng(0x5eed_0011);
+    for i in 0..300 {
+        let (a, b) = (rng.below(10), rng.below(25));
+        let mut qp = match i % 3 {
+            0 => random_feasible(&mut rng, 2 + a, 1 + b),
+            _ => random_slack_mpc(&mut rng, 1 + a % 6, 1 + b % 3),
+        };
+        if i % 5 == 4 {
+            make_infeasible(&mut rng, &mut qp);
+        }
+        let (start, cols, vals) = compressed(&qp, 1 + i % 4);
+        let rows = SparseRows {
+            row_start: &start,
+            cols: &cols,
+            vals: &vals,
+        };
+        let mut dense = solver_for(&qp);
+        let mut sparse = solver_for(&qp);
+        let cold = solve(&mut dense, &qp, None);
+        sparse.set_hessian(&qp.p).unwrap();
+        let cold_sparse = sparse.solve_same_hessian_sparse(&qp.q, rows, &qp.lower, &qp.upper, None);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(cold, cold_sparse, "problem {i}");
+        assert_eq!(bits(dense.solution()), bits(sparse.solution()), "problem {i}");
+        assert_eq!(bits(dense.multipliers()), bits(sparse.multipliers()), "problem {i}");
+        let warm = dense.active_set().to_vec();
+        let w_dense = dense.solve_same_hessian(&qp.q, &qp.a, &qp.lower, &qp.upper, Some(&warm));
+        let w_sparse =
+            sparse.solve_same_hessian_sparse(&qp.q, rows, &qp.lower, &qp.upper, Some(&warm));
+        assert_eq!(w_dense, w_sparse, "problem {i}, warm");
+        assert_eq!(bits(dense.solution()), bits(sparse.solution()), "problem {i}, warm");
+    }
+}
+
+/// Row-compressed rows out of order, out of range or not finite are refused by name, and
+/// the previous answer stays.
+#[test]
+fn bad_row_compressed_rows_are_refused_by_name() {
+    let mut rng = Rng(0x5eed_0012);
+    let qp = random_feasible(&mut rng, 4, 6);
+    let (start, cols, vals) = compressed(&qp, usize::MAX);
+    let mut s = solver_for(&qp);
+    assert!(solve(&mut s, &qp, None).is_solved());
+    let z = s.solution().to_vec();
+    let refuse = |s: &mut ActiveSetQp, start: &[usize], cols: &[usize], vals: &[f64]| {
+        let rows = SparseRows {
+            row_start: start,
+            cols,
+            vals,
+        };
+        match s.solve_same_hessian_sparse(&qp.q, rows, &qp.lower, &qp.upper, None).status {
+            ActiveSetStatus::InvalidInput(e) => e.to_string(),
+            other => panic!("{other:?}"),
+        }
+    };
+    let mut down = start.clone();
+    down[2] = down[1].wrapping_sub(1).min(down[3] + 1);
+    assert!(refuse(&mut s, &down, &cols, &vals).starts_with("`row_start[2]`"));
+    let mut short_end = start.clone();
+    *short_end.last_mut().unwrap() -= 1;
+    assert!(refuse(&mut s, &short_end, &cols, &vals).starts_with("`row_start[6]`"));
+    let mut far = cols.clone();
+    far[3] = 4;
+    assert_eq!(
+        refuse(&mut s, &start, &far, &vals),
+        "`cols[3]` = 4 is out of order or not below 4"
+    );
+    let mut nan = vals.clone();
+    nan[1] = f64::NAN;
+    assert_eq!(refuse(&mut s, &start, &cols, &nan), "`vals[1]` = NaN is not finite");
+    assert!(refuse(&mut s, &start[..6], &cols, &vals).starts_with("`row_start` has 6 entries"));
+    assert_eq!(s.solution(), &z[..]);
 }
 
 /// A refused call leaves the previous answer in place.

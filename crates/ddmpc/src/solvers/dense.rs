@@ -15,7 +15,7 @@ use crate::error::Result;
 use crate::problem::constraints::ConstraintSet;
 use crate::problem::QpData;
 use crate::solvers::active_set::{
-    ActiveRow, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, InputError,
+    ActiveRow, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, InputError, SparseRows,
 };
 use crate::solvers::clarabel::ClarabelQp;
 use crate::solvers::{QpSolution, SolvePath, StepStatus};
@@ -38,15 +38,17 @@ pub struct ActiveSetPath {
     solver: ActiveSetQp,
     /// Dense `P`, column-major, lower triangle written.
     p: Vec<f64>,
-    /// Dense rows, row-major `rows.len() × n`.
-    a: Vec<f64>,
+    /// The rows, row-compressed (columns ascending); `a_src[t]` is entry `t`'s
+    /// `(index into A's values, sign)`, one side of each two-sided row.
+    a_start: Vec<usize>,
+    a_cols: Vec<usize>,
+    a_vals: Vec<f64>,
+    a_src: Vec<(usize, f64)>,
     lower: Vec<f64>,
     upper: Vec<f64>,
     rows: Vec<DenseRow>,
     /// `(index into P's values, dense position)`.
     p_scatter: Vec<(usize, usize)>,
-    /// `(index into A's values, dense position, sign)`; one side of each two-sided row.
-    a_scatter: Vec<(usize, usize, f64)>,
     /// The dense row of the same quantity and side one stage earlier, or [`NONE`].
     shift: Vec<usize>,
     /// The warm start of the next solve, and the step it was found at.
@@ -134,7 +136,8 @@ impl ActiveSetPath {
                     .unwrap_or(NONE),
             })
             .collect();
-        let mut a_scatter = Vec::new();
+        // entries per dense row, in column order
+        let mut per_row: Vec<Vec<(usize, usize, f64)>> = vec![Vec::new(); md];
         for c in 0..n {
             for nz in data.a_colptr[c]..data.a_colptr[c + 1] {
                 let r = data.a_rowval[nz];
@@ -145,8 +148,17 @@ impl ActiveSetPath {
                     continue;
                 }
                 let sign = if dr.upper == r { 1.0 } else { -1.0 };
-                a_scatter.push((nz, d * n + c, sign));
+                per_row[d].push((c, nz, sign));
             }
+        }
+        let mut a_start = vec![0];
+        let (mut a_cols, mut a_src) = (Vec::new(), Vec::new());
+        for entries in &per_row {
+            for &(c, nz, sign) in entries {
+                a_cols.push(c);
+                a_src.push((nz, sign));
+            }
+            a_start.push(a_cols.len());
         }
         let mut p_scatter = Vec::new();
         for c in 0..n {
@@ -160,12 +172,14 @@ impl ActiveSetPath {
         Ok(Self {
             solver,
             p: vec![0.0; n * n],
-            a: vec![0.0; md * n],
+            a_vals: vec![0.0; a_cols.len()],
+            a_start,
+            a_cols,
+            a_src,
             lower: vec![f64::NEG_INFINITY; md],
             upper: vec![f64::INFINITY; md],
             rows,
             p_scatter,
-            a_scatter,
             shift,
             warm: Vec::with_capacity(n),
             warm_k: None,
@@ -198,9 +212,17 @@ impl ActiveSetPath {
         self.solver.solution()
     }
 
-    /// The dense problem last solved: `(P` lower triangle, `A` row-major, `lower, upper)`.
-    pub fn problem(&self) -> (&[f64], &[f64], &[f64], &[f64]) {
-        (&self.p, &self.a, &self.lower, &self.upper)
+    /// The dense problem last solved: `(P` lower triangle, `A` row-major, `lower, upper)`
+    /// (allocates `A`).
+    pub fn problem(&self) -> (&[f64], Vec<f64>, &[f64], &[f64]) {
+        let n = self.solver.n();
+        let mut a = vec![0.0; self.lower.len() * n];
+        for (d, w) in self.a_start.windows(2).enumerate() {
+            for t in w[0]..w[1] {
+                a[d * n + self.a_cols[t]] = self.a_vals[t];
+            }
+        }
+        (&self.p, a, &self.lower, &self.upper)
     }
 
     /// The solver with its multipliers and active set of the last solve.
@@ -213,8 +235,8 @@ impl ActiveSetPath {
         for &(nz, pos) in &self.p_scatter {
             self.p[pos] = data.p_nz[nz];
         }
-        for &(nz, pos, sign) in &self.a_scatter {
-            self.a[pos] = sign * data.a_nz[nz];
+        for (v, &(nz, sign)) in self.a_vals.iter_mut().zip(&self.a_src) {
+            *v = sign * data.a_nz[nz];
         }
         for (d, dr) in self.rows.iter().enumerate() {
             if dr.upper != NONE {
@@ -253,9 +275,13 @@ impl ActiveSetPath {
         self.load(data);
         self.shift_warm_start(k);
         let out = match self.solver.set_hessian(&self.p) {
-            Ok(()) => Some(self.solver.solve_same_hessian(
+            Ok(()) => Some(self.solver.solve_same_hessian_sparse(
                 &data.q,
-                &self.a,
+                SparseRows {
+                    row_start: &self.a_start,
+                    cols: &self.a_cols,
+                    vals: &self.a_vals,
+                },
                 &self.lower,
                 &self.upper,
                 Some(&self.warm),

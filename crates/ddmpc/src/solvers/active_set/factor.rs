@@ -19,6 +19,8 @@ pub(super) struct Factor {
     pub(super) j: Vec<f64>,
     r: Vec<f64>,
     nact: usize,
+    /// `J = L⁻ᵀ` with no normal added since: [`Self::reset`] has nothing to do.
+    clean: bool,
 }
 
 /// `aᵀ b` with four accumulators: one running sum would make every product wait for the
@@ -101,6 +103,7 @@ impl Factor {
             j: vec![0.0; n * n],
             r: vec![0.0; n * n],
             nact: 0,
+            clean: false,
         }
     }
 
@@ -114,6 +117,7 @@ impl Factor {
     /// previous `L⁻ᵀ`. `self.j` serves as scratch.
     pub(super) fn set_hessian(&mut self, h: &[f64]) -> Result<(), (usize, f64)> {
         let n = self.n;
+        self.clean = false;
         let l = &mut self.j;
         for c in 0..n {
             l[c * n + c..(c + 1) * n].copy_from_slice(&h[c * n + c..(c + 1) * n]);
@@ -158,7 +162,10 @@ impl Factor {
 
     /// Back to no active normal: `J = L⁻ᵀ`.
     pub(super) fn reset(&mut self) {
-        self.j.copy_from_slice(&self.j0);
+        if !self.clean {
+            self.j.copy_from_slice(&self.j0);
+            self.clean = true;
+        }
         self.nact = 0;
     }
 
@@ -234,6 +241,7 @@ impl Factor {
         }
         self.r[q * n..q * n + q + 1].copy_from_slice(&d[..=q]);
         self.nact += 1;
+        self.clean = false;
     }
 
     /// Removes the active normal at position `idx` (`idx < nact`).

@@ -190,15 +190,13 @@ impl ActiveSetQp {
     pub(super) fn run(
         &mut self,
         q: &[f64],
-        a: &[f64],
-        lower: &[f64],
-        upper: &[f64],
         warm_start: &[ActiveRow],
+        load: impl FnOnce(&mut Self) -> bool,
     ) -> ActiveSetOutcome {
         for ((qs, &qi), &s) in self.qs.iter_mut().zip(q).zip(&self.scale) {
             *qs = qi * s;
         }
-        if !self.load_rows(a, lower, upper) {
+        if !load(self) {
             return self.finish(ActiveSetStatus::Infeasible, 0);
         }
         // Equalities first (never dropped), then the warm start; each kept only if it is

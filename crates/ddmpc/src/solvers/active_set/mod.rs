@@ -36,6 +36,8 @@
 mod factor;
 mod iterate;
 mod rows;
+
+pub use rows::SparseRows;
 #[cfg(test)]
 mod tests;
 
@@ -136,6 +138,15 @@ pub enum InputProblem {
     },
     /// [`ActiveSetQp::solve_same_hessian`] before any Hessian was accepted.
     NoHessian,
+    /// `field[index] = value` is out of order or not below `limit`.
+    Index {
+        /// Position in the slice.
+        index: usize,
+        /// The entry.
+        value: usize,
+        /// What it must stay below.
+        limit: usize,
+    },
 }
 
 /// An input refused before solving; names the field and the value.
@@ -172,6 +183,14 @@ impl fmt::Display for InputError {
             ),
             InputProblem::Setting { value } => write!(f, "setting `{field}` = {value} is invalid"),
             InputProblem::NoHessian => write!(f, "`{field}` was never set"),
+            InputProblem::Index {
+                index,
+                value,
+                limit,
+            } => write!(
+                f,
+                "`{field}[{index}]` = {value} is out of order or not below {limit}"
+            ),
         }
     }
 }
@@ -436,7 +455,32 @@ impl ActiveSetQp {
         if let Err(e) = self.check_problem(q, a, lower, upper) {
             return ActiveSetOutcome::refused(e);
         }
-        self.run(q, a, lower, upper, warm_start.unwrap_or(&[]))
+        self.run(q, warm_start.unwrap_or(&[]), |s| s.load_rows(a, lower, upper))
+    }
+
+    /// [`Self::solve_same_hessian`] with the rows given row-compressed: the same rows with
+    /// their nonzeros in the same order give the same result bit for bit, without the
+    /// O(m·n) scans of a dense `a`.
+    pub fn solve_same_hessian_sparse(
+        &mut self,
+        q: &[f64],
+        rows: SparseRows<'_>,
+        lower: &[f64],
+        upper: &[f64],
+        warm_start: Option<&[ActiveRow]>,
+    ) -> ActiveSetOutcome {
+        if !self.hessian_set {
+            return ActiveSetOutcome::refused(InputError {
+                field: "p",
+                problem: InputProblem::NoHessian,
+            });
+        }
+        if let Err(e) = self.check_sparse_problem(q, rows, lower, upper) {
+            return ActiveSetOutcome::refused(e);
+        }
+        self.run(q, warm_start.unwrap_or(&[]), |s| {
+            s.load_sparse_rows(rows, lower, upper)
+        })
     }
 
     /// The primal solution `z` of the last solve (the last iterate unless it was solved).

@@ -2,6 +2,18 @@
 
 use super::{ActiveSetQp, InputError, InputProblem, EQUALITY, IGNORED, INACTIVE};
 
+/// Rows given row-compressed: row `i` holds `vals[t]` at column `cols[t]` for `t` in
+/// `row_start[i]..row_start[i + 1]`.
+#[derive(Debug, Clone, Copy)]
+pub struct SparseRows<'a> {
+    /// `m + 1` offsets, from 0 to `cols.len()`, never decreasing.
+    pub row_start: &'a [usize],
+    /// Column of each entry, below `n`.
+    pub cols: &'a [usize],
+    /// Value of each entry.
+    pub vals: &'a [f64],
+}
+
 pub(super) fn check_len(
     field: &'static str,
     actual: usize,
@@ -95,6 +107,85 @@ impl ActiveSetQp {
         Ok(())
     }
 
+    /// Row-compressed rows, checked against `n` and the bounds' length, or the field and
+    /// the entry that is wrong.
+    pub(super) fn check_sparse_problem(
+        &self,
+        q: &[f64],
+        rows: SparseRows<'_>,
+        lower: &[f64],
+        upper: &[f64],
+    ) -> Result<(), InputError> {
+        let m = lower.len();
+        if m > self.m_max {
+            return Err(InputError {
+                field: "lower",
+                problem: InputProblem::TooManyRows {
+                    max: self.m_max,
+                    actual: m,
+                },
+            });
+        }
+        check_len("q", q.len(), self.n)?;
+        check_len("upper", upper.len(), m)?;
+        check_len("row_start", rows.row_start.len(), m + 1)?;
+        let nnz = rows.cols.len();
+        check_len("vals", rows.vals.len(), nnz)?;
+        let index = |field, index, value, limit| InputError {
+            field,
+            problem: InputProblem::Index {
+                index,
+                value,
+                limit,
+            },
+        };
+        let cap = self.m_max * self.n;
+        if nnz > cap {
+            return Err(index("row_start", m, nnz, cap + 1));
+        }
+        // from 0, never decreasing, to `nnz`
+        let mut prev = 0;
+        for (i, &s) in rows.row_start.iter().enumerate() {
+            let ok = s >= prev && s <= nnz && (i > 0 || s == 0) && (i < m || s == nnz);
+            if !ok {
+                return Err(index("row_start", i, s, nnz + 1));
+            }
+            prev = s;
+        }
+        if let Some(t) = rows.cols.iter().position(|&c| c >= self.n) {
+            return Err(index("cols", t, rows.cols[t], self.n));
+        }
+        check_finite("q", q)?;
+        check_finite("vals", rows.vals)?;
+        check_bounds("lower", lower, f64::INFINITY)?;
+        check_bounds("upper", upper, f64::NEG_INFINITY)?;
+        Ok(())
+    }
+
+    /// Sets row `i`'s norm and state once its entries `row_start[i]..nnz` are in place;
+    /// `false` when the row alone is infeasible.
+    fn close_row(&mut self, i: usize, nnz: usize, sq: f64, lo: f64, up: f64) -> bool {
+        self.norm[i] = sq.sqrt();
+        let mut feasible = true;
+        self.state[i] = if lo > up {
+            feasible = false;
+            INACTIVE
+        } else if nnz == self.row_start[i] {
+            let tol = self.settings.primal_tolerance;
+            if lo > tol * (1.0 + lo.abs()) || up < -tol * (1.0 + up.abs()) {
+                feasible = false;
+            }
+            IGNORED
+        } else if lo == f64::NEG_INFINITY && up == f64::INFINITY {
+            IGNORED
+        } else if lo == up {
+            EQUALITY
+        } else {
+            INACTIVE
+        };
+        feasible
+    }
+
     /// Copies the checked rows into the sparse scaled form and sets each row's state.
     /// Returns `false` when a row alone is infeasible (crossed bounds, or a zero row whose
     /// bounds exclude 0).
@@ -118,24 +209,38 @@ impl ActiveSetQp {
                     sq += v * v;
                 }
             }
-            self.norm[i] = sq.sqrt();
-            let (lo, up) = (lower[i], upper[i]);
-            self.state[i] = if lo > up {
-                feasible = false;
-                INACTIVE
-            } else if nnz == self.row_start[i] {
-                let tol = self.settings.primal_tolerance;
-                if lo > tol * (1.0 + lo.abs()) || up < -tol * (1.0 + up.abs()) {
-                    feasible = false;
+            feasible &= self.close_row(i, nnz, sq, lower[i], upper[i]);
+        }
+        self.row_start[m] = nnz;
+        feasible
+    }
+
+    /// [`Self::load_rows`] from checked row-compressed rows (zeros among them dropped).
+    pub(super) fn load_sparse_rows(
+        &mut self,
+        rows: SparseRows<'_>,
+        lower: &[f64],
+        upper: &[f64],
+    ) -> bool {
+        let m = lower.len();
+        self.m = m;
+        self.lower[..m].copy_from_slice(lower);
+        self.upper[..m].copy_from_slice(upper);
+        let mut nnz = 0;
+        let mut feasible = true;
+        for i in 0..m {
+            self.row_start[i] = nnz;
+            let span = rows.row_start[i]..rows.row_start[i + 1];
+            let mut sq = 0.0;
+            for (&c, &v) in rows.cols[span.clone()].iter().zip(&rows.vals[span]) {
+                if v != 0.0 {
+                    self.cols[nnz] = c;
+                    self.vals[nnz] = v * self.scale[c];
+                    nnz += 1;
+                    sq += v * v;
                 }
-                IGNORED
-            } else if lo == f64::NEG_INFINITY && up == f64::INFINITY {
-                IGNORED
-            } else if lo == up {
-                EQUALITY
-            } else {
-                INACTIVE
-            };
+            }
+            feasible &= self.close_row(i, nnz, sq, lower[i], upper[i]);
         }
         self.row_start[m] = nnz;
         feasible
