@@ -72,6 +72,9 @@ class StepOutput:
         return self.status.solved
 
 
+_STATUS: dict[str, StepStatus] = {s.value: s for s in StepStatus}
+_new_output = object.__new__
+
 #: Names of ``StepOutput.disturbance``'s entries: voltage offsets (fraction of ``U0``), axle
 #: torques [N·m], body-frame forward and lateral velocity [m/s], yaw rate [rad/s].
 DISTURBANCE_NAMES: tuple[str, ...] = tuple(_core.DISTURBANCE_NAMES)
@@ -141,13 +144,17 @@ class Controller:
         InvalidValueError
             If ``k`` is out of range or ``state`` has the wrong shape or non-finite entries.
         """
-        i = self._index(k)
+        # a plain non-negative int needs none of _index's checks
+        i = k if type(k) is int and k >= 0 else self._index(k)
         x = float_array("state", state)
         with self._lock:
             out = self._inner.step(i, x)
-        return StepOutput(
+        # the frozen dataclass's __init__ sets each field through object.__setattr__, which
+        # costs more than the Rust step at small horizons: fill its __dict__ at once instead
+        res = _new_output(StepOutput)
+        res.__dict__.update(
             u=out.u,
-            status=StepStatus(out.status),
+            status=_STATUS[out.status],
             path=out.path,
             iterations=out.iterations,
             solve_time_us=out.solve_time_us,
@@ -156,6 +163,7 @@ class Controller:
             estimated_state=out.estimated_state,
             disturbance=out.disturbance,
         )
+        return res
 
     @property
     def measurement_len(self) -> int:
