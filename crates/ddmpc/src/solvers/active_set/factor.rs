@@ -145,15 +145,20 @@ impl Factor {
                 }
             }
         }
-        // Column k of L⁻ᵀ solves Lᵀ x = e_k by back substitution; row i reads column i of
-        // L below the diagonal, so every product is a contiguous dot.
+        // X = L⁻ᵀ solves Lᵀ X = I: row i of X from the rows below it,
+        // X[i][k] = −(Σ_{t=i+1..=k} L[t][i] X[t][k]) / L[i][i]. For one i the k are
+        // independent (no chain of divisions), and each sum reads column i of L and column k
+        // of X, both contiguous.
         for k in 0..n {
-            let col = &mut self.j0[k * n..(k + 1) * n];
-            col[k + 1..].fill(0.0);
-            col[k] = 1.0 / l[k + k * n];
-            for i in (0..k).rev() {
+            self.j0[k * n + k + 1..(k + 1) * n].fill(0.0);
+        }
+        for i in (0..n).rev() {
+            let rinv = 1.0 / l[i + i * n];
+            self.j0[i * n + i] = rinv;
+            for k in i + 1..n {
                 let li = &l[i * n + i + 1..i * n + k + 1];
-                col[i] = -dot(li, &col[i + 1..=k]) / l[i + i * n];
+                let xk = &self.j0[k * n + i + 1..k * n + k + 1];
+                self.j0[k * n + i] = -dot(li, xk) * rinv;
             }
         }
         self.reset();
