@@ -33,6 +33,8 @@ pub struct CondensedQp {
     /// One per constraint row, then one per slack (`−s ≤ 0`).
     rows: Vec<RowEntries>,
     data: QpData,
+    /// Row `ri` is the other side (same quantity and stage, opposite sign) of row `ri − 1`.
+    mirrors_previous: Vec<bool>,
     h: Vec<f64>,
     /// The prediction's step and model revision `h` was summed for.
     h_for: Option<(usize, u64)>,
@@ -121,7 +123,21 @@ impl CondensedQp {
             data.p_nz[base + s] = 2.0 * SLACK_QUADRATIC;
             data.q[n_u + s] = constraints.slack_weight;
         }
+        let mirrors_previous = (0..m0)
+            .map(|ri| {
+                ri > 0 && {
+                    let (a, b) = (&constraints.rows[ri - 1], &constraints.rows[ri]);
+                    (a.family, a.spec, a.stage) == (b.family, b.spec, b.stage)
+                        && a.sign == -b.sign
+                        && rows[ri - 1].entries[..rows[ri - 1].n_u_entries]
+                            .iter()
+                            .map(|e| e.0)
+                            .eq(rows[ri].entries[..rows[ri].n_u_entries].iter().map(|e| e.0))
+                }
+            })
+            .collect();
         Self {
+            mirrors_previous,
             horizon: n,
             n_u,
             n_slack,
@@ -232,13 +248,24 @@ impl CondensedQp {
             let spec = constraints.spec(row);
             let j = row.stage;
             let re = &self.rows[ri];
-            for &(col, nzi) in &re.entries[..re.n_u_entries] {
-                let s_col = pred.s_col(j, col);
-                let mut v: f64 = re.coeffs.iter().map(|&(i, c)| c * s_col[i]).sum();
-                if col >= NU * j && col < NU * (j + 1) {
-                    v += spec.du[col - NU * j];
+            if self.mirrors_previous[ri] {
+                // the other side of the row before: the same entries, the other sign
+                let prev = &self.rows[ri - 1];
+                for (&(_, nzi), &(_, nzp)) in re.entries[..re.n_u_entries]
+                    .iter()
+                    .zip(&prev.entries[..prev.n_u_entries])
+                {
+                    d.a_nz[nzi] = -d.a_nz[nzp];
                 }
-                d.a_nz[nzi] = row.sign * v;
+            } else {
+                for &(col, nzi) in &re.entries[..re.n_u_entries] {
+                    let s_col = pred.s_col(j, col);
+                    let mut v: f64 = re.coeffs.iter().map(|&(i, c)| c * s_col[i]).sum();
+                    if col >= NU * j && col < NU * (j + 1) {
+                        v += spec.du[col - NU * j];
+                    }
+                    d.a_nz[nzi] = row.sign * v;
+                }
             }
             let f = pred.f(j);
             let fixed: f64 = re.coeffs.iter().map(|&(i, c)| c * f[i]).sum();
