@@ -81,8 +81,9 @@ class MpcConfig:
     time_limit: float | None = _D["time_limit"]
     """Wall-time limit of one solve [s]; a solve that hits it falls back to the feed-forward."""
     fast_path: bool = _D["fast_path"]
-    """Try the unconstrained optimum (Riccati recursion) first; skip the QP solve when it
-    satisfies every constraint (it is then the QP's optimum)."""
+    """Try the unconstrained optimum first; skip the QP solve when it satisfies every
+    constraint (it is then the QP's optimum). With the active set up to N = 20 that optimum is
+    the solver's own first iterate, beyond by a Riccati recursion (O(N))."""
     formulation: Literal["auto", "condensed", "sparse"] = _D["formulation"]
     """Condensed or sparse QP for Clarabel; ``"auto"`` picks by the horizon."""
     solver: Literal["auto", "active_set", "clarabel"] = _D["solver"]

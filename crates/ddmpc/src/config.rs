@@ -252,9 +252,11 @@ pub struct MpcSettings {
     pub max_iterations: u32,
     /// Wall-time limit of one solve \[s\]; `None` for none. A solve that hits it falls back.
     pub time_limit: Option<f64>,
-    /// Try the unconstrained optimum (Riccati recursion, O(N)) first and skip the QP solve
-    /// when it satisfies every constraint (it is then the QP's optimum). The active set skips
-    /// the try right after a step it solved with rows active.
+    /// Try the unconstrained optimum first and skip the QP solve when it satisfies every
+    /// constraint (it is then the QP's optimum): up to
+    /// [`Solver::ACTIVE_SET_FIRST_UP_TO_HORIZON`] with the active set it is that solver's
+    /// first iterate, beyond by a Riccati recursion (O(N)), which the active set skips right
+    /// after a step it solved with rows active. `false` reports every step as the QP's.
     pub fast_path: bool,
     /// Condensed or sparse QP for Clarabel; `Auto` picks by the horizon.
     pub formulation: Formulation,
