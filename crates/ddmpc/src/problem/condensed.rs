@@ -244,6 +244,8 @@ impl CondensedQp {
                 nz += 1;
             }
         }
+        // `fixed + o(k+j)` of the last row, which its other side shares
+        let mut shared = 0.0;
         for (ri, row) in constraints.rows.iter().enumerate() {
             let spec = constraints.spec(row);
             let j = row.stage;
@@ -267,9 +269,12 @@ impl CondensedQp {
                     d.a_nz[nzi] = row.sign * v;
                 }
             }
-            let f = pred.f(j);
-            let fixed: f64 = re.coeffs.iter().map(|&(i, c)| c * f[i]).sum();
-            d.b[ri] = constraints.rhs(row, reference, k, fixed);
+            if !self.mirrors_previous[ri] {
+                let f = pred.f(j);
+                let fixed: f64 = re.coeffs.iter().map(|&(i, c)| c * f[i]).sum();
+                shared = fixed + constraints.offset(row, reference, k);
+            }
+            d.b[ri] = constraints.bound(row) - row.sign * shared;
         }
     }
 }
