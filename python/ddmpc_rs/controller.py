@@ -53,8 +53,8 @@ class StepOutput:
     """``"unconstrained"`` (the fast path, no QP solve), ``"active_set"``, or ``"condensed"`` or
     ``"sparse"`` (Clarabel)."""
     iterations: int
-    """QP solver iterations: active-set changes or interior-point iterations (0 on the fast
-    path)."""
+    """QP solver iterations: active-set changes or interior-point iterations (0 when the Riccati
+    recursion gave the input; the active set counts the warm-start rows it dropped)."""
     solve_time_us: float
     """Wall time of the QP data update and solve [µs]."""
     step_time_us: float

@@ -33,7 +33,8 @@ pub struct StepOutput {
     pub u: [f64; 2],
     /// How the solve went; on a fallback the clamped feed-forward is applied.
     pub status: StepStatus,
-    /// Iterations of the QP solver (0 on the fast path).
+    /// Iterations of the QP solver: 0 when the Riccati recursion gave the input; the active
+    /// set counts its changes, the warm-start rows it dropped included.
     pub iterations: u32,
     /// Wall time of the QP data update and solve \[µs\].
     pub solve_time_us: f64,
