@@ -89,7 +89,7 @@ class MpcConfig:
     """QP solver of the constrained steps: the warm-started active set (Clarabel when it
     cannot certify the optimum) or Clarabel; ``"auto"`` picks by the horizon."""
     offset_free: bool = _D["offset_free"]
-    """Estimate integrating disturbances (voltages, axle torques, body-frame velocities) and
+    """Estimate integrating disturbances (voltages, axle torques, body-frame kinematic errors) and
     predict with them, so model errors and loads leave no standing error. Off is the paper's
     controller."""
     measured: Literal["full", "no_currents"] = _D["measured"]
@@ -100,7 +100,7 @@ class MpcConfig:
     heading rad]``."""
     kf_disturbance_noise: Sequence[float] = tuple(_D["kf_disturbance_noise"])
     """Kalman filter random walk per sample of the disturbances ``[voltage (fraction of U0),
-    axle torque N·m, body velocity m/s, yaw rate rad/s]``."""
+    axle torque N·m, speed gain and side slip (relative), yaw rate rad/s]``."""
     kf_measurement_noise: Sequence[float] = tuple(_D["kf_measurement_noise"])
     """Kalman filter measurement noise ``[current A, wheel speed rad/s, position m,
     heading rad]``."""

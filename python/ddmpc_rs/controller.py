@@ -73,7 +73,8 @@ class StepOutput:
 
 
 #: Names of ``StepOutput.disturbance``'s entries: voltage offsets (fraction of ``U0``), axle
-#: torques [N·m], body-frame forward and lateral velocity [m/s], yaw rate [rad/s].
+#: torques [N·m], the relative speed gain on ``(v, omega)`` and side slip (lateral over forward
+#: speed), yaw rate [rad/s].
 DISTURBANCE_NAMES: tuple[str, ...] = tuple(_core.DISTURBANCE_NAMES)
 
 

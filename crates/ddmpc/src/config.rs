@@ -257,7 +257,8 @@ pub struct MpcSettings {
     /// `[current A, wheel speed rad/s, position m, heading rad]`.
     pub kf_state_noise: [f64; 4],
     /// Kalman filter: per-sample random walk (standard deviations) of the disturbances
-    /// `[voltage (fraction of U0), wheel torque N·m, body velocity m/s, yaw rate rad/s]`.
+    /// `[voltage (fraction of U0), wheel torque N·m, speed gain and side slip (relative),
+    /// yaw rate rad/s]`.
     pub kf_disturbance_noise: [f64; 4],
     /// Kalman filter: measurement noise (standard deviations)
     /// `[current A, wheel speed rad/s, position m, heading rad]`.
@@ -290,7 +291,7 @@ impl Default for MpcSettings {
             offset_free: false,
             measured: Measured::Full,
             kf_state_noise: [0.5, 5.0, 0.01, 0.01],
-            kf_disturbance_noise: [0.1, 0.1, 0.1, 0.1],
+            kf_disturbance_noise: [0.1, 0.1, 0.02, 0.5],
             kf_measurement_noise: [0.05, 1.0, 0.01, 0.01],
         }
     }
@@ -511,8 +512,9 @@ impl MpcSettings {
         field(
             "kf_disturbance_noise",
             FieldKind::Floats(4),
-            "fraction of U0, N m, m/s, rad/s",
-            "Kalman filter random walk per sample of [voltage, wheel torque, velocity, yaw rate]",
+            "fraction of U0, N m, 1, rad/s",
+            "Kalman filter random walk per sample of [voltage, wheel torque, speed gain and side \
+             slip, yaw rate]",
         ),
         field(
             "kf_measurement_noise",

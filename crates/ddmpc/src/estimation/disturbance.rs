@@ -13,11 +13,13 @@ pub enum Disturbance {
     Voltage(usize),
     /// External torque on wheel `i`'s axle \[N·m\]: a slope, a towed load, friction.
     WheelTorque(usize),
-    /// Added to the chassis' forward speed \[m/s\], in the body frame: wheel radius, gearing.
-    BodyVelocity,
-    /// Sideways speed of point B \[m/s\], in the body frame: what the forward speed and yaw rate
-    /// cannot explain in the position (wheel distances, the chassis' inertia).
-    LateralVelocity,
+    /// Relative error of the whole body twist: the chassis moves at `(1 + d)·(v, ω)` of the
+    /// model's. Wheel radius and gearing (`r_G`) scale the forward speed and the yaw rate alike,
+    /// so on any path that error is this one constant (scaled by the reference speed).
+    SpeedGain,
+    /// Sideways speed of point B over its forward speed (a side-slip angle, in the body frame):
+    /// what the forward speed and yaw rate cannot explain in the position.
+    SideSlip,
     /// Added to the yaw rate \[rad/s\]: wheel distances, unequal wheels.
     YawRate,
 }
@@ -28,10 +30,15 @@ pub const ALL_DISTURBANCES: [Disturbance; 7] = [
     Disturbance::Voltage(1),
     Disturbance::WheelTorque(0),
     Disturbance::WheelTorque(1),
-    Disturbance::BodyVelocity,
-    Disturbance::LateralVelocity,
+    Disturbance::SpeedGain,
+    Disturbance::SideSlip,
     Disturbance::YawRate,
 ];
+
+/// Smallest speed \[m/s\] that scales [`Disturbance::SpeedGain`] and [`Disturbance::SideSlip`]:
+/// at rest their columns keep this length, so the rank condition holds on any path (below it
+/// a 20 % gain error moves the robot by less than 2 cm/s).
+pub const MIN_GAIN_SPEED: f64 = 0.1;
 
 impl Disturbance {
     /// Position in [`ALL_DISTURBANCES`].
@@ -39,8 +46,8 @@ impl Disturbance {
         match self {
             Disturbance::Voltage(i) => i.min(1),
             Disturbance::WheelTorque(i) => 2 + i.min(1),
-            Disturbance::BodyVelocity => 4,
-            Disturbance::LateralVelocity => 5,
+            Disturbance::SpeedGain => 4,
+            Disturbance::SideSlip => 5,
             Disturbance::YawRate => 6,
         }
     }
@@ -55,7 +62,7 @@ impl Disturbance {
         match self {
             Disturbance::Voltage(_) => 0,
             Disturbance::WheelTorque(_) => 1,
-            Disturbance::BodyVelocity | Disturbance::LateralVelocity => 2,
+            Disturbance::SpeedGain | Disturbance::SideSlip => 2,
             Disturbance::YawRate => 3,
         }
     }
@@ -86,43 +93,70 @@ impl DisturbanceModel {
         self.kinds.is_empty()
     }
 
-    /// Writes `B_d(k)` column-major (`nx × n_d`) into `out`. The voltage columns are the
-    /// stage's own `B(k)`; the body-frame ones rotate with the reference heading at mid-sample
-    /// (a constant body-frame error is a constant `d` along any path); the yaw rate also moves
-    /// the position by half a sample's turn. They need not be exact: the estimate absorbs the
-    /// difference, and the same `B_d` serves the filter and the prediction.
+    /// Writes `B_d(k)` column-major (`nx × n_d`) into `out`, from the reference at mid-sample.
+    /// The voltage columns are the stage's own `B(k)`. A torque's motor rows are its zero-order
+    /// hold; its pose rows are those of the held voltage that moves the wheel speeds the same
+    /// way over the sample (after the millisecond electrical transient a voltage acts on the
+    /// chassis as a torque does), so a load does not show as a speed error. The kinematic
+    /// columns rotate with the reference heading (a body-frame error is a constant `d` along
+    /// any path); the speed gain and the side slip scale with the reference speed `v_r`
+    /// (at least [`MIN_GAIN_SPEED`]) and the gain with the yaw rate `ω_r` too, so a wheel-radius
+    /// error is one constant while `v_r` and `ω_r` change. A yaw rate also moves the position by
+    /// half a sample's turn. They need not be exact: the estimate absorbs the difference, and
+    /// the same `B_d` serves the filter and the prediction.
     pub fn fill(&self, model: &LtvModel, reference: &Reference, k: usize, out: &mut [f64]) {
         let (nx, po) = (model.nx, model.pose_offset);
         let t = reference.sample_time_s;
         out.fill(0.0);
         let alpha = 0.5 * (reference.pose(k)[2] + reference.pose(k + 1)[2]);
         let (s, c) = alpha.sin_cos();
-        let a = model.a(k);
+        let v = 0.5 * (reference.v(k) + reference.v(k + 1));
+        let v = v.signum() * v.abs().max(MIN_GAIN_SPEED);
+        let omega = 0.5 * (reference.omega(k) + reference.omega(k + 1));
+        let (a, b) = (model.a(k), model.b(k));
+        let heading = &a[(po + 2) * nx..(po + 3) * nx];
+        // yaw rate `w` over the sample: the heading moves by `w T`, the position by half of it
+        let yaw = |o: &mut [f64], w: f64| {
+            o[po] += 0.5 * t * w * heading[po];
+            o[po + 1] += 0.5 * t * w * heading[po + 1];
+            o[po + 2] += t * w;
+        };
         for (col, kind) in self.kinds.iter().enumerate() {
             let o = &mut out[col * nx..(col + 1) * nx];
             match *kind {
-                Disturbance::Voltage(i) => o.copy_from_slice(&model.b(k)[i * nx..(i + 1) * nx]),
+                Disturbance::Voltage(i) => o.copy_from_slice(&b[i * nx..(i + 1) * nx]),
                 Disturbance::WheelTorque(i) => {
                     for r in 0..4 {
                         o[r] = self.torque_d[(r, i)];
                     }
+                    if let Some(u) = self.equivalent_voltage(b, nx, i) {
+                        for r in 4..nx {
+                            o[r] = b[r] * u[0] + b[nx + r] * u[1];
+                        }
+                    }
                 }
-                Disturbance::BodyVelocity => {
-                    o[po] = c * t;
-                    o[po + 1] = s * t;
+                Disturbance::SpeedGain => {
+                    o[po] = c * t * v;
+                    o[po + 1] = s * t * v;
+                    yaw(o, omega);
                 }
-                Disturbance::LateralVelocity => {
-                    o[po] = -s * t;
-                    o[po + 1] = c * t;
+                Disturbance::SideSlip => {
+                    o[po] = -s * t * v;
+                    o[po + 1] = c * t * v;
                 }
-                Disturbance::YawRate => {
-                    let heading_col = (po + 2) * nx;
-                    o[po] = 0.5 * t * a[heading_col + po];
-                    o[po + 1] = 0.5 * t * a[heading_col + po + 1];
-                    o[po + 2] = t;
-                }
+                Disturbance::YawRate => yaw(o, 1.0),
             }
         }
+    }
+
+    /// The held voltage `u` with `B(k)`'s wheel-speed rows times `u` equal to axle torque `i`'s
+    /// (its zero-order hold), when those rows are invertible.
+    fn equivalent_voltage(&self, b: &[f64], nx: usize, i: usize) -> Option<[f64; 2]> {
+        let (b00, b01, b10, b11) = (b[2], b[nx + 2], b[3], b[nx + 3]);
+        let det = b00 * b11 - b01 * b10;
+        let (t0, t1) = (self.torque_d[(2, i)], self.torque_d[(3, i)]);
+        (det.abs() > 1e-12 * (b00 * b00 + b01 * b01 + b10 * b10 + b11 * b11))
+            .then(|| [(b11 * t0 - b01 * t1) / det, (b00 * t1 - b10 * t0) / det])
     }
 
     /// The detectability condition of offset-free estimation at every stage:

@@ -12,11 +12,21 @@
 //! - two **axle torques**, through the zero-order hold of
 //!   [`load_torque_matrix`](crate::model::dynamics::load_torque_matrix): loads and the
 //!   chassis' errors. With the voltages they span every constant offset of the four motor
-//!   states, so the measured currents and speeds leave no residual;
-//! - three **body-frame velocities** (forward, lateral, yaw rate) on the kinematics: the
-//!   kinematic errors, which no motor offset can explain once the wheel speeds are measured.
-//!   In the body frame they are constant along a circle (a wheel-radius error scales the
-//!   forward speed, not its world-frame components), so an integrator holds them.
+//!   states, so the measured currents and speeds leave no residual. The pose moves under a
+//!   torque within the sample as under the voltage that turns the wheels alike, so a load
+//!   is not mistaken for a kinematic error;
+//! - three **kinematic** errors in the body frame, which no motor offset can explain once the
+//!   wheel speeds are measured: a **speed gain** on the whole twist `(v, ω)`, a **side slip**
+//!   (lateral over forward speed) and a **yaw-rate** offset. A wheel-radius or gearing error
+//!   (`r_G`) scales the forward speed and the yaw rate alike, so it is a gain, and on a path
+//!   whose speed and turn rate change all the time (an S-curve, a figure eight) an additive
+//!   velocity offset would have to follow `v(t)` and `ω(t)` with a lag. Scaled by the
+//!   reference's `v_r` and `ω_r`, the gain is one constant on every path, which an
+//!   integrator holds. A wheel-distance error scales the yaw rate alone; it stays an additive
+//!   integrator, which is constant on a circle and follows elsewhere: a yaw gain of its own
+//!   would vanish wherever `ω_r = 0`, and the pose has room for three independent columns
+//!   only. These three are independent whenever the forward component is nonzero, which the
+//!   floor [`MIN_GAIN_SPEED`](disturbance::MIN_GAIN_SPEED) on the scaling speed keeps at rest.
 //!
 //! Without the currents (5 values: wheel speeds and pose) the torques are dropped: they and
 //! the voltages are not distinguishable from the speeds alone.
@@ -58,8 +68,8 @@ use disturbance::{Disturbance, DisturbanceModel, ALL_DISTURBANCES};
 pub struct Estimate {
     /// `[i_L, i_R, ω_L, ω_R, x, y, α]`.
     pub state: [f64; 7],
-    /// `[voltage_L, voltage_R, torque_L, torque_R, velocity, lateral_velocity, yaw_rate]`
-    /// (fraction of `U0`, N·m, m/s, rad/s); zero where the model has none.
+    /// `[voltage_L, voltage_R, torque_L, torque_R, speed_gain, side_slip, yaw_rate]`
+    /// (fraction of `U0`, N·m, relative, relative, rad/s); zero where the model has none.
     pub disturbance: [f64; 7],
 }
 
@@ -69,8 +79,8 @@ pub const DISTURBANCE_NAMES: [&str; 7] = [
     "voltage_R",
     "torque_L",
     "torque_R",
-    "velocity",
-    "lateral_velocity",
+    "speed_gain",
+    "side_slip",
     "yaw_rate",
 ];
 
