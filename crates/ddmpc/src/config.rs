@@ -291,7 +291,7 @@ impl Default for MpcSettings {
             offset_free: false,
             measured: Measured::Full,
             kf_state_noise: [0.5, 5.0, 0.01, 0.01],
-            kf_disturbance_noise: [0.1, 0.1, 0.02, 0.5],
+            kf_disturbance_noise: [0.1, 0.1, 0.02, 0.1],
             kf_measurement_noise: [0.05, 1.0, 0.01, 0.01],
         }
     }
