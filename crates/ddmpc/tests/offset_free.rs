@@ -6,7 +6,7 @@ use ddmpc::internals::{self, Disturbance};
 use ddmpc::robustness::{offset_free_scenarios, rms_after, scaled_params};
 use ddmpc::{
     simulate, Circle, Controller, FigureEight, Measured, ModelKind, MpcConfig, MpcSettings,
-    PaperSCurve, RobotParams, SimulationOptions, Trajectory,
+    PaperSCurve, Plant, RobotParams, SimulationOptions, Trajectory,
 };
 
 fn cfg(offset_free: bool, measured: Measured) -> MpcConfig {
@@ -17,6 +17,112 @@ fn cfg(offset_free: bool, measured: Measured) -> MpcConfig {
         ..Default::default()
     })
     .unwrap()
+}
+
+/// Column `index` of `B_d(k)` (in the order of the estimate) of a full-measurement controller.
+fn disturbance_column(ctrl: &mut Controller, k: usize, index: usize) -> Vec<f64> {
+    let nx = internals::model(ctrl).nx;
+    let (f, ..) = internals::estimator_matrices(ctrl, k, [0.0; 2]).unwrap();
+    (0..nx).map(|r| f[(r, nx + index)]).collect()
+}
+
+/// `|a − b| ≤ tol · max|b|` over `rows`.
+fn assert_close(a: &[f64], b: &[f64], rows: std::ops::Range<usize>, tol: f64, what: &str) {
+    let scale = rows.clone().map(|r| b[r].abs()).fold(0.0, f64::max);
+    assert!(scale > 0.0, "{what}: no response");
+    for r in rows {
+        assert!(
+            (a[r] - b[r]).abs() <= tol * scale,
+            "{what} row {r}: {} vs {} (scale {scale})",
+            a[r],
+            b[r]
+        );
+    }
+}
+
+#[test]
+fn an_axle_torque_moves_the_state_within_a_sample_as_the_plant_does() {
+    // independent: the nonlinear plant's state after one sample from the reference state
+    // under the feed-forward, with and without a small torque on one axle
+    let p = RobotParams::default();
+    let mut ctrl = Controller::new(p, cfg(true, Measured::Full), &PaperSCurve).unwrap();
+    let t = ctrl.config().T;
+    let tau = -0.01;
+    for k in [0, 2, 4] {
+        let (x0, u) = (
+            ctrl.reference_state(k).unwrap(),
+            ctrl.feedforward(k).unwrap(),
+        );
+        let mut free = x0;
+        Plant::new(&p, t, 1e-4).unwrap().advance(&mut free, u);
+        for wheel in 0..2 {
+            let col = disturbance_column(&mut ctrl, k, 2 + wheel);
+            let mut load = [0.0; 2];
+            load[wheel] = tau;
+            let mut loaded = x0;
+            let plant = Plant::new(&p, t, 1e-4)
+                .unwrap()
+                .with_load_torque(load)
+                .unwrap();
+            plant.advance(&mut loaded, u);
+            let d: Vec<f64> = (0..7).map(|r| (loaded[r] - free[r]) / tau).collect();
+            let what = format!("k = {k}, wheel {wheel}");
+            // the motor block is linear: its zero-order hold is exact
+            assert_close(&col, &d, 0..4, 1e-6, &what);
+            // the pose, through the equivalent voltage: within the electrical transient
+            assert_close(&col, &d, 4..7, 0.03, &what);
+        }
+    }
+}
+
+#[test]
+fn the_speed_gain_scales_the_reference_twist_over_a_sample() {
+    // independent: the unicycle under (1 + g)·(v, ω), v and ω linear over the sample (RK4),
+    // differentiated in g; the motor states do not move
+    let p = RobotParams::default();
+    let eight = FigureEight::new(2.0, 0.8).unwrap();
+    let mut ctrl = Controller::new(p, cfg(true, Measured::Full), &eight).unwrap();
+    let t = ctrl.config().T;
+    for k in [0, 2, 4] {
+        let col = disturbance_column(&mut ctrl, k, 4);
+        let r = ctrl.reference();
+        let (v, w, start) = (
+            [r.v(k), r.v(k + 1)],
+            [r.omega(k), r.omega(k + 1)],
+            r.pose(k),
+        );
+        let run = |g: f64| {
+            let f = |s: f64, q: [f64; 3]| {
+                let (vs, ws) = (v[0] + (v[1] - v[0]) * s / t, w[0] + (w[1] - w[0]) * s / t);
+                [
+                    (1.0 + g) * vs * q[2].cos(),
+                    (1.0 + g) * vs * q[2].sin(),
+                    (1.0 + g) * ws,
+                ]
+            };
+            let (n, mut q) = (200, start);
+            let h = t / n as f64;
+            for i in 0..n {
+                let s = i as f64 * h;
+                let k1 = f(s, q);
+                let k2 = f(s + h / 2.0, std::array::from_fn(|j| q[j] + h / 2.0 * k1[j]));
+                let k3 = f(s + h / 2.0, std::array::from_fn(|j| q[j] + h / 2.0 * k2[j]));
+                let k4 = f(s + h, std::array::from_fn(|j| q[j] + h * k3[j]));
+                q = std::array::from_fn(|j| {
+                    q[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+                });
+            }
+            q
+        };
+        let g = 1e-4;
+        let (a, b) = (run(g), run(-g));
+        let mut d = vec![0.0; 7];
+        for i in 0..3 {
+            d[4 + i] = (a[i] - b[i]) / (2.0 * g);
+        }
+        assert_eq!(&col[..4], &[0.0; 4], "k = {k}");
+        assert_close(&col, &d, 4..7, 0.01, &format!("k = {k}"));
+    }
 }
 
 #[test]
@@ -121,6 +227,22 @@ fn the_figure_eight_error_halves_over_a_steady_lap() {
 }
 
 #[test]
+fn the_figure_eight_error_halves_from_the_start() {
+    // over the first lap, while the estimate settles: a wheel-radius error is one constant
+    // speed gain, so it is learnt once instead of followed (the alternating plant was 0.68)
+    let p = RobotParams::default();
+    let eight = FigureEight::new(2.0, 0.8).unwrap();
+    for s in &offset_free_scenarios(&p)[1..4] {
+        let off = simulate(p, cfg(false, Measured::Full), &eight, &s.options).unwrap();
+        let on = simulate(p, cfg(true, Measured::Full), &eight, &s.options).unwrap();
+        let (e_off, e_on) = (rms_after(&off, 0.0), rms_after(&on, 0.0));
+        assert!(e_on < 0.45 * e_off, "{}: {e_on} vs {e_off}", s.name);
+        assert_eq!(on.fallback_steps(), 0, "{}", s.name);
+        assert!(on.u_min() >= 0.0 && on.u_max() <= 1.0, "{}", s.name);
+    }
+}
+
+#[test]
 fn the_s_curve_error_halves_and_estimation_without_currents_keeps_up() {
     let p = RobotParams::default();
     for factor in [1.2, 0.8] {
@@ -147,4 +269,12 @@ fn the_s_curve_error_halves_and_estimation_without_currents_keeps_up() {
     assert!(e1 <= 1.05 * e0, "nominal: {e1} vs {e0}");
     assert!(e2 <= 1.3 * e1, "no currents: {e2} vs {e1}");
     assert_eq!(blind.fallback_steps(), 0);
+    // measurement noise: at least 1.5× below the paper controller's, asserted at 1.6×
+    let noise = &offset_free_scenarios(&p)[5];
+    assert_eq!(noise.name, "measurement noise");
+    let off = simulate(p, cfg(false, Measured::Full), &PaperSCurve, &noise.options).unwrap();
+    let on = simulate(p, cfg(true, Measured::Full), &PaperSCurve, &noise.options).unwrap();
+    let (e_off, e_on) = (off.rms_position_error(), on.rms_position_error());
+    assert!(1.6 * e_on < e_off, "noise: {e_on} vs {e_off}");
+    assert_eq!(on.fallback_steps(), 0);
 }
