@@ -36,8 +36,8 @@ pub const ALL_DISTURBANCES: [Disturbance; 7] = [
 ];
 
 /// Smallest speed \[m/s\] that scales [`Disturbance::SpeedGain`] and [`Disturbance::SideSlip`]:
-/// at rest their columns keep this length, so the rank condition holds on any path (below it
-/// a 20 % gain error moves the robot by less than 2 cm/s).
+/// however slow the reference, their columns keep this length, so the rank condition holds
+/// (below it a 20 % gain error moves the robot by less than 2 cm/s).
 pub const MIN_GAIN_SPEED: f64 = 0.1;
 
 impl Disturbance {

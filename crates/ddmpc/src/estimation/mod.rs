@@ -26,7 +26,8 @@
 //!   integrator, which is constant on a circle and follows elsewhere: a yaw gain of its own
 //!   would vanish wherever `ω_r = 0`, and the pose has room for three independent columns
 //!   only. These three are independent whenever the forward component is nonzero, which the
-//!   floor [`MIN_GAIN_SPEED`](disturbance::MIN_GAIN_SPEED) on the scaling speed keeps at rest.
+//!   floor [`MIN_GAIN_SPEED`](disturbance::MIN_GAIN_SPEED) on the scaling speed keeps however
+//!   slow the reference.
 //!
 //! Without the currents (5 values: wheel speeds and pose) the torques are dropped: they and
 //! the voltages are not distinguishable from the speeds alone.
