@@ -76,7 +76,8 @@ _STATUS: dict[str, StepStatus] = {s.value: s for s in StepStatus}
 _new_output = object.__new__
 
 #: Names of ``StepOutput.disturbance``'s entries: voltage offsets (fraction of ``U0``), axle
-#: torques [N·m], body-frame forward and lateral velocity [m/s], yaw rate [rad/s].
+#: torques [N·m], the relative speed gain on ``(v, omega)`` and side slip (lateral over forward
+#: speed), yaw rate [rad/s].
 DISTURBANCE_NAMES: tuple[str, ...] = tuple(_core.DISTURBANCE_NAMES)
 
 
