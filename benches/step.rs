@@ -247,15 +247,19 @@ fn whole_step(c: &mut Criterion) {
     }
 }
 
-/// The default scenario (nothing binds) with the active set as the QP solver: the Riccati
-/// fast path first, or the active set alone (its first iterate is the unconstrained
-/// optimum), to place the horizon up to which the active set is the faster first try.
+/// The default scenario (nothing binds, so no QP is solved): the unconstrained optimum by the
+/// Riccati recursion (the fast path in front of Clarabel), or as the active set's first
+/// iterate on the condensed data, to place the horizon up to which the active set is the
+/// faster first try (`Solver::ACTIVE_SET_FIRST_UP_TO_HORIZON`).
 fn first_try(c: &mut Criterion) {
-    for (name, fast_path) in [("first_try_riccati", true), ("first_try_active_set", false)] {
+    for (name, solver, fast_path) in [
+        ("first_try_riccati", Solver::Clarabel, true),
+        ("first_try_active_set", Solver::ActiveSet, false),
+    ] {
         bench_step(c, name, &HORIZONS, |n| {
             MpcConfig::new(MpcSettings {
                 N: n,
-                solver: Solver::ActiveSet,
+                solver,
                 fast_path,
                 ..Default::default()
             })
