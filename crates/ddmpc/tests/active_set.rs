@@ -13,8 +13,7 @@ use counting::allocs;
 
 use clarabel::solver::SolverStatus;
 use ddmpc::internals::{
-    ActiveRow, ActiveSetOutcome, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, Side,
-    SparseRows,
+    ActiveRow, ActiveSetOutcome, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, Side, SparseRows,
 };
 use problems::{clarabel, kkt, make_infeasible, random_feasible, random_slack_mpc, Qp, Rng};
 use proptest::prelude::*;
@@ -332,14 +331,26 @@ fn row_compressed_rows_give_the_dense_result_bit_for_bit() {
         let cold_sparse = sparse.solve_same_hessian_sparse(&qp.q, rows, &qp.lower, &qp.upper, None);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(cold, cold_sparse, "problem {i}");
-        assert_eq!(bits(dense.solution()), bits(sparse.solution()), "problem {i}");
-        assert_eq!(bits(dense.multipliers()), bits(sparse.multipliers()), "problem {i}");
+        assert_eq!(
+            bits(dense.solution()),
+            bits(sparse.solution()),
+            "problem {i}"
+        );
+        assert_eq!(
+            bits(dense.multipliers()),
+            bits(sparse.multipliers()),
+            "problem {i}"
+        );
         let warm = dense.active_set().to_vec();
         let w_dense = dense.solve_same_hessian(&qp.q, &qp.a, &qp.lower, &qp.upper, Some(&warm));
         let w_sparse =
             sparse.solve_same_hessian_sparse(&qp.q, rows, &qp.lower, &qp.upper, Some(&warm));
         assert_eq!(w_dense, w_sparse, "problem {i}, warm");
-        assert_eq!(bits(dense.solution()), bits(sparse.solution()), "problem {i}, warm");
+        assert_eq!(
+            bits(dense.solution()),
+            bits(sparse.solution()),
+            "problem {i}, warm"
+        );
     }
 }
 
@@ -359,7 +370,10 @@ fn bad_row_compressed_rows_are_refused_by_name() {
             cols,
             vals,
         };
-        match s.solve_same_hessian_sparse(&qp.q, rows, &qp.lower, &qp.upper, None).status {
+        match s
+            .solve_same_hessian_sparse(&qp.q, rows, &qp.lower, &qp.upper, None)
+            .status
+        {
             ActiveSetStatus::InvalidInput(e) => e.to_string(),
             other => panic!("{other:?}"),
         }
@@ -378,7 +392,10 @@ fn bad_row_compressed_rows_are_refused_by_name() {
     );
     let mut nan = vals.clone();
     nan[1] = f64::NAN;
-    assert_eq!(refuse(&mut s, &start, &cols, &nan), "`vals[1]` = NaN is not finite");
+    assert_eq!(
+        refuse(&mut s, &start, &cols, &nan),
+        "`vals[1]` = NaN is not finite"
+    );
     assert!(refuse(&mut s, &start[..6], &cols, &vals).starts_with("`row_start` has 6 entries"));
     assert_eq!(s.solution(), &z[..]);
 }

@@ -455,7 +455,9 @@ impl ActiveSetQp {
         if let Err(e) = self.check_problem(q, a, lower, upper) {
             return ActiveSetOutcome::refused(e);
         }
-        self.run(q, warm_start.unwrap_or(&[]), |s| s.load_rows(a, lower, upper))
+        self.run(q, warm_start.unwrap_or(&[]), |s| {
+            s.load_rows(a, lower, upper)
+        })
     }
 
     /// [`Self::solve_same_hessian`] with the rows given row-compressed: the same rows with

@@ -86,9 +86,7 @@ fn updates_keep_the_factorisation_exact() {
 fn a_non_positive_definite_hessian_is_refused_and_the_previous_one_kept() {
     let mut f = Factor::new(2);
     f.set_hessian(&[2.0, 0.0, 0.0, 2.0]).unwrap();
-    let err = f
-        .set_hessian(&[1.0, 2.0, 2.0, 1.0])
-        .unwrap_err();
+    let err = f.set_hessian(&[1.0, 2.0, 2.0, 1.0]).unwrap_err();
     assert_eq!(err.0, 1);
     assert!(err.1 < 0.0);
     // A solve starts from the stored L⁻ᵀ.
