@@ -84,3 +84,27 @@ def test_licence_files_match_the_declared_licence() -> None:
     assert "Permission is hereby granted, free of charge" in mit
     assert "Apache License" in apache and "Version 2.0, January 2004" in apache
     assert "END OF TERMS AND CONDITIONS" in apache
+
+
+# A path in backticks that names a file of the repository, e.g. `crates/ddmpc/src/lib.rs`.
+CITED_PATH = re.compile(
+    r"`((?:crates|python|benches|tests|scripts|docs)/[^`\s*]+\.(?:rs|py|md|sh))`"
+)
+
+
+def test_the_docs_cite_files_that_exist() -> None:
+    docs = [
+        ROOT / "README.md",
+        ROOT / "benches" / "README.md",
+        *sorted((ROOT / "docs").glob("*.md")),
+    ]
+    cited = 0
+    missing = []
+    for doc in docs:
+        for n, line in enumerate(doc.read_text(encoding="utf-8").splitlines(), 1):
+            for m in CITED_PATH.finditer(line):
+                cited += 1
+                if not (ROOT / m.group(1)).is_file():
+                    missing.append(f"{doc.relative_to(ROOT)}:{n}: {m.group(1)}")
+    assert cited > 20
+    assert not missing, "\n".join(missing)
