@@ -4,6 +4,8 @@
 //! linear penalty. The rows are those of the [`ConstraintSet`]; the pattern depends only on the
 //! horizon and the constraint set, so each step only overwrites values.
 
+use std::collections::HashMap;
+
 use crate::config::MpcConfig;
 use crate::model::stage::NU;
 use crate::problem::constraints::{ConstraintSet, SLACK_QUADRATIC};
@@ -35,6 +37,11 @@ pub struct CondensedQp {
     data: QpData,
     /// Row `ri` is the other side (same quantity and stage, opposite sign) of row `ri − 1`.
     mirrors_previous: Vec<bool>,
+    /// For each row's `U` entries, the index into A's values of the same quantity's entry
+    /// one stage and one increment later (`step_on_start[ri]..step_on_start[ri + 1]`, empty
+    /// for a row without one): what the row's entry was at the step before.
+    step_on_start: Vec<usize>,
+    step_on_from: Vec<usize>,
     h: Vec<f64>,
     /// The prediction's step and model revision `h` was summed for.
     h_for: Option<(usize, u64)>,
@@ -123,7 +130,7 @@ impl CondensedQp {
             data.p_nz[base + s] = 2.0 * SLACK_QUADRATIC;
             data.q[n_u + s] = constraints.slack_weight;
         }
-        let mirrors_previous = (0..m0)
+        let mirrors_previous: Vec<bool> = (0..m0)
             .map(|ri| {
                 ri > 0 && {
                     let (a, b) = (&constraints.rows[ri - 1], &constraints.rows[ri]);
@@ -136,8 +143,34 @@ impl CondensedQp {
                 }
             })
             .collect();
+        // the same quantity and side one stage later, with every column two increments on
+        let later: HashMap<_, usize> = constraints
+            .rows
+            .iter()
+            .enumerate()
+            .map(|(ri, r)| ((r.family, r.spec, r.stage, r.sign > 0.0), ri))
+            .collect();
+        let (mut step_on_start, mut step_on_from) = (vec![0], Vec::new());
+        for (ri, r) in constraints.rows.iter().enumerate() {
+            let src = later
+                .get(&(r.family, r.spec, r.stage + 1, r.sign > 0.0))
+                .filter(|&&rs| rs > ri && !mirrors_previous[ri]);
+            if let Some(&rs) = src {
+                let theirs = &rows[rs].entries[..rows[rs].n_u_entries];
+                let found: Option<Vec<usize>> = rows[ri].entries[..rows[ri].n_u_entries]
+                    .iter()
+                    .map(|&(c, _)| theirs.iter().find(|e| e.0 == c + NU).map(|e| e.1))
+                    .collect();
+                if let Some(f) = found {
+                    step_on_from.extend(f);
+                }
+            }
+            step_on_start.push(step_on_from.len());
+        }
         Self {
             mirrors_previous,
+            step_on_start,
+            step_on_from,
             horizon: n,
             n_u,
             n_slack,
@@ -195,6 +228,10 @@ impl CondensedQp {
         let (n, n_u, po) = (self.horizon, self.n_u, self.pose_offset);
         // H = Σ_j G_jᵀ Qy G_j + Rdu (upper triangle used), g = Σ_j G_jᵀ Qy f_j.
         let key = pred.built_for();
+        // how S relates to the one the values were last written from
+        let same = key.is_some() && self.h_for == key;
+        let step_on = matches!((self.h_for, key),
+            (Some((kh, rh)), Some((kp, rp))) if rh == rp && kh + 1 == kp);
         match (self.h_for, key) {
             (Some(h), Some(p)) if h == p => {}
             // S at k is S at k − 1 one stage on (Prediction::build), so the sum over j is
@@ -250,7 +287,16 @@ impl CondensedQp {
             let spec = constraints.spec(row);
             let j = row.stage;
             let re = &self.rows[ri];
-            if self.mirrors_previous[ri] {
+            let src = &self.step_on_from[self.step_on_start[ri]..self.step_on_start[ri + 1]];
+            if same {
+                // the same S: the same values
+            } else if step_on && !src.is_empty() {
+                // the same quantity one stage later at the last step, one increment on: the
+                // same products (its values are still the last step's: rows go by stage)
+                for (&(_, nzi), &nzs) in re.entries[..re.n_u_entries].iter().zip(src) {
+                    d.a_nz[nzi] = d.a_nz[nzs];
+                }
+            } else if self.mirrors_previous[ri] {
                 // the other side of the row before: the same entries, the other sign
                 let prev = &self.rows[ri - 1];
                 for (&(_, nzi), &(_, nzp)) in re.entries[..re.n_u_entries]
