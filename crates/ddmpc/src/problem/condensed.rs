@@ -10,7 +10,7 @@ use crate::config::MpcConfig;
 use crate::model::stage::NU;
 use crate::problem::constraints::{ConstraintSet, SLACK_QUADRATIC};
 use crate::problem::prediction::Prediction;
-use crate::problem::{csc_pattern, QpData};
+use crate::problem::{csc_pattern, QpData, Sliding};
 use crate::reference::Reference;
 
 /// Where a row's values go: `(column, index into A's values)`, `U` columns first.
@@ -42,7 +42,7 @@ pub struct CondensedQp {
     /// for a row without one): what the row's entry was at the step before.
     step_on_start: Vec<usize>,
     step_on_from: Vec<usize>,
-    h: Vec<f64>,
+    h: Sliding,
     /// The prediction's step and model revision `h` was summed for.
     h_for: Option<(usize, u64)>,
 }
@@ -179,7 +179,7 @@ impl CondensedQp {
             pose_offset,
             rows,
             data,
-            h: vec![0.0; n_u * n_u],
+            h: Sliding::zeros(n_u * n_u),
             h_for: None,
         }
     }
@@ -197,8 +197,8 @@ impl CondensedQp {
     /// Adds stage `j`'s `G_jᵀ Qy G_j` to the upper triangle of `h`.
     fn add_stage(&mut self, pred: &Prediction, j: usize) {
         let n_u = self.n_u;
-        for r in 0..3 {
-            let w = self.qy[r];
+        let h = self.h.get_mut();
+        for (r, &w) in self.qy.iter().enumerate() {
             if w == 0.0 {
                 continue;
             }
@@ -209,7 +209,7 @@ impl CondensedQp {
                     continue;
                 }
                 let wg2 = w * g2;
-                let hcol = &mut self.h[c2 * n_u..c2 * n_u + c2 + 1];
+                let hcol = &mut h[c2 * n_u..c2 * n_u + c2 + 1];
                 for (hv, &g1) in hcol.iter_mut().zip(&g[..=c2]) {
                     *hv += wg2 * g1;
                 }
@@ -237,15 +237,12 @@ impl CondensedQp {
             // S at k is S at k − 1 one stage on (Prediction::build), so the sum over j is
             // the last one's shifted plus the new block N: the same terms in the same order.
             (Some((kh, rh)), Some((kp, rp))) if rh == rp && kh + 1 == kp => {
-                let offset = NU * n_u + NU;
-                if self.h.len() > offset {
-                    self.h.copy_within(offset.., 0);
-                }
-                self.h[NU * (n - 1) * n_u..].fill(0.0);
+                self.h.advance(NU * n_u + NU);
+                self.h.get_mut()[NU * (n - 1) * n_u..].fill(0.0);
                 self.add_stage(pred, n);
             }
             _ => {
-                self.h.fill(0.0);
+                self.h.get_mut().fill(0.0);
                 for j in 1..=n {
                     self.add_stage(pred, j);
                 }
@@ -270,10 +267,11 @@ impl CondensedQp {
             }
         }
         let d = &mut self.data;
+        let h = self.h.get();
         let mut nz = 0;
         for c in 0..n_u {
             for r in 0..=c {
-                let mut v = self.h[c * n_u + r];
+                let mut v = h[c * n_u + r];
                 if r == c {
                     v += self.rdu[c % NU];
                 }

@@ -12,6 +12,51 @@ use crate::model::stage::LtvModel;
 use crate::reference::Reference;
 use constraints::ConstraintSet;
 
+/// A window of `len` values that moves on by a fixed offset each step (entry `i` becomes what
+/// entry `i + offset` was), through a buffer twice as long: the window's start moves, and the
+/// data move back to the front only when the window reaches the buffer's end.
+#[derive(Debug, Clone)]
+pub(crate) struct Sliding {
+    buf: Vec<f64>,
+    base: usize,
+    len: usize,
+}
+
+impl Sliding {
+    pub(crate) fn zeros(len: usize) -> Self {
+        Self {
+            buf: vec![0.0; 2 * len],
+            base: 0,
+            len,
+        }
+    }
+
+    #[inline]
+    pub(crate) fn get(&self) -> &[f64] {
+        &self.buf[self.base..self.base + self.len]
+    }
+
+    #[inline]
+    pub(crate) fn get_mut(&mut self) -> &mut [f64] {
+        &mut self.buf[self.base..self.base + self.len]
+    }
+
+    /// Entry `i` becomes what entry `i + offset` was; the last `offset` entries are stale
+    /// (all of them when `offset ≥ len`).
+    pub(crate) fn advance(&mut self, offset: usize) {
+        if offset >= self.len {
+            return;
+        }
+        if self.base + offset + self.len > self.buf.len() {
+            let b = self.base;
+            self.buf.copy_within(b + offset..b + self.len, 0);
+            self.base = 0;
+        } else {
+            self.base += offset;
+        }
+    }
+}
+
 /// What one step's problem is built from.
 #[derive(Debug, Clone, Copy)]
 pub struct StepData<'a> {

@@ -5,6 +5,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::model::stage::{LtvModel, NU};
+use crate::problem::Sliding;
 #[allow(unused_imports)] // for the docs
 use crate::problem::StepData;
 
@@ -15,16 +16,13 @@ pub struct Prediction {
     pub horizon: usize,
     /// Length of `x_p`.
     pub np: usize,
-    /// Column-major `((N+1)·np) × (2N)` from `sx[base]` on; block `j` holds `∂x_p(k+j)/∂U`.
-    /// Twice that long, so a step on moves `base` instead of the data, and the data moves
-    /// back to the front only once every ~N steps.
-    sx: Vec<f64>,
-    base: usize,
+    /// Column-major `((N+1)·np) × (2N)`; block `j` holds `∂x_p(k+j)/∂U`.
+    sx: Sliding,
     /// `(N+1)·np`; block `j` is the free response `x_p(k+j)` at `U = 0`.
     fx: Vec<f64>,
     /// The pose rows of `S` again, row-major `((N+1)·3) × (2N)`: the condensed Hessian's
     /// products run along them.
-    pose: Vec<f64>,
+    pose: Sliding,
     pose_offset: usize,
     /// The step and model revision `sx` holds.
     built: Option<(usize, u64)>,
@@ -37,18 +35,12 @@ impl Prediction {
         Self {
             horizon,
             np,
-            sx: vec![0.0; 2 * rows * NU * horizon],
-            base: 0,
-            pose: vec![0.0; (horizon + 1) * 3 * NU * horizon],
+            sx: Sliding::zeros(rows * NU * horizon),
+            pose: Sliding::zeros((horizon + 1) * 3 * NU * horizon),
             pose_offset: 0,
             fx: vec![0.0; rows],
             built: None,
         }
-    }
-
-    /// Length of `S`.
-    fn total(&self) -> usize {
-        self.rows() * NU * self.horizon
     }
 
     fn rows(&self) -> usize {
@@ -71,20 +63,15 @@ impl Prediction {
             Some((kb, rev)) if rev == key.1 && kb + 1 == k => {
                 self.shift_forced(model, k);
                 let w = NU * self.horizon;
-                let offset = 3 * w + NU;
-                if self.pose.len() > offset {
-                    self.pose.copy_within(offset.., 0);
-                }
-                for row in self.pose.chunks_exact_mut(w) {
+                self.pose.advance(3 * w + NU);
+                for row in self.pose.get_mut().chunks_exact_mut(w) {
                     row[w - NU..].fill(0.0);
                 }
                 self.copy_pose_rows(self.horizon);
             }
             _ => {
                 // a block writes only the columns that reach it: the rest must be zero
-                self.base = 0;
-                let total = self.total();
-                self.sx[..total].fill(0.0);
+                self.sx.get_mut().fill(0.0);
                 for j in 1..=self.horizon {
                     self.forced_block(model, k, j);
                 }
@@ -104,10 +91,12 @@ impl Prediction {
 
     /// Rows `j` of `pose` from `S`.
     fn copy_pose_rows(&mut self, j: usize) {
-        let (w, po) = (NU * self.horizon, self.pose_offset);
+        let (w, po, rows) = (NU * self.horizon, self.pose_offset, self.rows());
+        let (sx, pose) = (self.sx.get(), self.pose.get_mut());
         for r in 0..3 {
-            for col in 0..w {
-                self.pose[(3 * j + r) * w + col] = self.s(j, po + r, col);
+            let out = &mut pose[(3 * j + r) * w..(3 * j + r + 1) * w];
+            for (col, o) in out.iter_mut().enumerate() {
+                *o = sx[col * rows + j * self.np + po + r];
             }
         }
     }
@@ -116,7 +105,7 @@ impl Prediction {
     #[inline]
     pub fn pose_row(&self, j: usize, r: usize) -> &[f64] {
         let w = NU * self.horizon;
-        &self.pose[(3 * j + r) * w..(3 * j + r + 1) * w]
+        &self.pose.get()[(3 * j + r) * w..(3 * j + r + 1) * w]
     }
 
     /// Free response `F_j`: `x⁺ = A x + B ū_prev + c`, `ū_prev⁺ = ū_prev`.
@@ -146,9 +135,10 @@ impl Prediction {
         let (np, nx, rows) = (self.np, model.nx, self.rows());
         let stage = k + j - 1;
         let (a, b) = (model.a(stage), model.b(stage));
+        let sx = self.sx.get_mut();
         for col in 0..NU * j {
-            let base = self.base + col * rows;
-            let (prev, next) = self.sx[base..base + rows].split_at_mut(j * np);
+            let base = col * rows;
+            let (prev, next) = sx[base..base + rows].split_at_mut(j * np);
             let out = &mut next[..np];
             if col < NU * (j - 1) {
                 apply_m(a, b, nx, &prev[(j - 1) * np..], out);
@@ -166,34 +156,24 @@ impl Prediction {
     /// moved by `NU · rows + np`; what that leaves stale (the last increment's columns and
     /// block `N`) is rewritten.
     fn shift_forced(&mut self, model: &LtvModel, k: usize) {
-        let (n, rows, total) = (self.horizon, self.rows(), self.total());
-        let offset = NU * rows + self.np;
-        if offset >= total {
-            // N = 1: nothing carries over
-        } else if self.base + offset + total > self.sx.len() {
-            let b = self.base;
-            self.sx.copy_within(b + offset..b + total, 0);
-            self.base = 0;
-        } else {
-            self.base += offset;
-        }
+        let (n, rows) = (self.horizon, self.rows());
+        self.sx.advance(NU * rows + self.np);
         // the newest increment Δu(k+N−1) reaches x_p(k+N) only
-        let b = self.base;
-        self.sx[b + NU * (n - 1) * rows..b + total].fill(0.0);
+        self.sx.get_mut()[NU * (n - 1) * rows..].fill(0.0);
         self.forced_block(model, k, n);
     }
 
     /// `∂x_p(k+j)[r] / ∂U[col]`.
     #[inline]
     pub fn s(&self, j: usize, r: usize, col: usize) -> f64 {
-        self.sx[self.base + col * self.rows() + j * self.np + r]
+        self.sx.get()[col * self.rows() + j * self.np + r]
     }
 
     /// Column `col` of block `j` of `S`.
     #[inline]
     pub fn s_col(&self, j: usize, col: usize) -> &[f64] {
-        let start = self.base + col * self.rows() + j * self.np;
-        &self.sx[start..start + self.np]
+        let start = col * self.rows() + j * self.np;
+        &self.sx.get()[start..start + self.np]
     }
 
     /// Free response `x_p(k+j)`.
