@@ -191,15 +191,19 @@ impl ActiveSetPath {
     /// Whether step `k` follows a step this solver solved with rows active: the unconstrained
     /// optimum would then most likely violate a row, and the warm start is the better guess.
     pub fn binds_before(&self, k: usize) -> bool {
-        // the slacks' own `s ≥ 0` are active whenever nothing binds
-        self.warm_k.is_some_and(|w| w + 1 == k)
-            && self.warm.iter().any(|r| r.row < self.first_slack_row)
+        self.warm_k.is_some_and(|w| w + 1 == k) && self.warm_binds()
+    }
+
+    /// Whether the last optimum has a row active other than the slacks' `s ≥ 0` (which are
+    /// active whenever nothing binds).
+    fn warm_binds(&self) -> bool {
+        self.warm.iter().any(|r| r.row < self.first_slack_row)
     }
 
     /// Whether the last solve by the active set certified an optimum with no row active but
     /// the slacks' `s ≥ 0`: the unconstrained optimum.
     pub fn solved_unconstrained(&self) -> bool {
-        self.warm_k.is_some() && !self.warm.iter().any(|r| r.row < self.first_slack_row)
+        self.warm_k.is_some() && !self.warm_binds()
     }
 
     /// Which solver produced the last solution: the active set, or Clarabel after it.

@@ -446,18 +446,12 @@ impl ActiveSetQp {
         upper: &[f64],
         warm_start: Option<&[ActiveRow]>,
     ) -> ActiveSetOutcome {
-        if !self.hessian_set {
-            return ActiveSetOutcome::refused(InputError {
-                field: "p",
-                problem: InputProblem::NoHessian,
-            });
-        }
-        if let Err(e) = self.check_problem(q, a, lower, upper) {
-            return ActiveSetOutcome::refused(e);
-        }
-        self.run(q, warm_start.unwrap_or(&[]), |s| {
-            s.load_rows(a, lower, upper)
-        })
+        self.checked_run(
+            q,
+            warm_start,
+            |s| s.check_problem(q, a, lower, upper),
+            |s| s.load_rows(a, lower, upper),
+        )
     }
 
     /// [`Self::solve_same_hessian`] with the rows given row-compressed: the same rows with
@@ -471,18 +465,33 @@ impl ActiveSetQp {
         upper: &[f64],
         warm_start: Option<&[ActiveRow]>,
     ) -> ActiveSetOutcome {
+        self.checked_run(
+            q,
+            warm_start,
+            |s| s.check_sparse_problem(q, rows, lower, upper),
+            |s| s.load_sparse_rows(rows, lower, upper),
+        )
+    }
+
+    /// Refuses a call before any Hessian or with bad rows (changing nothing), else loads
+    /// the rows and solves.
+    fn checked_run(
+        &mut self,
+        q: &[f64],
+        warm_start: Option<&[ActiveRow]>,
+        check: impl FnOnce(&Self) -> Result<(), InputError>,
+        load: impl FnOnce(&mut Self) -> bool,
+    ) -> ActiveSetOutcome {
         if !self.hessian_set {
             return ActiveSetOutcome::refused(InputError {
                 field: "p",
                 problem: InputProblem::NoHessian,
             });
         }
-        if let Err(e) = self.check_sparse_problem(q, rows, lower, upper) {
+        if let Err(e) = check(self) {
             return ActiveSetOutcome::refused(e);
         }
-        self.run(q, warm_start.unwrap_or(&[]), |s| {
-            s.load_sparse_rows(rows, lower, upper)
-        })
+        self.run(q, warm_start.unwrap_or(&[]), load)
     }
 
     /// The primal solution `z` of the last solve (the last iterate unless it was solved).

@@ -78,15 +78,15 @@ fn check_bounds(field: &'static str, v: &[f64], forbidden: f64) -> Result<(), In
     Ok(())
 }
 
+/// Bounds may be infinite only on their own side.
+fn check_bound_pair(lower: &[f64], upper: &[f64]) -> Result<(), InputError> {
+    check_bounds("lower", lower, f64::INFINITY)?;
+    check_bounds("upper", upper, f64::NEG_INFINITY)
+}
+
 impl ActiveSetQp {
-    /// Everything but the Hessian, checked before anything is changed.
-    pub(super) fn check_problem(
-        &self,
-        q: &[f64],
-        a: &[f64],
-        lower: &[f64],
-        upper: &[f64],
-    ) -> Result<(), InputError> {
+    /// The lengths every form of the rows shares; returns the number of rows.
+    fn check_sizes(&self, q: &[f64], lower: &[f64], upper: &[f64]) -> Result<usize, InputError> {
         let m = lower.len();
         if m > self.m_max {
             return Err(InputError {
@@ -99,12 +99,22 @@ impl ActiveSetQp {
         }
         check_len("q", q.len(), self.n)?;
         check_len("upper", upper.len(), m)?;
+        Ok(m)
+    }
+
+    /// Everything but the Hessian, checked before anything is changed.
+    pub(super) fn check_problem(
+        &self,
+        q: &[f64],
+        a: &[f64],
+        lower: &[f64],
+        upper: &[f64],
+    ) -> Result<(), InputError> {
+        let m = self.check_sizes(q, lower, upper)?;
         check_len("a", a.len(), m * self.n)?;
         check_finite("q", q)?;
         check_finite("a", a)?;
-        check_bounds("lower", lower, f64::INFINITY)?;
-        check_bounds("upper", upper, f64::NEG_INFINITY)?;
-        Ok(())
+        check_bound_pair(lower, upper)
     }
 
     /// Row-compressed rows, checked against `n` and the bounds' length, or the field and
@@ -116,18 +126,7 @@ impl ActiveSetQp {
         lower: &[f64],
         upper: &[f64],
     ) -> Result<(), InputError> {
-        let m = lower.len();
-        if m > self.m_max {
-            return Err(InputError {
-                field: "lower",
-                problem: InputProblem::TooManyRows {
-                    max: self.m_max,
-                    actual: m,
-                },
-            });
-        }
-        check_len("q", q.len(), self.n)?;
-        check_len("upper", upper.len(), m)?;
+        let m = self.check_sizes(q, lower, upper)?;
         check_len("row_start", rows.row_start.len(), m + 1)?;
         let nnz = rows.cols.len();
         check_len("vals", rows.vals.len(), nnz)?;
@@ -157,9 +156,7 @@ impl ActiveSetQp {
         }
         check_finite("q", q)?;
         check_finite("vals", rows.vals)?;
-        check_bounds("lower", lower, f64::INFINITY)?;
-        check_bounds("upper", upper, f64::NEG_INFINITY)?;
-        Ok(())
+        check_bound_pair(lower, upper)
     }
 
     /// Sets row `i`'s norm and state once its entries `row_start[i]..nnz` are in place;
@@ -191,36 +188,33 @@ impl ActiveSetQp {
     /// bounds exclude 0).
     pub(super) fn load_rows(&mut self, a: &[f64], lower: &[f64], upper: &[f64]) -> bool {
         let n = self.n;
-        let m = lower.len();
-        self.m = m;
-        self.lower[..m].copy_from_slice(lower);
-        self.upper[..m].copy_from_slice(upper);
-        let mut nnz = 0;
-        let mut feasible = true;
-        for i in 0..m {
-            self.row_start[i] = nnz;
-            let row = &a[i * n..(i + 1) * n];
-            let mut sq = 0.0;
-            for (c, &v) in row.iter().enumerate() {
-                if v != 0.0 {
-                    self.cols[nnz] = c;
-                    self.vals[nnz] = v * self.scale[c];
-                    nnz += 1;
-                    sq += v * v;
-                }
-            }
-            feasible &= self.close_row(i, nnz, sq, lower[i], upper[i]);
-        }
-        self.row_start[m] = nnz;
-        feasible
+        self.load_entries(lower, upper, |i| {
+            a[i * n..(i + 1) * n].iter().copied().enumerate()
+        })
     }
 
-    /// [`Self::load_rows`] from checked row-compressed rows (zeros among them dropped).
+    /// [`Self::load_rows`] from checked row-compressed rows.
     pub(super) fn load_sparse_rows(
         &mut self,
         rows: SparseRows<'_>,
         lower: &[f64],
         upper: &[f64],
+    ) -> bool {
+        self.load_entries(lower, upper, |i| {
+            let span = rows.row_start[i]..rows.row_start[i + 1];
+            rows.cols[span.clone()]
+                .iter()
+                .copied()
+                .zip(rows.vals[span].iter().copied())
+        })
+    }
+
+    /// Row `i`'s `(column, value)` entries from `entries(i)`, zeros dropped.
+    fn load_entries<I: Iterator<Item = (usize, f64)>>(
+        &mut self,
+        lower: &[f64],
+        upper: &[f64],
+        entries: impl Fn(usize) -> I,
     ) -> bool {
         let m = lower.len();
         self.m = m;
@@ -230,9 +224,8 @@ impl ActiveSetQp {
         let mut feasible = true;
         for i in 0..m {
             self.row_start[i] = nnz;
-            let span = rows.row_start[i]..rows.row_start[i + 1];
             let mut sq = 0.0;
-            for (&c, &v) in rows.cols[span.clone()].iter().zip(&rows.vals[span]) {
+            for (c, v) in entries(i) {
                 if v != 0.0 {
                     self.cols[nnz] = c;
                     self.vals[nnz] = v * self.scale[c];
