@@ -151,3 +151,63 @@ def test_currents_between_samples_include_the_load_torque(params: dd.RobotParams
     assert np.abs(i).max() == pytest.approx(res.peak_current_between_samples, rel=1e-9)
     free = dd.simulate(params, dd.MpcConfig(), S)
     assert abs(res.peak_current_between_samples - free.peak_current_between_samples) > 0.05
+
+
+def test_step_output_is_the_dataclass_with_the_native_steps_values(params: dd.RobotParams) -> None:
+    # Controller.step has the binding write its StepOutput; every field must be what the
+    # native step reports for the same (k, state), whatever form the state comes in.
+    import dataclasses
+
+    from ddmpc_rs import _core
+
+    cfg = dd.MpcConfig(max_current=4.0, offset_free=True)
+    ctrl = dd.Controller(params, cfg, S)
+    ref = _core.Controller(params.native, cfg.native, S)
+    x = ctrl.initial_state()
+    plant = dd.Plant(params, cfg.T)
+    wide = np.zeros((7, 2))
+    forms = [
+        lambda v: v,
+        list,
+        lambda v: v.astype(np.float32).astype(np.float64),
+        lambda v: (wide.__setitem__((slice(None), 0), v), wide[:, 0])[1],  # strided
+    ]
+    for k in range(12):
+        form = forms[k % len(forms)]
+        state = form(x)
+        if k % len(forms) == 3:
+            assert not state.flags["C_CONTIGUOUS"]
+        out, want = ctrl.step(k, state), ref.step(k, np.asarray(state, dtype=np.float64))
+        assert type(out) is dd.StepOutput
+        assert out.status is dd.StepStatus(want.status) and out.solved == want.solved
+        np.testing.assert_array_equal(out.u, want.u)
+        np.testing.assert_array_equal(out.estimated_state, want.estimated_state)
+        np.testing.assert_array_equal(out.disturbance, want.disturbance)
+        assert (out.path, out.iterations, out.error) == (want.path, want.iterations, want.error)
+        assert out.step_time_us > 0 and out.solve_time_us >= 0
+        assert {f.name for f in dataclasses.fields(out)} == set(vars(out))
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            out.u = out.u  # type: ignore[misc]
+        x, _ = plant.advance(x, out.u)
+    assert dataclasses.replace(out, path="x").path == "x"
+    # float32 and integer arrays are converted, not refused
+    assert ctrl.step(0, x.astype(np.float32)).solved
+    with pytest.raises(dd.InvalidValueError, match="`state` has shape"):
+        ctrl.step(0, x[:5])
+
+
+def test_the_native_output_type_is_checked(params: dd.RobotParams) -> None:
+    from ddmpc_rs import _core
+
+    inner = _core.Controller(params.native, dd.MpcConfig().native, S)
+    x0 = dd.Controller(params, dd.MpcConfig(), S).initial_state()
+    with pytest.raises(RuntimeError, match="set_output_type"):
+        inner.step_output(0, x0)
+    with pytest.raises(dd.InvalidValueError, match="`statuses` = 1"):
+        inner.set_output_type(dd.StepOutput, [dd.StepStatus.SOLVED])
+    inner.set_output_type(dd.StepOutput, list(dd.StepStatus))
+    with pytest.raises(dd.InvalidValueError, match=r"`state` = \[1.0\]: expected a float64"):
+        inner.step_output(0, [1.0])
+    with pytest.raises(dd.InvalidValueError, match="`state` = array"):
+        inner.step_output(0, x0.astype(np.float32))
+    assert inner.step_output(0, x0).solved

@@ -72,8 +72,9 @@ class StepOutput:
         return self.status.solved
 
 
-_STATUS: dict[str, StepStatus] = {s.value: s for s in StepStatus}
-_new_output = object.__new__
+# one member per status the core reports, in its order: the binding fills StepOutput itself
+_STATUS_ORDER: list[StepStatus] = [StepStatus(s) for s in _core.STEP_STATUSES]
+_F64 = np.dtype(np.float64)
 
 #: Names of ``StepOutput.disturbance``'s entries: voltage offsets (fraction of ``U0``), axle
 #: torques [N·m], the relative speed gain on ``(v, omega)`` and side slip (lateral over forward
@@ -120,6 +121,7 @@ class Controller:
         self.config = config
         self.trajectory = trajectory
         self._inner = _core.Controller(params.native, config.native, trajectory)
+        self._inner.set_output_type(StepOutput, _STATUS_ORDER)
         # The native controller is borrowed mutably while the GIL is released; a second
         # thread would otherwise get PyO3's bare "Already borrowed".
         self._lock = threading.Lock()
@@ -145,26 +147,15 @@ class Controller:
         InvalidValueError
             If ``k`` is out of range or ``state`` has the wrong shape or non-finite entries.
         """
-        # a plain non-negative int needs none of _index's checks
+        # a plain non-negative int and a float64 array need none of the checks and copies
         i = k if type(k) is int and k >= 0 else self._index(k)
-        x = float_array("state", state)
+        x = state if type(state) is np.ndarray and state.dtype is _F64 else None
+        if x is None:
+            x = float_array("state", state)
         with self._lock:
-            out = self._inner.step(i, x)
-        # the frozen dataclass's __init__ sets each field through object.__setattr__, which
-        # costs more than the Rust step at small horizons: fill its __dict__ at once instead
-        res = _new_output(StepOutput)
-        res.__dict__.update(
-            u=out.u,
-            status=_STATUS[out.status],
-            path=out.path,
-            iterations=out.iterations,
-            solve_time_us=out.solve_time_us,
-            step_time_us=out.step_time_us,
-            error=out.error,
-            estimated_state=out.estimated_state,
-            disturbance=out.disturbance,
-        )
-        return res
+            # a StepOutput written by the binding (its frozen __init__ costs more than a
+            # short step)
+            return self._inner.step_output(i, x)  # type: ignore[no-any-return]
 
     @property
     def measurement_len(self) -> int:

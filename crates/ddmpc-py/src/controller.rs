@@ -1,8 +1,11 @@
 //! The real-time controller for users' own loops.
 
-use numpy::{PyArray1, PyArray2, PyReadonlyArrayDyn};
+use numpy::{
+    PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods,
+};
+use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyType};
 
 use crate::config::{PyMpcConfig, PyRobotParams};
 use crate::convert::{self, fixed_vector, rows};
@@ -81,11 +84,45 @@ impl PyStepOutput {
     }
 }
 
+/// The Python class `step_output` fills: `object.__new__(cls)` with the fields written to
+/// its `__dict__` (a frozen dataclass's `__init__` costs more than a short step), and the
+/// status objects, one per `STEP_STATUSES` entry in that order.
+#[derive(Debug)]
+struct OutputType {
+    cls: Py<PyType>,
+    new: Py<PyAny>,
+    statuses: Vec<Py<PyAny>>,
+}
+
 /// Constrained LTV-MPC for one robot, configuration and trajectory.
 #[pyclass(module = "ddmpc_rs._core", name = "Controller")]
 #[derive(Debug)]
 pub struct PyController {
     inner: ddmpc::Controller,
+    output: Option<OutputType>,
+}
+
+/// The measurement from a 1-D float64 array without numpy's borrow bookkeeping (the entries
+/// are copied at once, under the GIL); a strided array goes the checked way.
+fn measurement(field: &str, y: &Bound<'_, PyAny>, len: usize) -> PyResult<Vec<f64>> {
+    let Ok(a) = y.cast::<PyArrayDyn<f64>>() else {
+        return Err(invalid(
+            field,
+            y.repr().map_or_else(|_| "?".into(), |r| r.to_string()),
+            "expected a float64 array",
+        ));
+    };
+    if a.ndim() != 1 || a.len() != len {
+        return Err(crate::errors::shape(field, &format!("({len},)"), a.shape()));
+    }
+    let v = match a.to_vec() {
+        Ok(v) => v,
+        Err(_) => return fixed_vector(field, &a.readonly(), len),
+    };
+    if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(invalid(&format!("{field}[{i}]"), x, "must be finite"));
+    }
+    Ok(v)
 }
 
 fn step_index(k: &Bound<'_, PyAny>, n_steps: usize) -> PyResult<usize> {
@@ -112,7 +149,83 @@ impl PyController {
         let inner = py
             .detach(|| ddmpc::Controller::new(p, c, traj.as_ref()))
             .map_err(CoreError)?;
-        Ok(Self { inner })
+        Ok(Self {
+            inner,
+            output: None,
+        })
+    }
+
+    /// Makes [`Self::step_output`] return instances of `cls`, whose fields it writes to the
+    /// instance's `__dict__`, with `status` one of `statuses` (one per `STEP_STATUSES` entry,
+    /// in that order).
+    fn set_output_type(
+        &mut self,
+        py: Python<'_>,
+        cls: Bound<'_, PyType>,
+        statuses: Vec<Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let want = ddmpc::StepStatus::ALL.len();
+        if statuses.len() != want {
+            return Err(invalid(
+                "statuses",
+                statuses.len(),
+                &format!("must hold one object per STEP_STATUSES entry ({want})"),
+            ));
+        }
+        let new = py.get_type::<PyAny>().getattr(intern!(py, "__new__"))?;
+        self.output = Some(OutputType {
+            cls: cls.unbind(),
+            new: new.unbind(),
+            statuses: statuses.into_iter().map(Bound::unbind).collect(),
+        });
+        Ok(())
+    }
+
+    /// `step` returning an instance of the class given to `set_output_type`, `y` a 1-D
+    /// float64 array.
+    fn step_output<'py>(
+        &mut self,
+        py: Python<'py>,
+        k: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let Some(t) = &self.output else {
+            return Err(pyo3::exceptions::PyRuntimeError::new_err(
+                "step_output needs set_output_type first",
+            ));
+        };
+        let k = step_index(k, self.inner.n_steps())?;
+        let state = measurement("state", y, self.inner.measurement_len())?;
+        let inner = &mut self.inner;
+        let out = py.detach(|| inner.step(k, &state)).map_err(CoreError)?;
+        let obj = t.new.bind(py).call1((t.cls.bind(py),))?;
+        let d = obj
+            .getattr(intern!(py, "__dict__"))?
+            .cast_into::<PyDict>()?;
+        let status = ddmpc::StepStatus::ALL
+            .iter()
+            .position(|&s| s == out.status)
+            .map_or_else(|| py.None(), |i| t.statuses[i].clone_ref(py));
+        d.set_item(intern!(py, "u"), PyArray1::from_slice(py, &out.u))?;
+        d.set_item(intern!(py, "status"), status)?;
+        d.set_item(intern!(py, "path"), out.path.as_str())?;
+        d.set_item(intern!(py, "iterations"), out.iterations)?;
+        d.set_item(intern!(py, "solve_time_us"), out.solve_time_us)?;
+        d.set_item(intern!(py, "step_time_us"), out.step_time_us)?;
+        d.set_item(
+            intern!(py, "error"),
+            out.error.as_ref().map(ToString::to_string),
+        )?;
+        let (est, dist) = match out.estimate {
+            Some(e) => (
+                Some(PyArray1::from_slice(py, &e.state)),
+                Some(PyArray1::from_slice(py, &e.disturbance)),
+            ),
+            None => (None, None),
+        };
+        d.set_item(intern!(py, "estimated_state"), est)?;
+        d.set_item(intern!(py, "disturbance"), dist)?;
+        Ok(obj)
     }
 
     /// One step at sample `k` from the measurement `y`: `[iL, iR, wL, wR, x, y, alpha]`, or

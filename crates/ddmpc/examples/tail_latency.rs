@@ -3,7 +3,14 @@
 //! Prints the step-time percentiles over all steps and over the constrained ones (the fast
 //! path declined), the share of each solver path and the iteration histogram.
 //!
-//! `cargo run --release --example tail_latency -- --solver active_set --horizon 20 [--between]`
+//! `cargo run --release --example tail_latency -- --solver active_set --horizon 20 [--between]
+//! [--passes R]`
+//!
+//! The loop is deterministic (the same plant states, so the same work at every step), so with
+//! `--passes R` it runs `R` times with a new controller each time and also reports, per step,
+//! the fastest of the `R` passes: a stall of the host hits one pass at one step, not every
+//! pass at the same step, so these figures are the steps' own costs without the host's
+//! interruptions. The first pass alone gives the wall-clock figures.
 
 use ddmpc::{
     Controller, FigureEight, MpcConfig, MpcSettings, Plant, RobotParams, SolvePath, Solver,
@@ -41,6 +48,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let solver = Solver::parse(&arg("--solver").unwrap_or_else(|| "active_set".into()))?;
     let horizon: usize = arg("--horizon").map_or(Ok(20), |v| v.parse())?;
     let between = std::env::args().any(|a| a == "--between");
+    let passes: usize = arg("--passes").map_or(Ok(1), |v| v.parse())?;
+    if passes == 0 {
+        return Err("--passes must be at least 1".into());
+    }
     let config = MpcConfig::new(MpcSettings {
         T: 0.01,
         N: horizon,
@@ -56,27 +67,50 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         duration_s: 999.0,
     };
     let params = RobotParams::default();
-    let mut ctrl = Controller::new(params, config.clone(), &path)?;
     let plant = Plant::new(&params, config.T, 1e-3)?;
-    let mut state = ctrl.reference_state(0)?;
-    let n = ctrl.n_steps();
-    let (mut all, mut constrained) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    let mut all: Vec<f64> = Vec::new();
+    let mut fastest: Vec<f64> = Vec::new();
+    let mut constrained_at: Vec<bool> = Vec::new();
     let mut histogram = std::collections::BTreeMap::<u32, usize>::new();
     let mut paths = std::collections::BTreeMap::<&str, usize>::new();
     let mut unsolved = 0usize;
     let mut peak_a = 0.0f64;
-    for k in 0..n {
-        let out = ctrl.step(k, &state)?;
-        all.push(out.step_time_us);
-        *paths.entry(out.path.as_str()).or_default() += 1;
-        if out.path != SolvePath::Unconstrained {
-            constrained.push(out.step_time_us);
-            *histogram.entry(out.iterations).or_default() += 1;
+    let mut n = 0;
+    for pass in 0..passes {
+        let mut ctrl = Controller::new(params, config.clone(), &path)?;
+        let mut state = ctrl.reference_state(0)?;
+        n = ctrl.n_steps();
+        if pass == 0 {
+            all.reserve(n);
+            fastest.reserve(n);
+            constrained_at.reserve(n);
         }
-        unsolved += usize::from(!out.status.is_solved());
-        plant.advance(&mut state, out.u);
-        peak_a = peak_a.max(state[0].abs()).max(state[1].abs());
+        for k in 0..n {
+            let out = ctrl.step(k, &state)?;
+            if pass == 0 {
+                all.push(out.step_time_us);
+                fastest.push(out.step_time_us);
+                *paths.entry(out.path.as_str()).or_default() += 1;
+                let c = out.path != SolvePath::Unconstrained;
+                constrained_at.push(c);
+                if c {
+                    *histogram.entry(out.iterations).or_default() += 1;
+                }
+                unsolved += usize::from(!out.status.is_solved());
+            } else {
+                fastest[k] = fastest[k].min(out.step_time_us);
+            }
+            plant.advance(&mut state, out.u);
+            if pass == 0 {
+                peak_a = peak_a.max(state[0].abs()).max(state[1].abs());
+            }
+        }
     }
+    let mut constrained: Vec<f64> = all
+        .iter()
+        .zip(&constrained_at)
+        .filter_map(|(&t, &c)| c.then_some(t))
+        .collect();
     println!(
         "solver {}, N = {horizon}, limit {} samples, T = {} s: {n} steps, {unsolved} not solved, \
          peak current at the samples {peak_a:.2} A",
@@ -87,6 +121,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("paths: {paths:?}");
     report("all steps", &mut all);
     report("constrained steps", &mut constrained);
+    if passes > 1 {
+        let mut own: Vec<f64> = fastest
+            .iter()
+            .zip(&constrained_at)
+            .filter_map(|(&t, &c)| c.then_some(t))
+            .collect();
+        report(
+            &format!("all steps, fastest of {passes} passes"),
+            &mut fastest,
+        );
+        report(
+            &format!("constrained steps, fastest of {passes} passes"),
+            &mut own,
+        );
+    }
     println!("iterations per constrained step (iterations: steps): {histogram:?}");
     Ok(())
 }
