@@ -272,19 +272,38 @@ def csc_order(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def peer_ddmpc(
     ctrl_factory: Callable[[], dd.Controller],
 ) -> Callable[[int, np.ndarray], np.ndarray]:
+    """`Controller.step` as a peer. The Rust step time and path of each call are recorded by
+    `step.record()`, which the harness calls after the timed region."""
     ctrl = ctrl_factory()
+    last: list[dd.StepOutput] = []
 
     def step(k: int, x: np.ndarray) -> np.ndarray:
         if k == 0:
             ctrl.reset()
         out = ctrl.step(k, x)
+        last.append(out)
+        return out.u
+
+    def record() -> None:
+        out = last.pop()
         step.rust_us.append(out.step_time_us)  # type: ignore[attr-defined]
         step.paths.append(out.path)  # type: ignore[attr-defined]
-        return out.u
 
     step.rust_us = []  # type: ignore[attr-defined]
     step.paths = []  # type: ignore[attr-defined]
+    step.record = record  # type: ignore[attr-defined]
     return step
+
+
+def run_loop(step: Callable, xs: np.ndarray) -> np.ndarray:
+    """One untimed pass of the loop: the controls, each step recorded where the peer records."""
+    record = getattr(step, "record", None)
+    got = []
+    for k, x in enumerate(xs):
+        got.append(step(k, x))
+        if record is not None:
+            record()
+    return np.array(got)
 
 
 def peer_clarabel(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
@@ -493,11 +512,14 @@ def closed_loop_states(p: dd.RobotParams, cfg: dd.MpcConfig, traj: dd.Trajectory
 def time_peer(step: Callable, xs: np.ndarray, passes: int) -> np.ndarray:
     """Per-step wall times [µs] over `passes` runs of the loop (one warm-up pass first)."""
     times = []
+    record = getattr(step, "record", None)
     for rep in range(passes + 1):
         for k, x in enumerate(xs):
             t0 = time.perf_counter_ns()
             step(k, x)
             dt = (time.perf_counter_ns() - t0) / 1e3
+            if record is not None:
+                record()
             if rep > 0:
                 times.append(dt)
     return np.array(times)
@@ -517,7 +539,7 @@ def check_and_time(
     if qp is not None:
         qp.reset()
     try:
-        got = np.array([step(k, x) for k, x in enumerate(xs)])
+        got = run_loop(step, xs)
     except Exception as e:
         print(f"{label} failed: {type(e).__name__}: {e}", file=sys.stderr)
         return None
@@ -655,7 +677,7 @@ def constrained(args: argparse.Namespace, p: dd.RobotParams, traj: dd.Trajectory
                 if label == "ddmpc_rs auto":
                     # `auto` picks a solver by the horizon: timed only if it does not run
                     # the active set's loop
-                    got_u = np.array([step(k, x) for k, x in enumerate(xs)])
+                    got_u = run_loop(step, xs)
                     if np.array_equal(got_u, us) and step.paths == first_paths.get(
                         "ddmpc_rs active_set"
                     ):

@@ -208,7 +208,15 @@ impl PyController {
             .map_or_else(|| py.None(), |i| t.statuses[i].clone_ref(py));
         d.set_item(intern!(py, "u"), PyArray1::from_slice(py, &out.u))?;
         d.set_item(intern!(py, "status"), status)?;
-        d.set_item(intern!(py, "path"), out.path.as_str())?;
+        // interned: one string object per path, not one per step
+        let path = match out.path {
+            ddmpc::SolvePath::Unconstrained => intern!(py, "unconstrained"),
+            ddmpc::SolvePath::ActiveSet => intern!(py, "active_set"),
+            ddmpc::SolvePath::Condensed => intern!(py, "condensed"),
+            ddmpc::SolvePath::Sparse => intern!(py, "sparse"),
+        };
+        debug_assert_eq!(path.to_str().ok(), Some(out.path.as_str()));
+        d.set_item(intern!(py, "path"), path)?;
         d.set_item(intern!(py, "iterations"), out.iterations)?;
         d.set_item(intern!(py, "solve_time_us"), out.solve_time_us)?;
         d.set_item(intern!(py, "step_time_us"), out.step_time_us)?;
