@@ -23,6 +23,23 @@ pub(super) struct Factor {
     clean: bool,
 }
 
+/// Takes the square root of column `k`'s pivot and divides the column below it by that
+/// root; `Err((k, pivot))` when the pivot is not safely positive.
+#[inline]
+fn pivot_column(l: &mut [f64], n: usize, k: usize) -> Result<(), (usize, f64)> {
+    let pivot = l[k + k * n];
+    if pivot.is_nan() || pivot <= f64::EPSILON * n as f64 {
+        return Err((k, pivot));
+    }
+    let d = pivot.sqrt();
+    l[k + k * n] = d;
+    let inv = 1.0 / d;
+    l[k * n + k + 1..(k + 1) * n]
+        .iter_mut()
+        .for_each(|v| *v *= inv);
+    Ok(())
+}
+
 /// `aᵀ b` with four accumulators: one running sum would make every product wait for the
 /// previous addition.
 #[inline]
@@ -123,27 +140,52 @@ impl Factor {
             l[c * n + c..(c + 1) * n].copy_from_slice(&h[c * n + c..(c + 1) * n]);
         }
         // Right-looking, column-oriented: every inner loop runs down a contiguous column.
-        for k in 0..n {
-            let pivot = l[k + k * n];
-            if pivot.is_nan() || pivot <= f64::EPSILON * n as f64 {
-                return Err((k, pivot));
+        // Two pivots at a time: column k + 1 is finished first, then each later column takes
+        // both updates in one pass, `(l_c − l_k·a) − l_{k+1}·b`: the same operations in the
+        // same order as one pivot at a time, with half the passes over the columns.
+        let mut k = 0;
+        while k < n {
+            pivot_column(l, n, k)?;
+            if k + 1 == n {
+                break;
             }
-            let d = pivot.sqrt();
-            l[k + k * n] = d;
-            let inv = 1.0 / d;
-            l[k * n + k + 1..(k + 1) * n]
-                .iter_mut()
-                .for_each(|v| *v *= inv);
-            for c in k + 1..n {
-                let lck = l[c + k * n];
-                if lck != 0.0 {
-                    let (head, tail) = l.split_at_mut(c * n);
-                    let colk = &head[k * n + c..(k + 1) * n];
-                    for (lc, &lk) in tail[c..n].iter_mut().zip(colk) {
-                        *lc -= lk * lck;
-                    }
+            let (k1, a1) = (k + 1, l[k + 1 + k * n]);
+            if a1 != 0.0 {
+                let (head, tail) = l.split_at_mut(k1 * n);
+                for (lc, &lk) in tail[k1..n].iter_mut().zip(&head[k * n + k1..(k + 1) * n]) {
+                    *lc -= lk * a1;
                 }
             }
+            pivot_column(l, n, k1)?;
+            let (head, tail) = l.split_at_mut((k + 2) * n);
+            let (colk, colk1) = head[k * n..].split_at(n);
+            for (c, lc) in tail
+                .chunks_exact_mut(n)
+                .enumerate()
+                .map(|(i, v)| (k + 2 + i, v))
+            {
+                let (a, b) = (colk[c], colk1[c]);
+                let (lk, lk1) = (&colk[c..n], &colk1[c..n]);
+                match (a != 0.0, b != 0.0) {
+                    (true, true) => {
+                        for ((v, &x), &y) in lc[c..n].iter_mut().zip(lk).zip(lk1) {
+                            *v = (*v - x * a) - y * b;
+                        }
+                    }
+                    (true, false) => {
+                        for (v, &x) in lc[c..n].iter_mut().zip(lk) {
+                            *v -= x * a;
+                        }
+                    }
+                    (false, true) => {
+                        for (v, &y) in lc[c..n].iter_mut().zip(lk1) {
+                            *v -= y * b;
+                        }
+                    }
+                    (false, false) => {}
+                }
+            }
+            k += 2;
         }
         // X = L⁻ᵀ solves Lᵀ X = I: row i of X from the rows below it,
         // X[i][k] = −(Σ_{t=i+1..=k} L[t][i] X[t][k]) / L[i][i]. For one i the k are
@@ -155,10 +197,39 @@ impl Factor {
         for i in (0..n).rev() {
             let rinv = 1.0 / l[i + i * n];
             self.j0[i * n + i] = rinv;
-            for k in i + 1..n {
-                let li = &l[i * n + i + 1..i * n + k + 1];
-                let xk = &self.j0[k * n + i + 1..k * n + k + 1];
-                self.j0[k * n + i] = -dot(li, xk) * rinv;
+            let li = &l[i * n..(i + 1) * n];
+            let x = &mut self.j0;
+            // four columns k..k+4 per pass over the shared part t = i+1..=k of their sums
+            let mut k = i + 1;
+            while k + 4 <= n {
+                let col = |q: usize| (k + q) * n;
+                let (x0, x1, x2, x3) = (
+                    &x[col(0) + i + 1..col(0) + k + 1],
+                    &x[col(1) + i + 1..col(1) + k + 1],
+                    &x[col(2) + i + 1..col(2) + k + 1],
+                    &x[col(3) + i + 1..col(3) + k + 1],
+                );
+                let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
+                for ((((&lt, &a), &b), &c), &d) in
+                    li[i + 1..=k].iter().zip(x0).zip(x1).zip(x2).zip(x3)
+                {
+                    s0 += lt * a;
+                    s1 += lt * b;
+                    s2 += lt * c;
+                    s3 += lt * d;
+                }
+                let xt = |t: usize, q: usize| li[t] * x[col(q) + t];
+                s1 += xt(k + 1, 1);
+                s2 += xt(k + 1, 2) + xt(k + 2, 2);
+                s3 += xt(k + 1, 3) + xt(k + 2, 3) + xt(k + 3, 3);
+                for (q, sq) in [s0, s1, s2, s3].into_iter().enumerate() {
+                    x[col(q) + i] = -sq * rinv;
+                }
+                k += 4;
+            }
+            for k in k..n {
+                let xk = &x[k * n + i + 1..k * n + k + 1];
+                x[k * n + i] = -dot(&li[i + 1..=k], xk) * rinv;
             }
         }
         self.reset();

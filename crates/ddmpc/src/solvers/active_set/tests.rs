@@ -82,6 +82,60 @@ fn updates_keep_the_factorisation_exact() {
     }
 }
 
+/// The factorisation alone, at every size up to past the condensed N = 20 problem (both
+/// parities of the paired pivots, every remainder of the four-column passes of `L⁻ᵀ`) and
+/// with zeros in `L` (a block-diagonal `H` skips updates): `J = L⁻ᵀ` is upper triangular,
+/// `J Jᵀ = H⁻¹` and `Jᵀ H J = I`, against nalgebra's inverse.
+#[test]
+fn the_factor_of_a_new_hessian_is_its_inverse_cholesky_factor() {
+    let mut rng = Rng(11);
+    for n in 1..=45 {
+        for blocky in [false, true] {
+            let mut h = random_pd(&mut rng, n);
+            if blocky {
+                for r in 0..n {
+                    for c in 0..n {
+                        if (r / 3) != (c / 3) {
+                            h[(r, c)] = 0.0;
+                        }
+                    }
+                }
+                h += DMatrix::identity(n, n) * n as f64;
+            }
+            let mut f = Factor::new(n);
+            f.set_hessian(h.as_slice()).unwrap();
+            let cols: Vec<usize> = (0..n).collect();
+            let mut d = vec![0.0; n];
+            // Jᵀ e_i is row i of J
+            let mut jt = DMatrix::zeros(n, n);
+            for i in 0..n {
+                let mut e = vec![0.0; n];
+                e[i] = 1.0;
+                f.project(&cols, &e, 1.0, &mut d);
+                jt.set_column(i, &DVector::from_column_slice(&d));
+            }
+            let j = jt.transpose();
+            for c in 0..n {
+                for r in c + 1..n {
+                    assert_eq!(j[(r, c)], 0.0, "n {n}: J[{r}][{c}] below the diagonal");
+                }
+            }
+            let h_inv = h.clone().try_inverse().unwrap();
+            let scale = h_inv.amax().max(1.0);
+            assert!(
+                (&j * &jt - &h_inv).amax() < 1e-11 * scale,
+                "n {n} blocky {blocky}"
+            );
+            let unit = &jt * &h * &j - DMatrix::<f64>::identity(n, n);
+            assert!(
+                unit.amax() < 1e-11,
+                "n {n} blocky {blocky}: {}",
+                unit.amax()
+            );
+        }
+    }
+}
+
 #[test]
 fn a_non_positive_definite_hessian_is_refused_and_the_previous_one_kept() {
     let mut f = Factor::new(2);
