@@ -202,6 +202,13 @@ impl Prediction {
 /// `out = M z` with `M = [[A, B], [0, I]]`, `z = [z_x; z_u]`.
 #[inline]
 fn apply_m(a: &[f64], b: &[f64], nx: usize, z: &[f64], out: &mut [f64]) {
+    // the models' 9 (paper) and 7 (exact) states: loops of fixed length unroll, where
+    // short loops over slices spend more on their setup and remainders than on the products
+    match nx {
+        9 => return apply_m_fixed::<9>(a, b, z, out),
+        7 => return apply_m_fixed::<7>(a, b, z, out),
+        _ => {}
+    }
     out[..nx].fill(0.0);
     for (col, &zc) in z[..nx].iter().enumerate() {
         if zc != 0.0 {
@@ -219,4 +226,24 @@ fn apply_m(a: &[f64], b: &[f64], nx: usize, z: &[f64], out: &mut [f64]) {
         }
         out[nx + i] = zu;
     }
+}
+
+/// [`apply_m`] for `NX` states: the same sums in the same order (a zero `z` entry adds
+/// zeros instead of being skipped).
+#[inline(always)]
+fn apply_m_fixed<const NX: usize>(a: &[f64], b: &[f64], z: &[f64], out: &mut [f64]) {
+    let (a, b, z, out) = (&a[..NX * NX], &b[..NX * NU], &z[..NX + NU], &mut out[..NX + NU]);
+    let mut acc = [0.0; NX];
+    for (ac, &zc) in a.chunks_exact(NX).zip(&z[..NX]) {
+        for (o, &v) in acc.iter_mut().zip(ac) {
+            *o += v * zc;
+        }
+    }
+    for (bc, &zu) in b.chunks_exact(NX).zip(&z[NX..]) {
+        for (o, &v) in acc.iter_mut().zip(bc) {
+            *o += v * zu;
+        }
+    }
+    out[..NX].copy_from_slice(&acc);
+    out[NX..].copy_from_slice(&z[NX..]);
 }
