@@ -257,12 +257,11 @@ impl CondensedQp {
                 if w == 0.0 {
                     continue;
                 }
-                let fr = f[po + r];
+                let coef = 2.0 * w * f[po + r];
                 let g = pred.pose_row(j, r);
-                for (c2, &g2) in g[..NU * j].iter().enumerate() {
-                    if g2 != 0.0 {
-                        self.data.q[c2] += 2.0 * w * g2 * fr;
-                    }
+                // no test for zeros: the loop vectorises
+                for (qc, &g2) in self.data.q[..NU * j].iter_mut().zip(&g[..NU * j]) {
+                    *qc += coef * g2;
                 }
             }
         }
@@ -270,14 +269,13 @@ impl CondensedQp {
         let h = self.h.get();
         let mut nz = 0;
         for c in 0..n_u {
-            for r in 0..=c {
-                let mut v = h[c * n_u + r];
-                if r == c {
-                    v += self.rdu[c % NU];
-                }
-                d.p_nz[nz] = 2.0 * v;
-                nz += 1;
+            let col = &h[c * n_u..c * n_u + c + 1];
+            let out = &mut d.p_nz[nz..nz + c + 1];
+            for (o, &v) in out.iter_mut().zip(col) {
+                *o = 2.0 * v;
             }
+            out[c] = 2.0 * (col[c] + self.rdu[c % NU]);
+            nz += c + 1;
         }
         // `fixed + o(k+j)` of the last row, which its other side shares
         let mut shared = 0.0;

@@ -232,7 +232,12 @@ fn apply_m(a: &[f64], b: &[f64], nx: usize, z: &[f64], out: &mut [f64]) {
 /// zeros instead of being skipped).
 #[inline(always)]
 fn apply_m_fixed<const NX: usize>(a: &[f64], b: &[f64], z: &[f64], out: &mut [f64]) {
-    let (a, b, z, out) = (&a[..NX * NX], &b[..NX * NU], &z[..NX + NU], &mut out[..NX + NU]);
+    let (a, b, z, out) = (
+        &a[..NX * NX],
+        &b[..NX * NU],
+        &z[..NX + NU],
+        &mut out[..NX + NU],
+    );
     let mut acc = [0.0; NX];
     for (ac, &zc) in a.chunks_exact(NX).zip(&z[..NX]) {
         for (o, &v) in acc.iter_mut().zip(ac) {
