@@ -27,29 +27,40 @@ def test_simulation_statuses_are_enum_members(paper_run: dd.SimulationResult) ->
     assert set(paper_run.status) <= {"solved", "almost_solved"}
 
 
-def test_the_native_controller_alone_refuses_a_second_thread(params: dd.RobotParams) -> None:
-    # Why the Python layer holds a lock: the native object is borrowed while the GIL is
-    # released, so a second thread finds it borrowed. If this stops failing, the lock may go.
+def test_the_native_controller_serialises_threads_itself(params: dd.RobotParams) -> None:
+    # The native controller releases the GIL while it steps and takes turns by its own lock:
+    # threads mixing steps with the other calls (each of which takes that lock, repr too)
+    # neither fail nor wait for ever, and every step gives the single-thread answer.
     from ddmpc_rs import _core
 
-    inner = _core.Controller(params.native, dd.MpcConfig(N=40).native, S)
-    x0 = dd.Controller(params, dd.MpcConfig(N=40), S).initial_state()
+    cfg = dd.MpcConfig(N=40, fast_path=False)
+    inner = _core.Controller(params.native, cfg.native, S)
+    x0 = dd.Controller(params, cfg, S).initial_state()
+    want = _core.Controller(params.native, cfg.native, S).step(3, x0).u
     errors: list[BaseException] = []
+    outs: list[np.ndarray] = []
 
-    def hammer() -> None:
-        for _ in range(200):
-            try:
-                inner.step(3, x0)
-            except RuntimeError as e:
-                errors.append(e)
-                return
+    def hammer(j: int) -> None:
+        try:
+            for i in range(100):
+                outs.append(inner.step(3, x0).u)
+                if (i + j) % 4 == 0:
+                    inner.reset()
+                    assert inner.n_steps == 32 and "Controller(" in repr(inner)
+                    assert inner.reference(0, 2)["pose"].shape == (2, 3)
+        except BaseException as e:
+            errors.append(e)
 
-    threads = [threading.Thread(target=hammer) for _ in range(3)]
+    threads = [threading.Thread(target=hammer, args=(j,)) for j in range(3)]
     for th in threads:
         th.start()
     for th in threads:
-        th.join()
-    assert errors and "borrow" in str(errors[0]).lower()
+        th.join(timeout=120)
+    assert not any(th.is_alive() for th in threads), "a thread never finished"
+    assert not errors, errors
+    assert len(outs) == 300
+    for u in outs:
+        np.testing.assert_array_equal(u, want)
 
 
 def test_three_threads_share_one_controller(params: dd.RobotParams) -> None:

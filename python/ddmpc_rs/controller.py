@@ -122,8 +122,8 @@ class Controller:
         self.trajectory = trajectory
         self._inner = _core.Controller(params.native, config.native, trajectory)
         self._inner.set_output_type(StepOutput, _STATUS_ORDER)
-        # The native controller is borrowed mutably while the GIL is released; a second
-        # thread would otherwise get PyO3's bare "Already borrowed".
+        # The native controller serialises calls from several threads itself; this lock
+        # keeps `trajectory` in step with the native path under concurrent replacements.
         self._lock = threading.Lock()
 
     def step(self, k: int, state: ArrayLike) -> StepOutput:
@@ -152,10 +152,9 @@ class Controller:
         x = state if type(state) is np.ndarray and state.dtype is _F64 else None
         if x is None:
             x = float_array("state", state)
-        with self._lock:
-            # a StepOutput written by the binding (its frozen __init__ costs more than a
-            # short step)
-            return self._inner.step_output(i, x)  # type: ignore[no-any-return]
+        # a StepOutput written by the binding (its frozen __init__ costs more than a short
+        # step); the native controller takes its own lock
+        return self._inner.step_output(i, x)  # type: ignore[no-any-return]
 
     @property
     def measurement_len(self) -> int:
@@ -170,13 +169,12 @@ class Controller:
         k0 = _index(k_start, "k_start")
         with self._lock:
             self._inner.set_trajectory(trajectory, k0)
-        self.trajectory = trajectory
+            self.trajectory = trajectory
 
     @property
     def n_steps(self) -> int | None:
         """Number of control steps ``k = 0 .. n_steps - 1``; None without end."""
-        with self._lock:
-            return self._inner.n_steps
+        return self._inner.n_steps
 
     def feedforward(self, k: int) -> NDArray[np.float64]:
         """The reference input ``u_D,r(k)``.
@@ -196,13 +194,11 @@ class Controller:
             If ``k`` is out of range.
         """
         i = self._index(k)
-        with self._lock:
-            return self._inner.feedforward(i)
+        return self._inner.feedforward(i)
 
     def reset(self) -> None:
         """Forgets the previous step (the next one assumes it followed the feed-forward)."""
-        with self._lock:
-            self._inner.reset()
+        self._inner.reset()
 
     def reference(
         self, start: int | None = None, stop: int | None = None
@@ -212,14 +208,12 @@ class Controller:
         ``[v_r, ω_r]``, ``x_d (n, 4)`` and ``u_d (n-1, 2)``. Computed on demand, O(n)."""
         first = None if start is None else _index(start, "start")
         end = None if stop is None else _index(stop, "stop")
-        with self._lock:
-            return self._inner.reference(first, end)
+        return self._inner.reference(first, end)
 
     def reference_state(self, k: int) -> NDArray[np.float64]:
         """``[iL, iR, wL, wR, x, y, alpha]`` of the reference robot at step ``k``."""
         i = _index(k)
-        with self._lock:
-            return self._inner.reference_state(i)
+        return self._inner.reference_state(i)
 
     def initial_state(self) -> NDArray[np.float64]:
         """``[iL, iR, wL, wR, x, y, alpha]`` of the reference robot at ``t = 0``."""

@@ -3,6 +3,8 @@
 use numpy::{
     PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods,
 };
+use std::sync::{Mutex, MutexGuard, TryLockError};
+
 use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyType};
@@ -94,12 +96,36 @@ struct OutputType {
     statuses: Vec<Py<PyAny>>,
 }
 
-/// Constrained LTV-MPC for one robot, configuration and trajectory.
-#[pyclass(module = "ddmpc_rs._core", name = "Controller")]
+/// What a [`PyController`] guards.
 #[derive(Debug)]
-pub struct PyController {
+struct Native {
     inner: ddmpc::Controller,
     output: Option<OutputType>,
+}
+
+/// Constrained LTV-MPC for one robot, configuration and trajectory. Calls from several
+/// threads take turns: the GIL is released while a step runs, so the controller has a lock of
+/// its own.
+#[pyclass(module = "ddmpc_rs._core", name = "Controller", frozen)]
+#[derive(Debug)]
+pub struct PyController {
+    state: Mutex<Native>,
+}
+
+impl PyController {
+    /// The controller, for this call alone. A thread that finds it taken waits with the GIL
+    /// released (the holder may need the GIL to finish), then tries again. Not reentrant: a
+    /// method holding it must not call another that takes it.
+    fn native(&self, py: Python<'_>) -> MutexGuard<'_, Native> {
+        loop {
+            match self.state.try_lock() {
+                Ok(g) => return g,
+                // a panic inside a step left it: the controller's data are still whole
+                Err(TryLockError::Poisoned(p)) => return p.into_inner(),
+                Err(TryLockError::WouldBlock) => py.detach(|| drop(self.state.lock())),
+            }
+        }
+    }
 }
 
 /// The measurement from a 1-D float64 array without numpy's borrow bookkeeping (the entries
@@ -150,8 +176,10 @@ impl PyController {
             .detach(|| ddmpc::Controller::new(p, c, traj.as_ref()))
             .map_err(CoreError)?;
         Ok(Self {
-            inner,
-            output: None,
+            state: Mutex::new(Native {
+                inner,
+                output: None,
+            }),
         })
     }
 
@@ -159,11 +187,13 @@ impl PyController {
     /// instance's `__dict__`, with `status` one of `statuses` (one per `STEP_STATUSES` entry,
     /// in that order).
     fn set_output_type(
-        &mut self,
+        &self,
         py: Python<'_>,
         cls: Bound<'_, PyType>,
         statuses: Vec<Bound<'_, PyAny>>,
     ) -> PyResult<()> {
+        let mut guard = self.native(py);
+        let native = &mut *guard;
         let want = ddmpc::StepStatus::ALL.len();
         if statuses.len() != want {
             return Err(invalid(
@@ -173,7 +203,7 @@ impl PyController {
             ));
         }
         let new = py.get_type::<PyAny>().getattr(intern!(py, "__new__"))?;
-        self.output = Some(OutputType {
+        native.output = Some(OutputType {
             cls: cls.unbind(),
             new: new.unbind(),
             statuses: statuses.into_iter().map(Bound::unbind).collect(),
@@ -184,19 +214,21 @@ impl PyController {
     /// `step` returning an instance of the class given to `set_output_type`, `y` a 1-D
     /// float64 array.
     fn step_output<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         k: &Bound<'py, PyAny>,
         y: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let Some(t) = &self.output else {
+        let mut guard = self.native(py);
+        let native = &mut *guard;
+        let Some(t) = &native.output else {
             return Err(pyo3::exceptions::PyRuntimeError::new_err(
                 "step_output needs set_output_type first",
             ));
         };
-        let k = step_index(k, self.inner.n_steps())?;
-        let state = measurement("state", y, self.inner.measurement_len())?;
-        let inner = &mut self.inner;
+        let k = step_index(k, native.inner.n_steps())?;
+        let state = measurement("state", y, native.inner.measurement_len())?;
+        let inner = &mut native.inner;
         let out = py.detach(|| inner.step(k, &state)).map_err(CoreError)?;
         let obj = t.new.bind(py).call1((t.cls.bind(py),))?;
         let d = obj
@@ -239,22 +271,26 @@ impl PyController {
     /// One step at sample `k` from the measurement `y`: `[iL, iR, wL, wR, x, y, alpha]`, or
     /// `[wL, wR, x, y, alpha]` with `measured="no_currents"`.
     fn step(
-        &mut self,
+        &self,
         py: Python<'_>,
         k: &Bound<'_, PyAny>,
         y: PyReadonlyArrayDyn<'_, f64>,
     ) -> PyResult<PyStepOutput> {
-        let k = step_index(k, self.inner.n_steps())?;
-        let state = fixed_vector("state", &y, self.inner.measurement_len())?;
-        let inner = &mut self.inner;
+        let mut guard = self.native(py);
+        let native = &mut *guard;
+        let k = step_index(k, native.inner.n_steps())?;
+        let state = fixed_vector("state", &y, native.inner.measurement_len())?;
+        let inner = &mut native.inner;
         let out = py.detach(|| inner.step(k, &state)).map_err(CoreError)?;
         Ok(PyStepOutput { inner: out })
     }
 
     /// Length of the measurement `step` takes.
     #[getter]
-    fn measurement_len(&self) -> usize {
-        self.inner.measurement_len()
+    fn measurement_len(&self, py: Python<'_>) -> usize {
+        let mut guard = self.native(py);
+        let native = &mut *guard;
+        native.inner.measurement_len()
     }
 
     /// The estimator's matrices at stage `k` under the input deviation `du`:
@@ -262,14 +298,16 @@ impl PyController {
     /// an estimator. For checks against other implementations.
     #[allow(clippy::type_complexity)]
     fn estimator_matrices<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         k: &Bound<'py, PyAny>,
         du: (f64, f64),
     ) -> PyResult<Option<Vec<Bound<'py, PyArray2<f64>>>>> {
-        let k = step_index(k, self.inner.n_steps())?;
+        let mut guard = self.native(py);
+        let native = &mut *guard;
+        let k = step_index(k, native.inner.n_steps())?;
         let Some((f, w, q, h, r, p0)) =
-            ddmpc::internals::estimator_matrices(&mut self.inner, k, [du.0, du.1])
+            ddmpc::internals::estimator_matrices(&mut native.inner, k, [du.0, du.1])
         else {
             return Ok(None);
         };
@@ -284,19 +322,25 @@ impl PyController {
 
     /// The estimator's covariance after the last step, None without an estimator.
     fn estimator_covariance<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
-        ddmpc::internals::estimator(&self.inner).map(|e| convert::to_numpy(py, e.covariance()))
+        let mut guard = self.native(py);
+        let native = &mut *guard;
+        ddmpc::internals::estimator(&native.inner).map(|e| convert::to_numpy(py, e.covariance()))
     }
 
     /// Number of control steps `k = 0..n_steps`; None for a trajectory without end.
     #[getter]
-    fn n_steps(&self) -> Option<usize> {
-        let n = self.inner.n_steps();
+    fn n_steps(&self, py: Python<'_>) -> Option<usize> {
+        let mut guard = self.native(py);
+        let native = &mut *guard;
+        let n = native.inner.n_steps();
         (n != usize::MAX).then_some(n)
     }
 
     #[getter]
-    fn sample_time(&self) -> f64 {
-        self.inner.config().T
+    fn sample_time(&self, py: Python<'_>) -> f64 {
+        let mut guard = self.native(py);
+        let native = &mut *guard;
+        native.inner.config().T
     }
 
     /// Feed-forward `u_D,r(k)`.
@@ -305,26 +349,32 @@ impl PyController {
         py: Python<'py>,
         k: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let k = step_index(k, self.inner.n_steps())?;
-        let u = self.inner.feedforward(k).map_err(CoreError)?;
+        let mut guard = self.native(py);
+        let native = &mut *guard;
+        let k = step_index(k, native.inner.n_steps())?;
+        let u = native.inner.feedforward(k).map_err(CoreError)?;
         Ok(PyArray1::from_slice(py, &u))
     }
 
     /// Forgets the previous step.
-    fn reset(&mut self) {
-        self.inner.reset();
+    fn reset(&self, py: Python<'_>) {
+        let mut guard = self.native(py);
+        let native = &mut *guard;
+        native.inner.reset();
     }
 
     /// Follows `trajectory` from step `k_start` on, keeping the solver and the last input.
     fn set_trajectory(
-        &mut self,
+        &self,
         py: Python<'_>,
         trajectory: &PyTrajectory,
         k_start: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
+        let mut guard = self.native(py);
+        let native = &mut *guard;
         let k_start = convert::index("k_start", k_start)?;
         let traj = trajectory.inner.clone();
-        let inner = &mut self.inner;
+        let inner = &mut native.inner;
         py.detach(|| inner.set_trajectory(traj.as_ref(), k_start))
             .map_err(CoreError)?;
         Ok(())
@@ -340,22 +390,24 @@ impl PyController {
         start: Option<&Bound<'py, PyAny>>,
         stop: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let mut guard = self.native(py);
+        let native = &mut *guard;
         let first = start
             .map(|s| convert::index("start", s))
             .transpose()?
             .unwrap_or(0);
         let end = match stop {
             Some(s) => convert::index("stop", s)?,
-            None if self.inner.n_steps() == usize::MAX => {
+            None if native.inner.n_steps() == usize::MAX => {
                 return Err(invalid(
                     "stop",
                     "None",
                     "is needed for a trajectory without end",
                 ))
             }
-            None => self.inner.n_steps() + self.inner.config().N + 1,
+            None => native.inner.n_steps() + native.inner.config().N + 1,
         };
-        let inner = &self.inner;
+        let inner = &native.inner;
         let r = py
             .detach(|| inner.sample_reference(first, end))
             .map_err(CoreError)?;
@@ -389,20 +441,26 @@ impl PyController {
         py: Python<'py>,
         k: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut guard = self.native(py);
+        let native = &mut *guard;
         let k = convert::index("k", k)?;
-        let s = self.inner.reference_state(k).map_err(CoreError)?;
+        let s = native.inner.reference_state(k).map_err(CoreError)?;
         Ok(PyArray1::from_slice(py, &s))
     }
 
-    fn __repr__(&self) -> String {
-        let c = self.inner.config();
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let guard = self.native(py);
+        let (c, n) = (guard.inner.config(), guard.inner.n_steps());
         format!(
             "Controller(T={}, N={}, model={:?}, n_steps={})",
             c.T,
             c.N,
             c.model.as_str(),
-            self.n_steps()
-                .map_or_else(|| "None".to_string(), |n| n.to_string())
+            if n == usize::MAX {
+                "None".to_string()
+            } else {
+                n.to_string()
+            }
         )
     }
 }
