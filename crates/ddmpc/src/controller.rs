@@ -392,6 +392,7 @@ impl Controller {
         xp[nx + 1] = du_prev[1];
 
         let t_solve;
+        let t_fast = Instant::now();
         let data = StepData {
             model,
             constraints: &self.constraints,
@@ -400,16 +401,12 @@ impl Controller {
             xp0: &self.xp0,
             extra_affine: self.estimator.as_ref().map_or(&[], |e| e.extra_affine()),
         };
-        // the clock is read only where its time is reported (a read costs ~1 % of a short step)
         let fast = match self.fast.as_mut() {
-            Some(f) if !self.solver.skips_fast_path(k) => {
-                let t = Instant::now();
-                f.solve(&data).map(|du0| (du0, t))
-            }
+            Some(f) if !self.solver.skips_fast_path(k) => f.solve(&data),
             _ => None,
         };
         let path;
-        let sol = if let Some((du0, t_fast)) = fast {
+        let sol = if let Some(du0) = fast {
             t_solve = t_fast;
             path = SolvePath::Unconstrained;
             Ok(QpSolution {
