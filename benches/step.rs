@@ -256,7 +256,7 @@ fn first_try(c: &mut Criterion) {
         ("first_try_riccati", Solver::Clarabel, true),
         ("first_try_active_set", Solver::ActiveSet, false),
     ] {
-        bench_step(c, name, &HORIZONS, |n| {
+        bench_step(c, name, &[5, 10, 20, 30, 40, 50], |n| {
             MpcConfig::new(MpcSettings {
                 N: n,
                 solver,
@@ -371,8 +371,13 @@ fn bench_binding_steps(c: &mut Criterion, name: &str, horizons: &[usize], betwee
 /// Constrained steps, 4 A limit at the samples (N = 5…50) and between them (N = 5, 20):
 /// the active set against Clarabel.
 fn constrained_step(c: &mut Criterion) {
-    bench_binding_steps(c, "constrained_step", &HORIZONS, false);
-    bench_binding_steps(c, "constrained_step_between", &[5, 20], true);
+    bench_binding_steps(
+        c,
+        "constrained_step",
+        &[5, 10, 20, 50, 100, 200, 300, 400],
+        false,
+    );
+    bench_binding_steps(c, "constrained_step_between", &[5, 20, 200], true);
 }
 
 /// `Controller::new` for trajectories of any duration: the S (π s), a circle of 600 s and one

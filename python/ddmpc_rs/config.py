@@ -82,13 +82,14 @@ class MpcConfig:
     """Wall-time limit of one solve [s]; a solve that hits it falls back to the feed-forward."""
     fast_path: bool = _D["fast_path"]
     """Try the unconstrained optimum first; skip the QP solve when it satisfies every
-    constraint (it is then the QP's optimum). With the active set up to N = 20 that optimum is
+    constraint (it is then the QP's optimum). With the active set up to N = 40 that optimum is
     the solver's own first iterate, beyond by a Riccati recursion (O(N))."""
     formulation: Literal["auto", "condensed", "sparse"] = _D["formulation"]
     """Condensed or sparse QP for Clarabel; ``"auto"`` picks by the horizon."""
     solver: Literal["auto", "active_set", "clarabel"] = _D["solver"]
     """QP solver of the constrained steps: the warm-started active set (Clarabel when it
-    cannot certify the optimum) or Clarabel; ``"auto"`` picks by the horizon."""
+    cannot certify the optimum) or Clarabel; ``"auto"`` is the active set up to N = 200 and
+    Clarabel beyond, by the measured speeds."""
     offset_free: bool = _D["offset_free"]
     """Estimate integrating disturbances (voltages, axle torques, body-frame kinematic errors) and
     predict with them, so model errors and loads leave no standing error. Off is the paper's

@@ -141,15 +141,17 @@ impl Choice for Solver {
 }
 
 impl Solver {
-    /// Longest horizon at which the active set was measured faster than Clarabel on the
-    /// constrained paper scenario (benches/README.md, section 10: at N = 5, 10, 20 and 50).
-    pub const ACTIVE_SET_UP_TO_HORIZON: usize = 50;
+    /// Longest horizon at which the active set is measured clearly faster than Clarabel on
+    /// the constrained paper scenario (benches/README.md, section 10: 2.8× at N = 200, 3.3×
+    /// with the limit between samples). At 300 its median is only 1.4× Clarabel's, less than
+    /// the factor between a cold step and the median, and at 400 Clarabel is the faster.
+    pub const ACTIVE_SET_UP_TO_HORIZON: usize = 200;
 
     /// Longest horizon at which the active set alone (its first iterate is the unconstrained
     /// optimum) was measured faster than the Riccati fast path on steps where nothing binds
-    /// (benches/README.md, section 10: at N = 5, 10 and 20, not at 50). Up to it the fast
-    /// path is the active set's first iterate, so a step that binds pays no Riccati try.
-    pub const ACTIVE_SET_FIRST_UP_TO_HORIZON: usize = 20;
+    /// (benches/README.md, section 10: at N = 5 … 40, not at 50). Up to it the fast path is
+    /// the active set's first iterate, so a step that binds pays no Riccati try.
+    pub const ACTIVE_SET_FIRST_UP_TO_HORIZON: usize = 40;
 
     /// Whether horizon `n` takes the unconstrained optimum from the active set instead of the
     /// Riccati recursion.

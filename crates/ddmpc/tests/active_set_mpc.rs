@@ -303,6 +303,64 @@ fn closed_loops_match_clarabel() {
     }
 }
 
+/// `auto` at the long horizons it gives the active set (N = 30 with the active set's first
+/// iterate in front, 100 and, in release, 200 with the Riccati recursion in front): the
+/// active set solves every binding step, and a Clarabel controller (sparse form) given the
+/// same states applies the same inputs.
+#[test]
+fn auto_takes_the_active_set_at_long_horizons_with_clarabels_inputs() {
+    let horizons: &[usize] = if cfg!(debug_assertions) {
+        &[30, 100]
+    } else {
+        &[30, 100, 200]
+    };
+    for &n in horizons {
+        assert!(Solver::Auto.is_active_set(n), "N = {n}");
+        let cfg = |solver| {
+            MpcConfig::new(MpcSettings {
+                N: n,
+                max_current: Some(4.0),
+                solver,
+                ..Default::default()
+            })
+            .unwrap()
+        };
+        let ours = simulate(
+            RobotParams::default(),
+            cfg(Solver::Auto),
+            &PaperSCurve,
+            &SimulationOptions::default(),
+        )
+        .unwrap();
+        let active = ours
+            .path
+            .iter()
+            .filter(|&&p| p == SolvePath::ActiveSet)
+            .count();
+        assert!(active >= 10, "N = {n}: {active} active-set steps");
+        assert!(
+            ours.path
+                .iter()
+                .all(|p| matches!(p, SolvePath::ActiveSet | SolvePath::Unconstrained)),
+            "N = {n}: {:?}",
+            ours.path
+        );
+        assert!(ours.status.iter().all(|s| s.is_solved()));
+        let mut clarabel =
+            Controller::new(RobotParams::default(), cfg(Solver::Clarabel), &PaperSCurve).unwrap();
+        let mut worst = 0.0f64;
+        for (k, (state, u)) in ours.state.iter().zip(&ours.u).enumerate() {
+            let theirs = clarabel.step(k, state).unwrap();
+            assert!(theirs.status.is_solved());
+            worst = worst
+                .max((theirs.u[0] - u[0]).abs())
+                .max((theirs.u[1] - u[1]).abs());
+        }
+        eprintln!("auto, N = {n}: {active} active-set steps, worst input difference {worst:e}");
+        assert!(worst <= 1e-6, "N = {n}: {worst:e}");
+    }
+}
+
 mod properties {
     use super::*;
     use proptest::prelude::*;
