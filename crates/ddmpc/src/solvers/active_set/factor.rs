@@ -8,6 +8,14 @@
 //! reflection per addition is as fast here but loses accuracy on the slack-structured
 //! problems: KKT residuals 1e-11 instead of 1e-15.)
 //!
+//! An added normal's rotations pair the new active column with each later column in turn
+//! (not neighbour with neighbour): `J = L⁻ᵀ` is upper triangular, and rotating column `q`
+//! (nonzero in rows `..k`) with column `k > q` (rows `..=k`) leaves both nonzero only in
+//! rows `..=k`, so `J₂` stays upper triangular from a reset through every addition and each
+//! rotation, projection and sum runs over the column's nonzero rows only (half of `n`
+//! on average). Each column's nonzero length is tracked; a removal can make one column of
+//! `J₂` full, after which the rotations touch the full length as before.
+//!
 //! All matrices are dense, column-major, `n × n`.
 
 /// `J`, `R` and `L⁻ᵀ` (to restart from) for one problem size.
@@ -16,7 +24,9 @@ pub(super) struct Factor {
     n: usize,
     /// `L⁻ᵀ` of the last accepted Hessian (upper triangular).
     j0: Vec<f64>,
-    pub(super) j: Vec<f64>,
+    j: Vec<f64>,
+    /// Rows of each column of `J` that may be nonzero: rows `len[k]..` of column `k` are 0.
+    len: Vec<usize>,
     r: Vec<f64>,
     nact: usize,
     /// `J = L⁻ᵀ` with no normal added since: [`Self::reset`] has nothing to do.
@@ -99,12 +109,13 @@ fn givens(a: f64, b: f64) -> (f64, f64, f64) {
     }
 }
 
-/// Rotates columns `k` and `k + 1` of the column-major `n`-row matrix `m`.
+/// Rotates columns `a < b` of the column-major `n`-row matrix `m` over their first `rows`
+/// rows.
 #[inline]
-fn rotate_columns(m: &mut [f64], n: usize, k: usize, c: f64, s: f64) {
-    let (left, right) = m.split_at_mut((k + 1) * n);
-    let a = &mut left[k * n..];
-    let b = &mut right[..n];
+fn rotate_columns(m: &mut [f64], n: usize, (a, b): (usize, usize), rows: usize, c: f64, s: f64) {
+    let (left, right) = m.split_at_mut(b * n);
+    let a = &mut left[a * n..a * n + rows];
+    let b = &mut right[..rows];
     for (x, y) in a.iter_mut().zip(b.iter_mut()) {
         let (xv, yv) = (*x, *y);
         *x = c * xv + s * yv;
@@ -118,6 +129,7 @@ impl Factor {
             n,
             j0: vec![0.0; n * n],
             j: vec![0.0; n * n],
+            len: (1..=n).collect(),
             r: vec![0.0; n * n],
             nact: 0,
             clean: false,
@@ -240,9 +252,19 @@ impl Factor {
     pub(super) fn reset(&mut self) {
         if !self.clean {
             self.j.copy_from_slice(&self.j0);
+            for (k, len) in self.len.iter_mut().enumerate() {
+                *len = k + 1;
+            }
             self.clean = true;
         }
         self.nact = 0;
+    }
+
+    /// Column `k` of `J` down to its last row that may be nonzero.
+    #[inline]
+    pub(super) fn col(&self, k: usize) -> &[f64] {
+        let n = self.n;
+        &self.j[k * n..k * n + self.len[k]]
     }
 
     /// `d = Jᵀ n` for a sparse normal `sign · Σ vals[t] e_{cols[t]}`.
@@ -267,8 +289,7 @@ impl Factor {
         for k in self.nact..n {
             let dk = d[k];
             if dk != 0.0 {
-                let col = &self.j[k * n..(k + 1) * n];
-                for (zi, &ji) in z.iter_mut().zip(col) {
+                for (zi, &ji) in z.iter_mut().zip(self.col(k)) {
                     *zi += dk * ji;
                 }
             }
@@ -306,14 +327,18 @@ impl Factor {
     pub(super) fn add(&mut self, d: &mut [f64]) {
         let n = self.n;
         let q = self.nact;
-        for k in (q + 1..n).rev() {
+        // column q with each later column in turn: J₂ keeps its triangle (module docs)
+        for k in q + 1..n {
             if d[k] == 0.0 {
                 continue;
             }
-            let (c, s, rho) = givens(d[k - 1], d[k]);
-            d[k - 1] = rho;
+            let (c, s, rho) = givens(d[q], d[k]);
+            d[q] = rho;
             d[k] = 0.0;
-            rotate_columns(&mut self.j, n, k - 1, c, s);
+            let rows = self.len[q].max(self.len[k]);
+            rotate_columns(&mut self.j, n, (q, k), rows, c, s);
+            self.len[q] = rows;
+            self.len[k] = rows;
         }
         self.r[q * n..q * n + q + 1].copy_from_slice(&d[..=q]);
         self.nact += 1;
@@ -342,7 +367,10 @@ impl Factor {
                 self.r[k + col * n] = c * x + s * y;
                 self.r[k + 1 + col * n] = c * y - s * x;
             }
-            rotate_columns(&mut self.j, n, k, c, s);
+            let rows = self.len[k].max(self.len[k + 1]);
+            rotate_columns(&mut self.j, n, (k, k + 1), rows, c, s);
+            self.len[k] = rows;
+            self.len[k + 1] = rows;
         }
         self.nact -= 1;
     }

@@ -67,10 +67,8 @@ impl ActiveSetQp {
     fn refresh(&mut self) {
         let n = self.n;
         let nact = self.factor.nact();
-        let j = &self.factor.j;
         for k in 0..n {
-            let col = &j[k * n..(k + 1) * n];
-            self.w[k] = dot(col, &self.qs);
+            self.w[k] = dot(self.factor.col(k), &self.qs);
         }
         for k in 0..nact {
             self.rdir[k] = self.bound(self.active[k]);
@@ -80,12 +78,10 @@ impl ActiveSetQp {
             self.u[k] = self.rdir[k] + self.w[k];
         }
         self.factor.solve_r(&mut self.u);
-        let j = &self.factor.j;
         self.x.iter_mut().for_each(|v| *v = 0.0);
         for k in 0..n {
             let coef = if k < nact { self.rdir[k] } else { -self.w[k] };
-            let col = &j[k * n..(k + 1) * n];
-            for (xi, &ji) in self.x.iter_mut().zip(col) {
+            for (xi, &ji) in self.x.iter_mut().zip(self.factor.col(k)) {
                 *xi += coef * ji;
             }
         }

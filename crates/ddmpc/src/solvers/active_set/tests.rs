@@ -82,6 +82,60 @@ fn updates_keep_the_factorisation_exact() {
     }
 }
 
+/// From a reset, additions keep the null-space columns `J₂` upper triangular (the rotations
+/// pair the new active column with each later one), and the nonzero prefix `col(k)` covers
+/// every nonzero of column `k`, also after removals; `J Jᵀ = H⁻¹` throughout.
+#[test]
+fn additions_keep_the_null_space_columns_triangular() {
+    let mut rng = Rng(11);
+    for n in [3, 8, 21, 42] {
+        let h = random_pd(&mut rng, n);
+        let h_inv = h.clone().try_inverse().unwrap();
+        let mut f = Factor::new(n);
+        f.set_hessian(h.as_slice()).unwrap();
+        let cols: Vec<usize> = (0..n).collect();
+        let mut d = vec![0.0; n];
+        // J column by column, from the projections of the unit vectors (d = Jᵀ e_i)
+        let j_of = |f: &Factor, d: &mut [f64]| {
+            let mut j = DMatrix::zeros(n, n);
+            for i in 0..n {
+                let mut e = vec![0.0; n];
+                e[i] = 1.0;
+                f.project(&cols, &e, 1.0, d);
+                for k in 0..n {
+                    j[(i, k)] = d[k];
+                }
+            }
+            j
+        };
+        for step in 0..2 * (n / 2) {
+            let removing = step >= n / 2;
+            if removing {
+                f.remove(0);
+            } else {
+                let v: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0)).collect();
+                f.project(&cols, &v, 1.0, &mut d);
+                f.add(&mut d);
+            }
+            let j = j_of(&f, &mut d);
+            assert!(
+                (&j * j.transpose() - &h_inv).amax() < 1e-10,
+                "n = {n}, step {step}"
+            );
+            for k in 0..n {
+                let len = f.col(k).len();
+                assert!((len..n).all(|i| j[(i, k)] == 0.0), "n = {n}, column {k}");
+                if !removing && k >= f.nact() {
+                    assert!(
+                        len <= k + 1,
+                        "n = {n}, step {step}: column {k} has {len} rows"
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// The factorisation alone, at every size up to past the condensed N = 20 problem (both
 /// parities of the paired pivots, every remainder of the four-column passes of `L⁻ᵀ`) and
 /// with zeros in `L` (a block-diagonal `H` skips updates): `J = L⁻ᵀ` is upper triangular,
