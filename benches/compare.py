@@ -525,6 +525,42 @@ def time_peer(step: Callable, xs: np.ndarray, passes: int) -> np.ndarray:
     return np.array(times)
 
 
+def time_peers(
+    peers: list[tuple[Callable, PaperQp | None]], xs: np.ndarray, passes: int, blocks: int
+) -> list[tuple[np.ndarray, np.ndarray | None]]:
+    """Per-step wall times [µs], shape (passes, steps), of several peers, and for the ddmpc_rs
+    peers their Rust step times. The passes run in `blocks` rounds; in each round every peer
+    in turn runs one warm-up pass and its share of the timed passes. One block is each peer's
+    passes in one go; more blocks spread every peer over the run, so a drift of the machine's
+    speed moves them alike, while each timed pass still follows one of the same peer's."""
+    if passes % blocks:
+        raise ValueError(f"--passes {passes} is not a multiple of --blocks {blocks}")
+    for _, qp in peers:
+        if qp is not None:
+            qp.reset()
+    times: list[list[float]] = [[] for _ in peers]
+    rust: list[list[float]] = [[] for _ in peers]
+    for _ in range(blocks):
+        for (step, _), out, rust_out in zip(peers, times, rust, strict=True):
+            record = getattr(step, "record", None)
+            for rep in range(passes // blocks + 1):
+                for k, x in enumerate(xs):
+                    t0 = time.perf_counter_ns()
+                    step(k, x)
+                    dt = (time.perf_counter_ns() - t0) / 1e3
+                    if record is not None:
+                        record()
+                    if rep > 0:
+                        out.append(dt)
+                        if record is not None:
+                            rust_out.append(step.rust_us[-1])  # type: ignore[attr-defined]
+    shape = (passes, len(xs))
+    return [
+        (np.array(t).reshape(shape), np.array(r).reshape(shape) if r else None)
+        for t, r in zip(times, rust, strict=True)
+    ]
+
+
 def stats(t: np.ndarray) -> tuple[float, float, float]:
     """Median, mean (the cost of a loop that mixes paths) and p99 [µs]."""
     return float(np.median(t)), float(np.mean(t)), float(np.percentile(t, 99))
@@ -673,30 +709,38 @@ def constrained(args: argparse.Namespace, p: dd.RobotParams, traj: dd.Trajectory
                 entries.append((f"numpy + {name}", make[name](qp), qp))
             results: dict[str, dict] = {}
             first_paths: dict[str, list[str]] = {}
+            checked: list[tuple[str, Callable, PaperQp | None, float]] = []
             for label, step, qp in entries:
-                if label == "ddmpc_rs auto":
+                if qp is not None:
+                    qp.reset()
+                try:
+                    got_u = run_loop(step, xs)
+                except Exception as e:
+                    print(f"{where}: {label} failed: {type(e).__name__}: {e}", file=sys.stderr)
+                    continue
+                paths = getattr(step, "paths", None)
+                if label == "ddmpc_rs auto" and (
+                    np.array_equal(got_u, us) and paths == first_paths.get("ddmpc_rs active_set")
+                ):
                     # `auto` picks a solver by the horizon: timed only if it does not run
                     # the active set's loop
-                    got_u = run_loop(step, xs)
-                    if np.array_equal(got_u, us) and step.paths == first_paths.get(
-                        "ddmpc_rs active_set"
-                    ):
-                        print(f"{where}: auto = active_set at every step", file=sys.stderr)
-                        continue
-                got = check_and_time(f"{where}: {label}", step, qp, xs, us, args.passes)
-                if got is None:
+                    print(f"{where}: auto = active_set at every step", file=sys.stderr)
                     continue
-                err, t, rust, paths = got
+                if paths is not None:
+                    first_paths[label] = list(paths)
+                checked.append((label, step, qp, float(np.max(np.abs(got_u - us)))))
+            timed = time_peers([(st, q) for _, st, q, _ in checked], xs, args.passes, args.blocks)
+            for (label, _, _, err), (t, rust_t) in zip(checked, timed, strict=True):
                 ok = err <= args.match_tol
                 if not ok:
                     print(f"{where}: {label} does NOT match (max |Δu| {err:.1e})", file=sys.stderr)
                 results[label] = {"err": err, "ok": ok, "t": t}
-                if rust is not None and paths is not None:
-                    first_paths[label] = paths
+                if rust_t is not None:
+                    paths = first_paths[label]
                     on_bind = [pa for pa, b in zip(paths, bind, strict=True) if b]
                     results[label]["qp"] = sum(pa != "unconstrained" for pa in on_bind)
                     results[label]["qp_all"] = sum(pa != "unconstrained" for pa in paths)
-                    results[f"{label}, Rust step"] = {"err": None, "ok": True, "t": rust}
+                    results[f"{label}, Rust step"] = {"err": None, "ok": True, "t": rust_t}
             if args.split:
                 qp = PaperQp(dd.Controller(p, cfg, traj), cfg, p)
                 split = daqp_split(qp, xs, us, bind, args.passes)
@@ -771,6 +815,14 @@ def main() -> int:
     ap.add_argument("--horizons", type=int, nargs="+", help="default 5 20 50 (constrained: 5 20)")
     ap.add_argument("--passes", type=int, default=30, help="timed runs of the 32-step loop")
     ap.add_argument(
+        "--blocks",
+        type=int,
+        default=1,
+        help="constrained scenario: run the timed passes in this many rounds over the rows "
+        "(each round: every row a warm-up pass and its share of the passes), so a drift of "
+        "the machine's speed moves every row alike",
+    )
+    ap.add_argument(
         "--peers",
         nargs="+",
         help="default clarabel osqp daqp cvxpy do-mpc; constrained: daqp clarabel osqp",
@@ -803,6 +855,8 @@ def main() -> int:
         help="constrained: also time numpy + daqp's build and solve apart",
     )
     args = ap.parse_args()
+    if args.blocks < 1 or args.passes % args.blocks:
+        ap.error(f"--passes {args.passes} must be a multiple of --blocks {args.blocks} (>= 1)")
     constrained_run = args.scenario == "constrained"
     if args.horizons is None:
         args.horizons = [5, 20] if constrained_run else [5, 20, 50]

@@ -89,3 +89,26 @@ def test_intra_sample_response_is_the_integral_of_the_exponential(compare, param
     vals = np.array([expm(a * si) @ b for si in s])
     assert np.allclose(e[0], expm(a * taus[1])[:2])
     assert np.allclose(g[0], np.trapezoid(vals, s, axis=0)[:2], rtol=1e-6, atol=1e-9)
+
+
+def test_blocked_timing_keeps_each_peers_steps_and_rust_times_aligned(compare, params) -> None:
+    # Passes in rounds over the peers: every timed call of the ddmpc_rs peer pairs with its
+    # own Rust step time (inside the call, so shorter), none from a warm-up pass, and the
+    # numpy peer's memory still follows the loop (its inputs match after the timing).
+    traj = dd.trajectory.paper_s_curve()
+    cfg = dd.MpcConfig(N=5, max_current=4.0)
+    xs, us = compare.closed_loop_states(params, cfg, traj)
+    ours = compare.peer_ddmpc(lambda: dd.Controller(params, cfg, traj))
+    qp = compare.PaperQp(dd.Controller(params, cfg, traj), cfg, params)
+    theirs = compare.peer_daqp(qp)
+    timed = compare.time_peers([(ours, None), (theirs, qp)], xs, 4, 2)
+    (t_ours, rust), (t_theirs, none) = timed
+    assert t_ours.shape == t_theirs.shape == rust.shape == (4, len(xs))
+    assert none is None
+    assert (rust > 0).all() and (rust < t_ours).all()
+    # 2 rounds of (1 warm-up + 2 timed) passes: 6 recorded calls per step
+    assert len(ours.rust_us) == 6 * len(xs)
+    qp.reset()
+    assert np.abs(compare.run_loop(theirs, xs) - us).max() < 1e-6
+    with pytest.raises(ValueError, match="multiple"):
+        compare.time_peers([(ours, None)], xs, 3, 2)
