@@ -511,18 +511,7 @@ def closed_loop_states(p: dd.RobotParams, cfg: dd.MpcConfig, traj: dd.Trajectory
 
 def time_peer(step: Callable, xs: np.ndarray, passes: int) -> np.ndarray:
     """Per-step wall times [µs] over `passes` runs of the loop (one warm-up pass first)."""
-    times = []
-    record = getattr(step, "record", None)
-    for rep in range(passes + 1):
-        for k, x in enumerate(xs):
-            t0 = time.perf_counter_ns()
-            step(k, x)
-            dt = (time.perf_counter_ns() - t0) / 1e3
-            if record is not None:
-                record()
-            if rep > 0:
-                times.append(dt)
-    return np.array(times)
+    return time_peers([(step, None)], xs, passes, 1)[0][0].ravel()
 
 
 def time_peers(

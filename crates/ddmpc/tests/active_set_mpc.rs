@@ -15,7 +15,7 @@ use common::Rng;
 use ddmpc::internals::{self, ActiveSetQp, ActiveSetSettings, ActiveSetStatus};
 use ddmpc::{
     simulate, Controller, Formulation, MpcConfig, MpcSettings, PaperSCurve, RobotParams,
-    SimulationOptions, SolvePath, Solver, StepStatus,
+    SimulationOptions, SimulationResult, SolvePath, Solver, StepStatus,
 };
 use problems::{kkt, Qp};
 
@@ -256,6 +256,32 @@ fn random_mpc_qps_agree_with_clarabel() {
     assert!(t.reference_failed * 20 <= t.solved, "{t:?}");
 }
 
+/// The closed loop of `cfg(solver)` on the plant, and the largest input difference of a
+/// Clarabel controller (`cfg(Solver::Clarabel)`) given the same states, every step solved.
+fn loop_against_clarabel(
+    cfg: impl Fn(Solver) -> MpcConfig,
+    solver: Solver,
+) -> (SimulationResult, f64) {
+    let ours = simulate(
+        RobotParams::default(),
+        cfg(solver),
+        &PaperSCurve,
+        &SimulationOptions::default(),
+    )
+    .unwrap();
+    let mut clarabel =
+        Controller::new(RobotParams::default(), cfg(Solver::Clarabel), &PaperSCurve).unwrap();
+    let mut worst = 0.0f64;
+    for (k, (state, u)) in ours.state.iter().zip(&ours.u).enumerate() {
+        let theirs = clarabel.step(k, state).unwrap();
+        assert!(theirs.status.is_solved());
+        worst = worst
+            .max((theirs.u[0] - u[0]).abs())
+            .max((theirs.u[1] - u[1]).abs());
+    }
+    (ours, worst)
+}
+
 /// The paper scenario with 4 A at the samples and between them, at N = 5 and 20: along the
 /// active set's closed loop, a Clarabel controller given the same states applies the same
 /// inputs.
@@ -274,27 +300,10 @@ fn closed_loops_match_clarabel() {
                 })
                 .unwrap()
             };
-            let ours = simulate(
-                RobotParams::default(),
-                cfg(Solver::ActiveSet),
-                &PaperSCurve,
-                &SimulationOptions::default(),
-            )
-            .unwrap();
+            let (ours, worst) = loop_against_clarabel(cfg, Solver::ActiveSet);
             assert!(ours.path.contains(&SolvePath::ActiveSet));
             assert!(!ours.path.contains(&SolvePath::Condensed));
             assert!(ours.status.iter().all(|s| s.is_solved()));
-            let mut clarabel =
-                Controller::new(RobotParams::default(), cfg(Solver::Clarabel), &PaperSCurve)
-                    .unwrap();
-            let mut worst = 0.0f64;
-            for (k, (state, u)) in ours.state.iter().zip(&ours.u).enumerate() {
-                let theirs = clarabel.step(k, state).unwrap();
-                assert!(theirs.status.is_solved());
-                worst = worst
-                    .max((theirs.u[0] - u[0]).abs())
-                    .max((theirs.u[1] - u[1]).abs());
-            }
             eprintln!("N = {n}, between = {between}: worst input difference {worst:e}");
             // Clarabel's default tolerances (the path's) leave 1.4e-6 at N = 20 between samples
             let tol = if n == 20 && between { 2e-6 } else { 1e-6 };
@@ -325,13 +334,7 @@ fn auto_takes_the_active_set_at_long_horizons_with_clarabels_inputs() {
             })
             .unwrap()
         };
-        let ours = simulate(
-            RobotParams::default(),
-            cfg(Solver::Auto),
-            &PaperSCurve,
-            &SimulationOptions::default(),
-        )
-        .unwrap();
+        let (ours, worst) = loop_against_clarabel(cfg, Solver::Auto);
         let active = ours
             .path
             .iter()
@@ -346,16 +349,6 @@ fn auto_takes_the_active_set_at_long_horizons_with_clarabels_inputs() {
             ours.path
         );
         assert!(ours.status.iter().all(|s| s.is_solved()));
-        let mut clarabel =
-            Controller::new(RobotParams::default(), cfg(Solver::Clarabel), &PaperSCurve).unwrap();
-        let mut worst = 0.0f64;
-        for (k, (state, u)) in ours.state.iter().zip(&ours.u).enumerate() {
-            let theirs = clarabel.step(k, state).unwrap();
-            assert!(theirs.status.is_solved());
-            worst = worst
-                .max((theirs.u[0] - u[0]).abs())
-                .max((theirs.u[1] - u[1]).abs());
-        }
         eprintln!("auto, N = {n}: {active} active-set steps, worst input difference {worst:e}");
         assert!(worst <= 1e-6, "N = {n}: {worst:e}");
     }

@@ -28,6 +28,20 @@ fn random_pd(rng: &mut Rng, n: usize) -> DMatrix<f64> {
     &b * b.transpose() + DMatrix::identity(n, n) * 0.5
 }
 
+/// `J` itself, row by row from the projections of the unit vectors (`Jᵀ e_i` is row `i`).
+fn j_matrix(f: &Factor, n: usize) -> DMatrix<f64> {
+    let cols: Vec<usize> = (0..n).collect();
+    let mut d = vec![0.0; n];
+    let mut j = DMatrix::zeros(n, n);
+    for i in 0..n {
+        let mut e = vec![0.0; n];
+        e[i] = 1.0;
+        f.project(&cols, &e, 1.0, &mut d);
+        j.set_row(i, &DVector::from_column_slice(&d).transpose());
+    }
+    j
+}
+
 /// After any sequence of additions and removals, `J Jᵀ = H⁻¹` and `R` factors the active
 /// normals: `Jᵀ n` has no part outside the active span, and `Rᵀ R = Nᵀ H⁻¹ N`.
 #[test]
@@ -56,14 +70,8 @@ fn updates_keep_the_factorisation_exact() {
             }
             assert_eq!(f.nact(), normals.len(), "trial {trial} step {step}");
             // J Jᵀ = H⁻¹ from the projections of the unit vectors.
-            let mut jt = DMatrix::zeros(n, n);
-            for i in 0..n {
-                let mut e = vec![0.0; n];
-                e[i] = 1.0;
-                f.project(&cols, &e, 1.0, &mut d);
-                jt.set_column(i, &DVector::from_column_slice(&d));
-            }
-            let jjt = jt.transpose() * &jt;
+            let j = j_matrix(&f, n);
+            let jjt = &j * j.transpose();
             assert!((&jjt - &h_inv).amax() < 1e-10, "trial {trial} step {step}");
             for (k, v) in normals.iter().enumerate() {
                 f.project(&cols, v.as_slice(), 1.0, &mut d);
@@ -95,19 +103,6 @@ fn additions_keep_the_null_space_columns_triangular() {
         f.set_hessian(h.as_slice()).unwrap();
         let cols: Vec<usize> = (0..n).collect();
         let mut d = vec![0.0; n];
-        // J column by column, from the projections of the unit vectors (d = Jᵀ e_i)
-        let j_of = |f: &Factor, d: &mut [f64]| {
-            let mut j = DMatrix::zeros(n, n);
-            for i in 0..n {
-                let mut e = vec![0.0; n];
-                e[i] = 1.0;
-                f.project(&cols, &e, 1.0, d);
-                for k in 0..n {
-                    j[(i, k)] = d[k];
-                }
-            }
-            j
-        };
         for step in 0..2 * (n / 2) {
             let removing = step >= n / 2;
             if removing {
@@ -117,7 +112,7 @@ fn additions_keep_the_null_space_columns_triangular() {
                 f.project(&cols, &v, 1.0, &mut d);
                 f.add(&mut d);
             }
-            let j = j_of(&f, &mut d);
+            let j = j_matrix(&f, n);
             assert!(
                 (&j * j.transpose() - &h_inv).amax() < 1e-10,
                 "n = {n}, step {step}"
