@@ -7,6 +7,14 @@
 //! quantity at one stage are one two-sided row; a soft side keeps its own row, since its
 //! slack enters the two sides with opposite signs. The slacks' `s ≥ 0` are rows too, so the
 //! optimum is that of Clarabel on the same data.
+//!
+//! The solver sees the inputs' increments in reverse order (`Δu(N − 1)` first, `Δu(0)` last,
+//! then the slacks). A row at stage `j` reads `Δu(0..=j)`, so reversed its entries are the
+//! last columns of the `U` block, and with the solver's `J = L⁻ᵀ` upper triangular (`L` of
+//! the `P` whose slack block is diagonal) its projection `Jᵀ a` is zero but in those last
+//! `2(j + 1)` entries of the block and its slack's: adding it rotates only those columns of
+//! `J`. In `z`'s own order every entry is nonzero and every addition rotates all the free
+//! columns.
 
 use std::collections::HashMap;
 
@@ -36,9 +44,15 @@ struct DenseRow {
 #[derive(Debug)]
 pub struct ActiveSetPath {
     solver: ActiveSetQp,
-    /// Dense `P`, column-major, lower triangle written.
+    /// Dense `P` in the solver's order, column-major, lower triangle written.
     p: Vec<f64>,
-    /// The rows, row-compressed (columns ascending); `a_src[t]` is entry `t`'s
+    /// The solver's index of each variable of `z` (its own inverse).
+    perm: Vec<usize>,
+    /// `q` in the solver's order.
+    q: Vec<f64>,
+    /// The last solution in `z`'s order.
+    z: Vec<f64>,
+    /// The rows in the solver's order, row-compressed (columns ascending); `a_src[t]` is entry `t`'s
     /// `(index into A's values, sign)`, one side of each two-sided row.
     a_start: Vec<usize>,
     a_cols: Vec<usize>,
@@ -136,9 +150,13 @@ impl ActiveSetPath {
                     .unwrap_or(NONE),
             })
             .collect();
-        // entries per dense row, in column order
+        let n_u = n - constraints.n_slack();
+        let perm: Vec<usize> = (0..n)
+            .map(|i| if i < n_u { n_u - 1 - i } else { i })
+            .collect();
+        // entries per dense row, columns ascending in the solver's order
         let mut per_row: Vec<Vec<(usize, usize, f64)>> = vec![Vec::new(); md];
-        for c in 0..n {
+        for c in (0..n_u).rev().chain(n_u..n) {
             for nz in data.a_colptr[c]..data.a_colptr[c + 1] {
                 let r = data.a_rowval[nz];
                 let d = dense_of[r];
@@ -148,7 +166,7 @@ impl ActiveSetPath {
                     continue;
                 }
                 let sign = if dr.upper == r { 1.0 } else { -1.0 };
-                per_row[d].push((c, nz, sign));
+                per_row[d].push((perm[c], nz, sign));
             }
         }
         let mut a_start = vec![0];
@@ -164,14 +182,18 @@ impl ActiveSetPath {
         for c in 0..n {
             for nz in data.p_colptr[c]..data.p_colptr[c + 1] {
                 let r = data.p_rowval[nz];
-                // upper entry (r, c), r ≤ c, is the lower entry (c, r)
-                p_scatter.push((nz, c + r * n));
+                // upper entry (r, c) of z's order, at the solver's lower triangle
+                let (a, b) = (perm[r], perm[c]);
+                p_scatter.push((nz, a.max(b) + a.min(b) * n));
             }
         }
         let solver = ActiveSetQp::new(n, md, settings(config, n)).map_err(crate::Error::from)?;
         Ok(Self {
             solver,
             p: vec![0.0; n * n],
+            perm,
+            q: vec![0.0; n],
+            z: vec![0.0; n],
             a_vals: vec![0.0; a_cols.len()],
             a_start,
             a_cols,
@@ -211,22 +233,29 @@ impl ActiveSetPath {
         self.last_path
     }
 
-    /// The primal solution of the last solve by the active set.
+    /// The primal solution of the last solve by the active set, in `z`'s order.
     pub fn solution(&self) -> &[f64] {
-        self.solver.solution()
+        &self.z
     }
 
-    /// The dense problem last solved: `(P` lower triangle, `A` row-major, `lower, upper)`
-    /// (allocates `A`).
-    pub fn problem(&self) -> (&[f64], Vec<f64>, &[f64], &[f64]) {
+    /// The dense problem last solved, in `z`'s order: `(P` lower triangle, `A` row-major,
+    /// `lower, upper)` (allocates `P` and `A`).
+    pub fn problem(&self) -> (Vec<f64>, Vec<f64>, &[f64], &[f64]) {
         let n = self.solver.n();
+        let mut p = vec![0.0; n * n];
+        for c in 0..n {
+            for r in c..n {
+                let (a, b) = (self.perm[r], self.perm[c]);
+                p[r + c * n] = self.p[a.max(b) + a.min(b) * n];
+            }
+        }
         let mut a = vec![0.0; self.lower.len() * n];
         for (d, w) in self.a_start.windows(2).enumerate() {
             for t in w[0]..w[1] {
-                a[d * n + self.a_cols[t]] = self.a_vals[t];
+                a[d * n + self.perm[self.a_cols[t]]] = self.a_vals[t];
             }
         }
-        (&self.p, a, &self.lower, &self.upper)
+        (p, a, &self.lower, &self.upper)
     }
 
     /// The solver with its multipliers and active set of the last solve.
@@ -238,6 +267,9 @@ impl ActiveSetPath {
     fn load(&mut self, data: &QpData) {
         for &(nz, pos) in &self.p_scatter {
             self.p[pos] = data.p_nz[nz];
+        }
+        for (&i, &qi) in self.perm.iter().zip(&data.q) {
+            self.q[i] = qi;
         }
         for (v, &(nz, sign)) in self.a_vals.iter_mut().zip(&self.a_src) {
             *v = sign * data.a_nz[nz];
@@ -280,7 +312,7 @@ impl ActiveSetPath {
         self.shift_warm_start(k);
         let out = match self.solver.set_hessian(&self.p) {
             Ok(()) => Some(self.solver.solve_same_hessian_sparse(
-                &data.q,
+                &self.q,
                 SparseRows {
                     row_start: &self.a_start,
                     cols: &self.a_cols,
@@ -292,6 +324,10 @@ impl ActiveSetPath {
             )),
             Err(InputError { .. }) => None,
         };
+        let zs = self.solver.solution();
+        for (z, &i) in self.z.iter_mut().zip(&self.perm) {
+            *z = zs[i];
+        }
         self.warm.clear();
         self.warm_k = None;
         // A certified infeasibility (a violated row dependent on the active ones with no
@@ -309,7 +345,7 @@ impl ActiveSetPath {
             self.warm.extend_from_slice(self.solver.active_set());
             self.warm_k = Some(k);
             self.last_path = SolvePath::ActiveSet;
-            let z = self.solver.solution();
+            let z = &self.z;
             return Ok(QpSolution {
                 status: StepStatus::Solved,
                 iterations: u32::try_from(out.iterations).unwrap_or(u32::MAX),

@@ -270,8 +270,14 @@ impl Factor {
     /// `d = Jᵀ n` for a sparse normal `sign · Σ vals[t] e_{cols[t]}`.
     pub(super) fn project(&self, cols: &[usize], vals: &[f64], sign: f64, d: &mut [f64]) {
         let n = self.n;
+        // a column whose nonzero rows end before the normal's first entry gives 0
+        let first = cols.iter().copied().min().unwrap_or(n);
         for (k, dk) in d.iter_mut().enumerate().take(n) {
-            *dk = sign * sparse_dot(cols, vals, &self.j[k * n..(k + 1) * n]);
+            *dk = if self.len[k] <= first {
+                0.0
+            } else {
+                sign * sparse_dot(cols, vals, &self.j[k * n..(k + 1) * n])
+            };
         }
     }
 

@@ -131,6 +131,50 @@ fn additions_keep_the_null_space_columns_triangular() {
     }
 }
 
+/// A normal whose entries sit in the last columns (the MPC rows in the order the active-set
+/// path gives the solver) projects to exact zeros in the null-space columns that end before
+/// its first entry, equals the dense `Jᵀ n` elsewhere, and its addition leaves those columns
+/// untouched: only the columns from its first entry on are rotated.
+#[test]
+fn a_normal_in_the_last_columns_rotates_only_those() {
+    let mut rng = Rng(13);
+    for n in [6, 12, 42] {
+        let h = random_pd(&mut rng, n);
+        let mut f = Factor::new(n);
+        f.set_hessian(h.as_slice()).unwrap();
+        let mut d = vec![0.0; n];
+        for (step, s) in [2, 4, 3, n / 2].into_iter().enumerate() {
+            let first = n - s;
+            let cols: Vec<usize> = (first..n).collect();
+            let v: Vec<f64> = cols.iter().map(|_| rng.range(-1.0, 1.0)).collect();
+            let before = j_matrix(&f, n);
+            f.project(&cols, &v, 1.0, &mut d);
+            let mut dense = DVector::zeros(n);
+            for (&c, &x) in cols.iter().zip(&v) {
+                dense[c] = x;
+            }
+            let expected = before.transpose() * dense;
+            let nact = f.nact();
+            for k in 0..n {
+                if k >= nact && k < first {
+                    assert_eq!(d[k], 0.0, "n = {n}, step {step}, column {k}");
+                } else {
+                    assert!((d[k] - expected[k]).abs() < 1e-12, "n = {n}, step {step}");
+                }
+            }
+            f.add(&mut d);
+            let after = j_matrix(&f, n);
+            for k in nact + 1..first {
+                assert_eq!(
+                    after.column(k),
+                    before.column(k),
+                    "n = {n}, step {step}: column {k} was rotated"
+                );
+            }
+        }
+    }
+}
+
 /// The factorisation alone, at every size up to past the condensed N = 20 problem (both
 /// parities of the paired pivots, every remainder of the four-column passes of `L⁻ᵀ`) and
 /// with zeros in `L` (a block-diagonal `H` skips updates): `J = L⁻ᵀ` is upper triangular,
