@@ -194,25 +194,30 @@ impl CondensedQp {
         &self.data
     }
 
-    /// Adds stage `j`'s `G_jᵀ Qy G_j` to the upper triangle of `h`.
+    /// Adds stage `j`'s `G_jᵀ Qy G_j` to the upper triangle of `h`: the three weighted pose
+    /// rows in one pass over each column (one load and store of `h` per entry, not three).
     fn add_stage(&mut self, pred: &Prediction, j: usize) {
         let n_u = self.n_u;
         let h = self.h.get_mut();
-        for (r, &w) in self.qy.iter().enumerate() {
-            if w == 0.0 {
+        let [w0, w1, w2] = self.qy;
+        let (g0, g1, g2) = (
+            pred.pose_row(j, 0),
+            pred.pose_row(j, 1),
+            pred.pose_row(j, 2),
+        );
+        for c2 in 0..NU * j {
+            let (a, b, c) = (w0 * g0[c2], w1 * g1[c2], w2 * g2[c2]);
+            if a == 0.0 && b == 0.0 && c == 0.0 {
                 continue;
             }
-            let g = pred.pose_row(j, r);
-            for c2 in 0..NU * j {
-                let g2 = g[c2];
-                if g2 == 0.0 {
-                    continue;
-                }
-                let wg2 = w * g2;
-                let hcol = &mut h[c2 * n_u..c2 * n_u + c2 + 1];
-                for (hv, &g1) in hcol.iter_mut().zip(&g[..=c2]) {
-                    *hv += wg2 * g1;
-                }
+            let hcol = &mut h[c2 * n_u..c2 * n_u + c2 + 1];
+            for (((hv, &x), &y), &z) in hcol
+                .iter_mut()
+                .zip(&g0[..=c2])
+                .zip(&g1[..=c2])
+                .zip(&g2[..=c2])
+            {
+                *hv += (a * x + b * y) + c * z;
             }
         }
     }
