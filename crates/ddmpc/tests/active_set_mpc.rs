@@ -312,6 +312,51 @@ fn closed_loops_match_clarabel() {
     }
 }
 
+/// A cold step (no previous step to shift from) starts with the slacks' `s ≥ 0` active: the
+/// paper scenario's first and last binding steps with 4 A at N = 5 and 20, each stepped
+/// cold, take fewer iterations than the bare solver started from nothing on the same dense
+/// problem, and reach its optimum.
+#[test]
+fn a_cold_step_starts_from_the_slacks() {
+    for n in [5, 20] {
+        let cfg = MpcConfig::new(MpcSettings {
+            N: n,
+            max_current: Some(4.0),
+            solver: Solver::ActiveSet,
+            ..Default::default()
+        })
+        .unwrap();
+        let p = RobotParams::default();
+        let run = simulate(p, cfg.clone(), &PaperSCurve, &SimulationOptions::default()).unwrap();
+        let binding: Vec<usize> = (0..run.path.len())
+            .filter(|&k| run.path[k] == SolvePath::ActiveSet)
+            .collect();
+        let (first, last) = (binding[0], binding[binding.len() - 1]);
+        assert!(last > first + 1, "N = {n}: binding steps {binding:?}");
+        let mut ctrl = Controller::new(p, cfg, &PaperSCurve).unwrap();
+        for k in [first, last] {
+            let out = ctrl.step(k, &run.state[k]).unwrap();
+            assert_eq!(out.path, SolvePath::ActiveSet, "N = {n}, k = {k}");
+            let qp = dense_qp(&ctrl);
+            let mut s = ActiveSetQp::new(qp.n, qp.m(), ActiveSetSettings::default()).unwrap();
+            let bare = s.solve(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, None);
+            assert_eq!(bare.status, ActiveSetStatus::Solved, "N = {n}, k = {k}");
+            assert!(
+                (out.iterations as usize) < bare.iterations,
+                "N = {n}, k = {k}: {} iterations, {} from nothing",
+                out.iterations,
+                bare.iterations
+            );
+            let z = internals::qp_solution(&ctrl);
+            let gap = z
+                .iter()
+                .zip(s.solution())
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(gap <= 1e-9, "N = {n}, k = {k}: solutions differ by {gap:e}");
+        }
+    }
+}
+
 /// `auto` at the long horizons it gives the active set (N = 30 with the active set's first
 /// iterate in front, 100 and, in release, 200 with the Riccati recursion in front): the
 /// active set solves every binding step, and a Clarabel controller (sparse form) given the

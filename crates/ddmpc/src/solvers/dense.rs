@@ -23,7 +23,7 @@ use crate::error::Result;
 use crate::problem::constraints::ConstraintSet;
 use crate::problem::QpData;
 use crate::solvers::active_set::{
-    ActiveRow, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, InputError, SparseRows,
+    ActiveRow, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, InputError, Side, SparseRows,
 };
 use crate::solvers::clarabel::ClarabelQp;
 use crate::solvers::{QpSolution, SolvePath, StepStatus};
@@ -296,7 +296,17 @@ impl ActiveSetPath {
                     r.row != NONE
                 });
             }
-            _ => self.warm.clear(),
+            _ => {
+                // Cold: the slacks' `s ≥ 0`, active whenever a soft row does not bind; each
+                // would otherwise take an iteration (a scan of every row) to enter.
+                self.warm.clear();
+                self.warm.extend(
+                    (self.first_slack_row..self.rows.len()).map(|row| ActiveRow {
+                        row,
+                        side: Side::Upper,
+                    }),
+                );
+            }
         }
     }
 
