@@ -285,7 +285,7 @@ impl ActiveSetPath {
     }
 
     /// Moves the last active set one stage on for step `k` (or keeps it for a repeated `k`);
-    /// rows without a counterpart are dropped, any other step starts cold.
+    /// rows without a counterpart are dropped, any other step starts cold (from the slacks).
     fn shift_warm_start(&mut self, k: usize) {
         match self.warm_k {
             Some(w) if w == k => {}
