@@ -306,6 +306,18 @@ def run_loop(step: Callable, xs: np.ndarray) -> np.ndarray:
     return np.array(got)
 
 
+def check_pass(label: str, step: Callable, qp: PaperQp | None, xs: np.ndarray) -> np.ndarray | None:
+    """The reproduction check: the peer's QP reset, one untimed pass of the loop; None (the
+    failure printed under `label`) when the peer raises."""
+    if qp is not None:
+        qp.reset()
+    try:
+        return run_loop(step, xs)
+    except Exception as e:
+        print(f"{label} failed: {type(e).__name__}: {e}", file=sys.stderr)
+        return None
+
+
 def peer_clarabel(qp: PaperQp) -> Callable[[int, np.ndarray], np.ndarray]:
     import clarabel
 
@@ -561,12 +573,8 @@ def check_and_time(
     """Runs the loop once on the plant states (the reproduction check), then `passes` timed
     runs: (max |Δu| against ddmpc_rs, times (passes, steps) [µs], and for ddmpc_rs rows the
     Rust-side step times and the paths of the check pass). None when the peer fails."""
-    if qp is not None:
-        qp.reset()
-    try:
-        got = run_loop(step, xs)
-    except Exception as e:
-        print(f"{label} failed: {type(e).__name__}: {e}", file=sys.stderr)
+    got = check_pass(label, step, qp, xs)
+    if got is None:
         return None
     err = float(np.max(np.abs(got - us)))
     if qp is not None:
@@ -700,12 +708,8 @@ def constrained(args: argparse.Namespace, p: dd.RobotParams, traj: dd.Trajectory
             first_paths: dict[str, list[str]] = {}
             checked: list[tuple[str, Callable, PaperQp | None, float]] = []
             for label, step, qp in entries:
-                if qp is not None:
-                    qp.reset()
-                try:
-                    got_u = run_loop(step, xs)
-                except Exception as e:
-                    print(f"{where}: {label} failed: {type(e).__name__}: {e}", file=sys.stderr)
+                got_u = check_pass(f"{where}: {label}", step, qp, xs)
+                if got_u is None:
                     continue
                 paths = getattr(step, "paths", None)
                 if label == "ddmpc_rs auto" and (

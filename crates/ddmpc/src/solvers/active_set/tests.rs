@@ -197,17 +197,8 @@ fn the_factor_of_a_new_hessian_is_its_inverse_cholesky_factor() {
             }
             let mut f = Factor::new(n);
             f.set_hessian(h.as_slice()).unwrap();
-            let cols: Vec<usize> = (0..n).collect();
-            let mut d = vec![0.0; n];
-            // Jᵀ e_i is row i of J
-            let mut jt = DMatrix::zeros(n, n);
-            for i in 0..n {
-                let mut e = vec![0.0; n];
-                e[i] = 1.0;
-                f.project(&cols, &e, 1.0, &mut d);
-                jt.set_column(i, &DVector::from_column_slice(&d));
-            }
-            let j = jt.transpose();
+            let j = j_matrix(&f, n);
+            let jt = j.transpose();
             for c in 0..n {
                 for r in c + 1..n {
                     assert_eq!(j[(r, c)], 0.0, "n {n}: J[{r}][{c}] below the diagonal");
