@@ -74,6 +74,13 @@ pub struct ActiveSetPath {
     first_slack_row: usize,
 }
 
+/// Position in the solver's column-major lower triangle of `P`'s entry `(r, c)` of `z`'s
+/// order (either triangle), `perm` giving each variable's index in the solver's order.
+fn lower_position(perm: &[usize], r: usize, c: usize) -> usize {
+    let (a, b) = (perm[r], perm[c]);
+    a.max(b) + a.min(b) * perm.len()
+}
+
 /// The active set's settings for a QP with `n` variables: the iteration cap grows with the
 /// problem (each iteration adds or drops one row), never below the config's.
 fn settings(config: &MpcConfig, n: usize) -> ActiveSetSettings {
@@ -182,9 +189,7 @@ impl ActiveSetPath {
         for c in 0..n {
             for nz in data.p_colptr[c]..data.p_colptr[c + 1] {
                 let r = data.p_rowval[nz];
-                // upper entry (r, c) of z's order, at the solver's lower triangle
-                let (a, b) = (perm[r], perm[c]);
-                p_scatter.push((nz, a.max(b) + a.min(b) * n));
+                p_scatter.push((nz, lower_position(&perm, r, c)));
             }
         }
         let solver = ActiveSetQp::new(n, md, settings(config, n)).map_err(crate::Error::from)?;
@@ -245,8 +250,7 @@ impl ActiveSetPath {
         let mut p = vec![0.0; n * n];
         for c in 0..n {
             for r in c..n {
-                let (a, b) = (self.perm[r], self.perm[c]);
-                p[r + c * n] = self.p[a.max(b) + a.min(b) * n];
+                p[r + c * n] = self.p[lower_position(&self.perm, r, c)];
             }
         }
         let mut a = vec![0.0; self.lower.len() * n];
