@@ -10,11 +10,11 @@
 //!
 //! The solver sees the inputs' increments in reverse order (`Δu(N − 1)` first, `Δu(0)` last,
 //! then the slacks). A row at stage `j` reads `Δu(0..=j)`, so reversed its entries are the
-//! last columns of the `U` block, and with the solver's `J = L⁻ᵀ` upper triangular (`L` of
-//! the `P` whose slack block is diagonal) its projection `Jᵀ a` on the free columns of `J` is
-//! zero but in those last `2(j + 1)` of the block and its slack's: adding it rotates only
-//! those columns. In `z`'s own order every entry is nonzero and every addition rotates all the
-//! free columns.
+//! last columns of the `U` block and its slack's. The solver projects a row `a` as `L⁻¹ a`
+//! with `L` lower triangular (the Cholesky factor of the `P` whose slack block is diagonal):
+//! the solve starts at the row's first entry and leaves zeros before it, so an early-stage
+//! row costs a short solve and its basis column is short too. In `z`'s own order every row
+//! starts at `Δu(0)` and every solve runs the full length.
 
 use std::collections::HashMap;
 

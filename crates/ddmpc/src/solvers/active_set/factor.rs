@@ -1,36 +1,49 @@
-//! The Goldfarb–Idnani factorisation and its updates.
+//! The Goldfarb–Idnani factorisation in range-space form, and its updates.
 //!
 //! With the (scaled) Hessian `H = L Lᵀ` and the active normals `N` (one column per active
-//! constraint), the method keeps `J = L⁻ᵀ Q` and the upper triangular `R` of
-//! `L⁻¹ N = Q [R; 0]`. The first `nact` columns of `J` (`J₁`) span the active normals in the
-//! metric of `H⁻¹`, the others (`J₂`) their null space. Adding or removing a normal is a
-//! sequence of Givens rotations, O(n²), instead of a new factorisation. (One Householder
-//! reflection per addition is as fast here but loses accuracy on the slack-structured
-//! problems: KKT residuals 1e-11 instead of 1e-15.)
+//! constraint), the method of Goldfarb and Idnani keeps `J = L⁻ᵀ Q` and the upper triangular
+//! `R` of `L⁻¹ N = Q [R; 0]`. Only `J₁ = L⁻ᵀ Q₁`, the columns spanning the active normals, is
+//! ever needed: the null-space part enters through the projector `Q₂ Q₂ᵀ = I − Q₁ Q₁ᵀ`. So this
+//! factor keeps `L` itself, the orthonormal `Q₁` (`n × nact`) and `R`, and applies `L⁻¹`,
+//! `L⁻ᵀ` by triangular solves. A new Hessian costs its Cholesky factorisation alone (no
+//! inverse, no `n × n` copy at every solve); a normal `a` is projected as `v = L⁻¹ a` (a
+//! forward solve that starts at the normal's first entry), split into `d₁ = Q₁ᵀ v` and
+//! `v₂ = v − Q₁ d₁` by classical Gram–Schmidt with one reorthogonalisation when the first
+//! pass cancels (so `‖v₂‖` is exact to rounding, as the dependence test needs), and its
+//! addition appends the column `v₂ / ‖v₂‖` to `Q₁` and `[d₁; ‖v₂‖]` to `R`: O(n · nact),
+//! no rotation. A removal restores `R`'s triangle by Givens rotations, applied to the
+//! columns of `Q₁` too.
 //!
-//! An added normal's rotations pair the new active column with each later column in turn
-//! (not neighbour with neighbour): `J = L⁻ᵀ` is upper triangular, and rotating column `q`
-//! (nonzero in rows `..k`) with column `k > q` (rows `..=k`) leaves both nonzero only in
-//! rows `..=k`, so `J₂` stays upper triangular from a reset through every addition and each
-//! rotation, projection and sum runs over the column's nonzero rows only (half of `n`
-//! on average). Each column's nonzero length is tracked; a removal can make one column of
-//! `J₂` full, after which the rotations touch the full length as before.
+//! In the notation of the method, `d = Jᵀ a` splits into `d₁` and `‖d₂‖ = ‖v₂‖`; the primal
+//! direction `J₂ d₂` is `L⁻ᵀ v₂` and the dual direction `R⁻¹ d₁`.
 //!
 //! All matrices are dense, column-major, `n × n`.
 
-/// `J`, `R` and `L⁻ᵀ` (to restart from) for one problem size.
+/// `L`, `Q₁`, `R` and the last projected normal, for one problem size.
 #[derive(Debug, Clone)]
 pub(super) struct Factor {
     n: usize,
-    /// `L⁻ᵀ` of the last accepted Hessian (upper triangular).
-    j0: Vec<f64>,
-    j: Vec<f64>,
-    /// Rows of each column of `J` that may be nonzero: rows `len[k]..` of column `k` are 0.
-    len: Vec<usize>,
+    /// Cholesky factor of the last accepted Hessian (lower triangle, column-major).
+    l: Vec<f64>,
+    /// `1 / L_ii`.
+    l_inv_diag: Vec<f64>,
+    /// `Q₁`: orthonormal columns, the first `nact` in use; the rest serves as scratch.
+    q: Vec<f64>,
+    /// Rows of column `k` of `Q₁` before `start[k]` are 0.
+    start: Vec<usize>,
     r: Vec<f64>,
     nact: usize,
-    /// `J = L⁻ᵀ` with no normal added since: [`Self::reset`] has nothing to do.
-    clean: bool,
+    /// The last projected normal: `v₂` (rows before `v_start` are 0), `d₁` and the squared
+    /// norms `‖v₂‖²`, `‖v‖²`.
+    v: Vec<f64>,
+    v_start: usize,
+    d1: Vec<f64>,
+    outside: f64,
+    whole: f64,
+    /// Scratch of length `n`: the Gram–Schmidt coefficients, and `L⁻¹ q` in
+    /// [`Self::minimiser`].
+    coef: Vec<f64>,
+    y: Vec<f64>,
 }
 
 /// Takes the square root of column `k`'s pivot and divides the column below it by that
@@ -109,13 +122,12 @@ fn givens(a: f64, b: f64) -> (f64, f64, f64) {
     }
 }
 
-/// Rotates columns `a < b` of the column-major `n`-row matrix `m` over their first `rows`
-/// rows.
+/// Rotates columns `a < b` of the column-major `n`-row matrix `m` over rows `from..n`.
 #[inline]
-fn rotate_columns(m: &mut [f64], n: usize, (a, b): (usize, usize), rows: usize, c: f64, s: f64) {
+fn rotate_columns(m: &mut [f64], n: usize, (a, b): (usize, usize), from: usize, c: f64, s: f64) {
     let (left, right) = m.split_at_mut(b * n);
-    let a = &mut left[a * n..a * n + rows];
-    let b = &mut right[..rows];
+    let a = &mut left[a * n + from..(a + 1) * n];
+    let b = &mut right[from..n];
     for (x, y) in a.iter_mut().zip(b.iter_mut()) {
         let (xv, yv) = (*x, *y);
         *x = c * xv + s * yv;
@@ -123,16 +135,82 @@ fn rotate_columns(m: &mut [f64], n: usize, (a, b): (usize, usize), rows: usize, 
     }
 }
 
+/// `v ← L⁻¹ v` for the column-major lower triangular `l`, `v` zero before `from`.
+#[inline]
+fn forward_solve(l: &[f64], l_inv_diag: &[f64], n: usize, from: usize, v: &mut [f64]) {
+    for j in from..n {
+        let vj = v[j] * l_inv_diag[j];
+        v[j] = vj;
+        if vj != 0.0 {
+            for (vi, &lij) in v[j + 1..n].iter_mut().zip(&l[j * n + j + 1..(j + 1) * n]) {
+                *vi -= vj * lij;
+            }
+        }
+    }
+}
+
+/// `z = L⁻ᵀ v`: row `i` from the rows below it, each sum a dot product down column `i` of `L`.
+#[inline]
+fn backward_solve(l: &[f64], l_inv_diag: &[f64], n: usize, v: &[f64], z: &mut [f64]) {
+    for i in (0..n).rev() {
+        let s = dot(&l[i * n + i + 1..(i + 1) * n], &z[i + 1..n]);
+        z[i] = (v[i] - s) * l_inv_diag[i];
+    }
+}
+
+/// One classical Gram–Schmidt pass: `e = Q₁ᵀ v` (into `coef`; `Q₁` the columns of `q` with
+/// the given starts), `v ← v − Q₁ e` and `acc += e`; `v` is zero before `v_start`. Returns
+/// `v`'s new start.
+fn gram_schmidt(
+    q: &[f64],
+    start: &[usize],
+    n: usize,
+    v: &mut [f64],
+    v_start: usize,
+    coef: &mut [f64],
+    acc: &mut [f64],
+) -> usize {
+    // every coefficient from the same `v` (classical, not modified, Gram–Schmidt): the dot
+    // products do not wait on each other's subtractions
+    for (k, (&s, e)) in start.iter().zip(coef.iter_mut()).enumerate() {
+        let from = s.max(v_start);
+        *e = dot(&q[k * n + from..(k + 1) * n], &v[from..]);
+    }
+    let mut new_start = v_start;
+    for (k, ((&s, &e), a)) in start
+        .iter()
+        .zip(coef.iter())
+        .zip(acc.iter_mut())
+        .enumerate()
+    {
+        if e != 0.0 {
+            for (vi, &qi) in v[s..].iter_mut().zip(&q[k * n + s..(k + 1) * n]) {
+                *vi -= e * qi;
+            }
+            new_start = new_start.min(s);
+            *a += e;
+        }
+    }
+    new_start
+}
+
 impl Factor {
     pub(super) fn new(n: usize) -> Self {
         Self {
             n,
-            j0: vec![0.0; n * n],
-            j: vec![0.0; n * n],
-            len: (1..=n).collect(),
+            l: vec![0.0; n * n],
+            l_inv_diag: vec![0.0; n],
+            q: vec![0.0; n * n],
+            start: vec![0; n],
             r: vec![0.0; n * n],
             nact: 0,
-            clean: false,
+            v: vec![0.0; n],
+            v_start: n,
+            d1: vec![0.0; n],
+            outside: 0.0,
+            whole: 0.0,
+            coef: vec![0.0; n],
+            y: vec![0.0; n],
         }
     }
 
@@ -141,13 +219,13 @@ impl Factor {
         self.nact
     }
 
-    /// Cholesky of `h` (the lower triangle of the column-major, already scaled Hessian); on
-    /// success stores `L⁻ᵀ`. On failure returns the column and its pivot and keeps the
-    /// previous `L⁻ᵀ`. `self.j` serves as scratch.
+    /// Cholesky of `h` (the lower triangle of the column-major, already scaled Hessian),
+    /// with no normal active. On failure returns the column and its pivot and keeps the
+    /// previous `L`. The unused `Q₁` serves as scratch.
     pub(super) fn set_hessian(&mut self, h: &[f64]) -> Result<(), (usize, f64)> {
         let n = self.n;
-        self.clean = false;
-        let l = &mut self.j;
+        self.nact = 0;
+        let l = &mut self.q;
         for c in 0..n {
             l[c * n + c..(c + 1) * n].copy_from_slice(&h[c * n + c..(c + 1) * n]);
         }
@@ -199,109 +277,108 @@ impl Factor {
             }
             k += 2;
         }
-        // X = L⁻ᵀ solves Lᵀ X = I: row i of X from the rows below it,
-        // X[i][k] = −(Σ_{t=i+1..=k} L[t][i] X[t][k]) / L[i][i]. For one i the k are
-        // independent (no chain of divisions), and each sum reads column i of L and column k
-        // of X, both contiguous.
-        for k in 0..n {
-            self.j0[k * n + k + 1..(k + 1) * n].fill(0.0);
+        std::mem::swap(&mut self.l, &mut self.q);
+        for (k, d) in self.l_inv_diag.iter_mut().enumerate() {
+            *d = 1.0 / self.l[k + k * n];
         }
-        for i in (0..n).rev() {
-            let rinv = 1.0 / l[i + i * n];
-            self.j0[i * n + i] = rinv;
-            let li = &l[i * n..(i + 1) * n];
-            let x = &mut self.j0;
-            // four columns k..k+4 per pass over the shared part t = i+1..=k of their sums
-            let mut k = i + 1;
-            while k + 4 <= n {
-                let col = |q: usize| (k + q) * n;
-                let (x0, x1, x2, x3) = (
-                    &x[col(0) + i + 1..col(0) + k + 1],
-                    &x[col(1) + i + 1..col(1) + k + 1],
-                    &x[col(2) + i + 1..col(2) + k + 1],
-                    &x[col(3) + i + 1..col(3) + k + 1],
-                );
-                let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
-                for ((((&lt, &a), &b), &c), &d) in
-                    li[i + 1..=k].iter().zip(x0).zip(x1).zip(x2).zip(x3)
-                {
-                    s0 += lt * a;
-                    s1 += lt * b;
-                    s2 += lt * c;
-                    s3 += lt * d;
-                }
-                let xt = |t: usize, q: usize| li[t] * x[col(q) + t];
-                s1 += xt(k + 1, 1);
-                s2 += xt(k + 1, 2) + xt(k + 2, 2);
-                s3 += xt(k + 1, 3) + xt(k + 2, 3) + xt(k + 3, 3);
-                for (q, sq) in [s0, s1, s2, s3].into_iter().enumerate() {
-                    x[col(q) + i] = -sq * rinv;
-                }
-                k += 4;
-            }
-            for k in k..n {
-                let xk = &x[k * n + i + 1..k * n + k + 1];
-                x[k * n + i] = -dot(&li[i + 1..=k], xk) * rinv;
-            }
-        }
-        self.reset();
         Ok(())
     }
 
-    /// Back to no active normal: `J = L⁻ᵀ`.
+    /// Back to no active normal.
     pub(super) fn reset(&mut self) {
-        if !self.clean {
-            self.j.copy_from_slice(&self.j0);
-            for (k, len) in self.len.iter_mut().enumerate() {
-                *len = k + 1;
-            }
-            self.clean = true;
-        }
         self.nact = 0;
     }
 
-    /// Column `k` of `J` down to its last row that may be nonzero.
-    #[inline]
-    pub(super) fn col(&self, k: usize) -> &[f64] {
+    /// Projects the sparse normal `a = sign · Σ vals[t] e_{cols[t]}`: `v = L⁻¹ a`, split into
+    /// `d₁ = Q₁ᵀ v` and `v₂ = v − Q₁ d₁`, kept for [`Self::directions`] and [`Self::add`].
+    pub(super) fn project(&mut self, cols: &[usize], vals: &[f64], sign: f64) {
         let n = self.n;
-        &self.j[k * n..k * n + self.len[k]]
-    }
-
-    /// `d = Jᵀ n` for a sparse normal `sign · Σ vals[t] e_{cols[t]}`.
-    pub(super) fn project(&self, cols: &[usize], vals: &[f64], sign: f64, d: &mut [f64]) {
-        let n = self.n;
-        // a column whose nonzero rows end before the normal's first entry gives 0
         let first = cols.iter().copied().min().unwrap_or(n);
-        for (k, dk) in d.iter_mut().enumerate().take(n) {
-            *dk = if self.len[k] <= first {
-                0.0
-            } else {
-                sign * sparse_dot(cols, vals, &self.j[k * n..(k + 1) * n])
-            };
+        let v = &mut self.v;
+        v.fill(0.0);
+        for (&c, &x) in cols.iter().zip(vals) {
+            v[c] += sign * x;
+        }
+        // `L⁻¹` keeps the zeros before the first entry
+        forward_solve(&self.l, &self.l_inv_diag, n, first, v);
+        self.whole = dot(&v[first..], &v[first..]);
+        self.v_start = first;
+        self.d1[..self.nact].fill(0.0);
+        self.orthogonalise();
+        // Twice is enough: a second pass when the first cancelled more than half of `v`.
+        if self.outside < 0.5 * self.whole {
+            self.orthogonalise();
         }
     }
 
-    /// Squared norms `(‖d₂‖², ‖d‖²)` of `d = Jᵀ n`: `d₂` is the part outside the active span.
-    pub(super) fn split_norms(&self, d: &[f64]) -> (f64, f64) {
-        let (d1, d2) = (&d[..self.nact], &d[self.nact..self.n]);
-        let (d1, d2) = (dot(d1, d1), dot(d2, d2));
-        (d2, d1 + d2)
+    /// One classical Gram–Schmidt pass of `v` against `Q₁`, accumulated into `d₁`.
+    fn orthogonalise(&mut self) {
+        self.v_start = gram_schmidt(
+            &self.q,
+            &self.start[..self.nact],
+            self.n,
+            &mut self.v,
+            self.v_start,
+            &mut self.coef,
+            &mut self.d1,
+        );
+        self.outside = dot(&self.v[self.v_start..], &self.v[self.v_start..]);
     }
 
-    /// Primal direction `z = J₂ d₂` and dual direction `r = R⁻¹ d₁` (first `nact` entries).
-    pub(super) fn directions(&self, d: &[f64], z: &mut [f64], r: &mut [f64]) {
+    /// The last projection's `v₂` (all `n` rows) and `d₁` (first `nact` entries).
+    #[cfg(test)]
+    pub(super) fn projected(&self) -> (&[f64], &[f64]) {
+        (&self.v, &self.d1[..self.nact])
+    }
+
+    /// Squared norms `(‖v₂‖², ‖v‖²)` of the last projection: `v₂` is the part of the normal
+    /// outside the active span.
+    pub(super) fn split_norms(&self) -> (f64, f64) {
+        (self.outside, self.whole)
+    }
+
+    /// Primal direction `z = L⁻ᵀ v₂` (`= J₂ d₂`) and dual direction `r = R⁻¹ d₁` (first `nact`
+    /// entries) of the last projection.
+    pub(super) fn directions(&self, z: &mut [f64], r: &mut [f64]) {
+        backward_solve(&self.l, &self.l_inv_diag, self.n, &self.v, z);
+        r[..self.nact].copy_from_slice(&self.d1[..self.nact]);
+        self.solve_r(r);
+    }
+
+    /// The minimiser on the active set. With `y = L⁻¹ q` split into `w₁ = Q₁ᵀ y` and
+    /// `y₂ = y − Q₁ w₁` (two Gram–Schmidt passes: the part of `q` in the active span may be
+    /// much the larger), and `v = R⁻ᵀ b` (`b` the active bounds, the first `nact` entries of
+    /// `t` on entry, overwritten): `x = L⁻ᵀ (Q₁ v − y₂)` and `u = R⁻¹ (v + w₁)`.
+    pub(super) fn minimiser(&mut self, q: &[f64], t: &mut [f64], x: &mut [f64], u: &mut [f64]) {
         let n = self.n;
-        z.iter_mut().for_each(|v| *v = 0.0);
-        for k in self.nact..n {
-            let dk = d[k];
-            if dk != 0.0 {
-                for (zi, &ji) in z.iter_mut().zip(self.col(k)) {
-                    *zi += dk * ji;
-                }
+        let nact = self.nact;
+        let y = &mut self.y;
+        y.copy_from_slice(&q[..n]);
+        let first = y.iter().position(|&v| v != 0.0).unwrap_or(n);
+        forward_solve(&self.l, &self.l_inv_diag, n, first, y);
+        let w1 = &mut u[..nact];
+        w1.fill(0.0);
+        let start = &self.start[..nact];
+        let mut y_start = first;
+        for _ in 0..2 {
+            y_start = gram_schmidt(&self.q, start, n, y, y_start, &mut self.coef, w1);
+        }
+        self.solve_rt(t);
+        // `y ← Q₁ v − y₂`, then `x = L⁻ᵀ y`
+        let y = &mut self.y;
+        y.iter_mut().for_each(|v| *v = -*v);
+        for k in 0..nact {
+            let tk = t[k];
+            let from = self.start[k];
+            for (yi, &qi) in y[from..].iter_mut().zip(&self.q[k * n + from..(k + 1) * n]) {
+                *yi += tk * qi;
             }
         }
-        r[..self.nact].copy_from_slice(&d[..self.nact]);
-        self.solve_r(r);
+        backward_solve(&self.l, &self.l_inv_diag, n, &self.y, x);
+        for (uk, &vk) in u[..nact].iter_mut().zip(&t[..nact]) {
+            *uk += vk;
+        }
+        self.solve_r(u);
     }
 
     /// `v ← R⁻¹ v` on the first `nact` entries (by columns of R).
@@ -328,34 +405,32 @@ impl Factor {
         }
     }
 
-    /// Appends the normal whose projection is `d = Jᵀ n` (overwritten). The caller checks
-    /// that `n` is independent of the active normals (`‖d₂‖` not negligible).
-    pub(super) fn add(&mut self, d: &mut [f64]) {
+    /// Appends the last projected normal. The caller checks that it is independent of the
+    /// active normals (`‖v₂‖` not negligible).
+    pub(super) fn add(&mut self) {
         let n = self.n;
         let q = self.nact;
-        // column q with each later column in turn: J₂ keeps its triangle (module docs)
-        for k in q + 1..n {
-            if d[k] == 0.0 {
-                continue;
-            }
-            let (c, s, rho) = givens(d[q], d[k]);
-            d[q] = rho;
-            d[k] = 0.0;
-            let rows = self.len[q].max(self.len[k]);
-            rotate_columns(&mut self.j, n, (q, k), rows, c, s);
-            self.len[q] = rows;
-            self.len[k] = rows;
+        let rho = self.outside.sqrt();
+        let inv = 1.0 / rho;
+        let from = self.v_start;
+        let col = &mut self.q[q * n..(q + 1) * n];
+        col[..from].fill(0.0);
+        for (c, &v) in col[from..].iter_mut().zip(&self.v[from..]) {
+            *c = v * inv;
         }
-        self.r[q * n..q * n + q + 1].copy_from_slice(&d[..=q]);
+        self.start[q] = from;
+        self.r[q * n..q * n + q].copy_from_slice(&self.d1[..q]);
+        self.r[q * n + q] = rho;
         self.nact += 1;
-        self.clean = false;
     }
 
     /// Removes the active normal at position `idx` (`idx < nact`).
     pub(super) fn remove(&mut self, idx: usize) {
         let n = self.n;
         let q = self.nact;
-        // Shift the later columns left: R becomes upper Hessenberg from `idx` on.
+        // Shift R's later columns left: it becomes upper Hessenberg from `idx` on, with `Q₁`
+        // unchanged; the rotations that restore the triangle turn `Q₁`'s last column into
+        // the one that leaves.
         for k in idx..q - 1 {
             let (head, tail) = self.r.split_at_mut((k + 1) * n);
             head[k * n..k * n + k + 2].copy_from_slice(&tail[..k + 2]);
@@ -373,10 +448,11 @@ impl Factor {
                 self.r[k + col * n] = c * x + s * y;
                 self.r[k + 1 + col * n] = c * y - s * x;
             }
-            let rows = self.len[k].max(self.len[k + 1]);
-            rotate_columns(&mut self.j, n, (k, k + 1), rows, c, s);
-            self.len[k] = rows;
-            self.len[k + 1] = rows;
+            let from = self.start[k].min(self.start[k + 1]);
+            // rows before both starts are 0 in both columns and stay so
+            rotate_columns(&mut self.q, n, (k, k + 1), from, c, s);
+            self.start[k] = from;
+            self.start[k + 1] = from;
         }
         self.nact -= 1;
     }

@@ -4,7 +4,7 @@
 //! for the lower side and `n_c = −a_row`, `b_c = −upper_row` for the upper side. Stationarity
 //! of the iterate is `H x + q = Σ u_c n_c` over the active constraints.
 
-use super::factor::{dot, sparse_dot};
+use super::factor::sparse_dot;
 use super::{
     ActiveRow, ActiveSetOutcome, ActiveSetQp, ActiveSetStatus, Side, AT_LOWER, AT_UPPER, EQUALITY,
     INACTIVE,
@@ -47,44 +47,29 @@ impl ActiveSetQp {
         }
     }
 
-    /// `d = Jᵀ n_c`.
+    /// Projects `n_c` for the factor's next direction or addition.
     fn project(&mut self, c: usize) {
         let row = row_of(c);
         let (s, e) = (self.row_start[row], self.row_start[row + 1]);
         self.factor
-            .project(&self.cols[s..e], &self.vals[s..e], sign(c), &mut self.d);
+            .project(&self.cols[s..e], &self.vals[s..e], sign(c));
     }
 
-    /// Whether `d` (a projected normal) lies outside the span of the active normals.
+    /// Whether the projected normal lies outside the span of the active normals.
     fn independent(&self) -> (bool, f64) {
-        let (outside, whole) = self.factor.split_norms(&self.d);
+        let (outside, whole) = self.factor.split_norms();
         let tol = self.settings.dependence_tolerance;
         (outside > tol * tol * whole && outside > 0.0, outside)
     }
 
-    /// `x` and `u` straight from the factorisation: with `v = R⁻ᵀ b` and `w = Jᵀ q`,
-    /// `u = R⁻¹ (v + w₁)` and `x = J₁ v − J₂ w₂`.
+    /// `x` and `u` straight from the factorisation (`Factor::minimiser`).
     fn refresh(&mut self) {
-        let n = self.n;
         let nact = self.factor.nact();
-        for k in 0..n {
-            self.w[k] = dot(self.factor.col(k), &self.qs);
-        }
         for k in 0..nact {
             self.rdir[k] = self.bound(self.active[k]);
         }
-        self.factor.solve_rt(&mut self.rdir);
-        for k in 0..nact {
-            self.u[k] = self.rdir[k] + self.w[k];
-        }
-        self.factor.solve_r(&mut self.u);
-        self.x.iter_mut().for_each(|v| *v = 0.0);
-        for k in 0..n {
-            let coef = if k < nact { self.rdir[k] } else { -self.w[k] };
-            for (xi, &ji) in self.x.iter_mut().zip(self.factor.col(k)) {
-                *xi += coef * ji;
-            }
-        }
+        self.factor
+            .minimiser(&self.qs, &mut self.rdir, &mut self.x, &mut self.u);
     }
 
     /// Makes constraint `c` active if it is independent of the active ones, with row state
@@ -93,7 +78,7 @@ impl ActiveSetQp {
         self.project(c);
         if self.independent().0 {
             let nact = self.factor.nact();
-            self.factor.add(&mut self.d);
+            self.factor.add();
             self.active[nact] = c;
             self.state[row_of(c)] = state;
             true
@@ -103,7 +88,7 @@ impl ActiveSetQp {
         }
     }
 
-    /// Factorises the active constraints again from `L⁻ᵀ` (leaving out any that became
+    /// Factorises the active constraints again from `L` (leaving out any that became
     /// dependent on the ones before them) and recomputes the iterate.
     fn rebuild(&mut self) {
         let len = self.factor.nact();
@@ -260,7 +245,7 @@ impl ActiveSetQp {
                 }
                 iter += 1;
                 self.project(c);
-                self.factor.directions(&self.d, &mut self.z, &mut self.rdir);
+                self.factor.directions(&mut self.z, &mut self.rdir);
                 let (independent, z_dot_n) = self.independent();
                 let nact = self.factor.nact();
                 // Largest step the active multipliers allow (ties: lowest position).
@@ -307,7 +292,7 @@ impl ActiveSetQp {
                         self.remove_at(k);
                     }
                     _ => {
-                        self.factor.add(&mut self.d);
+                        self.factor.add();
                         self.active[nact] = c;
                         self.u[nact] = u_new;
                         self.state[row] = if is_upper(c) { AT_UPPER } else { AT_LOWER };

@@ -11,8 +11,10 @@
 //! violated constraint at a time, dropping active constraints whose multiplier would turn
 //! negative. Every iterate is the minimiser of the objective on its active set with
 //! non-negative multipliers, so the dual objective never decreases; the first primal-feasible
-//! iterate is the optimum. Each change of the active set updates the factorisation
-//! `J = L⁻ᵀ Q`, `R` by Givens rotations in O(n²) (see [`factor`]).
+//! iterate is the optimum. The factorisation is the method's `J = L⁻ᵀ Q`, `R` held in
+//! range-space form: the Cholesky factor `L`, the orthonormal basis `Q₁` of `L⁻¹ N` for the
+//! active normals `N`, and `R`; an addition appends a column in O(n · nact), a removal
+//! restores the triangle by Givens rotations (see [`factor`]).
 //!
 //! Additions to the textbook method:
 //! - **Scaling.** The variables are scaled by `1/√P_ii`, so a block of tiny diagonal entries
@@ -77,7 +79,8 @@ pub struct ActiveSetSettings {
     /// A constraint is dependent on the active ones when the part of its normal outside their
     /// span is below this fraction of the whole (in the metric of `P⁻¹`).
     pub dependence_tolerance: f64,
-    /// Rebuild the factorisation from `L⁻ᵀ` every this many iterations (0: never).
+    /// Rebuild the factorisation of the active rows from `L` every this many iterations (0:
+    /// never).
     pub refactor_every: usize,
 }
 
@@ -285,7 +288,6 @@ pub struct ActiveSetQp {
     active: Vec<usize>,
     u: Vec<f64>,
     // Scratch of length n.
-    d: Vec<f64>,
     z: Vec<f64>,
     rdir: Vec<f64>,
     w: Vec<f64>,
@@ -348,7 +350,6 @@ impl ActiveSetQp {
             x: vec![0.0; n],
             active: vec![0; n],
             u: vec![0.0; n],
-            d: vec![0.0; n],
             z: vec![0.0; n],
             rdir: vec![0.0; n],
             w: vec![0.0; n],

@@ -28,22 +28,44 @@ fn random_pd(rng: &mut Rng, n: usize) -> DMatrix<f64> {
     &b * b.transpose() + DMatrix::identity(n, n) * 0.5
 }
 
-/// `J` itself, row by row from the projections of the unit vectors (`Jᵀ e_i` is row `i`).
-fn j_matrix(f: &Factor, n: usize) -> DMatrix<f64> {
+/// The factor's directions for the normal `a` (dense): `(z, r)` with `z` the primal and `r`
+/// the dual direction (first `nact` entries).
+fn directions(f: &mut Factor, a: &[f64]) -> (DVector<f64>, Vec<f64>) {
+    let n = a.len();
     let cols: Vec<usize> = (0..n).collect();
-    let mut d = vec![0.0; n];
-    let mut j = DMatrix::zeros(n, n);
-    for i in 0..n {
-        let mut e = vec![0.0; n];
-        e[i] = 1.0;
-        f.project(&cols, &e, 1.0, &mut d);
-        j.set_row(i, &DVector::from_column_slice(&d).transpose());
-    }
-    j
+    f.project(&cols, a, 1.0);
+    let (mut z, mut r) = (vec![0.0; n], vec![0.0; n]);
+    f.directions(&mut z, &mut r);
+    r.truncate(f.nact());
+    (DVector::from_vec(z), r)
 }
 
-/// After any sequence of additions and removals, `J Jᵀ = H⁻¹` and `R` factors the active
-/// normals: `Jᵀ n` has no part outside the active span, and `Rᵀ R = Nᵀ H⁻¹ N`.
+/// The same directions from nalgebra: with `S = Nᵀ H⁻¹ N`, `r = S⁻¹ Nᵀ H⁻¹ a` and
+/// `z = H⁻¹ a − H⁻¹ N r` (the step in the null space of the active normals).
+fn dense_directions(
+    h_inv: &DMatrix<f64>,
+    normals: &[DVector<f64>],
+    a: &DVector<f64>,
+) -> (DVector<f64>, DVector<f64>) {
+    let n = a.len();
+    let mut big_n = DMatrix::zeros(n, normals.len());
+    for (k, v) in normals.iter().enumerate() {
+        big_n.set_column(k, v);
+    }
+    let s = big_n.transpose() * h_inv * &big_n;
+    let r = if normals.is_empty() {
+        DVector::zeros(0)
+    } else {
+        s.lu().solve(&(big_n.transpose() * h_inv * a)).unwrap()
+    };
+    let z = h_inv * a - h_inv * &big_n * &r;
+    (z, r)
+}
+
+/// After any sequence of additions and removals the factor's primal and dual directions for a
+/// random normal equal the dense projection, each active normal lies in the active span, and
+/// `R` factors `Nᵀ H⁻¹ N`; the minimiser on the active set solves the equality-constrained
+/// KKT system.
 #[test]
 fn updates_keep_the_factorisation_exact() {
     let mut rng = Rng(7);
@@ -55,7 +77,6 @@ fn updates_keep_the_factorisation_exact() {
         f.set_hessian(h.as_slice()).unwrap();
         let cols: Vec<usize> = (0..n).collect();
         let mut normals: Vec<DVector<f64>> = Vec::new();
-        let mut d = vec![0.0; n];
         for step in 0..3 * n {
             let remove = !normals.is_empty() && (normals.len() == n || rng.uniform() < 0.4);
             if remove {
@@ -64,18 +85,28 @@ fn updates_keep_the_factorisation_exact() {
                 normals.remove(pos);
             } else {
                 let v = DVector::from_fn(n, |_, _| rng.range(-1.0, 1.0));
-                f.project(&cols, v.as_slice(), 1.0, &mut d);
-                f.add(&mut d);
+                f.project(&cols, v.as_slice(), 1.0);
+                f.add();
                 normals.push(v);
             }
             assert_eq!(f.nact(), normals.len(), "trial {trial} step {step}");
-            // J Jᵀ = H⁻¹ from the projections of the unit vectors.
-            let j = j_matrix(&f, n);
-            let jjt = &j * j.transpose();
-            assert!((&jjt - &h_inv).amax() < 1e-10, "trial {trial} step {step}");
+            let a = DVector::from_fn(n, |_, _| rng.range(-1.0, 1.0));
+            let (z, r) = directions(&mut f, a.as_slice());
+            let (z_ref, r_ref) = dense_directions(&h_inv, &normals, &a);
+            let scale = z_ref.amax().max(1.0);
+            assert!(
+                (&z - &z_ref).amax() < 1e-10 * scale,
+                "trial {trial} step {step}: z"
+            );
+            for (x, y) in r.iter().zip(r_ref.iter()) {
+                assert!(
+                    (x - y).abs() < 1e-9 * r_ref.amax().max(1.0),
+                    "trial {trial} step {step}: r"
+                );
+            }
             for (k, v) in normals.iter().enumerate() {
-                f.project(&cols, v.as_slice(), 1.0, &mut d);
-                let (outside, whole) = f.split_norms(&d);
+                f.project(&cols, v.as_slice(), 1.0);
+                let (outside, whole) = f.split_norms();
                 assert!(outside < 1e-20 * whole.max(1.0), "normal {k} left the span");
                 // R⁻¹ R⁻ᵀ (Nᵀ H⁻¹ n_k) = e_k.
                 let mut w: Vec<f64> = normals.iter().map(|m| m.dot(&(&h_inv * v))).collect();
@@ -86,89 +117,97 @@ fn updates_keep_the_factorisation_exact() {
                     assert!((wi - expected).abs() < 1e-8, "R of trial {trial}: {w:?}");
                 }
             }
-        }
-    }
-}
-
-/// From a reset, additions keep the null-space columns `J₂` upper triangular (the rotations
-/// pair the new active column with each later one), and the nonzero prefix `col(k)` covers
-/// every nonzero of column `k`, also after removals; `J Jᵀ = H⁻¹` throughout.
-#[test]
-fn additions_keep_the_null_space_columns_triangular() {
-    let mut rng = Rng(11);
-    for n in [3, 8, 21, 42] {
-        let h = random_pd(&mut rng, n);
-        let h_inv = h.clone().try_inverse().unwrap();
-        let mut f = Factor::new(n);
-        f.set_hessian(h.as_slice()).unwrap();
-        let cols: Vec<usize> = (0..n).collect();
-        let mut d = vec![0.0; n];
-        for step in 0..2 * (n / 2) {
-            let removing = step >= n / 2;
-            if removing {
-                f.remove(0);
-            } else {
-                let v: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0)).collect();
-                f.project(&cols, &v, 1.0, &mut d);
-                f.add(&mut d);
+            // min ½ xᵀ H x + qᵀ x subject to N ᵀ x = b, against the dense KKT solve
+            let me = normals.len();
+            let q = DVector::from_fn(n, |_, _| rng.range(-1.0, 1.0));
+            let b = DVector::from_fn(me, |_, _| rng.range(-1.0, 1.0));
+            let mut kkt = DMatrix::zeros(n + me, n + me);
+            kkt.view_mut((0, 0), (n, n)).copy_from(&h);
+            for (k, v) in normals.iter().enumerate() {
+                kkt.view_mut((0, n + k), (n, 1)).copy_from(&(-v));
+                kkt.view_mut((n + k, 0), (1, n)).copy_from(&v.transpose());
             }
-            let j = j_matrix(&f, n);
-            assert!(
-                (&j * j.transpose() - &h_inv).amax() < 1e-10,
-                "n = {n}, step {step}"
-            );
-            for k in 0..n {
-                let len = f.col(k).len();
-                assert!((len..n).all(|i| j[(i, k)] == 0.0), "n = {n}, column {k}");
-                if !removing && k >= f.nact() {
-                    assert!(
-                        len <= k + 1,
-                        "n = {n}, step {step}: column {k} has {len} rows"
-                    );
-                }
+            let mut rhs = DVector::zeros(n + me);
+            rhs.rows_mut(0, n).copy_from(&(-&q));
+            rhs.rows_mut(n, me).copy_from(&b);
+            let sol = kkt.lu().solve(&rhs).unwrap();
+            let (mut t, mut x, mut u) = (b.as_slice().to_vec(), vec![0.0; n], vec![0.0; n]);
+            t.resize(n, 0.0);
+            f.minimiser(q.as_slice(), &mut t, &mut x, &mut u);
+            for i in 0..n {
+                assert!(
+                    (x[i] - sol[i]).abs() < 1e-9 * sol.amax().max(1.0),
+                    "trial {trial} step {step}: x"
+                );
+            }
+            for k in 0..me {
+                assert!(
+                    (u[k] - sol[n + k]).abs() < 1e-8 * sol.amax().max(1.0),
+                    "trial {trial} step {step}: u"
+                );
             }
         }
     }
 }
 
 /// A normal whose entries sit in the last columns (the MPC rows in the order the active-set
-/// path gives the solver) projects to exact zeros in the null-space columns that end before
-/// its first entry, equals the dense `Jᵀ n` elsewhere, and its addition leaves those columns
-/// untouched: only the columns from its first entry on are rotated.
+/// path gives the solver): its projection `L⁻¹ a` and the part of it outside the active span
+/// are exactly zero before the first entry of every normal added so far, and the directions
+/// still equal the dense ones, through additions and a removal, at sizes up to past the
+/// condensed N = 20 problem.
 #[test]
-fn a_normal_in_the_last_columns_rotates_only_those() {
+fn a_normal_in_the_last_columns_projects_to_zeros_before_its_first_entry() {
     let mut rng = Rng(13);
-    for n in [6, 12, 42] {
+    for n in [6, 12, 42, 45] {
         let h = random_pd(&mut rng, n);
+        let h_inv = h.clone().try_inverse().unwrap();
         let mut f = Factor::new(n);
         f.set_hessian(h.as_slice()).unwrap();
-        let mut d = vec![0.0; n];
-        for (step, s) in [2, 4, 3, n / 2].into_iter().enumerate() {
+        let mut normals: Vec<DVector<f64>> = Vec::new();
+        let mut earliest = n;
+        for (step, s) in [2, 4, 3, n / 2, 1].into_iter().enumerate() {
             let first = n - s;
             let cols: Vec<usize> = (first..n).collect();
             let v: Vec<f64> = cols.iter().map(|_| rng.range(-1.0, 1.0)).collect();
-            let before = j_matrix(&f, n);
-            f.project(&cols, &v, 1.0, &mut d);
-            let mut dense = DVector::zeros(n);
-            for (&c, &x) in cols.iter().zip(&v) {
-                dense[c] = x;
+            f.project(&cols, &v, 1.0);
+            let (v2, _) = f.projected();
+            if f.nact() == 0 {
+                assert!(
+                    v2[..first].iter().all(|&x| x == 0.0),
+                    "n = {n}, step {step}"
+                );
             }
-            let expected = before.transpose() * dense;
-            let nact = f.nact();
-            for k in 0..n {
-                if k >= nact && k < first {
-                    assert_eq!(d[k], 0.0, "n = {n}, step {step}, column {k}");
-                } else {
-                    assert!((d[k] - expected[k]).abs() < 1e-12, "n = {n}, step {step}");
+            // the part outside the span is zero before every normal added so far
+            earliest = earliest.min(first);
+            assert!(
+                v2[..earliest].iter().all(|&x| x == 0.0),
+                "n = {n}, step {step}"
+            );
+            // (at n = 6 the last normal lies in the span of those before it)
+            let (outside, whole) = f.split_norms();
+            if outside > 1e-20 * whole {
+                f.add();
+                let mut dense = DVector::zeros(n);
+                for (&c, &x) in cols.iter().zip(&v) {
+                    dense[c] = x;
                 }
+                normals.push(dense);
             }
-            f.add(&mut d);
-            let after = j_matrix(&f, n);
-            for k in nact + 1..first {
-                assert_eq!(
-                    after.column(k),
-                    before.column(k),
-                    "n = {n}, step {step}: column {k} was rotated"
+            if step == 3 {
+                f.remove(1);
+                normals.remove(1);
+            }
+            let a = DVector::from_fn(n, |_, _| rng.range(-1.0, 1.0));
+            let (z, r) = directions(&mut f, a.as_slice());
+            let (z_ref, r_ref) = dense_directions(&h_inv, &normals, &a);
+            assert!(
+                (&z - &z_ref).amax() < 1e-10 * z_ref.amax().max(1.0),
+                "n = {n}, step {step}"
+            );
+            for (x, y) in r.iter().zip(r_ref.iter()) {
+                assert!(
+                    (x - y).abs() < 1e-9 * r_ref.amax().max(1.0),
+                    "n = {n}, step {step}"
                 );
             }
         }
@@ -176,11 +215,11 @@ fn a_normal_in_the_last_columns_rotates_only_those() {
 }
 
 /// The factorisation alone, at every size up to past the condensed N = 20 problem (both
-/// parities of the paired pivots, every remainder of the four-column passes of `L⁻ᵀ`) and
-/// with zeros in `L` (a block-diagonal `H` skips updates): `J = L⁻ᵀ` is upper triangular,
-/// `J Jᵀ = H⁻¹` and `Jᵀ H J = I`, against nalgebra's inverse.
+/// parities of the paired pivots) and with zeros in `L` (a block-diagonal `H` skips
+/// updates): with nothing active the primal direction of `e_i` is column `i` of `H⁻¹`,
+/// against nalgebra's inverse.
 #[test]
-fn the_factor_of_a_new_hessian_is_its_inverse_cholesky_factor() {
+fn the_factor_of_a_new_hessian_solves_with_its_inverse() {
     let mut rng = Rng(11);
     for n in 1..=45 {
         for blocky in [false, true] {
@@ -197,25 +236,23 @@ fn the_factor_of_a_new_hessian_is_its_inverse_cholesky_factor() {
             }
             let mut f = Factor::new(n);
             f.set_hessian(h.as_slice()).unwrap();
-            let j = j_matrix(&f, n);
-            let jt = j.transpose();
-            for c in 0..n {
-                for r in c + 1..n {
-                    assert_eq!(j[(r, c)], 0.0, "n {n}: J[{r}][{c}] below the diagonal");
-                }
-            }
             let h_inv = h.clone().try_inverse().unwrap();
             let scale = h_inv.amax().max(1.0);
-            assert!(
-                (&j * &jt - &h_inv).amax() < 1e-11 * scale,
-                "n {n} blocky {blocky}"
-            );
-            let unit = &jt * &h * &j - DMatrix::<f64>::identity(n, n);
-            assert!(
-                unit.amax() < 1e-11,
-                "n {n} blocky {blocky}: {}",
-                unit.amax()
-            );
+            for i in 0..n {
+                let mut e = vec![0.0; n];
+                e[i] = 1.0;
+                let (z, _) = directions(&mut f, &e);
+                let (outside, _) = f.split_norms();
+                assert!(
+                    (&z - h_inv.column(i)).amax() < 1e-11 * scale,
+                    "n {n} blocky {blocky} column {i}"
+                );
+                // ‖L⁻¹ e_i‖² = (H⁻¹)_ii
+                assert!(
+                    (outside - h_inv[(i, i)]).abs() < 1e-11 * scale,
+                    "n {n} column {i}"
+                );
+            }
         }
     }
 }
@@ -227,11 +264,11 @@ fn a_non_positive_definite_hessian_is_refused_and_the_previous_one_kept() {
     let err = f.set_hessian(&[1.0, 2.0, 2.0, 1.0]).unwrap_err();
     assert_eq!(err.0, 1);
     assert!(err.1 < 0.0);
-    // A solve starts from the stored L⁻ᵀ.
+    // A solve runs on the stored L = √2 I.
     f.reset();
-    let mut d = vec![0.0; 2];
-    f.project(&[0, 1], &[1.0, 0.0], 1.0, &mut d);
-    assert!((d[0] - 0.5f64.sqrt()).abs() < 1e-15 && d[1] == 0.0, "{d:?}");
+    f.project(&[0, 1], &[1.0, 0.0], 1.0);
+    let (v, _) = f.projected();
+    assert!((v[0] - 0.5f64.sqrt()).abs() < 1e-15 && v[1] == 0.0, "{v:?}");
 }
 
 /// Equality-constrained QPs against the dense KKT system.
