@@ -89,7 +89,7 @@ fn condensed_qp(ctrl: &Controller) -> Qp {
 /// The dense problem the active set solved, `P` made symmetric in full.
 fn dense_qp(ctrl: &Controller) -> Qp {
     let path = internals::active_set(ctrl).expect("an active-set controller");
-    let (p_lower, a, lower, upper) = path.problem();
+    let (p_lower, a, lower, upper) = path.problem(internals::qp_data(ctrl));
     let n = path.solver().n();
     let mut p = vec![0.0; n * n];
     for c in 0..n {

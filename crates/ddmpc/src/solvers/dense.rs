@@ -23,7 +23,7 @@ use crate::error::Result;
 use crate::problem::constraints::ConstraintSet;
 use crate::problem::QpData;
 use crate::solvers::active_set::{
-    ActiveRow, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, InputError, Side, SparseRows,
+    ActiveRow, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, InputError, Side,
 };
 use crate::solvers::clarabel::ClarabelQp;
 use crate::solvers::{QpSolution, SolvePath, StepStatus};
@@ -52,11 +52,11 @@ pub struct ActiveSetPath {
     q: Vec<f64>,
     /// The last solution in `z`'s order.
     z: Vec<f64>,
-    /// The rows in the solver's order, row-compressed (columns ascending); `a_src[t]` is entry `t`'s
-    /// `(index into A's values, sign)`, one side of each two-sided row.
+    /// The rows' pattern in the solver's order, row-compressed (columns ascending), fixed in
+    /// the solver once; `a_src[t]` is entry `t`'s `(index into A's values, sign)`, one side of
+    /// each two-sided row, read straight into the solver's rows at each solve.
     a_start: Vec<usize>,
     a_cols: Vec<usize>,
-    a_vals: Vec<f64>,
     a_src: Vec<(usize, f64)>,
     lower: Vec<f64>,
     upper: Vec<f64>,
@@ -192,14 +192,17 @@ impl ActiveSetPath {
                 p_scatter.push((nz, lower_position(&perm, r, c)));
             }
         }
-        let solver = ActiveSetQp::new(n, md, settings(config, n)).map_err(crate::Error::from)?;
+        let mut solver =
+            ActiveSetQp::new(n, md, settings(config, n)).map_err(crate::Error::from)?;
+        solver
+            .set_row_pattern(&a_start, &a_cols)
+            .map_err(crate::Error::from)?;
         Ok(Self {
             solver,
             p: vec![0.0; n * n],
             perm,
             q: vec![0.0; n],
             z: vec![0.0; n],
-            a_vals: vec![0.0; a_cols.len()],
             a_start,
             a_cols,
             a_src,
@@ -243,9 +246,9 @@ impl ActiveSetPath {
         &self.z
     }
 
-    /// The dense problem last solved, in `z`'s order: `(P` lower triangle, `A` row-major,
-    /// `lower, upper)` (allocates `P` and `A`).
-    pub fn problem(&self) -> (Vec<f64>, Vec<f64>, &[f64], &[f64]) {
+    /// The dense problem last solved, `data` being the data it was solved on, in `z`'s order:
+    /// `(P` lower triangle, `A` row-major, `lower, upper)` (allocates `P` and `A`).
+    pub fn problem(&self, data: &QpData) -> (Vec<f64>, Vec<f64>, &[f64], &[f64]) {
         let n = self.solver.n();
         let mut p = vec![0.0; n * n];
         for c in 0..n {
@@ -256,7 +259,8 @@ impl ActiveSetPath {
         let mut a = vec![0.0; self.lower.len() * n];
         for (d, w) in self.a_start.windows(2).enumerate() {
             for t in w[0]..w[1] {
-                a[d * n + self.perm[self.a_cols[t]]] = self.a_vals[t];
+                let (nz, sign) = self.a_src[t];
+                a[d * n + self.perm[self.a_cols[t]]] = sign * data.a_nz[nz];
             }
         }
         (p, a, &self.lower, &self.upper)
@@ -267,16 +271,14 @@ impl ActiveSetPath {
         &self.solver
     }
 
-    /// Copies the condensed data into the dense arrays. Allocation-free.
+    /// Copies the condensed data but the rows' values into the dense arrays (those go
+    /// straight into the solver). Allocation-free.
     fn load(&mut self, data: &QpData) {
         for &(nz, pos) in &self.p_scatter {
             self.p[pos] = data.p_nz[nz];
         }
         for (&i, &qi) in self.perm.iter().zip(&data.q) {
             self.q[i] = qi;
-        }
-        for (v, &(nz, sign)) in self.a_vals.iter_mut().zip(&self.a_src) {
-            *v = sign * data.a_nz[nz];
         }
         for (d, dr) in self.rows.iter().enumerate() {
             if dr.upper != NONE {
@@ -324,13 +326,13 @@ impl ActiveSetPath {
     ) -> Result<QpSolution> {
         self.load(data);
         self.shift_warm_start(k);
+        let (a_src, a_nz) = (&self.a_src, &data.a_nz);
         let out = match self.solver.set_hessian(&self.p) {
-            Ok(()) => Some(self.solver.solve_same_hessian_sparse(
+            Ok(()) => Some(self.solver.solve_same_hessian_pattern_with(
                 &self.q,
-                SparseRows {
-                    row_start: &self.a_start,
-                    cols: &self.a_cols,
-                    vals: &self.a_vals,
+                |t| {
+                    let (nz, sign) = a_src[t];
+                    sign * a_nz[nz]
                 },
                 &self.lower,
                 &self.upper,
