@@ -400,6 +400,237 @@ fn bad_row_compressed_rows_are_refused_by_name() {
     assert_eq!(s.solution(), &z[..]);
 }
 
+/// Whether two solves agree: status, iterations and active set, and when solved the
+/// objective, solution and multipliers to `1e-12` relative (the last iterate of an
+/// infeasible solve is no answer to compare). The objective is relative to the size of its
+/// terms, `1 + |f| + |qᵀz|`, since they can cancel.
+fn assert_same_answer(
+    q: &[f64],
+    (out, s): (ActiveSetOutcome, &ActiveSetQp),
+    (reference, r): (ActiveSetOutcome, &ActiveSetQp),
+    what: &str,
+) {
+    assert_eq!(out.status, reference.status, "{what}");
+    assert_eq!(out.iterations, reference.iterations, "{what}");
+    assert_eq!(s.active_set(), r.active_set(), "{what}");
+    if !reference.is_solved() {
+        return;
+    }
+    let close = |a: &[f64], b: &[f64]| {
+        let scale = 1.0 + b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-12 * scale)
+    };
+    let linear: f64 = q.iter().zip(r.solution()).map(|(a, b)| a * b).sum();
+    let gap = (out.objective - reference.objective).abs();
+    let terms = 1.0 + reference.objective.abs() + linear.abs();
+    assert!(gap <= 1e-12 * terms, "{what}: {out:?} {reference:?}");
+    assert!(close(s.solution(), r.solution()), "{what}");
+    assert!(close(s.multipliers(), r.multipliers()), "{what}");
+}
+
+/// A fixed row pattern holding explicit zeros (every entry of the dense rows, or every
+/// `k`-th zero), solved with its values, gives the result of the row-compressed rows: cold,
+/// warm, on new values in the same pattern (some entries turned 0, some rows all 0 with
+/// bounds that hold or exclude 0), and after row-compressed solves in between.
+#[test]
+fn a_fixed_row_pattern_gives_the_row_compressed_result() {
+    let mut rng = Rng(0x5eed_0013);
+    let mut zero_rows = [0; 2];
+    for i in 0..300 {
+        let (a, b) = (rng.below(10), rng.below(25));
+        let mut qp = match i % 3 {
+            0 => random_feasible(&mut rng, 2 + a, 1 + b),
+            _ => random_slack_mpc(&mut rng, 1 + a % 6, 1 + b % 3),
+        };
+        if i % 5 == 4 {
+            make_infeasible(&mut rng, &mut qp);
+        }
+        let (start, cols, vals) = compressed(&qp, 1 + i % 4);
+        let mut sparse = solver_for(&qp);
+        let mut fixed = solver_for(&qp);
+        sparse.set_hessian(&qp.p).unwrap();
+        fixed.set_hessian(&qp.p).unwrap();
+        fixed.set_row_pattern(&start, &cols).unwrap();
+        let mut warm: Option<Vec<ActiveRow>> = None;
+        let mut vals = vals;
+        let mut qp = qp;
+        for round in 0..3 {
+            let what = format!("problem {i}, round {round}");
+            let rows = SparseRows {
+                row_start: &start,
+                cols: &cols,
+                vals: &vals,
+            };
+            let w = warm.as_deref();
+            let reference = sparse.solve_same_hessian_sparse(&qp.q, rows, &qp.lower, &qp.upper, w);
+            let out = fixed.solve_same_hessian_pattern(&qp.q, &vals, &qp.lower, &qp.upper, w);
+            assert_same_answer(&qp.q, (out, &fixed), (reference, &sparse), &what);
+            // Rows loaded another way in between do not disturb the pattern.
+            let dense = fixed.solve_same_hessian(&qp.q, &qp.a, &qp.lower, &qp.upper, w);
+            assert_same_answer(&qp.q, (dense, &fixed), (reference, &sparse), &what);
+            let with = |t: usize| vals[t];
+            let again = fixed.solve_same_hessian_pattern_with(&qp.q, with, &qp.lower, &qp.upper, w);
+            assert_same_answer(&qp.q, (again, &fixed), (reference, &sparse), &what);
+            warm = Some(sparse.active_set().to_vec());
+            // New values in the same pattern: some entries 0, sometimes a whole row.
+            for (t, v) in vals.iter_mut().enumerate() {
+                if rng.chance(0.1) {
+                    *v = 0.0;
+                } else if *v != 0.0 {
+                    *v *= rng.range(0.5, 1.5);
+                }
+                let (r, c) = (start.partition_point(|&s| s <= t) - 1, cols[t]);
+                qp.a[r * qp.n + c] = *v;
+            }
+            if rng.chance(0.3) && qp.m() > 0 {
+                let r = rng.below(qp.m());
+                vals[start[r]..start[r + 1]].fill(0.0);
+                qp.a[r * qp.n..(r + 1) * qp.n].fill(0.0);
+                let excludes_zero = rng.chance(0.3);
+                (qp.lower[r], qp.upper[r]) = if excludes_zero {
+                    (0.5, 2.0)
+                } else {
+                    (-rng.range(0.0, 1.0), rng.range(0.0, 1.0))
+                };
+                zero_rows[usize::from(excludes_zero)] += 1;
+            }
+        }
+    }
+    assert!(zero_rows.iter().all(|&k| k >= 20), "{zero_rows:?}");
+}
+
+/// A row with all its pattern entries 0 is ignored when its bounds hold 0 (an equality at 0
+/// included) and makes the problem infeasible when they exclude it, as a row with no entry.
+#[test]
+fn an_all_zero_pattern_row_is_ignored_or_infeasible() {
+    let mut rng = Rng(0x5eed_0014);
+    let qp = random_feasible(&mut rng, 4, 6);
+    let mut s = solver_for(&qp);
+    assert!(solve(&mut s, &qp, None).is_solved());
+    let (z, objective) = (s.solution().to_vec(), s.active_set().to_vec());
+    let (mut start, mut cols, mut vals) = compressed(&qp, usize::MAX);
+    // one more row with every column in the pattern, all 0
+    cols.extend(0..qp.n);
+    vals.extend(std::iter::repeat(0.0).take(qp.n));
+    start.push(cols.len());
+    s.set_row_pattern(&start, &cols).unwrap();
+    for (lo, up, feasible) in [
+        (-1.0, 1.0, true),
+        (0.0, 0.0, true),
+        (f64::NEG_INFINITY, 0.0, true),
+        (1e-3, 1.0, false),
+        (-1.0, -1e-3, false),
+        (0.0, -1.0, false),
+    ] {
+        let (mut lower, mut upper) = (qp.lower.clone(), qp.upper.clone());
+        lower.push(lo);
+        upper.push(up);
+        let out = s.solve_same_hessian_pattern(&qp.q, &vals, &lower, &upper, None);
+        if feasible {
+            assert!(out.is_solved(), "[{lo}, {up}]: {out:?}");
+            assert_eq!(s.solution(), &z[..], "[{lo}, {up}]");
+            assert_eq!(s.active_set(), &objective[..], "[{lo}, {up}]");
+            assert_eq!(s.multipliers()[qp.m()], 0.0, "[{lo}, {up}]");
+        } else {
+            assert_eq!(out.status, ActiveSetStatus::Infeasible, "[{lo}, {up}]");
+        }
+    }
+}
+
+/// Bad patterns and non-finite values are refused by name; a refused call changes neither
+/// the last answer nor the pattern, so the next solve gives the same bits.
+#[test]
+fn bad_row_patterns_and_values_are_refused_by_name() {
+    let mut rng = Rng(0x5eed_0015);
+    let qp = random_feasible(&mut rng, 4, 6);
+    let (start, cols, vals) = compressed(&qp, 2);
+    let mut s = solver_for(&qp);
+    s.set_hessian(&qp.p).unwrap();
+    let message = |out: ActiveSetOutcome| match out.status {
+        ActiveSetStatus::InvalidInput(e) => e.to_string(),
+        other => panic!("{other:?}"),
+    };
+    assert_eq!(
+        message(s.solve_same_hessian_pattern(&qp.q, &vals, &qp.lower, &qp.upper, None)),
+        "`row_start` was never set"
+    );
+    s.set_row_pattern(&start, &cols).unwrap();
+    let first = s.solve_same_hessian_pattern(&qp.q, &vals, &qp.lower, &qp.upper, None);
+    assert!(first.is_solved(), "{first:?}");
+    let bits = |s: &ActiveSetQp| {
+        let z = s.solution().iter().chain(s.multipliers());
+        (
+            z.map(|x| x.to_bits()).collect::<Vec<_>>(),
+            s.active_set().to_vec(),
+        )
+    };
+    let answer = bits(&s);
+    let pattern_error = |s: &mut ActiveSetQp, start: &[usize], cols: &[usize]| {
+        s.set_row_pattern(start, cols).unwrap_err().to_string()
+    };
+    let mut down = start.clone();
+    down[2] = down[1].wrapping_sub(1).min(down[3] + 1);
+    assert!(pattern_error(&mut s, &down, &cols).starts_with("`row_start[2]`"));
+    let mut late = start.clone();
+    late[0] = 1;
+    assert!(pattern_error(&mut s, &late, &cols).starts_with("`row_start[0]` = 1"));
+    let mut short_end = start.clone();
+    *short_end.last_mut().unwrap() -= 1;
+    assert!(pattern_error(&mut s, &short_end, &cols).starts_with("`row_start[6]`"));
+    let mut far = cols.clone();
+    far[3] = 4;
+    assert_eq!(
+        pattern_error(&mut s, &start, &far),
+        "`cols[3]` = 4 is out of order or not below 4"
+    );
+    assert_eq!(
+        pattern_error(&mut s, &[], &[]),
+        "`row_start` has 0 entries, expected 1"
+    );
+    assert_eq!(
+        pattern_error(&mut s, &[0; 10], &[]),
+        "`row_start` has 9 rows, the solver holds at most 8"
+    );
+    let mut solve_error = |vals: &[f64], lower: &[f64], upper: &[f64]| {
+        message(s.solve_same_hessian_pattern(&qp.q, vals, lower, upper, None))
+    };
+    let last = vals.len() - 1;
+    for (index, bad) in [(1, f64::NAN), (last, f64::INFINITY), (0, f64::NEG_INFINITY)] {
+        let mut v = vals.clone();
+        v[index] = bad;
+        assert_eq!(
+            solve_error(&v, &qp.lower, &qp.upper),
+            format!("`vals[{index}]` = {bad} is not finite")
+        );
+    }
+    assert_eq!(
+        solve_error(&vals[1..], &qp.lower, &qp.upper),
+        format!("`vals` has {last} entries, expected {}", vals.len())
+    );
+    assert_eq!(
+        solve_error(&vals, &qp.lower[1..], &qp.upper[1..]),
+        "`lower` has 5 entries, expected 6"
+    );
+    let mut crossed = qp.upper.clone();
+    crossed[2] = f64::NEG_INFINITY;
+    assert_eq!(
+        solve_error(&vals, &qp.lower, &crossed),
+        "`upper[2]` = -inf cannot be met by any point"
+    );
+    assert_eq!(bits(&s), answer);
+    let again = s.solve_same_hessian_pattern(&qp.q, &vals, &qp.lower, &qp.upper, None);
+    assert_eq!(again, first);
+    assert_eq!(bits(&s), answer);
+    // Finite values whose squares overflow are no refusal.
+    let mut huge = vals.clone();
+    huge[0] = 1e200;
+    let out = s.solve_same_hessian_pattern(&qp.q, &huge, &qp.lower, &qp.upper, None);
+    assert!(
+        !matches!(out.status, ActiveSetStatus::InvalidInput(_)),
+        "{out:?}"
+    );
+}
+
 /// A refused call leaves the previous answer in place.
 #[test]
 fn bad_input_changes_nothing() {
@@ -477,16 +708,22 @@ fn solving_allocates_nothing() {
         .collect();
     let mut solved = 0;
     for (s, qp) in solvers.iter_mut().zip(&qps) {
+        let (start, cols, vals) = compressed(qp, 3);
+        s.set_row_pattern(&start, &cols).unwrap();
+        let mut nan = vals.clone();
+        nan[0] = f64::NAN;
         for w in [None, Some(&warm[..])] {
             let before = allocs();
             let out = solve(s, qp, w);
             let own = s.active_set().len();
             let warm_own = s.solve_same_hessian(&qp.q, &qp.a, &qp.lower, &qp.upper, w);
             let bad = s.solve(&qp.p, &qp.q[1..], &qp.a, &qp.lower, &qp.upper, w);
+            let fixed = s.solve_same_hessian_pattern(&qp.q, &vals, &qp.lower, &qp.upper, w);
+            let bad_fixed = s.solve_same_hessian_pattern(&qp.q, &nan, &qp.lower, &qp.upper, w);
             assert_eq!(
                 allocs() - before,
                 0,
-                "{out:?}, {own}, {warm_own:?}, {bad:?}"
+                "{out:?}, {own}, {warm_own:?}, {bad:?}, {fixed:?}, {bad_fixed:?}"
             );
             solved += usize::from(out.is_solved());
         }

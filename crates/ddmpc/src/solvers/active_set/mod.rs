@@ -509,7 +509,7 @@ impl ActiveSetQp {
         warm_start: Option<&[ActiveRow]>,
     ) -> ActiveSetOutcome {
         let nnz = self.pattern.nnz();
-        if self.hessian_set && vals.len() != nnz {
+        if self.hessian_set && self.pattern.is_set() && vals.len() != nnz {
             if let Err(e) = rows::check_len("vals", vals.len(), nnz) {
                 return ActiveSetOutcome::refused(e);
             }

@@ -21,6 +21,11 @@ pub(super) struct RowPattern {
 }
 
 impl RowPattern {
+    /// Whether a pattern was accepted.
+    pub(super) fn is_set(&self) -> bool {
+        self.set
+    }
+
     /// Entries of the pattern (0 when none is set).
     pub(super) fn nnz(&self) -> usize {
         self.cols.len()
