@@ -500,7 +500,8 @@ fn a_fixed_row_pattern_gives_the_row_compressed_result() {
 }
 
 /// A row with all its pattern entries 0 is ignored when its bounds hold 0 (an equality at 0
-/// included) and makes the problem infeasible when they exclude it, as a row with no entry.
+/// included) and makes the problem infeasible when they exclude it, as a row with no entry:
+/// found on loading, not by the iteration.
 #[test]
 fn an_all_zero_pattern_row_is_ignored_or_infeasible() {
     let mut rng = Rng(0x5eed_0014);
@@ -532,7 +533,9 @@ fn an_all_zero_pattern_row_is_ignored_or_infeasible() {
             assert_eq!(s.active_set(), &objective[..], "[{lo}, {up}]");
             assert_eq!(s.multipliers()[qp.m()], 0.0, "[{lo}, {up}]");
         } else {
+            // found on loading the rows, before any iteration
             assert_eq!(out.status, ActiveSetStatus::Infeasible, "[{lo}, {up}]");
+            assert_eq!(out.iterations, 0, "[{lo}, {up}]");
         }
     }
 }
