@@ -445,15 +445,13 @@ fn a_fixed_row_pattern_gives_the_row_compressed_result() {
         if i % 5 == 4 {
             make_infeasible(&mut rng, &mut qp);
         }
-        let (start, cols, vals) = compressed(&qp, 1 + i % 4);
+        let (start, cols, mut vals) = compressed(&qp, 1 + i % 4);
         let mut sparse = solver_for(&qp);
         let mut fixed = solver_for(&qp);
         sparse.set_hessian(&qp.p).unwrap();
         fixed.set_hessian(&qp.p).unwrap();
         fixed.set_row_pattern(&start, &cols).unwrap();
         let mut warm: Option<Vec<ActiveRow>> = None;
-        let mut vals = vals;
-        let mut qp = qp;
         for round in 0..3 {
             let what = format!("problem {i}, round {round}");
             let rows = SparseRows {
@@ -512,7 +510,7 @@ fn an_all_zero_pattern_row_is_ignored_or_infeasible() {
     let (mut start, mut cols, mut vals) = compressed(&qp, usize::MAX);
     // one more row with every column in the pattern, all 0
     cols.extend(0..qp.n);
-    vals.extend(std::iter::repeat(0.0).take(qp.n));
+    vals.extend(std::iter::repeat_n(0.0, qp.n));
     start.push(cols.len());
     s.set_row_pattern(&start, &cols).unwrap();
     for (lo, up, feasible) in [

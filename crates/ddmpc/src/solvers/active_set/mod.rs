@@ -21,7 +21,9 @@
 //!   (soft-constraint slacks with weight 1e-6 next to entries ~1e3) costs no accuracy.
 //! - **Rows.** Two-sided rows are two one-sided constraints of which at most one is active;
 //!   rows with `lower = upper` are equalities, added first and never dropped; rows are held
-//!   sparse, so a simple bound (a unit row) costs O(1) to check and O(n) to project.
+//!   sparse, so a simple bound (a unit row) costs O(1) to check and O(n) to project. A
+//!   caller whose rows keep their pattern fixes it once ([`ActiveSetQp::set_row_pattern`])
+//!   and then brings only the values, checked and scaled in one pass (see [`pattern`]).
 //! - **Warm start.** The given rows are made active together (those independent of the ones
 //!   before them), the minimiser on that set is computed directly, and rows with a negative
 //!   multiplier are dropped one by one until the set is dual feasible. From there the method
@@ -37,6 +39,7 @@
 
 mod factor;
 mod iterate;
+mod pattern;
 mod rows;
 
 pub use rows::SparseRows;
@@ -245,7 +248,7 @@ impl ActiveSetOutcome {
         self.status == ActiveSetStatus::Solved
     }
 
-    fn refused(e: InputError) -> Self {
+    pub(super) fn refused(e: InputError) -> Self {
         Self {
             status: ActiveSetStatus::InvalidInput(e),
             iterations: 0,
@@ -285,7 +288,7 @@ pub struct ActiveSetQp {
     /// `‖a_i‖` of the unscaled row.
     norm: Vec<f64>,
     /// The pattern of [`Self::solve_same_hessian_pattern`] and its scratch.
-    pattern: rows::RowPattern,
+    pattern: pattern::RowPattern,
     lower: Vec<f64>,
     upper: Vec<f64>,
     state: Vec<u8>,
@@ -350,7 +353,7 @@ impl ActiveSetQp {
             cols: vec![0; m_max * n],
             vals: vec![0.0; m_max * n],
             norm: vec![0.0; m_max],
-            pattern: rows::RowPattern::default(),
+            pattern: pattern::RowPattern::default(),
             lower: vec![0.0; m_max],
             upper: vec![0.0; m_max],
             state: vec![INACTIVE; m_max],
@@ -481,67 +484,9 @@ impl ActiveSetQp {
         )
     }
 
-    /// Fixes the rows' pattern for the following [`Self::solve_same_hessian_pattern`] calls:
-    /// row `i` has entries `row_start[i]..row_start[i + 1]` at columns `cols[t]`, as in
-    /// [`SparseRows`] and checked as [`Self::solve_same_hessian_sparse`] checks them
-    /// (`row_start` has `m + 1 ≥ 1` entries, `m ≤ m_max`). Entries whose value turns out 0
-    /// may stay in the pattern. On an error the previous pattern stays. Allocates; the
-    /// solves that use it do not.
-    pub fn set_row_pattern(
-        &mut self,
-        row_start: &[usize],
-        cols: &[usize],
-    ) -> Result<(), InputError> {
-        self.store_row_pattern(row_start, cols)
-    }
-
-    /// [`Self::solve_same_hessian_sparse`] on the pattern of the last successful
-    /// [`Self::set_row_pattern`], with `vals` (one per entry of the pattern) its values:
-    /// the entries are checked and scaled in one pass, the pattern not at all. The result
-    /// is that of `solve_same_hessian_sparse` on the same rows, to rounding where the pattern
-    /// holds zeros (a row is zero, so ignored or infeasible, when its squared norm is 0).
-    pub fn solve_same_hessian_pattern(
-        &mut self,
-        q: &[f64],
-        vals: &[f64],
-        lower: &[f64],
-        upper: &[f64],
-        warm_start: Option<&[ActiveRow]>,
-    ) -> ActiveSetOutcome {
-        let nnz = self.pattern.nnz();
-        if self.hessian_set && self.pattern.is_set() && vals.len() != nnz {
-            if let Err(e) = rows::check_len("vals", vals.len(), nnz) {
-                return ActiveSetOutcome::refused(e);
-            }
-        }
-        // Read only once the Hessian and the pattern are there, so `vals` has `nnz` entries.
-        self.solve_same_hessian_pattern_with(q, |t| vals[t], lower, upper, warm_start)
-    }
-
-    /// [`Self::solve_same_hessian_pattern`] with the values given by `value(t)` for entry
-    /// `t` of the pattern, so a caller can gather them from its own storage straight into
-    /// the solver's scaled rows. `value` is called once per entry in order, and again for
-    /// entries of a call refused for a non-finite value (to name it), so it must give the
-    /// same value each time.
-    pub fn solve_same_hessian_pattern_with(
-        &mut self,
-        q: &[f64],
-        value: impl Fn(usize) -> f64,
-        lower: &[f64],
-        upper: &[f64],
-        warm_start: Option<&[ActiveRow]>,
-    ) -> ActiveSetOutcome {
-        self.checked_run(
-            q,
-            warm_start,
-            |s| s.check_pattern_problem(q, value, lower, upper),
-            |s| s.load_pattern_rows(lower, upper),
-        )
-    }
-
     /// Refuses a call before any Hessian or with bad rows (changing nothing the solve reads
     /// or returns, scratch aside), else loads the rows and solves.
-    fn checked_run(
+    pub(super) fn checked_run(
         &mut self,
         q: &[f64],
         warm_start: Option<&[ActiveRow]>,

@@ -2,36 +2,6 @@
 
 use super::{ActiveSetQp, InputError, InputProblem, EQUALITY, IGNORED, INACTIVE};
 
-/// A row pattern fixed by [`ActiveSetQp::set_row_pattern`], and the scratch the values of a
-/// pattern solve are written into until they are checked.
-#[derive(Debug, Clone, Default)]
-pub(super) struct RowPattern {
-    /// Whether a pattern was accepted.
-    set: bool,
-    /// Whether the solver's `row_start` and `cols` hold this pattern (no other rows were
-    /// loaded since).
-    loaded: bool,
-    start: Vec<usize>,
-    cols: Vec<usize>,
-    /// The scaled values of the next pattern solve, swapped with the solver's `vals` once
-    /// checked (as long as those).
-    vals: Vec<f64>,
-    /// The squared norm of each unscaled row of the next pattern solve.
-    row_sq: Vec<f64>,
-}
-
-impl RowPattern {
-    /// Whether a pattern was accepted.
-    pub(super) fn is_set(&self) -> bool {
-        self.set
-    }
-
-    /// Entries of the pattern (0 when none is set).
-    pub(super) fn nnz(&self) -> usize {
-        self.cols.len()
-    }
-}
-
 /// Rows given row-compressed: row `i` holds `vals[t]` at column `cols[t]` for `t` in
 /// `row_start[i]..row_start[i + 1]`.
 #[derive(Debug, Clone, Copy)]
@@ -109,14 +79,19 @@ fn check_bounds(field: &'static str, v: &[f64], forbidden: f64) -> Result<(), In
 }
 
 /// Bounds may be infinite only on their own side.
-fn check_bound_pair(lower: &[f64], upper: &[f64]) -> Result<(), InputError> {
+pub(super) fn check_bound_pair(lower: &[f64], upper: &[f64]) -> Result<(), InputError> {
     check_bounds("lower", lower, f64::INFINITY)?;
     check_bounds("upper", upper, f64::NEG_INFINITY)
 }
 
 impl ActiveSetQp {
     /// The lengths every form of the rows shares; returns the number of rows.
-    fn check_sizes(&self, q: &[f64], lower: &[f64], upper: &[f64]) -> Result<usize, InputError> {
+    pub(super) fn check_sizes(
+        &self,
+        q: &[f64],
+        lower: &[f64],
+        upper: &[f64],
+    ) -> Result<usize, InputError> {
         let m = lower.len();
         if m > self.m_max {
             return Err(InputError {
@@ -167,7 +142,11 @@ impl ActiveSetQp {
 
     /// `row_start` from 0, never decreasing, to `cols.len()` (at most `m_max · n`), and
     /// every column below `n`; `row_start` is not empty.
-    fn check_row_pattern(&self, row_start: &[usize], cols: &[usize]) -> Result<(), InputError> {
+    pub(super) fn check_row_pattern(
+        &self,
+        row_start: &[usize],
+        cols: &[usize],
+    ) -> Result<(), InputError> {
         let m = row_start.len() - 1;
         let nnz = cols.len();
         let index = |field, index, value, limit| InputError {
@@ -197,101 +176,9 @@ impl ActiveSetQp {
         Ok(())
     }
 
-    /// Checks and keeps the pattern of [`Self::solve_same_hessian_pattern`]; on an error the
-    /// previous pattern stays. Allocates (once per size).
-    pub(super) fn store_row_pattern(
-        &mut self,
-        row_start: &[usize],
-        cols: &[usize],
-    ) -> Result<(), InputError> {
-        let Some(m) = row_start.len().checked_sub(1) else {
-            return Err(InputError {
-                field: "row_start",
-                problem: InputProblem::Length {
-                    expected: 1,
-                    actual: 0,
-                },
-            });
-        };
-        if m > self.m_max {
-            return Err(InputError {
-                field: "row_start",
-                problem: InputProblem::TooManyRows {
-                    max: self.m_max,
-                    actual: m,
-                },
-            });
-        }
-        self.check_row_pattern(row_start, cols)?;
-        let p = &mut self.pattern;
-        p.start.clear();
-        p.start.extend_from_slice(row_start);
-        p.cols.clear();
-        p.cols.extend_from_slice(cols);
-        p.vals.resize(self.vals.len(), 0.0);
-        p.row_sq.resize(m, 0.0);
-        p.set = true;
-        p.loaded = false;
-        Ok(())
-    }
-
-    /// Checks a pattern solve and writes its scaled values and row norms into the pattern's
-    /// scratch in one pass over `value(0..nnz)` (called once per entry in order, and again to
-    /// name a non-finite one). Changes nothing the solver reads until
-    /// [`Self::load_pattern_rows`].
-    pub(super) fn check_pattern_problem(
-        &mut self,
-        q: &[f64],
-        value: impl Fn(usize) -> f64,
-        lower: &[f64],
-        upper: &[f64],
-    ) -> Result<(), InputError> {
-        if !self.pattern.set {
-            return Err(InputError {
-                field: "row_start",
-                problem: InputProblem::NoPattern,
-            });
-        }
-        let m = self.check_sizes(q, lower, upper)?;
-        check_len("lower", m, self.pattern.start.len() - 1)?;
-        check_finite("q", q)?;
-        let p = &mut self.pattern;
-        let scale = &self.scale;
-        // A non-finite value makes its row's square sum, and so the total, non-finite; a
-        // total that overflowed from finite values is found finite on the second look.
-        let mut total = 0.0;
-        for (w, sq_out) in p.start.windows(2).zip(&mut p.row_sq) {
-            let span = w[0]..w[1];
-            let mut sq = 0.0;
-            for ((out, &c), t) in p.vals[span.clone()]
-                .iter_mut()
-                .zip(&p.cols[span.clone()])
-                .zip(span)
-            {
-                let v = value(t);
-                *out = v * scale[c];
-                sq += v * v;
-            }
-            *sq_out = sq;
-            total += sq;
-        }
-        if !total.is_finite() {
-            if let Some(index) = (0..p.cols.len()).find(|&t| !value(t).is_finite()) {
-                return Err(InputError {
-                    field: "vals",
-                    problem: InputProblem::NotFinite {
-                        index,
-                        value: value(index),
-                    },
-                });
-            }
-        }
-        check_bound_pair(lower, upper)
-    }
-
     /// Sets row `i`'s norm and state once its entries are in place (`zero`: it has no
     /// nonzero entry); `false` when the row alone is infeasible.
-    fn close_row(&mut self, i: usize, zero: bool, sq: f64, lo: f64, up: f64) -> bool {
+    pub(super) fn close_row(&mut self, i: usize, zero: bool, sq: f64, lo: f64, up: f64) -> bool {
         self.norm[i] = sq.sqrt();
         let mut feasible = true;
         self.state[i] = if lo > up {
@@ -367,31 +254,7 @@ impl ActiveSetQp {
             feasible &= self.close_row(i, zero, sq, lower[i], upper[i]);
         }
         self.row_start[m] = nnz;
-        self.pattern.loaded = false;
-        feasible
-    }
-
-    /// Makes the values checked by [`Self::check_pattern_problem`] the rows (the pattern is
-    /// copied in only if other rows were loaded since) and sets each row's state as
-    /// [`Self::load_rows`] does; a row is zero when its squared norm is, since the pattern
-    /// may hold zeros.
-    pub(super) fn load_pattern_rows(&mut self, lower: &[f64], upper: &[f64]) -> bool {
-        let m = lower.len();
-        if !self.pattern.loaded {
-            let nnz = self.pattern.nnz();
-            self.row_start[..=m].copy_from_slice(&self.pattern.start);
-            self.cols[..nnz].copy_from_slice(&self.pattern.cols);
-            self.pattern.loaded = true;
-        }
-        std::mem::swap(&mut self.vals, &mut self.pattern.vals);
-        self.m = m;
-        self.lower[..m].copy_from_slice(lower);
-        self.upper[..m].copy_from_slice(upper);
-        let mut feasible = true;
-        for i in 0..m {
-            let sq = self.pattern.row_sq[i];
-            feasible &= self.close_row(i, sq == 0.0, sq, lower[i], upper[i]);
-        }
+        self.pattern.forget_loaded();
         feasible
     }
 }
