@@ -256,7 +256,7 @@ fn first_try(c: &mut Criterion) {
         ("first_try_riccati", Solver::Clarabel, true),
         ("first_try_active_set", Solver::ActiveSet, false),
     ] {
-        bench_step(c, name, &[5, 10, 20, 30, 40, 50], |n| {
+        bench_step(c, name, &[5, 10, 20, 30, 40, 50, 60, 70], |n| {
             MpcConfig::new(MpcSettings {
                 N: n,
                 solver,

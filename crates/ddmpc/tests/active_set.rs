@@ -304,20 +304,27 @@ fn compressed(qp: &Qp, extra_zero: usize) -> (Vec<usize>, Vec<usize>, Vec<f64>) 
     (start, cols, vals)
 }
 
+/// Problem `i` of the row-form comparisons: feasible, slack-structured and (every fifth)
+/// infeasible, of small random sizes.
+fn mixed_problem(rng: &mut Rng, i: usize) -> Qp {
+    let (a, b) = (rng.below(10), rng.below(25));
+    let mut qp = match i % 3 {
+        0 => random_feasible(rng, 2 + a, 1 + b),
+        _ => random_slack_mpc(rng, 1 + a % 6, 1 + b % 3),
+    };
+    if i % 5 == 4 {
+        make_infeasible(rng, &mut qp);
+    }
+    qp
+}
+
 /// The same rows given row-compressed give the dense path's result bit for bit, on
 /// feasible, slack-structured and infeasible problems, cold and warm.
 #[test]
 fn row_compressed_rows_give_the_dense_result_bit_for_bit() {
     let mut rng = Rng(0x5eed_0011);
     for i in 0..300 {
-        let (a, b) = (rng.below(10), rng.below(25));
-        let mut qp = match i % 3 {
-            0 => random_feasible(&mut rng, 2 + a, 1 + b),
-            _ => random_slack_mpc(&mut rng, 1 + a % 6, 1 + b % 3),
-        };
-        if i % 5 == 4 {
-            make_infeasible(&mut rng, &mut qp);
-        }
+        let qp = mixed_problem(&mut rng, i);
         let (start, cols, vals) = compressed(&qp, 1 + i % 4);
         let rows = SparseRows {
             row_start: &start,
@@ -437,14 +444,7 @@ fn a_fixed_row_pattern_gives_the_row_compressed_result() {
     let mut rng = Rng(0x5eed_0013);
     let mut zero_rows = [0; 2];
     for i in 0..300 {
-        let (a, b) = (rng.below(10), rng.below(25));
-        let mut qp = match i % 3 {
-            0 => random_feasible(&mut rng, 2 + a, 1 + b),
-            _ => random_slack_mpc(&mut rng, 1 + a % 6, 1 + b % 3),
-        };
-        if i % 5 == 4 {
-            make_infeasible(&mut rng, &mut qp);
-        }
+        let mut qp = mixed_problem(&mut rng, i);
         let (start, cols, mut vals) = compressed(&qp, 1 + i % 4);
         let mut sparse = solver_for(&qp);
         let mut fixed = solver_for(&qp);
