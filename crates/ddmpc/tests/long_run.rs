@@ -46,10 +46,29 @@ static GLOBAL: Counting = Counting;
 /// The heap counters are global: the tests take turns.
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// Counts this thread's allocations until dropped. Declared after the turn's guard, so it is
+/// dropped first: a test's thread that has given up its turn is counted no more (the
+/// harness's work on that thread, sending the result and its captured output, would
+/// otherwise land in the next test's window).
+struct CountThisThread;
+
+impl CountThisThread {
+    fn start() -> Self {
+        COUNTED.with(|c| c.set(true));
+        Self
+    }
+}
+
+impl Drop for CountThisThread {
+    fn drop(&mut self) {
+        COUNTED.with(|c| c.set(false));
+    }
+}
+
 #[test]
 fn a_million_steps_neither_grow_memory_nor_drift() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    COUNTED.with(|c| c.set(true));
+    let _counted = CountThisThread::start();
     // u <= 0.8 binds at the S's bends: the fast path and Clarabel both run in the loop
     let cfg = MpcConfig::new(MpcSettings {
         u_max: 0.8,
@@ -199,7 +218,7 @@ fn endless_run(
 #[test]
 fn ten_million_steps_on_an_endless_circle_keep_the_heap_flat_and_repeat() {
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    COUNTED.with(|c| c.set(true));
+    let _counted = CountThisThread::start();
     // the fast path takes most steps and Clarabel the rest, so 2 × 10⁷ steps fit in CI
     let cfg = MpcConfig::new(MpcSettings {
         T: 0.01,
