@@ -82,7 +82,7 @@ class MpcConfig:
     """Wall-time limit of one solve [s]; a solve that hits it falls back to the feed-forward."""
     fast_path: bool = _D["fast_path"]
     """Try the unconstrained optimum first; skip the QP solve when it satisfies every
-    constraint (it is then the QP's optimum). With the active set up to N = 40 that optimum is
+    constraint (it is then the QP's optimum). With the active set up to N = 60 that optimum is
     the solver's own first iterate, beyond by a Riccati recursion (O(N))."""
     formulation: Literal["auto", "condensed", "sparse"] = _D["formulation"]
     """Condensed or sparse QP for Clarabel; ``"auto"`` picks by the horizon."""

@@ -148,10 +148,11 @@ impl Solver {
     pub const ACTIVE_SET_UP_TO_HORIZON: usize = 200;
 
     /// Longest horizon at which the active set alone (its first iterate is the unconstrained
-    /// optimum) was measured faster than the Riccati fast path on steps where nothing binds
-    /// (benches/README.md, section 10: at N = 5 … 40, not at 50). Up to it the fast path is
-    /// the active set's first iterate, so a step that binds pays no Riccati try.
-    pub const ACTIVE_SET_FIRST_UP_TO_HORIZON: usize = 40;
+    /// optimum) was measured clearly faster than the Riccati fast path on steps where nothing
+    /// binds (benches/README.md, section 10: 1.4–2.1× at N = 40 … 60, even at 70). Up to it
+    /// the fast path is the active set's first iterate, so a step that binds pays no
+    /// Riccati try.
+    pub const ACTIVE_SET_FIRST_UP_TO_HORIZON: usize = 60;
 
     /// Whether horizon `n` takes the unconstrained optimum from the active set instead of the
     /// Riccati recursion.

@@ -216,8 +216,9 @@ fn active_set_steps_allocate_nothing_at_all() {
 fn fast_path_steps_allocate_nothing_at_all() {
     for cfg in [
         MpcConfig::default(),
+        // past the active set's first iterate: the Riccati recursion
         MpcConfig::new(MpcSettings {
-            N: 50,
+            N: 70,
             ..Default::default()
         })
         .unwrap(),

@@ -79,14 +79,15 @@ fn closed_loops_with_and_without_the_fast_path_agree() {
             ..Default::default()
         })
         .unwrap(),
-        // long horizons: an unsymmetrised Riccati recursion drifted here (1e-2 at N = 50)
+        // long horizons, past the active set's first iterate: an unsymmetrised Riccati
+        // recursion drifted here (1e-2 at N = 50)
         MpcConfig::new(MpcSettings {
-            N: 50,
+            N: 70,
             ..Default::default()
         })
         .unwrap(),
         MpcConfig::new(MpcSettings {
-            N: 45,
+            N: 65,
             model: ModelKind::Exact,
             ..Default::default()
         })
