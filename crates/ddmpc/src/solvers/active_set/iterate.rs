@@ -55,11 +55,16 @@ impl ActiveSetQp {
             .project(&self.cols[s..e], &self.vals[s..e], sign(c));
     }
 
-    /// Whether the projected normal lies outside the span of the active normals.
+    /// Whether the projected normal lies outside the span of the active normals (never with
+    /// `n` active: what is left of it then is rounding, and the factor has no column for it).
     fn independent(&self) -> (bool, f64) {
         let (outside, whole) = self.factor.split_norms();
         let tol = self.settings.dependence_tolerance;
-        (outside > tol * tol * whole && outside > 0.0, outside)
+        let room = self.factor.nact() < self.n;
+        (
+            room && outside > tol * tol * whole && outside > 0.0,
+            outside,
+        )
     }
 
     /// `x` and `u` straight from the factorisation (`Factor::minimiser`).
