@@ -306,7 +306,8 @@ fn dot(x: &[f64], y: &[f64]) -> f64 {
             acc[l] += a[l] * b[l];
         }
     }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+    // lanes 0, 1 and 2, 3 are two vector registers: summed in this order they stay so
+    (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
 }
 
 /// `(sin δ, cos δ)`, by their series where `|δ| ≤ 0.1` (truncation below 1e-17).

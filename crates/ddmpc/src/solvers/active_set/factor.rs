@@ -82,7 +82,9 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
             acc[l] += x[l] * y[l];
         }
     }
-    s += (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    // lanes 0, 1 and 2, 3 are two vector registers: summed in this order they stay so
+    // (pairing lanes 0 and 1 first makes the loop shuffle its operands)
+    s += (acc[0] + acc[2]) + (acc[1] + acc[3]);
     s
 }
 

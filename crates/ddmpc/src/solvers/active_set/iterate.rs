@@ -155,14 +155,14 @@ impl ActiveSetQp {
             let s = self.row_dot(i);
             let (lo, up) = (self.lower[i], self.upper[i]);
             if lo > f64::NEG_INFINITY {
-                let v = (lo - s) / (self.norm[i] + lo.abs());
+                let v = (lo - s) * self.inv_lower[i];
                 if v > best {
                     best = v;
                     found = Some(2 * i);
                 }
             }
             if up < f64::INFINITY {
-                let v = (s - up) / (self.norm[i] + up.abs());
+                let v = (s - up) * self.inv_upper[i];
                 if v > best {
                     best = v;
                     found = Some(2 * i + 1);

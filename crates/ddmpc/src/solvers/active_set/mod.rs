@@ -285,8 +285,10 @@ pub struct ActiveSetQp {
     row_start: Vec<usize>,
     cols: Vec<usize>,
     vals: Vec<f64>,
-    /// `‖a_i‖` of the unscaled row.
-    norm: Vec<f64>,
+    /// `1 / (‖a_i‖ + |l_i|)` and `1 / (‖a_i‖ + |u_i|)` of the unscaled row: the scan of the
+    /// rows at every iteration multiplies by them instead of dividing.
+    inv_lower: Vec<f64>,
+    inv_upper: Vec<f64>,
     /// The pattern of [`Self::solve_same_hessian_pattern`] and its scratch.
     pattern: pattern::RowPattern,
     lower: Vec<f64>,
@@ -352,7 +354,8 @@ impl ActiveSetQp {
             row_start: vec![0; m_max + 1],
             cols: vec![0; m_max * n],
             vals: vec![0.0; m_max * n],
-            norm: vec![0.0; m_max],
+            inv_lower: vec![0.0; m_max],
+            inv_upper: vec![0.0; m_max],
             pattern: pattern::RowPattern::default(),
             lower: vec![0.0; m_max],
             upper: vec![0.0; m_max],

@@ -176,10 +176,12 @@ impl ActiveSetQp {
         Ok(())
     }
 
-    /// Sets row `i`'s norm and state once its entries are in place (`zero`: it has no
+    /// Sets row `i`'s scan weights and state once its entries are in place (`zero`: it has no
     /// nonzero entry); `false` when the row alone is infeasible.
     pub(super) fn close_row(&mut self, i: usize, zero: bool, sq: f64, lo: f64, up: f64) -> bool {
-        self.norm[i] = sq.sqrt();
+        let norm = sq.sqrt();
+        self.inv_lower[i] = 1.0 / (norm + lo.abs());
+        self.inv_upper[i] = 1.0 / (norm + up.abs());
         let mut feasible = true;
         self.state[i] = if lo > up {
             feasible = false;
