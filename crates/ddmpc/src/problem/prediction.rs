@@ -70,8 +70,12 @@ impl Prediction {
                 self.copy_pose_rows(self.horizon);
             }
             _ => {
-                // a block writes only the columns that reach it: the rest must be zero
-                self.sx.get_mut().fill(0.0);
+                // a block writes only the columns that reach it: the blocks of column `col`
+                // up to its own stage's must be zero
+                let (rows, np) = (self.rows(), self.np);
+                for (col, c) in self.sx.get_mut().chunks_exact_mut(rows).enumerate() {
+                    c[..(col / NU + 1) * np].fill(0.0);
+                }
                 for j in 1..=self.horizon {
                     self.forced_block(model, k, j);
                 }
@@ -136,18 +140,16 @@ impl Prediction {
         let stage = k + j - 1;
         let (a, b) = (model.a(stage), model.b(stage));
         let sx = self.sx.get_mut();
-        for col in 0..NU * j {
-            let base = col * rows;
-            let (prev, next) = sx[base..base + rows].split_at_mut(j * np);
-            let out = &mut next[..np];
-            if col < NU * (j - 1) {
-                apply_m(a, b, nx, &prev[(j - 1) * np..], out);
-            } else {
-                let i = col - NU * (j - 1);
-                out[..nx].copy_from_slice(&b[i * nx..(i + 1) * nx]);
-                out[nx..].fill(0.0);
-                out[nx + i] = 1.0;
-            }
+        // the state count chosen once per block, not per column, so that the fixed-size
+        // product inlines into the column loop
+        match nx {
+            9 => propagate_columns(sx, rows, np, nx, j, b, |z, out| {
+                apply_m_fixed::<9>(a, b, z, out)
+            }),
+            7 => propagate_columns(sx, rows, np, nx, j, b, |z, out| {
+                apply_m_fixed::<7>(a, b, z, out)
+            }),
+            _ => propagate_columns(sx, rows, np, nx, j, b, |z, out| apply_m(a, b, nx, z, out)),
         }
     }
 
@@ -196,6 +198,34 @@ impl Prediction {
             }
         }
         (g, f)
+    }
+}
+
+/// The columns of block `j` of the column-major `sx` (`rows` rows, blocks of `np`): those of
+/// earlier increments from block `j − 1` by `m` (`out = M z`), the increment of stage
+/// `j − 1` from `P = [B; I]`.
+#[inline(always)]
+fn propagate_columns(
+    sx: &mut [f64],
+    rows: usize,
+    np: usize,
+    nx: usize,
+    j: usize,
+    b: &[f64],
+    m: impl Fn(&[f64], &mut [f64]),
+) {
+    for col in 0..NU * j {
+        let base = col * rows;
+        let (prev, next) = sx[base..base + rows].split_at_mut(j * np);
+        let out = &mut next[..np];
+        if col < NU * (j - 1) {
+            m(&prev[(j - 1) * np..], out);
+        } else {
+            let i = col - NU * (j - 1);
+            out[..nx].copy_from_slice(&b[i * nx..(i + 1) * nx]);
+            out[nx..].fill(0.0);
+            out[nx + i] = 1.0;
+        }
     }
 }
 
