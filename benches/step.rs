@@ -380,6 +380,38 @@ fn constrained_step(c: &mut Criterion) {
     bench_binding_steps(c, "constrained_step_between", &[5, 20, 200], true);
 }
 
+/// The loop's worst step: `k = 0` after [`Controller::reset`] and a step at the last sample,
+/// so the prediction, the condensed problem and the active set all start from scratch (the
+/// first binding step of `compare.py`'s constrained scenario, where `k = 0` binds).
+fn cold_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("cold_step");
+    for between in [false, true] {
+        for n in [5, 20] {
+            let cfg = limited(n, between, Solver::ActiveSet);
+            let states = closed_loop_states(&cfg);
+            let last = states.len() - 1;
+            let mut ctrl =
+                Controller::new(RobotParams::default(), cfg, &PaperSCurve).expect("ctrl");
+            let id = if between { "between" } else { "at_samples" };
+            g.bench_with_input(BenchmarkId::new(id, n), &n, |b, _| {
+                b.iter_custom(|iters| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        let _ = black_box(ctrl.step(last, &states[last]));
+                        ctrl.reset();
+                        let t = Instant::now();
+                        black_box(ctrl.step(black_box(0), black_box(&states[0])).map(|o| o.u))
+                            .expect("step");
+                        total += t.elapsed();
+                    }
+                    total
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
 /// `Controller::new` for trajectories of any duration: the S (π s), a circle of 600 s and one
 /// without end, paper and exact model, at `T = 0.01` and `T = 0.1`.
 fn construction(c: &mut Criterion) {
@@ -545,6 +577,7 @@ criterion_group!(
     construction,
     replace_path,
     constrained_step,
+    cold_step,
     first_try,
     discretisation,
     reference_update,
