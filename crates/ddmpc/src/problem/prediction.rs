@@ -16,12 +16,16 @@ pub struct Prediction {
     pub horizon: usize,
     /// Length of `x_p`.
     pub np: usize,
-    /// Column-major `((N+1)·np) × (2N)`; block `j` holds `∂x_p(k+j)/∂U`.
+    /// Column-major `((N+1)·np) × (2N)`; block `j` holds `∂x_p(k+j)/∂U`. Only the columns
+    /// of the increments before stage `j` are kept (`col < NU·j`): the rest is zero by
+    /// structure, never read, and not written, so a cold build touches half the buffer.
     sx: Sliding,
+    /// `np` zeros: a column of `S` past its block's increments.
+    zeros: Vec<f64>,
     /// `(N+1)·np`; block `j` is the free response `x_p(k+j)` at `U = 0`.
     fx: Vec<f64>,
-    /// The pose rows of `S` again, row-major `((N+1)·3) × (2N)`: the condensed Hessian's
-    /// products run along them.
+    /// The pose rows of `S` again, row-major `((N+1)·3) × (2N)` (block `j`'s rows keep their
+    /// first `NU·j` columns, as `sx`): the condensed Hessian's products run along them.
     pose: Sliding,
     pose_offset: usize,
     /// The step and model revision `sx` holds.
@@ -36,6 +40,7 @@ impl Prediction {
             horizon,
             np,
             sx: Sliding::zeros(rows * NU * horizon),
+            zeros: vec![0.0; np],
             pose: Sliding::zeros((horizon + 1) * 3 * NU * horizon),
             pose_offset: 0,
             fx: vec![0.0; rows],
@@ -64,18 +69,9 @@ impl Prediction {
                 self.shift_forced(model, k);
                 let w = NU * self.horizon;
                 self.pose.advance(3 * w + NU);
-                for row in self.pose.get_mut().chunks_exact_mut(w) {
-                    row[w - NU..].fill(0.0);
-                }
                 self.copy_pose_rows(self.horizon);
             }
             _ => {
-                // a block writes only the columns that reach it: the blocks of column `col`
-                // up to its own stage's must be zero
-                let (rows, np) = (self.rows(), self.np);
-                for (col, c) in self.sx.get_mut().chunks_exact_mut(rows).enumerate() {
-                    c[..(col / NU + 1) * np].fill(0.0);
-                }
                 for j in 1..=self.horizon {
                     self.forced_block(model, k, j);
                 }
@@ -99,17 +95,19 @@ impl Prediction {
         let (sx, pose) = (self.sx.get(), self.pose.get_mut());
         for r in 0..3 {
             let out = &mut pose[(3 * j + r) * w..(3 * j + r + 1) * w];
-            for (col, o) in out.iter_mut().enumerate() {
+            for (col, o) in out[..NU * j].iter_mut().enumerate() {
                 *o = sx[col * rows + j * self.np + po + r];
             }
         }
     }
 
-    /// `∂x̄_K(k+j)[r] / ∂U`, the pose row `r` of block `j` (all `2N` columns).
+    /// `∂x̄_K(k+j)[r] / ∂U`, the pose row `r` of block `j` over the increments before stage
+    /// `j` (its first `NU·j` columns; the others are zero).
     #[inline]
     pub fn pose_row(&self, j: usize, r: usize) -> &[f64] {
         let w = NU * self.horizon;
-        &self.pose.get()[(3 * j + r) * w..(3 * j + r + 1) * w]
+        let start = (3 * j + r) * w;
+        &self.pose.get()[start..start + NU * j]
     }
 
     /// Free response `F_j`: `x⁺ = A x + B ū_prev + c`, `ū_prev⁺ = ū_prev`.
@@ -160,20 +158,25 @@ impl Prediction {
     fn shift_forced(&mut self, model: &LtvModel, k: usize) {
         let (n, rows) = (self.horizon, self.rows());
         self.sx.advance(NU * rows + self.np);
-        // the newest increment Δu(k+N−1) reaches x_p(k+N) only
-        self.sx.get_mut()[NU * (n - 1) * rows..].fill(0.0);
+        // the newest increment Δu(k+N−1) reaches x_p(k+N) only: block N, rewritten here
         self.forced_block(model, k, n);
     }
 
     /// `∂x_p(k+j)[r] / ∂U[col]`.
     #[inline]
     pub fn s(&self, j: usize, r: usize, col: usize) -> f64 {
+        if col >= NU * j {
+            return 0.0;
+        }
         self.sx.get()[col * self.rows() + j * self.np + r]
     }
 
     /// Column `col` of block `j` of `S`.
     #[inline]
     pub fn s_col(&self, j: usize, col: usize) -> &[f64] {
+        if col >= NU * j {
+            return &self.zeros;
+        }
         let start = col * self.rows() + j * self.np;
         &self.sx.get()[start..start + self.np]
     }
