@@ -31,6 +31,42 @@ use crate::solvers::{QpSolution, SolvePath, StepStatus};
 /// No row: a side that does not exist, a row with no counterpart one stage earlier.
 const NONE: usize = usize::MAX;
 
+/// Where a solver entry's value comes from: an index into `A`'s values and whether it is
+/// negated (the top bit), in four bytes, since every solve reads one per entry.
+#[derive(Debug, Clone, Copy)]
+struct Source(u32);
+
+impl Source {
+    const NEGATE: u32 = 1 << 31;
+
+    fn new(nz: usize, negate: bool) -> Result<Self> {
+        match index32(nz)? {
+            i if i < Self::NEGATE => Ok(Self(if negate { i | Self::NEGATE } else { i })),
+            _ => Err(too_large(nz)),
+        }
+    }
+
+    /// The entry's value: `±a_nz[index]`.
+    #[inline]
+    fn value(self, a_nz: &[f64]) -> f64 {
+        const SIGN: [f64; 2] = [1.0, -1.0];
+        SIGN[(self.0 >> 31) as usize] * a_nz[(self.0 & !Self::NEGATE) as usize]
+    }
+}
+
+/// `i` as a four-byte index of the active-set path's tables.
+fn index32(i: usize) -> Result<u32> {
+    u32::try_from(i).map_err(|_| too_large(i))
+}
+
+fn too_large(i: usize) -> crate::Error {
+    crate::Error::invalid(
+        "N",
+        i,
+        "gives the active-set path more entries than its four-byte indices hold",
+    )
+}
+
 /// What a dense row is made of.
 #[derive(Debug, Clone, Copy)]
 struct DenseRow {
@@ -53,16 +89,16 @@ pub struct ActiveSetPath {
     /// The last solution in `z`'s order.
     z: Vec<f64>,
     /// The rows' pattern in the solver's order, row-compressed (columns ascending), fixed in
-    /// the solver once; `a_src[t]` is entry `t`'s `(index into A's values, sign)`, one side of
-    /// each two-sided row, read straight into the solver's rows at each solve.
+    /// the solver once; `a_src[t]` is entry `t`'s source in `A`'s values, one side of each
+    /// two-sided row, read straight into the solver's rows at each solve.
     a_start: Vec<usize>,
     a_cols: Vec<usize>,
-    a_src: Vec<(usize, f64)>,
+    a_src: Vec<Source>,
     lower: Vec<f64>,
     upper: Vec<f64>,
     rows: Vec<DenseRow>,
-    /// `(index into P's values, dense position)`.
-    p_scatter: Vec<(usize, usize)>,
+    /// `(index into P's values, dense position)`, four bytes each.
+    p_scatter: Vec<(u32, u32)>,
     /// The dense row of the same quantity and side one stage earlier, or [`NONE`].
     shift: Vec<usize>,
     /// The warm start of the next solve, and the step it was found at.
@@ -162,7 +198,7 @@ impl ActiveSetPath {
             .map(|i| if i < n_u { n_u - 1 - i } else { i })
             .collect();
         // entries per dense row, columns ascending in the solver's order
-        let mut per_row: Vec<Vec<(usize, usize, f64)>> = vec![Vec::new(); md];
+        let mut per_row: Vec<Vec<(usize, usize, bool)>> = vec![Vec::new(); md];
         for c in (0..n_u).rev().chain(n_u..n) {
             for nz in data.a_colptr[c]..data.a_colptr[c + 1] {
                 let r = data.a_rowval[nz];
@@ -172,16 +208,15 @@ impl ActiveSetPath {
                 if dr.upper != NONE && dr.upper != r {
                     continue;
                 }
-                let sign = if dr.upper == r { 1.0 } else { -1.0 };
-                per_row[d].push((perm[c], nz, sign));
+                per_row[d].push((perm[c], nz, dr.upper != r));
             }
         }
         let mut a_start = vec![0];
         let (mut a_cols, mut a_src) = (Vec::new(), Vec::new());
         for entries in &per_row {
-            for &(c, nz, sign) in entries {
+            for &(c, nz, negate) in entries {
                 a_cols.push(c);
-                a_src.push((nz, sign));
+                a_src.push(Source::new(nz, negate)?);
             }
             a_start.push(a_cols.len());
         }
@@ -189,7 +224,7 @@ impl ActiveSetPath {
         for c in 0..n {
             for nz in data.p_colptr[c]..data.p_colptr[c + 1] {
                 let r = data.p_rowval[nz];
-                p_scatter.push((nz, lower_position(&perm, r, c)));
+                p_scatter.push((index32(nz)?, index32(lower_position(&perm, r, c))?));
             }
         }
         let mut solver =
@@ -259,8 +294,7 @@ impl ActiveSetPath {
         let mut a = vec![0.0; self.lower.len() * n];
         for (d, w) in self.a_start.windows(2).enumerate() {
             for t in w[0]..w[1] {
-                let (nz, sign) = self.a_src[t];
-                a[d * n + self.perm[self.a_cols[t]]] = sign * data.a_nz[nz];
+                a[d * n + self.perm[self.a_cols[t]]] = self.a_src[t].value(&data.a_nz);
             }
         }
         (p, a, &self.lower, &self.upper)
@@ -275,7 +309,7 @@ impl ActiveSetPath {
     /// straight into the solver). Allocation-free.
     fn load(&mut self, data: &QpData) {
         for &(nz, pos) in &self.p_scatter {
-            self.p[pos] = data.p_nz[nz];
+            self.p[pos as usize] = data.p_nz[nz as usize];
         }
         for (&i, &qi) in self.perm.iter().zip(&data.q) {
             self.q[i] = qi;
@@ -330,10 +364,7 @@ impl ActiveSetPath {
         let out = match self.solver.set_hessian(&self.p) {
             Ok(()) => Some(self.solver.solve_same_hessian_pattern_with(
                 &self.q,
-                |t| {
-                    let (nz, sign) = a_src[t];
-                    sign * a_nz[nz]
-                },
+                |t| a_src[t].value(a_nz),
                 &self.lower,
                 &self.upper,
                 Some(&self.warm),
