@@ -13,10 +13,11 @@ use crate::problem::prediction::Prediction;
 use crate::problem::{csc_pattern, QpData, Sliding};
 use crate::reference::Reference;
 
-/// Where a row's values go: `(column, index into A's values)`, `U` columns first.
+/// Where a row's values go: `(column, index into A's values)`, `U` columns first, four bytes
+/// each since every step reads them (below 2³² for any horizon up to `MAX_HORIZON`).
 #[derive(Debug, Clone)]
 struct RowEntries {
-    entries: Vec<(usize, usize)>,
+    entries: Vec<(u32, u32)>,
     n_u_entries: usize,
     /// The nonzero `(index, value)` of the row's `c`: most rows read one state, so the
     /// products with the prediction's columns skip the zeros.
@@ -41,7 +42,7 @@ pub struct CondensedQp {
     /// one stage and one increment later (`step_on_start[ri]..step_on_start[ri + 1]`, empty
     /// for a row without one): what the row's entry was at the step before.
     step_on_start: Vec<usize>,
-    step_on_from: Vec<usize>,
+    step_on_from: Vec<u32>,
     h: Sliding,
     /// The prediction's step and model revision `h` was summed for.
     h_for: Option<(usize, u64)>,
@@ -89,7 +90,7 @@ impl CondensedQp {
                 n_u_entries: cols.iter().filter(|&&c| c < n_u).count(),
                 entries: cols
                     .into_iter()
-                    .map(|c| (c, next.next().unwrap_or(0)))
+                    .map(|c| (index32(c), index32(next.next().unwrap_or(0))))
                     .collect(),
             })
             .collect::<Vec<_>>();
@@ -121,8 +122,8 @@ impl CondensedQp {
         // constant parts: the slack columns, the slacks' own rows and their penalty
         for re in &rows {
             for &(c, nz) in &re.entries[re.n_u_entries..] {
-                debug_assert!(c >= n_u);
-                data.a_nz[nz] = -1.0;
+                debug_assert!(c as usize >= n_u);
+                data.a_nz[nz as usize] = -1.0;
             }
         }
         let base = n_u * (n_u + 1) / 2;
@@ -157,9 +158,14 @@ impl CondensedQp {
                 .filter(|&&rs| rs > ri && !mirrors_previous[ri]);
             if let Some(&rs) = src {
                 let theirs = &rows[rs].entries[..rows[rs].n_u_entries];
-                let found: Option<Vec<usize>> = rows[ri].entries[..rows[ri].n_u_entries]
+                let found: Option<Vec<u32>> = rows[ri].entries[..rows[ri].n_u_entries]
                     .iter()
-                    .map(|&(c, _)| theirs.iter().find(|e| e.0 == c + NU).map(|e| e.1))
+                    .map(|&(c, _)| {
+                        theirs
+                            .iter()
+                            .find(|e| e.0 as usize == c as usize + NU)
+                            .map(|e| e.1)
+                    })
                     .collect();
                 if let Some(f) = found {
                     step_on_from.extend(f);
@@ -295,7 +301,7 @@ impl CondensedQp {
                 // the same quantity one stage later at the last step, one increment on: the
                 // same products (its values are still the last step's: rows go by stage)
                 for (&(_, nzi), &nzs) in re.entries[..re.n_u_entries].iter().zip(src) {
-                    d.a_nz[nzi] = d.a_nz[nzs];
+                    d.a_nz[nzi as usize] = d.a_nz[nzs as usize];
                 }
             } else if self.mirrors_previous[ri] {
                 // the other side of the row before: the same entries, the other sign
@@ -304,10 +310,11 @@ impl CondensedQp {
                     .iter()
                     .zip(&prev.entries[..prev.n_u_entries])
                 {
-                    d.a_nz[nzi] = -d.a_nz[nzp];
+                    d.a_nz[nzi as usize] = -d.a_nz[nzp as usize];
                 }
             } else {
                 for &(col, nzi) in &re.entries[..re.n_u_entries] {
+                    let (col, nzi) = (col as usize, nzi as usize);
                     let s_col = pred.s_col(j, col);
                     let mut v: f64 = re.coeffs.iter().map(|&(i, c)| c * s_col[i]).sum();
                     if col >= NU * j && col < NU * (j + 1) {
@@ -324,4 +331,10 @@ impl CondensedQp {
             d.b[ri] = constraints.bound(row) - row.sign * shared;
         }
     }
+}
+
+/// `i` in four bytes: every column and entry index of a condensed problem is below 2³² for a
+/// horizon up to `MAX_HORIZON` (the config refuses longer ones), so this never saturates.
+fn index32(i: usize) -> u32 {
+    u32::try_from(i).unwrap_or(u32::MAX)
 }
