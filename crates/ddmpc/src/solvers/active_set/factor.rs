@@ -90,7 +90,7 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// `Σ vals[t] · x[cols[t]]`, four accumulators.
 #[inline]
-pub(super) fn sparse_dot(cols: &[usize], vals: &[f64], x: &[f64]) -> f64 {
+pub(super) fn sparse_dot(cols: &[u32], vals: &[f64], x: &[f64]) -> f64 {
     let len = cols.len().min(vals.len());
     let (cols, vals) = (&cols[..len], &vals[..len]);
     let (cc, cv) = (cols.chunks_exact(4), vals.chunks_exact(4));
@@ -98,12 +98,12 @@ pub(super) fn sparse_dot(cols: &[usize], vals: &[f64], x: &[f64]) -> f64 {
         .remainder()
         .iter()
         .zip(cv.remainder())
-        .map(|(&c, v)| v * x[c])
+        .map(|(&c, v)| v * x[c as usize])
         .sum::<f64>();
     let mut acc = [0.0; 4];
     for (c, v) in cc.zip(cv) {
         for l in 0..4 {
-            acc[l] += v[l] * x[c[l]];
+            acc[l] += v[l] * x[c[l] as usize];
         }
     }
     s += (acc[0] + acc[1]) + (acc[2] + acc[3]);
@@ -293,13 +293,13 @@ impl Factor {
 
     /// Projects the sparse normal `a = sign · Σ vals[t] e_{cols[t]}`: `v = L⁻¹ a`, split into
     /// `d₁ = Q₁ᵀ v` and `v₂ = v − Q₁ d₁`, kept for [`Self::directions`] and [`Self::add`].
-    pub(super) fn project(&mut self, cols: &[usize], vals: &[f64], sign: f64) {
+    pub(super) fn project(&mut self, cols: &[u32], vals: &[f64], sign: f64) {
         let n = self.n;
-        let first = cols.iter().copied().min().unwrap_or(n);
+        let first = cols.iter().map(|&c| c as usize).min().unwrap_or(n);
         let v = &mut self.v;
         v.fill(0.0);
         for (&c, &x) in cols.iter().zip(vals) {
-            v[c] += sign * x;
+            v[c as usize] += sign * x;
         }
         // `L⁻¹` keeps the zeros before the first entry
         forward_solve(&self.l, &self.l_inv_diag, n, first, v);

@@ -283,7 +283,8 @@ pub struct ActiveSetQp {
     // Rows of the current problem: sparse, columns scaled by D.
     m: usize,
     row_start: Vec<usize>,
-    cols: Vec<usize>,
+    /// Four bytes per entry: the scan at every iteration reads them all.
+    cols: Vec<u32>,
     vals: Vec<f64>,
     /// `1 / (‖a_i‖ + |l_i|)` and `1 / (‖a_i‖ + |u_i|)` of the unscaled row: the scan of the
     /// rows at every iteration multiplies by them instead of dividing.
@@ -321,7 +322,11 @@ impl ActiveSetQp {
                 })
             }
         };
-        setting("n", n as f64, n >= 1 && n.checked_mul(n).is_some())?;
+        setting(
+            "n",
+            n as f64,
+            n >= 1 && n.checked_mul(n).is_some() && u32::try_from(n).is_ok(),
+        )?;
         setting("m_max", m_max as f64, m_max.checked_mul(n).is_some())?;
         let tolerance_ok = |t: f64| t.is_finite() && t > 0.0 && t < 1.0;
         let s = &settings;

@@ -14,7 +14,7 @@ pub(super) struct RowPattern {
     /// loaded since).
     loaded: bool,
     start: Vec<usize>,
-    cols: Vec<usize>,
+    cols: Vec<u32>,
     /// The scaled values of the next pattern solve, swapped with the solver's `vals` once
     /// checked (as long as those).
     vals: Vec<f64>,
@@ -74,7 +74,8 @@ impl ActiveSetQp {
         p.start.clear();
         p.start.extend_from_slice(row_start);
         p.cols.clear();
-        p.cols.extend_from_slice(cols);
+        // checked below `n`, which fits four bytes (`ActiveSetQp::new`)
+        p.cols.extend(cols.iter().map(|&c| c as u32));
         p.vals.resize(self.vals.len(), 0.0);
         p.row_sq.resize(m, 0.0);
         p.set = true;
@@ -159,7 +160,7 @@ impl ActiveSetQp {
                 .zip(span)
             {
                 let v = value(t);
-                *out = v * scale[c];
+                *out = v * scale[c as usize];
                 sq += v * v;
             }
             *sq_out = sq;

@@ -246,7 +246,8 @@ impl ActiveSetQp {
             let mut sq = 0.0;
             for (c, v) in entries(i) {
                 if v != 0.0 {
-                    self.cols[nnz] = c;
+                    // `c < n`, and `n` fits four bytes (`new`)
+                    self.cols[nnz] = c as u32;
                     self.vals[nnz] = v * self.scale[c];
                     nnz += 1;
                     sq += v * v;

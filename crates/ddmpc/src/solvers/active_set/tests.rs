@@ -32,7 +32,7 @@ fn random_pd(rng: &mut Rng, n: usize) -> DMatrix<f64> {
 /// the dual direction (first `nact` entries).
 fn directions(f: &mut Factor, a: &[f64]) -> (DVector<f64>, Vec<f64>) {
     let n = a.len();
-    let cols: Vec<usize> = (0..n).collect();
+    let cols: Vec<u32> = (0..n as u32).collect();
     f.project(&cols, a, 1.0);
     let (mut z, mut r) = (vec![0.0; n], vec![0.0; n]);
     f.directions(&mut z, &mut r);
@@ -75,7 +75,7 @@ fn updates_keep_the_factorisation_exact() {
         let h_inv = h.clone().try_inverse().unwrap();
         let mut f = Factor::new(n);
         f.set_hessian(h.as_slice()).unwrap();
-        let cols: Vec<usize> = (0..n).collect();
+        let cols: Vec<u32> = (0..n as u32).collect();
         let mut normals: Vec<DVector<f64>> = Vec::new();
         for step in 0..3 * n {
             let remove = !normals.is_empty() && (normals.len() == n || rng.uniform() < 0.4);
@@ -167,7 +167,7 @@ fn a_normal_in_the_last_columns_projects_to_zeros_before_its_first_entry() {
         let mut earliest = n;
         for (step, s) in [2, 4, 3, n / 2, 1].into_iter().enumerate() {
             let first = n - s;
-            let cols: Vec<usize> = (first..n).collect();
+            let cols: Vec<u32> = (first as u32..n as u32).collect();
             let v: Vec<f64> = cols.iter().map(|_| rng.range(-1.0, 1.0)).collect();
             f.project(&cols, &v, 1.0);
             let (v2, _) = f.projected();
@@ -189,7 +189,7 @@ fn a_normal_in_the_last_columns_projects_to_zeros_before_its_first_entry() {
                 f.add();
                 let mut dense = DVector::zeros(n);
                 for (&c, &x) in cols.iter().zip(&v) {
-                    dense[c] = x;
+                    dense[c as usize] = x;
                 }
                 normals.push(dense);
             }
