@@ -19,6 +19,12 @@ active set); the peers build the same QP with the current rows as soft rows and 
 (`PaperQp.current_rows`, the intra-sample response from scipy's matrix exponential). Figures
 are over the binding steps: those where the numpy QP's unconstrained optimum violates a row.
 
+Each pass is one run of the loop from `k = 0`. Before it, outside the timed calls, the
+ddmpc_rs controller is reset, as a loop resets (or constructs) its controller before the first
+sample; a reset, like construction, builds `k = 0`'s prediction and Hessian, so the first
+step costs what it costs in a fresh controller. The peers have no state to reset: they build
+every step's QP from scratch.
+
 Peers rebuild the QP in numpy from the paper's model (eq 20) with the controller's own
 `A_d, B_d, C_D` and reference; that is an independent check of the Rust condensing too.
 (a) ddmpc_rs.Controller.step        (b) numpy + Clarabel (Python, data updates)
@@ -273,13 +279,13 @@ def peer_ddmpc(
     ctrl_factory: Callable[[], dd.Controller],
 ) -> Callable[[int, np.ndarray], np.ndarray]:
     """`Controller.step` as a peer. The Rust step time and path of each call are recorded by
-    `step.record()`, which the harness calls after the timed region."""
+    `step.record()`, which the harness calls after the timed region; `step.before_pass()`,
+    called before each pass outside the timed region, resets the controller as a loop does
+    before it starts (which, as construction, prepares `k = 0`)."""
     ctrl = ctrl_factory()
     last: list[dd.StepOutput] = []
 
     def step(k: int, x: np.ndarray) -> np.ndarray:
-        if k == 0:
-            ctrl.reset()
         out = ctrl.step(k, x)
         last.append(out)
         return out.u
@@ -292,12 +298,21 @@ def peer_ddmpc(
     step.rust_us = []  # type: ignore[attr-defined]
     step.paths = []  # type: ignore[attr-defined]
     step.record = record  # type: ignore[attr-defined]
+    step.before_pass = ctrl.reset  # type: ignore[attr-defined]
     return step
+
+
+def before_pass(step: Callable) -> None:
+    """The peer's untimed preparation of a pass, where it has one (ddmpc_rs: `reset`)."""
+    hook = getattr(step, "before_pass", None)
+    if hook is not None:
+        hook()
 
 
 def run_loop(step: Callable, xs: np.ndarray) -> np.ndarray:
     """One untimed pass of the loop: the controls, each step recorded where the peer records."""
     record = getattr(step, "record", None)
+    before_pass(step)
     got = []
     for k, x in enumerate(xs):
         got.append(step(k, x))
@@ -545,6 +560,7 @@ def time_peers(
         for (step, _), out, rust_out in zip(peers, times, rust, strict=True):
             record = getattr(step, "record", None)
             for rep in range(passes // blocks + 1):
+                before_pass(step)
                 for k, x in enumerate(xs):
                     t0 = time.perf_counter_ns()
                     step(k, x)
@@ -606,9 +622,9 @@ def unconstrained(args: argparse.Namespace, p: dd.RobotParams, traj: dd.Trajecto
         core = _core.Controller(p.native, cfg.native, traj)
 
         def core_step(k: int, x: np.ndarray, c=core) -> np.ndarray:
-            if k == 0:
-                c.reset()
             return c.step(k, x).u
+
+        core_step.before_pass = core.reset  # type: ignore[attr-defined]
 
         peers: list[tuple[str, Callable, PaperQp | None]] = [
             ("ddmpc_rs Controller.step", peer_ddmpc(lambda c=cfg: dd.Controller(p, c, traj)), None),

@@ -316,6 +316,55 @@ fn limited(n: usize, between: bool, solver: Solver) -> MpcConfig {
     .expect("valid config")
 }
 
+/// The steps after the first where a row binds: the unconstrained optimum violates one
+/// (Clarabel's controller tries it at every step; the active set's skips it after a
+/// constrained step).
+fn binding_steps(n: usize, between: bool, states: &[[f64; 7]]) -> Vec<usize> {
+    let mut probe = Controller::new(
+        RobotParams::default(),
+        limited(n, between, Solver::Clarabel),
+        &PaperSCurve,
+    )
+    .expect("ctrl");
+    (0..states.len())
+        .filter(|&k| probe.step(k, &states[k]).expect("step").path != SolvePath::Unconstrained)
+        .filter(|&k| k > 0)
+        .collect()
+}
+
+/// The binding steps of `constrained_step` with the active set, each prepared
+/// ([`Controller::prepare`], untimed) after its predecessor was stepped: the feedback phase
+/// of a real-time iteration, where the prediction, the Hessian and its factor are built
+/// while the last input is applied.
+fn prepared_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("prepared_step");
+    for (between, n) in [(false, 5), (false, 20), (true, 5), (true, 20)] {
+        let cfg = limited(n, between, Solver::ActiveSet);
+        let states = closed_loop_states(&cfg);
+        let binding = binding_steps(n, between, &states);
+        let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).expect("ctrl");
+        let id = if between { "between" } else { "at_samples" };
+        let mut i = 0usize;
+        g.bench_with_input(BenchmarkId::new(id, n), &n, |b, _| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                for _ in 0..iters {
+                    i = (i + 1) % binding.len();
+                    let k = binding[i];
+                    let _ = black_box(ctrl.step(k - 1, &states[k - 1]));
+                    ctrl.prepare(k).expect("prepare");
+                    let t = Instant::now();
+                    black_box(ctrl.step(black_box(k), black_box(&states[k])).map(|o| o.u))
+                        .expect("step");
+                    total += t.elapsed();
+                }
+                total
+            })
+        });
+    }
+    g.finish();
+}
+
 /// Times only the steps where a constraint binds (the fast path declines), each right after
 /// its predecessor was stepped untimed, so the controller's memory and warm start are those
 /// of the closed loop.
@@ -325,20 +374,7 @@ fn bench_binding_steps(c: &mut Criterion, name: &str, horizons: &[usize], betwee
         for solver in [Solver::ActiveSet, Solver::Clarabel] {
             let cfg = limited(n, between, solver);
             let states = closed_loop_states(&cfg);
-            // binding: the unconstrained optimum violates a row (Clarabel's controller tries
-            // it at every step; the active set's skips it after a constrained step)
-            let mut probe = Controller::new(
-                RobotParams::default(),
-                limited(n, between, Solver::Clarabel),
-                &PaperSCurve,
-            )
-            .expect("ctrl");
-            let binding: Vec<usize> = (0..states.len())
-                .filter(|&k| {
-                    probe.step(k, &states[k]).expect("step").path != SolvePath::Unconstrained
-                })
-                .filter(|&k| k > 0)
-                .collect();
+            let binding = binding_steps(n, between, &states);
             let mut ctrl =
                 Controller::new(RobotParams::default(), cfg, &PaperSCurve).expect("ctrl");
             eprintln!(
@@ -380,9 +416,11 @@ fn constrained_step(c: &mut Criterion) {
     bench_binding_steps(c, "constrained_step_between", &[5, 20, 200], true);
 }
 
-/// The loop's worst step: `k = 0` after [`Controller::reset`] and a step at the last sample,
-/// so the prediction, the condensed problem and the active set all start from scratch (the
-/// first binding step of `compare.py`'s constrained scenario, where `k = 0` binds).
+/// The step at `k = 0` right after one at the last sample: a jump back, so the prediction,
+/// the condensed problem and the active set all start from scratch (ids `at_samples`,
+/// `between`); and the same step after [`Controller::reset`] (untimed), which prepares
+/// `k = 0` as construction does, so only the active set starts cold (ids `after_reset/…`:
+/// the first step of `compare.py`'s passes, where `k = 0` binds).
 fn cold_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("cold_step");
     for between in [false, true] {
@@ -393,20 +431,29 @@ fn cold_step(c: &mut Criterion) {
             let mut ctrl =
                 Controller::new(RobotParams::default(), cfg, &PaperSCurve).expect("ctrl");
             let id = if between { "between" } else { "at_samples" };
-            g.bench_with_input(BenchmarkId::new(id, n), &n, |b, _| {
-                b.iter_custom(|iters| {
-                    let mut total = Duration::ZERO;
-                    for _ in 0..iters {
-                        let _ = black_box(ctrl.step(last, &states[last]));
-                        ctrl.reset();
-                        let t = Instant::now();
-                        black_box(ctrl.step(black_box(0), black_box(&states[0])).map(|o| o.u))
-                            .expect("step");
-                        total += t.elapsed();
-                    }
-                    total
-                })
-            });
+            for reset in [false, true] {
+                let name = if reset {
+                    format!("after_reset/{id}")
+                } else {
+                    id.to_string()
+                };
+                g.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
+                    b.iter_custom(|iters| {
+                        let mut total = Duration::ZERO;
+                        for _ in 0..iters {
+                            let _ = black_box(ctrl.step(last, &states[last]));
+                            if reset {
+                                ctrl.reset();
+                            }
+                            let t = Instant::now();
+                            black_box(ctrl.step(black_box(0), black_box(&states[0])).map(|o| o.u))
+                                .expect("step");
+                            total += t.elapsed();
+                        }
+                        total
+                    })
+                });
+            }
         }
     }
     g.finish();
@@ -577,6 +624,7 @@ criterion_group!(
     construction,
     replace_path,
     constrained_step,
+    prepared_step,
     cold_step,
     first_try,
     discretisation,

@@ -197,8 +197,23 @@ class Controller:
         return self._inner.feedforward(i)
 
     def reset(self) -> None:
-        """Forgets the previous step (the next one assumes it followed the feed-forward)."""
+        """Forgets the previous step (the next one assumes it followed the feed-forward) and,
+        as the constructor does, prepares the first step (:meth:`prepare`)."""
         self._inner.reset()
+
+    def prepare(self, k: int) -> None:
+        """Builds ahead what step ``k`` computes without its measurement: the horizon's
+        reference and stage models, and with a condensed form the prediction and the
+        Hessian. Called for ``k + 1`` once step ``k`` has returned (while the input is
+        applied), it leaves step ``k + 1`` the measured part alone; the step's result is
+        the same, prepared or not.
+
+        Raises
+        ------
+        InvalidValueError
+            If ``k`` is out of range, or the path stops or turns too fast ahead.
+        """
+        self._inner.prepare(self._index(k))
 
     def reference(
         self, start: int | None = None, stop: int | None = None

@@ -356,11 +356,21 @@ impl PyController {
         Ok(PyArray1::from_slice(py, &u))
     }
 
-    /// Forgets the previous step.
+    /// Forgets the previous step and prepares the first one.
     fn reset(&self, py: Python<'_>) {
         let mut guard = self.native(py);
+        let inner = &mut guard.inner;
+        py.detach(|| inner.reset());
+    }
+
+    /// Builds ahead what step `k` computes without its measurement.
+    fn prepare(&self, py: Python<'_>, k: &Bound<'_, PyAny>) -> PyResult<()> {
+        let mut guard = self.native(py);
         let native = &mut *guard;
-        native.inner.reset();
+        let k = step_index(k, native.inner.n_steps())?;
+        let inner = &mut native.inner;
+        py.detach(|| inner.prepare(k)).map_err(CoreError)?;
+        Ok(())
     }
 
     /// Follows `trajectory` from step `k_start` on, keeping the solver and the last input.

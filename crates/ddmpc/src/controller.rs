@@ -272,13 +272,41 @@ impl Controller {
         &self.xp0
     }
 
-    /// Forgets the previous step (the next step assumes it follows the feed-forward).
+    /// Forgets the previous step (the next step assumes it follows the feed-forward) and,
+    /// as [`Self::new`] does, prepares the first step the controller can take
+    /// ([`Self::prepare`]), so a loop that resets before it starts does not rebuild its
+    /// first horizon inside its first step. A loop that resets and goes on elsewhere pays
+    /// that rebuild in its next step instead, as after any jump. Should the preparation fail
+    /// (a replaced path that stops ahead), the step reports the error.
     pub fn reset(&mut self) {
         self.last = None;
         self.before_last = None;
         if let Some(e) = self.estimator.as_mut() {
             e.reset();
         }
+        self.prepare(self.window.first_step()).ok();
+    }
+
+    /// Builds ahead what step `k` computes without its measurement: the reference and stage
+    /// models of its horizon, for the condensed forms the prediction matrix `S` and the
+    /// Hessian, and for the active set the Hessian's factor. A loop that calls it for `k + 1` once step `k` has returned its input (the
+    /// preparation phase of a real-time iteration) leaves step `k + 1` the measured part
+    /// alone. The step's result is the same bit for bit, prepared or not. Allocation-free.
+    /// On an error (`k` out of range, a path that stops or turns too fast ahead) nothing the
+    /// next step relies on is lost: it rebuilds what it needs.
+    pub fn prepare(&mut self, k: usize) -> Result<()> {
+        self.check_k(k)?;
+        self.window.prepare(k)?;
+        let data = StepData {
+            model: self.window.model(),
+            constraints: &self.constraints,
+            reference: self.window.reference(),
+            k,
+            xp0: &self.xp0,
+            extra_affine: self.estimator.as_ref().map_or(&[], |e| e.extra_affine()),
+        };
+        self.solver.prepare(&data);
+        Ok(())
     }
 
     /// Feed-forward `u_D,r(k)`.

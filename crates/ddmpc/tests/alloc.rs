@@ -286,3 +286,39 @@ fn estimator_steps_allocate_nothing_at_all() {
         }
     }
 }
+
+#[test]
+fn prepare_and_reset_allocate_nothing() {
+    // the preparation phase runs in the same loop as the step: it must not allocate either
+    for (solver, offset_free) in [
+        (Solver::ActiveSet, false),
+        (Solver::Clarabel, false),
+        (Solver::ActiveSet, true),
+    ] {
+        let cfg = MpcConfig::new(MpcSettings {
+            N: 20,
+            max_current: Some(4.0),
+            solver,
+            offset_free,
+            ..Default::default()
+        })
+        .unwrap();
+        let params = RobotParams::default();
+        let mut ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
+        let plant = Plant::new(&params, cfg.T, 1e-3).unwrap();
+        let mut state = ctrl.reference_state(0).unwrap();
+        let n = ctrl.n_steps();
+        for k in 0..n {
+            let out = ctrl.step(k, &state).unwrap();
+            plant.advance(&mut state, out.u);
+            if k + 1 < n {
+                let (c, r) = count(|| ctrl.prepare(k + 1));
+                r.unwrap();
+                assert_eq!(c, 0, "{solver:?}, prepare({}): {c} allocations", k + 1);
+            }
+        }
+        // a reset jumps back to k = 0: the window and the prediction are rebuilt in place
+        let (c, ()) = count(|| ctrl.reset());
+        assert_eq!(c, 0, "{solver:?}: reset made {c} allocations");
+    }
+}

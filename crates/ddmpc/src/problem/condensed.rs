@@ -228,6 +228,12 @@ impl CondensedQp {
         }
     }
 
+    /// The `(step, model revision)` of the prediction the Hessian in [`Self::data`] was
+    /// written from: equal keys, equal Hessians.
+    pub fn hessian_for(&self) -> Option<(usize, u64)> {
+        self.h_for
+    }
+
     /// Writes `P, q, A, b` for step `k` from the prediction. Allocation-free.
     pub fn fill(
         &mut self,

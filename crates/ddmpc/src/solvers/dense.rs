@@ -23,7 +23,7 @@ use crate::error::Result;
 use crate::problem::constraints::ConstraintSet;
 use crate::problem::QpData;
 use crate::solvers::active_set::{
-    ActiveRow, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, InputError, Side,
+    ActiveRow, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, Side,
 };
 use crate::solvers::clarabel::ClarabelQp;
 use crate::solvers::{QpSolution, SolvePath, StepStatus};
@@ -106,6 +106,9 @@ pub struct ActiveSetPath {
     warm_k: Option<usize>,
     /// Which solver produced the last solution.
     last_path: SolvePath,
+    /// The condensed Hessian's `(step, model revision)` the solver's factor is of (set by
+    /// [`Self::prepare`] or a solve), so a solve of the same Hessian skips the O(n³) factor.
+    factored: Option<(usize, u64)>,
     /// The dense rows from here on are the slacks' `s ≥ 0`.
     first_slack_row: usize,
 }
@@ -248,6 +251,7 @@ impl ActiveSetPath {
             shift,
             warm: Vec::with_capacity(n),
             warm_k: None,
+            factored: None,
             last_path: SolvePath::ActiveSet,
             first_slack_row,
         })
@@ -305,12 +309,30 @@ impl ActiveSetPath {
         &self.solver
     }
 
-    /// Copies the condensed data but the rows' values into the dense arrays (those go
-    /// straight into the solver). Allocation-free.
-    fn load(&mut self, data: &QpData) {
+    /// Factors `data`'s Hessian ahead of the solve, `hessian` being its `(step, model
+    /// revision)` ([`crate::problem::condensed::CondensedQp::hessian_for`]); a later
+    /// [`Self::solve`] of the same Hessian reuses the factor. Allocation-free.
+    pub fn prepare(&mut self, data: &QpData, hessian: Option<(usize, u64)>) {
+        self.factor(data, hessian);
+    }
+
+    /// Loads and factors `P` unless the factor is already of `hessian`; whether the factor
+    /// is usable. A refused `P` (not positive definite) leaves no factor to reuse.
+    fn factor(&mut self, data: &QpData, hessian: Option<(usize, u64)>) -> bool {
+        if hessian.is_some() && self.factored == hessian {
+            return true;
+        }
         for &(nz, pos) in &self.p_scatter {
             self.p[pos as usize] = data.p_nz[nz as usize];
         }
+        let ok = self.solver.set_hessian(&self.p).is_ok();
+        self.factored = hessian.filter(|_| ok);
+        ok
+    }
+
+    /// Copies `q` and the bounds into the dense arrays (the rows' values go straight into
+    /// the solver, `P` into the factor). Allocation-free.
+    fn load(&mut self, data: &QpData) {
         for (&i, &qi) in self.perm.iter().zip(&data.q) {
             self.q[i] = qi;
         }
@@ -351,26 +373,28 @@ impl ActiveSetPath {
     }
 
     /// Solves the data of step `k` by the active set; when it neither certifies the optimum
-    /// nor infeasibility, by `clarabel` on the same data.
+    /// nor infeasibility, by `clarabel` on the same data. `hessian` as in [`Self::prepare`]
+    /// (`None`: factor whatever `P` holds).
     pub fn solve(
         &mut self,
         data: &QpData,
         k: usize,
+        hessian: Option<(usize, u64)>,
         clarabel: &mut ClarabelQp,
     ) -> Result<QpSolution> {
+        let factored = self.factor(data, hessian);
         self.load(data);
         self.shift_warm_start(k);
         let (a_src, a_nz) = (&self.a_src, &data.a_nz);
-        let out = match self.solver.set_hessian(&self.p) {
-            Ok(()) => Some(self.solver.solve_same_hessian_pattern_with(
+        let out = factored.then(|| {
+            self.solver.solve_same_hessian_pattern_with(
                 &self.q,
                 |t| a_src[t].value(a_nz),
                 &self.lower,
                 &self.upper,
                 Some(&self.warm),
-            )),
-            Err(InputError { .. }) => None,
-        };
+            )
+        });
         let zs = self.solver.solution();
         for (z, &i) in self.z.iter_mut().zip(&self.perm) {
             *z = zs[i];

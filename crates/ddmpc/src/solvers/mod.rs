@@ -219,6 +219,31 @@ impl QpSolver {
         }
     }
 
+    /// Builds ahead what step `step.k`'s [`Self::fill`] reads without the measurement: the
+    /// condensed forms' `S` and Hessian, which depend on the stages alone and are kept for
+    /// that step, and the active set's factor of it (the sparse form has nothing to build
+    /// ahead). `step.xp0` may be any state;
+    /// the fill recomputes what depends on it. Allocation-free.
+    pub fn prepare(&mut self, step: &StepData<'_>) {
+        match self {
+            QpSolver::Condensed { prediction, qp, .. } => {
+                prediction.build(step.model, step.k, step.xp0, step.extra_affine);
+                qp.fill(prediction, step.constraints, step.reference, step.k);
+            }
+            QpSolver::ActiveSet {
+                prediction,
+                qp,
+                dense,
+                ..
+            } => {
+                prediction.build(step.model, step.k, step.xp0, step.extra_affine);
+                qp.fill(prediction, step.constraints, step.reference, step.k);
+                dense.prepare(qp.data(), qp.hessian_for());
+            }
+            QpSolver::Sparse { .. } => {}
+        }
+    }
+
     /// Solves the QP last filled.
     pub fn solve(&mut self) -> Result<QpSolution> {
         match self {
@@ -230,7 +255,7 @@ impl QpSolver {
                 dense,
                 k,
                 ..
-            } => dense.solve(qp.data(), *k, clarabel),
+            } => dense.solve(qp.data(), *k, qp.hessian_for(), clarabel),
         }
     }
 
