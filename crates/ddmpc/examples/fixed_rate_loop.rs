@@ -2,7 +2,10 @@
 //! motor voltages and hands them on; here a simulated plant stands in for the motors.
 //! `cargo run --release --example fixed_rate_loop [-- --speedup 10]`
 //!
-//! Everything is built before the loop; inside it `step` allocates nothing.
+//! Everything is built before the loop; inside it `step` allocates nothing. Once the input is
+//! handed on, `prepare` builds the next step's prediction, Hessian and factor while the loop
+//! waits for its next sample (the preparation phase of a real-time iteration), so the next
+//! `step` (the time from the measurement to the input) does only the measured part.
 
 use std::time::{Duration, Instant};
 
@@ -31,6 +34,9 @@ fn main() -> Result<(), ddmpc::Error> {
         worst_us = worst_us.max(out.step_time_us);
         // a real loop would write out.u to the motor drivers here
         plant.advance(&mut state, out.u);
+        if k + 1 < ctrl.n_steps() {
+            ctrl.prepare(k + 1)?;
+        }
         let now = Instant::now();
         if now > deadline {
             misses += 1;
