@@ -204,3 +204,66 @@ fn prepare_refuses_a_step_past_the_end_and_leaves_the_controller_as_it_was() {
         same(&a, &b, &format!("k = {k}"));
     }
 }
+
+/// The paper's S moved sideways by `dy` metres.
+#[derive(Debug, Clone)]
+struct Moved {
+    dy: f64,
+}
+
+impl ddmpc::Trajectory for Moved {
+    fn eval(&self, t: f64) -> ddmpc::PathPoint {
+        let mut p = PaperSCurve.eval(t);
+        p.y[0] += self.dy;
+        p
+    }
+    fn duration_s(&self) -> f64 {
+        PaperSCurve.duration_s()
+    }
+}
+
+#[test]
+fn a_path_replaced_after_prepare_is_the_one_the_step_follows() {
+    // prepared on the old path, then the path changes at that very step: the prepared data
+    // are of the old stages and must not be used
+    let cfg = config(MpcSettings {
+        N: 10,
+        max_current: Some(4.0),
+        solver: Solver::ActiveSet,
+        ..Default::default()
+    });
+    let xs = states(&cfg);
+    let p = RobotParams::default();
+    let mut plain = Controller::new(p, cfg.clone(), &PaperSCurve).expect("controller");
+    let mut ctrl = Controller::new(p, cfg.clone(), &PaperSCurve).expect("controller");
+    let (switch, moved) = (12, Moved { dy: 0.2 });
+    let mut at_switch = [0.0; 2];
+    for (k, x) in xs.iter().enumerate() {
+        if k == switch {
+            plain.set_trajectory(&moved, k).expect("replace");
+            ctrl.set_trajectory(&moved, k).expect("replace");
+        }
+        let a = plain.step(k, x).expect("step");
+        let b = ctrl.step(k, x).expect("step");
+        same(&a, &b, &format!("k = {k}"));
+        if k + 1 < xs.len() {
+            ctrl.prepare(k + 1).expect("prepare");
+        }
+        if k == switch {
+            at_switch = b.u;
+        }
+    }
+    // the stale data would have given the old path's input
+    assert_ne!(at_switch, ctrl_on_old_path(&cfg, &xs, switch));
+}
+
+/// The input at step `k` of a controller that stays on the S, stepped at `xs` up to `k`.
+fn ctrl_on_old_path(cfg: &MpcConfig, xs: &[[f64; 7]], k: usize) -> [f64; 2] {
+    let mut c =
+        Controller::new(RobotParams::default(), cfg.clone(), &PaperSCurve).expect("controller");
+    let mut u = [0.0; 2];
+    for (i, x) in xs.iter().enumerate().take(k + 1) {
+        u = c.step(i, x).expect("step").u;
+    }
+    u
+}
