@@ -28,6 +28,7 @@ mod config;
 mod controller;
 mod error;
 mod estimation;
+mod kernels;
 mod model;
 mod problem;
 mod reference;

@@ -4,6 +4,7 @@ use nalgebra::{DMatrix, Matrix4, Matrix4x2, SMatrix, Vector3};
 
 use crate::config::ModelKind;
 use crate::error::{Error, Result};
+use crate::kernels::dot;
 use crate::model::discretize::zoh;
 use crate::model::dynamics::ContinuousModel;
 use crate::model::stage::LtvModel;
@@ -289,25 +290,6 @@ fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
     for (y, x) in y.iter_mut().zip(x) {
         *y += a * x;
     }
-}
-
-/// `x·y` with four partial sums, so that it vectorises.
-fn dot(x: &[f64], y: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
-    let tail: f64 = xc
-        .remainder()
-        .iter()
-        .zip(yc.remainder())
-        .map(|(a, b)| a * b)
-        .sum();
-    for (a, b) in xc.zip(yc) {
-        for l in 0..4 {
-            acc[l] += a[l] * b[l];
-        }
-    }
-    // lanes 0, 1 and 2, 3 are two vector registers: summed in this order they stay so
-    (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
 }
 
 /// `(sin δ, cos δ)`, by their series where `|δ| ≤ 0.1` (truncation below 1e-17).

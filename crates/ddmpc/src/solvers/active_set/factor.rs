@@ -19,6 +19,8 @@
 //!
 //! All matrices are dense, column-major, `n × n`.
 
+use crate::kernels::dot;
+
 /// `L`, `Q₁`, `R` and the last projected normal, for one problem size.
 #[derive(Debug, Clone)]
 pub(super) struct Factor {
@@ -61,31 +63,6 @@ fn pivot_column(l: &mut [f64], n: usize, k: usize) -> Result<(), (usize, f64)> {
         .iter_mut()
         .for_each(|v| *v *= inv);
     Ok(())
-}
-
-/// `aᵀ b` with four accumulators: one running sum would make every product wait for the
-/// previous addition.
-#[inline]
-pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let len = a.len().min(b.len());
-    let (a, b) = (&a[..len], &b[..len]);
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let mut s = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum::<f64>();
-    let mut acc = [0.0; 4];
-    for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    // lanes 0, 1 and 2, 3 are two vector registers: summed in this order they stay so
-    // (pairing lanes 0 and 1 first makes the loop shuffle its operands)
-    s += (acc[0] + acc[2]) + (acc[1] + acc[3]);
-    s
 }
 
 /// `Σ vals[t] · x[cols[t]]`, four accumulators.
