@@ -209,10 +209,65 @@ impl Factor {
             l[c * n + c..(c + 1) * n].copy_from_slice(&h[c * n + c..(c + 1) * n]);
         }
         // Right-looking, column-oriented: every inner loop runs down a contiguous column.
-        // Two pivots at a time: column k + 1 is finished first, then each later column takes
-        // both updates in one pass, `(l_c − l_k·a) − l_{k+1}·b`: the same operations in the
-        // same order as one pivot at a time, with half the passes over the columns.
+        // Four pivots at a time: columns k + 1 … k + 3 are finished first, then each later
+        // column takes the four updates in one pass, `((l_c − l_k·a) − l_{k+1}·b) − …`: the
+        // same operations in the same order as one pivot at a time, with a quarter of the
+        // passes over the columns (each pass has a fixed cost the short columns feel). The
+        // last columns go two and one at a time.
         let mut k = 0;
+        while k + 4 <= n {
+            for j in k..k + 4 {
+                pivot_column(l, n, j)?;
+                // the block's later columns take column j's update now, in pivot order
+                let (head, tail) = l.split_at_mut((j + 1) * n);
+                let col_j = &head[j * n..];
+                for (c, lc) in tail
+                    .chunks_exact_mut(n)
+                    .take(k + 3 - j)
+                    .enumerate()
+                    .map(|(i, v)| (j + 1 + i, v))
+                {
+                    let a = col_j[c];
+                    if a != 0.0 {
+                        for (v, &x) in lc[c..n].iter_mut().zip(&col_j[c..n]) {
+                            *v -= x * a;
+                        }
+                    }
+                }
+            }
+            let (head, tail) = l.split_at_mut((k + 4) * n);
+            let (c0, rest) = head[k * n..].split_at(n);
+            let (c1, rest) = rest.split_at(n);
+            let (c2, c3) = rest.split_at(n);
+            for (c, lc) in tail
+                .chunks_exact_mut(n)
+                .enumerate()
+                .map(|(i, v)| (k + 4 + i, v))
+            {
+                let m = [c0[c], c1[c], c2[c], c3[c]];
+                if m.iter().all(|&x| x != 0.0) {
+                    for ((((v, &x0), &x1), &x2), &x3) in lc[c..n]
+                        .iter_mut()
+                        .zip(&c0[c..n])
+                        .zip(&c1[c..n])
+                        .zip(&c2[c..n])
+                        .zip(&c3[c..n])
+                    {
+                        *v = (((*v - x0 * m[0]) - x1 * m[1]) - x2 * m[2]) - x3 * m[3];
+                    }
+                } else {
+                    // a zero multiplier (the slacks' columns) adds nothing: the others in order
+                    for (col, &a) in [c0, c1, c2, c3].into_iter().zip(&m) {
+                        if a != 0.0 {
+                            for (v, &x) in lc[c..n].iter_mut().zip(&col[c..n]) {
+                                *v -= x * a;
+                            }
+                        }
+                    }
+                }
+            }
+            k += 4;
+        }
         while k < n {
             pivot_column(l, n, k)?;
             if k + 1 == n {

@@ -214,8 +214,8 @@ fn a_normal_in_the_last_columns_projects_to_zeros_before_its_first_entry() {
     }
 }
 
-/// The factorisation alone, at every size up to past the condensed N = 20 problem (both
-/// parities of the paired pivots) and with zeros in `L` (a block-diagonal `H` skips
+/// The factorisation alone, at every size up to past the condensed N = 20 problem (every
+/// remainder of the pivots taken four at a time) and with zeros in `L` (a block-diagonal `H` skips
 /// updates): with nothing active the primal direction of `e_i` is column `i` of `H⁻¹`,
 /// against nalgebra's inverse.
 #[test]
