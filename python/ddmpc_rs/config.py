@@ -88,8 +88,8 @@ class MpcConfig:
     """Condensed or sparse QP for Clarabel; ``"auto"`` picks by the horizon."""
     solver: Literal["auto", "active_set", "clarabel"] = _D["solver"]
     """QP solver of the constrained steps: the warm-started active set (Clarabel when it
-    cannot certify the optimum) or Clarabel; ``"auto"`` is the active set up to N = 200 and
-    Clarabel beyond, by the measured speeds."""
+    cannot certify the optimum) or Clarabel; ``"auto"`` is the active set at every horizon
+    (measured the faster up to the longest, N = 500)."""
     offset_free: bool = _D["offset_free"]
     """Estimate integrating disturbances (voltages, axle torques, body-frame kinematic errors) and
     predict with them, so model errors and loads leave no standing error. Off is the paper's

@@ -4,7 +4,10 @@
 //! path declined), the share of each solver path and the iteration histogram.
 //!
 //! `cargo run --release --example tail_latency -- --solver active_set --horizon 20 [--between]
-//! [--passes R]`
+//! [--passes R] [--duration S]`
+//!
+//! `--duration S` runs `S` seconds of the figure eight instead of 999 (a lap is 6.3 s): the
+//! long horizons, whose steps take milliseconds, on a lap or two.
 //!
 //! The loop is deterministic (the same plant states, so the same work at every step), so with
 //! `--passes R` it runs `R` times with a new controller each time and also reports, per step,
@@ -52,6 +55,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if passes == 0 {
         return Err("--passes must be at least 1".into());
     }
+    let duration_s: f64 = arg("--duration").map_or(Ok(999.0), |v| v.parse())?;
+    if !(duration_s.is_finite() && duration_s > 0.0) {
+        return Err(
+            format!("--duration must be a positive number of seconds, got {duration_s}").into(),
+        );
+    }
     let config = MpcConfig::new(MpcSettings {
         T: 0.01,
         N: horizon,
@@ -64,7 +73,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = FigureEight {
         amplitude_m: 1.5,
         angular_rate_rad_s: 1.0,
-        duration_s: 999.0,
+        duration_s,
     };
     let params = RobotParams::default();
     let plant = Plant::new(&params, config.T, 1e-3)?;

@@ -141,11 +141,12 @@ impl Choice for Solver {
 }
 
 impl Solver {
-    /// Longest horizon at which the active set is measured clearly faster than Clarabel on
-    /// the constrained paper scenario (benches/README.md, section 10: 2.8× at N = 200, 3.3×
-    /// with the limit between samples). At 300 its median is only 1.4× Clarabel's, less than
-    /// the factor between a cold step and the median, and at 400 Clarabel is the faster.
-    pub const ACTIVE_SET_UP_TO_HORIZON: usize = 200;
+    /// Longest horizon at which `auto` takes the active set: every horizon the config
+    /// accepts, since its median binding step is measured faster than Clarabel's at every
+    /// one (benches/README.md, section 10: 2.1× at N = 500 at the samples, 4.3× at N = 400
+    /// with the limit between them, the worst steps about equal there). Beyond it, were
+    /// `MAX_HORIZON` raised, Clarabel.
+    pub const ACTIVE_SET_UP_TO_HORIZON: usize = MAX_HORIZON;
 
     /// Longest horizon at which the active set alone (its first iterate is the unconstrained
     /// optimum) was measured clearly faster than the Riccati fast path on steps where nothing
