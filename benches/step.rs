@@ -332,6 +332,34 @@ fn binding_steps(n: usize, between: bool, states: &[[f64; 7]]) -> Vec<usize> {
         .collect()
 }
 
+/// Times the steps `binding` in turn (`i` the last one timed), each right after its
+/// predecessor was stepped untimed (and, with `prepare`, after an untimed
+/// [`Controller::prepare`] of it), so the memory and warm start are those of the closed loop.
+fn time_binding_steps(
+    b: &mut criterion::Bencher<'_>,
+    ctrl: &mut Controller,
+    binding: &[usize],
+    states: &[[f64; 7]],
+    i: &mut usize,
+    prepare: bool,
+) {
+    b.iter_custom(|iters| {
+        let mut total = Duration::ZERO;
+        for _ in 0..iters {
+            *i = (*i + 1) % binding.len();
+            let k = binding[*i];
+            let _ = black_box(ctrl.step(k - 1, &states[k - 1]));
+            if prepare {
+                ctrl.prepare(k).expect("prepare");
+            }
+            let t = Instant::now();
+            black_box(ctrl.step(black_box(k), black_box(&states[k])).map(|o| o.u)).expect("step");
+            total += t.elapsed();
+        }
+        total
+    })
+}
+
 /// The binding steps of `constrained_step` with the active set, each prepared
 /// ([`Controller::prepare`], untimed) after its predecessor was stepped: the feedback phase
 /// of a real-time iteration, where the prediction, the Hessian and its factor are built
@@ -346,28 +374,14 @@ fn prepared_step(c: &mut Criterion) {
         let id = if between { "between" } else { "at_samples" };
         let mut i = 0usize;
         g.bench_with_input(BenchmarkId::new(id, n), &n, |b, _| {
-            b.iter_custom(|iters| {
-                let mut total = Duration::ZERO;
-                for _ in 0..iters {
-                    i = (i + 1) % binding.len();
-                    let k = binding[i];
-                    let _ = black_box(ctrl.step(k - 1, &states[k - 1]));
-                    ctrl.prepare(k).expect("prepare");
-                    let t = Instant::now();
-                    black_box(ctrl.step(black_box(k), black_box(&states[k])).map(|o| o.u))
-                        .expect("step");
-                    total += t.elapsed();
-                }
-                total
-            })
+            time_binding_steps(b, &mut ctrl, &binding, &states, &mut i, true)
         });
     }
     g.finish();
 }
 
-/// Times only the steps where a constraint binds (the fast path declines), each right after
-/// its predecessor was stepped untimed, so the controller's memory and warm start are those
-/// of the closed loop.
+/// Times only the steps where a constraint binds (the fast path declines), each after its
+/// predecessor ([`time_binding_steps`]).
 fn bench_binding_steps(c: &mut Criterion, name: &str, horizons: &[usize], between: bool) {
     let mut g = c.benchmark_group(name);
     for &n in horizons {
@@ -385,19 +399,7 @@ fn bench_binding_steps(c: &mut Criterion, name: &str, horizons: &[usize], betwee
             );
             let mut i = 0usize;
             g.bench_with_input(BenchmarkId::new(solver.as_str(), n), &n, |b, _| {
-                b.iter_custom(|iters| {
-                    let mut total = Duration::ZERO;
-                    for _ in 0..iters {
-                        i = (i + 1) % binding.len();
-                        let k = binding[i];
-                        let _ = black_box(ctrl.step(k - 1, &states[k - 1]));
-                        let t = Instant::now();
-                        black_box(ctrl.step(black_box(k), black_box(&states[k])).map(|o| o.u))
-                            .expect("step");
-                        total += t.elapsed();
-                    }
-                    total
-                })
+                time_binding_steps(b, &mut ctrl, &binding, &states, &mut i, false)
             });
         }
     }

@@ -13,17 +13,21 @@ fn config(settings: MpcSettings) -> MpcConfig {
     MpcConfig::new(settings).expect("valid config")
 }
 
-/// Every family of controller the prepared step goes through: the active set at and between
-/// the samples, Clarabel on the condensed and the sparse form, and an estimator (its
-/// disturbance enters the prediction's affine term).
-fn configs() -> Vec<(&'static str, MpcConfig)> {
-    let limited = |n, between, solver| MpcSettings {
+/// The paper scenario with the 4 A current limit, at the samples or also between them.
+fn limited(n: usize, between: bool, solver: Solver) -> MpcSettings {
+    MpcSettings {
         N: n,
         max_current: Some(4.0),
         current_limit_between_samples: between,
         solver,
         ..Default::default()
-    };
+    }
+}
+
+/// Every family of controller the prepared step goes through: the active set at and between
+/// the samples, Clarabel on the condensed and the sparse form, and an estimator (its
+/// disturbance enters the prediction's affine term).
+fn configs() -> Vec<(&'static str, MpcConfig)> {
     vec![
         (
             "active set N = 5",
@@ -144,12 +148,7 @@ fn a_prepared_step_that_is_not_taken_changes_nothing() {
 
 #[test]
 fn reset_prepares_the_first_step_as_construction_does() {
-    let cfg = config(MpcSettings {
-        N: 20,
-        max_current: Some(4.0),
-        solver: Solver::ActiveSet,
-        ..Default::default()
-    });
+    let cfg = config(limited(20, false, Solver::ActiveSet));
     let xs = states(&cfg);
     let p = RobotParams::default();
     let fresh = Controller::new(p, cfg.clone(), &PaperSCurve).expect("controller");
@@ -180,12 +179,7 @@ fn reset_prepares_the_first_step_as_construction_does() {
 
 #[test]
 fn prepare_refuses_a_step_past_the_end_and_leaves_the_controller_as_it_was() {
-    let cfg = config(MpcSettings {
-        N: 10,
-        max_current: Some(4.0),
-        solver: Solver::ActiveSet,
-        ..Default::default()
-    });
+    let cfg = config(limited(10, false, Solver::ActiveSet));
     let xs = states(&cfg);
     let p = RobotParams::default();
     let mut plain = Controller::new(p, cfg.clone(), &PaperSCurve).expect("controller");
@@ -226,12 +220,7 @@ impl ddmpc::Trajectory for Moved {
 fn a_path_replaced_after_prepare_is_the_one_the_step_follows() {
     // prepared on the old path, then the path changes at that very step: the prepared data
     // are of the old stages and must not be used
-    let cfg = config(MpcSettings {
-        N: 10,
-        max_current: Some(4.0),
-        solver: Solver::ActiveSet,
-        ..Default::default()
-    });
+    let cfg = config(limited(10, false, Solver::ActiveSet));
     let xs = states(&cfg);
     let p = RobotParams::default();
     let mut plain = Controller::new(p, cfg.clone(), &PaperSCurve).expect("controller");
