@@ -1,8 +1,9 @@
 //! Replays the paper scenario's closed-loop states through `Controller::step`, for counting
 //! instructions per step (load-independent, unlike wall time):
 //! `valgrind --tool=callgrind --callgrind-out-file=/dev/null \
-//!   target/release/examples/replay_steps CONFIG N REPS`,
-//! CONFIG one of `fast`, `qp`, `binding`, `exact`, `current`. Subtracting the count of
+//!   target/release/examples/replay_steps CONFIG N REPS [reset]`,
+//! CONFIG one of `fast`, `qp`, `binding`, `exact`, `current`, `limit` (the 4 A limit with the
+//! default settings, as `benches/compare.py --scenario constrained`). Subtracting the count of
 //! `REPS = 1` from a larger `REPS` leaves the steps alone.
 
 use ddmpc::{
@@ -15,6 +16,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let which = args.next().unwrap_or_else(|| "fast".into());
     let n: usize = args.next().unwrap_or_else(|| "5".into()).parse()?;
     let reps: usize = args.next().unwrap_or_else(|| "1".into()).parse()?;
+    // `reset`: each pass starts from a reset, as `benches/compare.py` does
+    let reset = args.next().is_some_and(|a| a == "reset");
     let d = MpcSettings {
         N: n,
         ..Default::default()
@@ -35,6 +38,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             fast_path: false,
             ..d
         },
+        "limit" => MpcSettings {
+            max_current: Some(4.0),
+            ..d
+        },
         other => return Err(format!("unknown config {other:?}").into()),
     };
     let cfg = MpcConfig::new(settings)?;
@@ -43,6 +50,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut ctrl = Controller::new(p, cfg, &PaperSCurve)?;
     let mut acc = 0.0;
     for _ in 0..reps {
+        if reset {
+            ctrl.reset();
+        }
         for (k, s) in run.state.iter().enumerate() {
             acc += ctrl.step(k, s)?.u[0];
         }

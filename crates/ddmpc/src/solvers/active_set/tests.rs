@@ -28,6 +28,23 @@ fn random_pd(rng: &mut Rng, n: usize) -> DMatrix<f64> {
     &b * b.transpose() + DMatrix::identity(n, n) * 0.5
 }
 
+/// A random positive definite `H`; `blocky`: block diagonal in 3 × 3 blocks, so `L` has
+/// zeros and the factorisation skips updates.
+fn factor_test_hessian(rng: &mut Rng, n: usize, blocky: bool) -> DMatrix<f64> {
+    let mut h = random_pd(rng, n);
+    if blocky {
+        for r in 0..n {
+            for c in 0..n {
+                if (r / 3) != (c / 3) {
+                    h[(r, c)] = 0.0;
+                }
+            }
+        }
+        h += DMatrix::identity(n, n) * n as f64;
+    }
+    h
+}
+
 /// The factor's directions for the normal `a` (dense): `(z, r)` with `z` the primal and `r`
 /// the dual direction (first `nact` entries).
 fn directions(f: &mut Factor, a: &[f64]) -> (DVector<f64>, Vec<f64>) {
@@ -223,17 +240,7 @@ fn the_factor_of_a_new_hessian_solves_with_its_inverse() {
     let mut rng = Rng(11);
     for n in 1..=45 {
         for blocky in [false, true] {
-            let mut h = random_pd(&mut rng, n);
-            if blocky {
-                for r in 0..n {
-                    for c in 0..n {
-                        if (r / 3) != (c / 3) {
-                            h[(r, c)] = 0.0;
-                        }
-                    }
-                }
-                h += DMatrix::identity(n, n) * n as f64;
-            }
+            let h = factor_test_hessian(&mut rng, n, blocky);
             let mut f = Factor::new(n);
             f.set_hessian(h.as_slice()).unwrap();
             let h_inv = h.clone().try_inverse().unwrap();
@@ -252,6 +259,47 @@ fn the_factor_of_a_new_hessian_solves_with_its_inverse() {
                     (outside - h_inv[(i, i)]).abs() < 1e-11 * scale,
                     "n {n} column {i}"
                 );
+            }
+        }
+    }
+}
+
+/// The four pivots per pass do the operations of a plain right-looking Cholesky (one pivot
+/// at a time, `l_c ← l_c − l_k·l_ck` down each later column) in the same order: the factors
+/// agree bit for bit, so blocking the loop changes no input a controller applies.
+#[test]
+fn the_blocked_cholesky_equals_one_pivot_at_a_time_bit_for_bit() {
+    let mut rng = Rng(5);
+    for n in 1..=45 {
+        for blocky in [false, true] {
+            let h = factor_test_hessian(&mut rng, n, blocky);
+            let mut l = h.clone();
+            for k in 0..n {
+                let d = l[(k, k)].sqrt();
+                l[(k, k)] = d;
+                let inv = 1.0 / d;
+                for r in k + 1..n {
+                    l[(r, k)] *= inv;
+                }
+                for c in k + 1..n {
+                    let a = l[(c, k)];
+                    if a != 0.0 {
+                        for r in c..n {
+                            l[(r, c)] -= l[(r, k)] * a;
+                        }
+                    }
+                }
+            }
+            let mut f = Factor::new(n);
+            f.set_hessian(h.as_slice()).unwrap();
+            for c in 0..n {
+                for r in c..n {
+                    assert_eq!(
+                        f.lower()[r + c * n].to_bits(),
+                        l[(r, c)].to_bits(),
+                        "n {n} blocky {blocky} L[{r}, {c}]"
+                    );
+                }
             }
         }
     }
