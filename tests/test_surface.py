@@ -217,8 +217,36 @@ def test_the_native_output_type_is_checked(params: dd.RobotParams) -> None:
     with pytest.raises(dd.InvalidValueError, match="`statuses` = 1"):
         inner.set_output_type(dd.StepOutput, [dd.StepStatus.SOLVED])
     inner.set_output_type(dd.StepOutput, list(dd.StepStatus))
-    with pytest.raises(dd.InvalidValueError, match=r"`state` = \[1.0\]: expected a float64"):
+    # anything array-like goes through numpy.asarray, as `Controller.step` documents
+    with pytest.raises(dd.InvalidValueError, match=r"`state` has shape \(1,\), expected \(7,\)"):
         inner.step_output(0, [1.0])
-    with pytest.raises(dd.InvalidValueError, match="`state` = array"):
-        inner.step_output(0, x0.astype(np.float32))
-    assert inner.step_output(0, x0).solved
+    with pytest.raises(dd.InvalidValueError, match=r"`state` = 'abc': expected an array of num"):
+        inner.step_output(0, "abc")
+    with pytest.raises(dd.InvalidValueError, match=r"`state` = \[\[0.0\], \[0.0, 1.0\]\]: exp"):
+        inner.step_output(0, [[0.0], [0.0, 1.0]])
+    with pytest.raises(dd.InvalidValueError, match=r"`k` = -1: must be a step in 0\.\.32"):
+        inner.step_output(-1, x0)
+    with pytest.raises(dd.InvalidValueError, match=r"`k` = True: expected an integer, not a bool"):
+        inner.step_output(True, x0)
+    as_list = inner.step_output(np.int64(0), x0.tolist())
+    as_f32 = inner.step_output(0, x0.astype(np.float32))
+    as_f64 = inner.step_output(0, x0)
+    assert as_list.solved and as_f32.solved
+    np.testing.assert_array_equal(as_list.u, as_f64.u)
+
+
+def test_controller_step_is_the_native_method(params: dd.RobotParams) -> None:
+    """Each controller's `step` is the binding's method (no Python frame in a step), and the
+    class's documented method gives the same outputs."""
+    ctrl = dd.Controller(params, dd.MpcConfig(max_current=4.0), S)
+    other = dd.Controller(params, dd.MpcConfig(max_current=4.0), S)
+    assert ctrl.step.__self__ is ctrl._inner  # type: ignore[attr-defined]
+    x = ctrl.initial_state()
+    plant = dd.Plant(params, 0.1)
+    for k in range(12):
+        a = ctrl.step(k, x)
+        b = dd.Controller.step(other, k, x)
+        assert isinstance(a, dd.StepOutput) and isinstance(b, dd.StepOutput)
+        np.testing.assert_array_equal(a.u, b.u)
+        assert (a.status, a.path, a.iterations) == (b.status, b.path, b.iterations)
+        x, _ = plant.advance(x, a.u)

@@ -122,6 +122,11 @@ class Controller:
         self.trajectory = trajectory
         self._inner = _core.Controller(params.native, config.native, trajectory)
         self._inner.set_output_type(StepOutput, _STATUS_ORDER)
+        # `step` is the native method itself on each controller, which checks `k` and `state`
+        # as the method below does: a Python frame around it costs more than a tenth of a
+        # short step. The method below stays for the documentation and `Controller.step(c,
+        # ...)`, and gives the same results.
+        self.__dict__["step"] = self._inner.step_output
         # The native controller serialises calls from several threads itself; this lock
         # keeps `trajectory` in step with the native path under concurrent replacements.
         self._lock = threading.Lock()

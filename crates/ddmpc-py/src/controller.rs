@@ -129,14 +129,12 @@ impl PyController {
 }
 
 /// The measurement from a 1-D float64 array without numpy's borrow bookkeeping (the entries
-/// are copied at once, under the GIL); a strided array goes the checked way.
+/// are copied at once, under the GIL); a strided array goes the checked way, and anything
+/// else array-like through `numpy.asarray` first.
 fn measurement(field: &str, y: &Bound<'_, PyAny>, len: usize) -> PyResult<Vec<f64>> {
     let Ok(a) = y.cast::<PyArrayDyn<f64>>() else {
-        return Err(invalid(
-            field,
-            y.repr().map_or_else(|_| "?".into(), |r| r.to_string()),
-            "expected a float64 array",
-        ));
+        let a = as_float_array(field, y)?;
+        return measurement(field, &a, len);
     };
     if a.ndim() != 1 || a.len() != len {
         return Err(crate::errors::shape(field, &format!("({len},)"), a.shape()));
@@ -151,12 +149,62 @@ fn measurement(field: &str, y: &Bound<'_, PyAny>, len: usize) -> PyResult<Vec<f6
     Ok(v)
 }
 
+/// `numpy.asarray(v, dtype=float64)`, refused by name (not numpy's own `TypeError` or
+/// `ValueError` about a string or a ragged list).
+fn as_float_array<'py>(field: &str, v: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    let py = v.py();
+    let np = py.import(intern!(py, "numpy"))?;
+    let kwargs = pyo3::types::PyDict::new(py);
+    kwargs.set_item(intern!(py, "dtype"), np.getattr(intern!(py, "float64"))?)?;
+    match np
+        .getattr(intern!(py, "asarray"))?
+        .call((v,), Some(&kwargs))
+    {
+        Ok(a) if a.cast::<PyArrayDyn<f64>>().is_ok() => Ok(a),
+        Ok(_) => Err(invalid(
+            field,
+            v.repr().map_or_else(|_| "?".into(), |r| r.to_string()),
+            "expected an array of numbers",
+        )),
+        Err(e)
+            if e.is_instance_of::<pyo3::exceptions::PyTypeError>(py)
+                || e.is_instance_of::<pyo3::exceptions::PyValueError>(py) =>
+        {
+            let mut shown = v.repr().map_or_else(|_| "?".into(), |r| r.to_string());
+            if shown.chars().count() > 60 {
+                shown = shown.chars().take(57).collect::<String>() + "...";
+            }
+            Err(invalid(
+                field,
+                shown,
+                &format!("expected an array of numbers ({})", e.value(py)),
+            ))
+        }
+        Err(e) => Err(e),
+    }
+}
+
 fn step_index(k: &Bound<'_, PyAny>, n_steps: usize) -> PyResult<usize> {
+    let range = || {
+        if n_steps == usize::MAX {
+            "must be >= 0".to_string()
+        } else {
+            format!("must be a step in 0..{n_steps}")
+        }
+    };
+    if let Ok(i) = k.extract::<i64>() {
+        if !k.is_instance_of::<pyo3::types::PyBool>() {
+            return usize::try_from(i)
+                .ok()
+                .filter(|&i| i < n_steps)
+                .ok_or_else(|| invalid("k", i, &range()));
+        }
+    }
     let i = convert::index("k", k)?;
     if i < n_steps {
         Ok(i)
     } else {
-        Err(invalid("k", i, &format!("must be a step in 0..{n_steps}")))
+        Err(invalid("k", i, &range()))
     }
 }
 
@@ -211,13 +259,16 @@ impl PyController {
         Ok(())
     }
 
-    /// `step` returning an instance of the class given to `set_output_type`, `y` a 1-D
-    /// float64 array.
+    /// One control step at `t = k·T` from the measured `state` (`[iL, iR, wL, wR, x, y,
+    /// alpha]`, or `[wL, wR, x, y, alpha]` with `measured="no_currents"`): the input to hold
+    /// over the next sample, as an instance of the class given to `set_output_type`
+    /// (`ddmpc_rs.StepOutput`). Refuses a bad `k` or `state` by name, leaving the controller
+    /// as it was.
     fn step_output<'py>(
         &self,
         py: Python<'py>,
         k: &Bound<'py, PyAny>,
-        y: &Bound<'py, PyAny>,
+        state: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let mut guard = self.native(py);
         let native = &mut *guard;
@@ -227,7 +278,7 @@ impl PyController {
             ));
         };
         let k = step_index(k, native.inner.n_steps())?;
-        let state = measurement("state", y, native.inner.measurement_len())?;
+        let state = measurement("state", state, native.inner.measurement_len())?;
         let inner = &mut native.inner;
         let out = py.detach(|| inner.step(k, &state)).map_err(CoreError)?;
         let obj = t.new.bind(py).call1((t.cls.bind(py),))?;
