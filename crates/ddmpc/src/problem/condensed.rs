@@ -38,11 +38,16 @@ pub struct CondensedQp {
     data: QpData,
     /// Row `ri` is the other side (same quantity and stage, opposite sign) of row `ri − 1`.
     mirrors_previous: Vec<bool>,
-    /// For each row's `U` entries, the index into A's values of the same quantity's entry
-    /// one stage and one increment later (`step_on_start[ri]..step_on_start[ri + 1]`, empty
-    /// for a row without one): what the row's entry was at the step before.
-    step_on_start: Vec<usize>,
+    /// Whether row `ri` takes its `U` entries from the same quantity one stage and one
+    /// increment later at the step before.
+    steps_on: Vec<bool>,
+    /// Those rows' entries, flat in row order: `A`'s value `step_on_to[t]` is the last
+    /// step's value `step_on_from[t]`.
+    step_on_to: Vec<u32>,
     step_on_from: Vec<u32>,
+    /// The other sides' entries, flat: `A`'s value `mirror_to[t]` is `−mirror_from[t]`.
+    mirror_to: Vec<u32>,
+    mirror_from: Vec<u32>,
     h: Sliding,
     /// The prediction's step and model revision `h` was summed for.
     h_for: Option<(usize, u64)>,
@@ -151,7 +156,8 @@ impl CondensedQp {
             .enumerate()
             .map(|(ri, r)| ((r.family, r.spec, r.stage, r.sign > 0.0), ri))
             .collect();
-        let (mut step_on_start, mut step_on_from) = (vec![0], Vec::new());
+        let mut steps_on = vec![false; m0];
+        let (mut step_on_to, mut step_on_from) = (Vec::new(), Vec::new());
         for (ri, r) in constraints.rows.iter().enumerate() {
             let src = later
                 .get(&(r.family, r.spec, r.stage + 1, r.sign > 0.0))
@@ -169,14 +175,29 @@ impl CondensedQp {
                     .collect();
                 if let Some(f) = found {
                     step_on_from.extend(f);
+                    step_on_to.extend(rows[ri].entries[..rows[ri].n_u_entries].iter().map(|e| e.1));
+                    steps_on[ri] = true;
                 }
             }
-            step_on_start.push(step_on_from.len());
+        }
+        let (mut mirror_to, mut mirror_from) = (Vec::new(), Vec::new());
+        for ri in (0..m0).filter(|&ri| mirrors_previous[ri]) {
+            let (re, prev) = (&rows[ri], &rows[ri - 1]);
+            for (&(_, to), &(_, from)) in re.entries[..re.n_u_entries]
+                .iter()
+                .zip(&prev.entries[..prev.n_u_entries])
+            {
+                mirror_to.push(to);
+                mirror_from.push(from);
+            }
         }
         Self {
             mirrors_previous,
-            step_on_start,
+            steps_on,
+            step_on_to,
             step_on_from,
+            mirror_to,
+            mirror_from,
             horizon: n,
             n_u,
             n_slack,
@@ -294,31 +315,23 @@ impl CondensedQp {
             out[c] = 2.0 * (col[c] + self.rdu[c % NU]);
             nz += c + 1;
         }
+        // The rows' U entries in three passes, the same values as row by row in order: the
+        // ones one stage on copy the last step's values of later rows (not yet overwritten,
+        // since only this first pass writes before they are read), the others are summed,
+        // then the other sides take the negated values of the sides they mirror.
+        if step_on && !same {
+            for (&to, &from) in self.step_on_to.iter().zip(&self.step_on_from) {
+                d.a_nz[to as usize] = d.a_nz[from as usize];
+            }
+        }
         // `fixed + o(k+j)` of the last row, which its other side shares
         let mut shared = 0.0;
         for (ri, row) in constraints.rows.iter().enumerate() {
             let spec = constraints.spec(row);
             let j = row.stage;
             let re = &self.rows[ri];
-            let src = &self.step_on_from[self.step_on_start[ri]..self.step_on_start[ri + 1]];
-            if same {
-                // the same S: the same values
-            } else if step_on && !src.is_empty() {
-                // the same quantity one stage later at the last step, one increment on: the
-                // same products (its values are still the last step's: rows go by stage)
-                for (&(_, nzi), &nzs) in re.entries[..re.n_u_entries].iter().zip(src) {
-                    d.a_nz[nzi as usize] = d.a_nz[nzs as usize];
-                }
-            } else if self.mirrors_previous[ri] {
-                // the other side of the row before: the same entries, the other sign
-                let prev = &self.rows[ri - 1];
-                for (&(_, nzi), &(_, nzp)) in re.entries[..re.n_u_entries]
-                    .iter()
-                    .zip(&prev.entries[..prev.n_u_entries])
-                {
-                    d.a_nz[nzi as usize] = -d.a_nz[nzp as usize];
-                }
-            } else {
+            let summed = !same && !self.mirrors_previous[ri] && !(step_on && self.steps_on[ri]);
+            if summed {
                 for &(col, nzi) in &re.entries[..re.n_u_entries] {
                     let (col, nzi) = (col as usize, nzi as usize);
                     let s_col = pred.s_col(j, col);
@@ -335,6 +348,11 @@ impl CondensedQp {
                 shared = fixed + constraints.offset(row, reference, k);
             }
             d.b[ri] = constraints.bound(row) - row.sign * shared;
+        }
+        if !same {
+            for (&to, &from) in self.mirror_to.iter().zip(&self.mirror_from) {
+                d.a_nz[to as usize] = -d.a_nz[from as usize];
+            }
         }
     }
 }
