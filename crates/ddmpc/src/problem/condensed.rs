@@ -330,8 +330,9 @@ impl CondensedQp {
             let spec = constraints.spec(row);
             let j = row.stage;
             let re = &self.rows[ri];
-            let summed = !same && !self.mirrors_previous[ri] && !(step_on && self.steps_on[ri]);
-            if summed {
+            // copied in the first pass, the last or not at all
+            let copied = same || self.mirrors_previous[ri] || (step_on && self.steps_on[ri]);
+            if !copied {
                 for &(col, nzi) in &re.entries[..re.n_u_entries] {
                     let (col, nzi) = (col as usize, nzi as usize);
                     let s_col = pred.s_col(j, col);
