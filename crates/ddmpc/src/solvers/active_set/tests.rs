@@ -231,37 +231,43 @@ fn a_normal_in_the_last_columns_projects_to_zeros_before_its_first_entry() {
     }
 }
 
-/// The factorisation alone, at every size up to past the condensed N = 20 problem (every
-/// remainder of the pivots taken four at a time) and with zeros in `L` (a block-diagonal `H` skips
-/// updates): with nothing active the primal direction of `e_i` is column `i` of `H⁻¹`,
-/// against nalgebra's inverse.
-#[test]
-fn the_factor_of_a_new_hessian_solves_with_its_inverse() {
-    let mut rng = Rng(11);
+/// `check(n, blocky, H)` for every size from 1 to past the condensed N = 20 problem (every
+/// remainder of the pivots taken four at a time), dense and block-diagonal.
+fn for_each_factor_test_hessian(seed: u64, mut check: impl FnMut(usize, bool, DMatrix<f64>)) {
+    let mut rng = Rng(seed);
     for n in 1..=45 {
         for blocky in [false, true] {
-            let h = factor_test_hessian(&mut rng, n, blocky);
-            let mut f = Factor::new(n);
-            f.set_hessian(h.as_slice()).unwrap();
-            let h_inv = h.clone().try_inverse().unwrap();
-            let scale = h_inv.amax().max(1.0);
-            for i in 0..n {
-                let mut e = vec![0.0; n];
-                e[i] = 1.0;
-                let (z, _) = directions(&mut f, &e);
-                let (outside, _) = f.split_norms();
-                assert!(
-                    (&z - h_inv.column(i)).amax() < 1e-11 * scale,
-                    "n {n} blocky {blocky} column {i}"
-                );
-                // ‖L⁻¹ e_i‖² = (H⁻¹)_ii
-                assert!(
-                    (outside - h_inv[(i, i)]).abs() < 1e-11 * scale,
-                    "n {n} column {i}"
-                );
-            }
+            check(n, blocky, factor_test_hessian(&mut rng, n, blocky));
         }
     }
+}
+
+/// The factorisation alone, with zeros in `L` where `H` is block-diagonal (updates skipped):
+/// with nothing active the primal direction of `e_i` is column `i` of `H⁻¹`, against
+/// nalgebra's inverse.
+#[test]
+fn the_factor_of_a_new_hessian_solves_with_its_inverse() {
+    for_each_factor_test_hessian(11, |n, blocky, h| {
+        let mut f = Factor::new(n);
+        f.set_hessian(h.as_slice()).unwrap();
+        let h_inv = h.clone().try_inverse().unwrap();
+        let scale = h_inv.amax().max(1.0);
+        for i in 0..n {
+            let mut e = vec![0.0; n];
+            e[i] = 1.0;
+            let (z, _) = directions(&mut f, &e);
+            let (outside, _) = f.split_norms();
+            assert!(
+                (&z - h_inv.column(i)).amax() < 1e-11 * scale,
+                "n {n} blocky {blocky} column {i}"
+            );
+            // ‖L⁻¹ e_i‖² = (H⁻¹)_ii
+            assert!(
+                (outside - h_inv[(i, i)]).abs() < 1e-11 * scale,
+                "n {n} column {i}"
+            );
+        }
+    });
 }
 
 /// The four pivots per pass do the operations of a plain right-looking Cholesky (one pivot
@@ -269,40 +275,36 @@ fn the_factor_of_a_new_hessian_solves_with_its_inverse() {
 /// agree bit for bit, so blocking the loop changes no input a controller applies.
 #[test]
 fn the_blocked_cholesky_equals_one_pivot_at_a_time_bit_for_bit() {
-    let mut rng = Rng(5);
-    for n in 1..=45 {
-        for blocky in [false, true] {
-            let h = factor_test_hessian(&mut rng, n, blocky);
-            let mut l = h.clone();
-            for k in 0..n {
-                let d = l[(k, k)].sqrt();
-                l[(k, k)] = d;
-                let inv = 1.0 / d;
-                for r in k + 1..n {
-                    l[(r, k)] *= inv;
-                }
-                for c in k + 1..n {
-                    let a = l[(c, k)];
-                    if a != 0.0 {
-                        for r in c..n {
-                            l[(r, c)] -= l[(r, k)] * a;
-                        }
+    for_each_factor_test_hessian(5, |n, blocky, h| {
+        let mut l = h.clone();
+        for k in 0..n {
+            let d = l[(k, k)].sqrt();
+            l[(k, k)] = d;
+            let inv = 1.0 / d;
+            for r in k + 1..n {
+                l[(r, k)] *= inv;
+            }
+            for c in k + 1..n {
+                let a = l[(c, k)];
+                if a != 0.0 {
+                    for r in c..n {
+                        l[(r, c)] -= l[(r, k)] * a;
                     }
                 }
             }
-            let mut f = Factor::new(n);
-            f.set_hessian(h.as_slice()).unwrap();
-            for c in 0..n {
-                for r in c..n {
-                    assert_eq!(
-                        f.lower()[r + c * n].to_bits(),
-                        l[(r, c)].to_bits(),
-                        "n {n} blocky {blocky} L[{r}, {c}]"
-                    );
-                }
+        }
+        let mut f = Factor::new(n);
+        f.set_hessian(h.as_slice()).unwrap();
+        for c in 0..n {
+            for r in c..n {
+                assert_eq!(
+                    f.lower()[r + c * n].to_bits(),
+                    l[(r, c)].to_bits(),
+                    "n {n} blocky {blocky} L[{r}, {c}]"
+                );
             }
         }
-    }
+    });
 }
 
 #[test]
