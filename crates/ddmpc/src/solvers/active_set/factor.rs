@@ -359,13 +359,13 @@ impl Factor {
         self.outside = dot(&self.v[self.v_start..], &self.v[self.v_start..]);
     }
 
-    /// The last projection's `v₂` (all `n` rows) and `d₁` (first `nact` entries).
     /// The column-major `L` of the last successful `set_hessian`.
     #[cfg(test)]
     pub(super) fn lower(&self) -> &[f64] {
         &self.l
     }
 
+    /// The last projection's `v₂` (all `n` rows) and `d₁` (first `nact` entries).
     #[cfg(test)]
     pub(super) fn projected(&self) -> (&[f64], &[f64]) {
         (&self.v, &self.d1[..self.nact])
