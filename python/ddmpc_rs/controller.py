@@ -10,7 +10,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from ._arrays import float_array
 from .config import MpcConfig
 from .params import RobotParams
 from .trajectory import Trajectory, check_trajectory
@@ -74,7 +73,6 @@ class StepOutput:
 
 # one member per status the core reports, in its order: the binding fills StepOutput itself
 _STATUS_ORDER: list[StepStatus] = [StepStatus(s) for s in _core.STEP_STATUSES]
-_F64 = np.dtype(np.float64)
 
 #: Names of ``StepOutput.disturbance``'s entries: voltage offsets (fraction of ``U0``), axle
 #: torques [N·m], the relative speed gain on ``(v, omega)`` and side slip (lateral over forward
@@ -122,10 +120,9 @@ class Controller:
         self.trajectory = trajectory
         self._inner = _core.Controller(params.native, config.native, trajectory)
         self._inner.set_output_type(StepOutput, _STATUS_ORDER)
-        # `step` is the native method itself on each controller, which checks `k` and `state`
-        # as the method below does: a Python frame around it costs more than a tenth of a
-        # short step. The method below stays for the documentation and `Controller.step(c,
-        # ...)`, and gives the same results.
+        # `step` is the native method itself on each controller: a Python frame around it
+        # costs more than a tenth of a short step. The method below, which calls it, stays for
+        # the documentation and `Controller.step(c, ...)`.
         self.__dict__["step"] = self._inner.step_output
         # The native controller serialises calls from several threads itself; this lock
         # keeps `trajectory` in step with the native path under concurrent replacements.
@@ -152,14 +149,9 @@ class Controller:
         InvalidValueError
             If ``k`` is out of range or ``state`` has the wrong shape or non-finite entries.
         """
-        # a plain non-negative int and a float64 array need none of the checks and copies
-        i = k if type(k) is int and k >= 0 else self._index(k)
-        x = state if type(state) is np.ndarray and state.dtype is _F64 else None
-        if x is None:
-            x = float_array("state", state)
-        # a StepOutput written by the binding (its frozen __init__ costs more than a short
-        # step); the native controller takes its own lock
-        return self._inner.step_output(i, x)  # type: ignore[no-any-return]
+        # The binding checks `k` and `state` and writes the StepOutput itself (its frozen
+        # __init__ costs more than a short step); the native controller takes its own lock.
+        return self._inner.step_output(k, state)  # type: ignore[no-any-return]
 
     @property
     def measurement_len(self) -> int:
