@@ -203,7 +203,8 @@ class Controller:
         reference and stage models, and with a condensed form the prediction and the
         Hessian. Called for ``k + 1`` once step ``k`` has returned (while the input is
         applied), it leaves step ``k + 1`` the measured part alone; the step's result is
-        the same, prepared or not.
+        the same, prepared or not. Preparing a step that is not taken next changes the next
+        step's result by rounding at most.
 
         Raises
         ------

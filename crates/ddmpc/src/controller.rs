@@ -291,7 +291,10 @@ impl Controller {
     /// models of its horizon, for the condensed forms the prediction matrix `S` and the
     /// Hessian, and for the active set the Hessian's factor. A loop that calls it for `k + 1` once step `k` has returned its input (the
     /// preparation phase of a real-time iteration) leaves step `k + 1` the measured part
-    /// alone. The step's result is the same bit for bit, prepared or not. Allocation-free.
+    /// alone: its result is the same bit for bit, prepared or not. Preparing a step that is
+    /// not taken next changes the next step's result by rounding at most (from a horizon of
+    /// 6 the active set slides the last step's factor one stage on; after an unused
+    /// preparation the step factors afresh). Allocation-free.
     /// On an error (`k` out of range, a path that stops or turns too fast ahead) nothing the
     /// next step relies on is lost: it rebuilds what it needs.
     pub fn prepare(&mut self, k: usize) -> Result<()> {

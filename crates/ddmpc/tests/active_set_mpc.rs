@@ -312,6 +312,51 @@ fn closed_loops_match_clarabel() {
     }
 }
 
+/// From N = 6 on, each step's factor is the last step's slid one stage on (copied and
+/// updated by the three pose rows of the new last stage, no Cholesky). Along the paper loop
+/// with 4 A, every step after the first slides at N = 6, 20 and 45 (none at N = 5), and each
+/// solution equals, to 1e-9, that of the bare solver factoring the same dense problem afresh.
+#[test]
+fn slid_factors_give_the_optimum_of_a_fresh_factor() {
+    for n in [5, 6, 20, 45] {
+        let cfg = MpcConfig::new(MpcSettings {
+            N: n,
+            max_current: Some(4.0),
+            solver: Solver::ActiveSet,
+            ..Default::default()
+        })
+        .unwrap();
+        let run = simulate(
+            RobotParams::default(),
+            cfg.clone(),
+            &PaperSCurve,
+            &SimulationOptions::default(),
+        )
+        .unwrap();
+        let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
+        let mut slid = 0;
+        for (k, state) in run.state.iter().enumerate() {
+            let out = ctrl.step(k, state).unwrap();
+            assert!(out.status.is_solved(), "N = {n}, k = {k}: {:?}", out.status);
+            let path = internals::active_set(&ctrl).unwrap();
+            slid += usize::from(path.slid());
+            let qp = dense_qp(&ctrl);
+            let mut fresh =
+                ActiveSetQp::new(qp.n, qp.lower.len(), ActiveSetSettings::default()).unwrap();
+            let o = fresh.solve(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, None);
+            assert!(o.is_solved(), "N = {n}, k = {k}: {o:?}");
+            for (i, (a, b)) in path.solution().iter().zip(fresh.solution()).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                    "N = {n}, k = {k}, z[{i}]: {a} against {b}"
+                );
+            }
+        }
+        let want = if n >= 6 { run.state.len() - 1 } else { 0 };
+        assert_eq!(slid, want, "N = {n}");
+    }
+}
+
 /// A cold step (no previous step to shift from) starts with the slacks' `s ≥ 0` active: the
 /// paper scenario's first and last binding steps with 4 A at N = 5 and 20, each stepped
 /// cold, take fewer iterations than the bare solver started from nothing on the same dense

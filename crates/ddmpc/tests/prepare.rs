@@ -1,6 +1,9 @@
 //! `Controller::prepare` (the preparation phase of a real-time iteration) and `reset`, which
 //! prepares the first step: the inputs are those of a loop that never prepares, bit for bit,
-//! for every solver and form, and what is prepared is the step asked for.
+//! for every solver and form, and what is prepared is the step asked for. A prepared step that
+//! is not taken next changes the next inputs by rounding at most: from N = 6 the active set
+//! slides the last step's factor one stage on, and the step after an unused preparation
+//! factors afresh.
 #![allow(clippy::expect_used)] // a test fails loudly on an unexpected error
 
 use ddmpc::internals;
@@ -77,6 +80,21 @@ fn same(a: &StepOutput, b: &StepOutput, what: &str) {
     assert_eq!(a.path, b.path, "{what}: path");
 }
 
+/// As [`same`], the inputs to rounding (a factor slid or computed afresh).
+fn close(a: &StepOutput, b: &StepOutput, what: &str) {
+    for (x, y) in a.u.iter().zip(&b.u) {
+        assert!(
+            (x - y).abs() <= 1e-12,
+            "{what}: u {:?} against {:?}",
+            a.u,
+            b.u
+        );
+    }
+    assert_eq!(a.status, b.status, "{what}: status");
+    assert_eq!(a.iterations, b.iterations, "{what}: iterations");
+    assert_eq!(a.path, b.path, "{what}: path");
+}
+
 /// The closed loop's plant states of `cfg`, perturbed so that rows bind at many steps.
 fn states(cfg: &MpcConfig) -> Vec<[f64; 7]> {
     let run = simulate(
@@ -141,7 +159,7 @@ fn a_prepared_step_that_is_not_taken_changes_nothing() {
             let y = measurement(&cfg, x);
             let a = plain.step(k, &y).expect("step");
             let b = other.step(k, &y).expect("step");
-            same(&a, &b, &format!("{what}, k = {k}"));
+            close(&a, &b, &format!("{what}, k = {k}"));
         }
     }
 }
@@ -195,7 +213,7 @@ fn prepare_refuses_a_step_past_the_end_and_leaves_the_controller_as_it_was() {
         }
         let a = plain.step(k, x).expect("step");
         let b = ctrl.step(k, x).expect("step");
-        same(&a, &b, &format!("k = {k}"));
+        close(&a, &b, &format!("k = {k}"));
     }
 }
 

@@ -53,6 +53,23 @@ pub struct CondensedQp {
     h_for: Option<(usize, u64)>,
 }
 
+/// How the Hessian of step `k` follows from that of step `k − 1` of the same model revision
+/// (`S` moves one stage on, [`Prediction::build`]): `P` restricted to `U` is
+/// `blockdiag(diag(head), P₋ without its first increment)` in the increments shifted one
+/// stage, plus `Σ_r weights[r] · g_r g_rᵀ` with `g_r` the pose rows of stage `N`. The slack
+/// block does not change. This holds however either Hessian was summed.
+#[derive(Debug, Clone, Copy)]
+pub struct HessianSlide<'a> {
+    /// The `(step, model revision)` of the Hessian it follows from.
+    pub from: (usize, u64),
+    /// `P`'s diagonal at `Δu(N − 1)` without stage `N`'s term: `2·Rdu`.
+    pub head: [f64; NU],
+    /// `2·Qy`.
+    pub weights: [f64; 3],
+    /// Stage `N`'s pose rows `G_N` (over every increment, `z`'s order).
+    pub rows: [&'a [f64]; 3],
+}
+
 impl CondensedQp {
     /// Lays out the rows and the sparsity pattern; the values are written by [`Self::fill`].
     pub fn new(config: &MpcConfig, constraints: &ConstraintSet, pose_offset: usize) -> Self {
@@ -253,6 +270,19 @@ impl CondensedQp {
     /// written from: equal keys, equal Hessians.
     pub fn hessian_for(&self) -> Option<(usize, u64)> {
         self.h_for
+    }
+
+    /// How the last fill's Hessian follows from the one of the step before (none at step 0);
+    /// `pred` the prediction it was filled from.
+    pub fn slide<'a>(&self, pred: &'a Prediction) -> Option<HessianSlide<'a>> {
+        let n = self.horizon;
+        let (k, revision) = self.h_for?;
+        Some(HessianSlide {
+            from: (k.checked_sub(1)?, revision),
+            head: [2.0 * self.rdu[0], 2.0 * self.rdu[1]],
+            weights: self.qy.map(|w| 2.0 * w),
+            rows: [0, 1, 2].map(|r| pred.pose_row(n, r)),
+        })
     }
 
     /// Writes `P, q, A, b` for step `k` from the prediction. Allocation-free.

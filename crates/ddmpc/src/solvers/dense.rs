@@ -20,6 +20,8 @@ use std::collections::HashMap;
 
 use crate::config::MpcConfig;
 use crate::error::Result;
+use crate::model::stage::NU;
+use crate::problem::condensed::HessianSlide;
 use crate::problem::constraints::ConstraintSet;
 use crate::problem::QpData;
 use crate::solvers::active_set::{
@@ -27,6 +29,12 @@ use crate::solvers::active_set::{
 };
 use crate::solvers::clarabel::ClarabelQp;
 use crate::solvers::{QpSolution, SolvePath, StepStatus};
+
+/// The shortest horizon whose factor is slid from the last step's rather than computed
+/// afresh: the rank-three update costs O(n_u²) against the Cholesky's O(n³/6), so it wins
+/// only past a few stages (instructions per pass of `replay_steps limit N`, slid against
+/// afresh: +0.7 % at N = 5, −0.7 % at 6, −2.4 % at 8, −4.1 % at 10, −11.5 % at 20).
+const SLIDE_FROM_HORIZON: usize = 6;
 
 /// No row: a side that does not exist, a row with no counterpart one stage earlier.
 const NONE: usize = usize::MAX;
@@ -99,6 +107,14 @@ pub struct ActiveSetPath {
     rows: Vec<DenseRow>,
     /// `(index into P's values, dense position)`, four bytes each.
     p_scatter: Vec<(u32, u32)>,
+    /// Index into `P`'s values of each variable's diagonal, in the solver's order.
+    p_diag: Vec<u32>,
+    /// A slide's diagonal and vectors in the solver's order.
+    slide_diag: Vec<f64>,
+    slide_vectors: Vec<f64>,
+    /// Whether the last factor was slid from the one before ([`ActiveSetQp::slide_hessian`]).
+    slid: bool,
+    n_u: usize,
     /// The dense row of the same quantity and side one stage earlier, or [`NONE`].
     shift: Vec<usize>,
     /// The warm start of the next solve, and the step it was found at.
@@ -224,10 +240,14 @@ impl ActiveSetPath {
             a_start.push(a_cols.len());
         }
         let mut p_scatter = Vec::new();
+        let mut p_diag = vec![0; n];
         for c in 0..n {
             for nz in data.p_colptr[c]..data.p_colptr[c + 1] {
                 let r = data.p_rowval[nz];
                 p_scatter.push((index32(nz)?, index32(lower_position(&perm, r, c))?));
+                if r == c {
+                    p_diag[perm[c]] = index32(nz)?;
+                }
             }
         }
         let mut solver =
@@ -248,6 +268,11 @@ impl ActiveSetPath {
             upper: vec![f64::INFINITY; md],
             rows,
             p_scatter,
+            p_diag,
+            slide_diag: vec![0.0; n],
+            slide_vectors: vec![0.0; 3 * n_u],
+            slid: false,
+            n_u,
             shift,
             warm: Vec::with_capacity(n),
             warm_k: None,
@@ -289,10 +314,14 @@ impl ActiveSetPath {
     /// `(P` lower triangle, `A` row-major, `lower, upper)` (allocates `P` and `A`).
     pub fn problem(&self, data: &QpData) -> (Vec<f64>, Vec<f64>, &[f64], &[f64]) {
         let n = self.solver.n();
+        let mut solver_p = vec![0.0; n * n];
+        for &(nz, pos) in &self.p_scatter {
+            solver_p[pos as usize] = data.p_nz[nz as usize];
+        }
         let mut p = vec![0.0; n * n];
         for c in 0..n {
             for r in c..n {
-                p[r + c * n] = self.p[lower_position(&self.perm, r, c)];
+                p[r + c * n] = solver_p[lower_position(&self.perm, r, c)];
             }
         }
         let mut a = vec![0.0; self.lower.len() * n];
@@ -312,15 +341,43 @@ impl ActiveSetPath {
     /// Factors `data`'s Hessian ahead of the solve, `hessian` being its `(step, model
     /// revision)` ([`crate::problem::condensed::CondensedQp::hessian_for`]); a later
     /// [`Self::solve`] of the same Hessian reuses the factor. Allocation-free.
-    pub fn prepare(&mut self, data: &QpData, hessian: Option<(usize, u64)>) {
-        self.factor(data, hessian);
+    pub fn prepare(
+        &mut self,
+        data: &QpData,
+        hessian: Option<(usize, u64)>,
+        slide: Option<&HessianSlide<'_>>,
+    ) {
+        self.factor(data, hessian, slide);
+    }
+
+    /// Whether the last factor was slid from the one before rather than computed afresh.
+    pub fn slid(&self) -> bool {
+        self.slid
     }
 
     /// Loads and factors `P` unless the factor is already of `hessian`; whether the factor
-    /// is usable. A refused `P` (not positive definite) leaves no factor to reuse.
-    fn factor(&mut self, data: &QpData, hessian: Option<(usize, u64)>) -> bool {
+    /// is usable. A refused `P` (not positive definite) leaves no factor to reuse. From
+    /// [`SLIDE_FROM_HORIZON`] on, when the factor is of the step before (same model
+    /// revision), it is slid one stage on (`slide`) instead of a Cholesky factorisation.
+    fn factor(
+        &mut self,
+        data: &QpData,
+        hessian: Option<(usize, u64)>,
+        slide: Option<&HessianSlide<'_>>,
+    ) -> bool {
         if hessian.is_some() && self.factored == hessian {
             return true;
+        }
+        self.slid = false;
+        let long = self.n_u >= NU * SLIDE_FROM_HORIZON;
+        if let Some(s) =
+            slide.filter(|s| long && hessian.is_some() && self.factored == Some(s.from))
+        {
+            if self.slide_factor(data, s) {
+                self.slid = true;
+                self.factored = hessian;
+                return true;
+            }
         }
         for &(nz, pos) in &self.p_scatter {
             self.p[pos as usize] = data.p_nz[nz as usize];
@@ -328,6 +385,35 @@ impl ActiveSetPath {
         let ok = self.solver.set_hessian(&self.p).is_ok();
         self.factored = hessian.filter(|_| ok);
         ok
+    }
+
+    /// The factor of `data`'s `P` from the last one by [`ActiveSetQp::slide_hessian`];
+    /// whether the solver accepted it.
+    fn slide_factor(&mut self, data: &QpData, s: &HessianSlide<'_>) -> bool {
+        let (n_u, perm) = (self.n_u, &self.perm);
+        for (d, &nz) in self.slide_diag.iter_mut().zip(&self.p_diag) {
+            *d = data.p_nz[nz as usize];
+        }
+        let mut head = [0.0; NU];
+        for (i, &h) in s.head.iter().enumerate() {
+            head[perm[n_u - NU + i]] = h;
+        }
+        for ((v, row), &w) in self
+            .slide_vectors
+            .chunks_exact_mut(n_u)
+            .zip(s.rows)
+            .zip(&s.weights)
+        {
+            let root = w.sqrt();
+            for (c, &g) in row.iter().enumerate() {
+                v[perm[c]] = root * g;
+            }
+        }
+        let v = &self.slide_vectors;
+        let vectors = [&v[..n_u], &v[n_u..2 * n_u], &v[2 * n_u..3 * n_u]];
+        self.solver
+            .slide_hessian(n_u, &head, &vectors, &self.slide_diag)
+            .is_ok()
     }
 
     /// Copies `q` and the bounds into the dense arrays (the rows' values go straight into
@@ -381,8 +467,9 @@ impl ActiveSetPath {
         k: usize,
         hessian: Option<(usize, u64)>,
         clarabel: &mut ClarabelQp,
+        slide: Option<&HessianSlide<'_>>,
     ) -> Result<QpSolution> {
-        let factored = self.factor(data, hessian);
+        let factored = self.factor(data, hessian, slide);
         self.load(data);
         self.shift_warm_start(k);
         let (a_src, a_nz) = (&self.a_src, &data.a_nz);

@@ -238,7 +238,7 @@ impl QpSolver {
             } => {
                 prediction.build(step.model, step.k, step.xp0, step.extra_affine);
                 qp.fill(prediction, step.constraints, step.reference, step.k);
-                dense.prepare(qp.data(), qp.hessian_for());
+                dense.prepare(qp.data(), qp.hessian_for(), qp.slide(prediction).as_ref());
             }
             QpSolver::Sparse { .. } => {}
         }
@@ -250,12 +250,18 @@ impl QpSolver {
             QpSolver::Condensed { qp, clarabel, .. } => clarabel.solve(qp.data()),
             QpSolver::Sparse { qp, clarabel } => clarabel.solve(qp.data()),
             QpSolver::ActiveSet {
+                prediction,
                 qp,
                 clarabel,
                 dense,
                 k,
-                ..
-            } => dense.solve(qp.data(), *k, qp.hessian_for(), clarabel),
+            } => dense.solve(
+                qp.data(),
+                *k,
+                qp.hessian_for(),
+                clarabel,
+                qp.slide(prediction).as_ref(),
+            ),
         }
     }
 

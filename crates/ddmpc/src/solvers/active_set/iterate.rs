@@ -310,7 +310,6 @@ impl ActiveSetQp {
 
     /// Writes the outputs of the iterate and builds the outcome.
     fn finish(&mut self, status: ActiveSetStatus, iterations: usize) -> ActiveSetOutcome {
-        let n = self.n;
         let m = self.m;
         let finite = self.x.iter().all(|v| v.is_finite())
             && self.u[..self.factor.nact()].iter().all(|v| v.is_finite());
@@ -355,16 +354,7 @@ impl ActiveSetQp {
         }
         let mut objective = f64::INFINITY;
         if status != ActiveSetStatus::Infeasible {
-            let mut quad = 0.0;
-            for c in 0..n {
-                let xc = self.x[c];
-                let col = &self.h[c * n..(c + 1) * n];
-                let mut s = 0.5 * col[c] * xc;
-                for r in c + 1..n {
-                    s += col[r] * self.x[r];
-                }
-                quad += s * xc;
-            }
+            let quad = self.factor.half_quadratic(&self.x);
             let lin: f64 = self.qs.iter().zip(&self.x).map(|(a, b)| a * b).sum();
             objective = quad + lin;
         }

@@ -34,6 +34,10 @@
 //!   accepted only after `x` and the multipliers are recomputed from the factorisation and
 //!   checked. A violated constraint that is dependent on the active set with no multiplier to
 //!   decrease proves the problem infeasible.
+//! - **Sliding Hessians.** A receding horizon's condensed Hessian at the next step is the
+//!   last one with its first stage dropped, a new stage in front and a low-rank term of the
+//!   new last stage. [`ActiveSetQp::slide_hessian`] takes it in that form: the last factor's
+//!   leading block, rescaled, plus rank-one updates (O(n²), no Cholesky).
 //!
 //! All workspace is allocated by [`ActiveSetQp::new`]; `solve` allocates nothing.
 
@@ -275,10 +279,11 @@ pub struct ActiveSetQp {
     hessian_set: bool,
     /// `z = D x`, `D = diag(1/√P_ii)`; the method works on `x`.
     scale: Vec<f64>,
-    /// `D P D` (lower triangle read) and `D q`.
-    h: Vec<f64>,
     /// The next Hessian's `D P D` until the factorisation accepts it.
     factor_scratch: Vec<f64>,
+    /// The scaled vectors of [`Self::slide_hessian`].
+    slide_scratch: Vec<f64>,
+    /// `D q`.
     qs: Vec<f64>,
     // Rows of the current problem: sparse, columns scaled by D.
     m: usize,
@@ -352,8 +357,8 @@ impl ActiveSetQp {
             factor: Factor::new(n),
             hessian_set: false,
             scale: vec![1.0; n],
-            h: vec![0.0; n * n],
             factor_scratch: vec![0.0; n * n],
+            slide_scratch: vec![0.0; 3 * n],
             qs: vec![0.0; n],
             m: 0,
             row_start: vec![0; m_max + 1],
@@ -435,7 +440,7 @@ impl ActiveSetQp {
             }
             self.w[k] = 1.0 / pkk.sqrt();
         }
-        // Scaled into `self.w`'s metric in a copy first: `h` itself must survive a refusal.
+        // Scaled into `self.w`'s metric in a copy first: the factor keeps the last `L` on a refusal.
         let h = &mut self.factor_scratch;
         for c in 0..n {
             let wc = self.w[c];
@@ -450,9 +455,106 @@ impl ActiveSetQp {
                 problem: InputProblem::NotPositiveDefinite { column, pivot },
             });
         }
-        std::mem::swap(&mut self.h, &mut self.factor_scratch);
         self.scale.copy_from_slice(&self.w);
         self.hessian_set = true;
+        Ok(())
+    }
+
+    /// Accepts `P′ = Ŝ + Σ_r v_r v_rᵀ` as [`Self::set_hessian`] would, without forming or
+    /// factoring it: `Ŝ` is the last accepted Hessian with its first `n_u` variables moved
+    /// `head.len()` places on (its last `head.len()` of them dropping out) and `head` the
+    /// diagonal of the variables that come in front, coupled with nothing in `Ŝ`; the
+    /// variables from `n_u` on keep their places. Each of the at most three `vectors` has
+    /// `n_u` entries (zero past them). `diag` is `P′`'s diagonal, which scales the problem
+    /// as `set_hessian` does. The last Hessian must not couple its first `n_u` variables
+    /// with the rest (an MPC's inputs and slacks). A receding horizon's condensed Hessian
+    /// moves so at each step: O(n_u²) here against the Cholesky's O(n³). On an error the
+    /// solver is as it was. Allocation-free.
+    pub fn slide_hessian(
+        &mut self,
+        n_u: usize,
+        head: &[f64],
+        vectors: &[&[f64]],
+        diag: &[f64],
+    ) -> Result<(), InputError> {
+        let n = self.n;
+        if !self.hessian_set {
+            return Err(InputError {
+                field: "p",
+                problem: InputProblem::NoHessian,
+            });
+        }
+        if n_u > n {
+            return Err(InputError {
+                field: "n_u",
+                problem: InputProblem::Index {
+                    index: 0,
+                    value: n_u,
+                    limit: n + 1,
+                },
+            });
+        }
+        let b = head.len();
+        if b > n_u {
+            return Err(InputError {
+                field: "head",
+                problem: InputProblem::Length {
+                    expected: n_u,
+                    actual: b,
+                },
+            });
+        }
+        if vectors.len() > 3 {
+            return Err(InputError {
+                field: "vectors",
+                problem: InputProblem::Length {
+                    expected: 3,
+                    actual: vectors.len(),
+                },
+            });
+        }
+        for v in vectors {
+            rows::check_len("vectors", v.len(), n_u)?;
+            rows::check_finite("vectors", v)?;
+        }
+        rows::check_len("diag", diag.len(), n)?;
+        for (field, d) in [("diag", diag), ("head", head)] {
+            rows::check_finite(field, d)?;
+            if let Some(k) = d.iter().position(|&v| v <= 0.0) {
+                return Err(InputError {
+                    field,
+                    problem: InputProblem::NotPositiveDefinite {
+                        column: k,
+                        pivot: d[k],
+                    },
+                });
+            }
+        }
+        for (w, &d) in self.w.iter_mut().zip(diag) {
+            *w = 1.0 / d.sqrt();
+        }
+        // row i of the moved factor: from the scaling of its old place to the new one's
+        let row_scale = &mut self.z;
+        for i in 0..n {
+            let old = if i < n_u { i.checked_sub(b) } else { Some(i) };
+            row_scale[i] = old.map_or(0.0, |o| self.w[i] / self.scale[o]);
+        }
+        for (h, (&d, &w)) in self.rdir.iter_mut().zip(head.iter().zip(&self.w)) {
+            *h = d.sqrt() * w;
+        }
+        let xs = &mut self.slide_scratch[..vectors.len() * n_u];
+        for (x, v) in xs.chunks_exact_mut(n_u.max(1)).zip(vectors) {
+            for ((xi, &vi), &w) in x.iter_mut().zip(*v).zip(&self.w) {
+                *xi = vi * w;
+            }
+        }
+        if let Err((column, pivot)) = self.factor.slide(n_u, b, &self.rdir[..b], &self.z[..n], xs) {
+            return Err(InputError {
+                field: "p",
+                problem: InputProblem::NotPositiveDefinite { column, pivot },
+            });
+        }
+        self.scale.copy_from_slice(&self.w);
         Ok(())
     }
 
