@@ -312,6 +312,17 @@ fn closed_loops_match_clarabel() {
     }
 }
 
+/// The paper scenario's settings with the 4 A limit on the active set, horizon `n`.
+fn four_amps(n: usize) -> MpcConfig {
+    MpcConfig::new(MpcSettings {
+        N: n,
+        max_current: Some(4.0),
+        solver: Solver::ActiveSet,
+        ..Default::default()
+    })
+    .unwrap()
+}
+
 /// From N = 6 on, each step's factor is the last step's slid one stage on (copied and
 /// updated by the three pose rows of the new last stage, no Cholesky). Along the paper loop
 /// with 4 A, every step after the first slides at N = 6, 20 and 45 (none at N = 5), and each
@@ -319,13 +330,7 @@ fn closed_loops_match_clarabel() {
 #[test]
 fn slid_factors_give_the_optimum_of_a_fresh_factor() {
     for n in [5, 6, 20, 45] {
-        let cfg = MpcConfig::new(MpcSettings {
-            N: n,
-            max_current: Some(4.0),
-            solver: Solver::ActiveSet,
-            ..Default::default()
-        })
-        .unwrap();
+        let cfg = four_amps(n);
         let run = simulate(
             RobotParams::default(),
             cfg.clone(),
@@ -364,13 +369,7 @@ fn slid_factors_give_the_optimum_of_a_fresh_factor() {
 #[test]
 fn a_cold_step_starts_from_the_slacks() {
     for n in [5, 20] {
-        let cfg = MpcConfig::new(MpcSettings {
-            N: n,
-            max_current: Some(4.0),
-            solver: Solver::ActiveSet,
-            ..Default::default()
-        })
-        .unwrap();
+        let cfg = four_amps(n);
         let p = RobotParams::default();
         let run = simulate(p, cfg.clone(), &PaperSCurve, &SimulationOptions::default()).unwrap();
         let binding: Vec<usize> = (0..run.path.len())
