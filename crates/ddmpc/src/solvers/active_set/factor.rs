@@ -361,6 +361,8 @@ impl Factor {
         xs: &mut [f64],
     ) -> Result<(), (usize, f64)> {
         let n = self.n;
+        // `Q₁` becomes scratch, as in `set_hessian`
+        self.nact = 0;
         let (old, l) = (&self.l, &mut self.q);
         for j in 0..n {
             let col = &mut l[j * n + j..(j + 1) * n];
