@@ -14,8 +14,8 @@ use clarabel::solver::SolverStatus;
 use common::Rng;
 use ddmpc::internals::{self, ActiveSetQp, ActiveSetSettings, ActiveSetStatus};
 use ddmpc::{
-    simulate, Controller, Formulation, MpcConfig, MpcSettings, PaperSCurve, RobotParams,
-    SimulationOptions, SimulationResult, SolvePath, Solver, StepStatus,
+    simulate, Controller, FigureEight, Formulation, MpcConfig, MpcSettings, PaperSCurve, Plant,
+    RobotParams, SimulationOptions, SimulationResult, SolvePath, Solver, StepStatus,
 };
 use problems::{kkt, Qp};
 
@@ -360,6 +360,68 @@ fn slid_factors_give_the_optimum_of_a_fresh_factor() {
         let want = if n >= 6 { run.state.len() - 1 } else { 0 };
         assert_eq!(slid, want, "N = {n}");
     }
+}
+
+/// A loop that runs on slides its factor at every step and never factors afresh, so the
+/// rounding of each slide must not pile up: each stage's rows leave the factor N steps after
+/// they enter. On an endless figure eight with 4 A at N = 20 (the plant in the loop, the
+/// limit binding at the bends), after 2·10⁴ steps every step has still slid and each sampled
+/// solution equals, to 1e-9, the bare solver's on the same dense problem factored afresh.
+#[test]
+fn a_factor_slid_for_twenty_thousand_steps_keeps_the_optimum_of_a_fresh_one() {
+    let steps = if cfg!(debug_assertions) {
+        1_000
+    } else {
+        20_000
+    };
+    let cfg = MpcConfig::new(MpcSettings {
+        T: 0.01,
+        N: 20,
+        max_current: Some(4.0),
+        solver: Solver::ActiveSet,
+        ..Default::default()
+    })
+    .unwrap();
+    let eight = FigureEight {
+        amplitude_m: 1.5,
+        angular_rate_rad_s: 1.0,
+        duration_s: f64::INFINITY,
+    };
+    let params = RobotParams::default();
+    let plant = Plant::new(&params, cfg.T, 1e-3).unwrap();
+    let mut ctrl = Controller::new(params, cfg, &eight).unwrap();
+    let mut state = ctrl.reference_state(0).unwrap();
+    let (mut slid, mut binding, mut checked, mut worst) = (0, 0, 0, 0.0f64);
+    for k in 0..steps {
+        let out = ctrl.step(k, &state).unwrap();
+        assert!(out.status.is_solved(), "k = {k}: {:?}", out.status);
+        let path = internals::active_set(&ctrl).unwrap();
+        slid += usize::from(path.slid());
+        let binds = out.path == SolvePath::ActiveSet && out.iterations > 0;
+        binding += usize::from(binds);
+        // every binding step in the last lap, and every 500th step before it
+        if k % 500 == 0 || (binds && k + 630 >= steps) {
+            let qp = dense_qp(&ctrl);
+            let mut fresh =
+                ActiveSetQp::new(qp.n, qp.lower.len(), ActiveSetSettings::default()).unwrap();
+            let o = fresh.solve(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, None);
+            assert!(o.is_solved(), "k = {k}: {o:?}");
+            for (i, (a, b)) in path.solution().iter().zip(fresh.solution()).enumerate() {
+                let gap = (a - b).abs() / (1.0 + b.abs());
+                assert!(gap <= 1e-9, "k = {k}, z[{i}]: {a} slid against {b} afresh");
+                worst = worst.max(gap);
+            }
+            checked += 1;
+        }
+        plant.advance(&mut state, out.u);
+    }
+    eprintln!(
+        "{steps} steps: {slid} slid, {binding} binding, {checked} checked afresh, \
+         largest gap {worst:e}"
+    );
+    assert_eq!(slid, steps - 1);
+    assert!(binding * 20 >= steps, "{binding} binding steps of {steps}");
+    assert!(checked > steps / 500 + 10, "{checked}");
 }
 
 /// A cold step (no previous step to shift from) starts with the slacks' `s ≥ 0` active: the
