@@ -112,18 +112,35 @@ fn g_blocks_are_products_of_the_time_varying_m() {
 fn one_stage_on_equals_a_build_from_scratch_bit_for_bit() {
     use ddmpc::{Circle, ModelKind, Plant};
     let circle = Circle::new(1.5, 0.4, [0.0, 0.0], 0.0).unwrap();
-    for (model, n) in [
-        (ModelKind::Paper, 1),
-        (ModelKind::Paper, 5),
-        (ModelKind::Exact, 5),
-        (ModelKind::Paper, 20),
+    for (model, n, every_family) in [
+        (ModelKind::Paper, 1, false),
+        (ModelKind::Paper, 5, false),
+        (ModelKind::Exact, 5, false),
+        (ModelKind::Paper, 20, false),
+        (ModelKind::Paper, 7, true),
+        (ModelKind::Exact, 12, true),
     ] {
+        // every family of rows: the currents between the samples, the wheel speeds and the
+        // output bounds too (each side of a two-sided row steps on with its own side)
         let cfg = MpcConfig::new(MpcSettings {
             model,
             N: n,
             fast_path: false,
             max_current: Some(4.0),
             max_du: Some(0.05),
+            current_limit_between_samples: every_family,
+            intra_sample_points: 3,
+            max_wheel_speed: every_family.then_some(60.0),
+            output_min: if every_family {
+                [-0.5, -2.0, f64::NEG_INFINITY]
+            } else {
+                [f64::NEG_INFINITY; 3]
+            },
+            output_max: if every_family {
+                [3.0, 2.0, f64::INFINITY]
+            } else {
+                [f64::INFINITY; 3]
+            },
             ..Default::default()
         })
         .unwrap();

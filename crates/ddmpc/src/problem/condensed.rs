@@ -38,16 +38,19 @@ pub struct CondensedQp {
     data: QpData,
     /// Row `ri` is the other side (same quantity and stage, opposite sign) of row `ri − 1`.
     mirrors_previous: Vec<bool>,
-    /// Whether row `ri` takes its `U` entries from the same quantity one stage and one
-    /// increment later at the step before.
+    /// Whether row `ri` takes its `U` entries from the same quantity and side one stage and
+    /// one increment later at the step before.
     steps_on: Vec<bool>,
-    /// Those rows' entries, flat in row order: `A`'s value `step_on_to[t]` is the last
-    /// step's value `step_on_from[t]`.
-    step_on_to: Vec<u32>,
-    step_on_from: Vec<u32>,
-    /// The other sides' entries, flat: `A`'s value `mirror_to[t]` is `−mirror_from[t]`.
+    /// Those rows' entries as runs `(to, from, len)` of `A`'s values in increasing `to`:
+    /// values `to..to + len` are the last step's `from..from + len`. Each `from` lies in a
+    /// later column than its `to`, so one forward pass reads every value before it is
+    /// overwritten.
+    step_on_runs: Vec<(u32, u32, u32)>,
+    /// The other sides' entries, flat: `A`'s value `mirror_to[t]` is `−mirror_from[t]`; the
+    /// first `mirrors_not_on` are those of rows that do not step on.
     mirror_to: Vec<u32>,
     mirror_from: Vec<u32>,
+    mirrors_not_on: usize,
     h: Sliding,
     /// The prediction's step and model revision `h` was summed for.
     h_for: Option<(usize, u64)>,
@@ -174,11 +177,13 @@ impl CondensedQp {
             .map(|(ri, r)| ((r.family, r.spec, r.stage, r.sign > 0.0), ri))
             .collect();
         let mut steps_on = vec![false; m0];
-        let (mut step_on_to, mut step_on_from) = (Vec::new(), Vec::new());
+        // (to, from) of every entry that steps on; the other sides too, so that whole columns
+        // of `A` step on as runs
+        let mut pairs: Vec<(u32, u32)> = Vec::new();
         for (ri, r) in constraints.rows.iter().enumerate() {
             let src = later
                 .get(&(r.family, r.spec, r.stage + 1, r.sign > 0.0))
-                .filter(|&&rs| rs > ri && !mirrors_previous[ri]);
+                .filter(|&&rs| rs > ri);
             if let Some(&rs) = src {
                 let theirs = &rows[rs].entries[..rows[rs].n_u_entries];
                 let found: Option<Vec<u32>> = rows[ri].entries[..rows[ri].n_u_entries]
@@ -191,30 +196,51 @@ impl CondensedQp {
                     })
                     .collect();
                 if let Some(f) = found {
-                    step_on_from.extend(f);
-                    step_on_to.extend(rows[ri].entries[..rows[ri].n_u_entries].iter().map(|e| e.1));
+                    let to = rows[ri].entries[..rows[ri].n_u_entries].iter().map(|e| e.1);
+                    pairs.extend(to.zip(f));
                     steps_on[ri] = true;
                 }
             }
         }
+        pairs.sort_unstable();
+        // `from` is in column `c + NU` when `to` is in column `c`, so after `to` in `A`'s
+        // column-major order; were it not, the rows would be summed afresh instead
+        if pairs.iter().any(|&(to, from)| from <= to) {
+            pairs.clear();
+            steps_on.fill(false);
+        }
+        let mut step_on_runs: Vec<(u32, u32, u32)> = Vec::new();
+        for (to, from) in pairs {
+            match step_on_runs.last_mut() {
+                Some((t, f, len)) if *t + *len == to && *f + *len == from => *len += 1,
+                _ => step_on_runs.push((to, from, 1)),
+            }
+        }
         let (mut mirror_to, mut mirror_from) = (Vec::new(), Vec::new());
-        for ri in (0..m0).filter(|&ri| mirrors_previous[ri]) {
-            let (re, prev) = (&rows[ri], &rows[ri - 1]);
-            for (&(_, to), &(_, from)) in re.entries[..re.n_u_entries]
-                .iter()
-                .zip(&prev.entries[..prev.n_u_entries])
-            {
-                mirror_to.push(to);
-                mirror_from.push(from);
+        let mut mirrors_not_on = 0;
+        // the other sides of rows that do not step on first, then the rest
+        for stepping in [false, true] {
+            for ri in (0..m0).filter(|&ri| mirrors_previous[ri] && steps_on[ri] == stepping) {
+                let (re, prev) = (&rows[ri], &rows[ri - 1]);
+                for (&(_, to), &(_, from)) in re.entries[..re.n_u_entries]
+                    .iter()
+                    .zip(&prev.entries[..prev.n_u_entries])
+                {
+                    mirror_to.push(to);
+                    mirror_from.push(from);
+                }
+            }
+            if !stepping {
+                mirrors_not_on = mirror_to.len();
             }
         }
         Self {
             mirrors_previous,
             steps_on,
-            step_on_to,
-            step_on_from,
+            step_on_runs,
             mirror_to,
             mirror_from,
+            mirrors_not_on,
             horizon: n,
             n_u,
             n_slack,
@@ -346,12 +372,13 @@ impl CondensedQp {
             nz += c + 1;
         }
         // The rows' U entries in three passes, the same values as row by row in order: the
-        // ones one stage on copy the last step's values of later rows (not yet overwritten,
-        // since only this first pass writes before they are read), the others are summed,
-        // then the other sides take the negated values of the sides they mirror.
+        // ones one stage on copy the last step's values of later rows (a forward pass over
+        // `A`, so each is read before it is overwritten), the others are summed, then the
+        // other sides not stepped on take the negated values of the sides they mirror.
         if step_on && !same {
-            for (&to, &from) in self.step_on_to.iter().zip(&self.step_on_from) {
-                d.a_nz[to as usize] = d.a_nz[from as usize];
+            for &(to, from, len) in &self.step_on_runs {
+                let (to, from) = (to as usize, from as usize);
+                d.a_nz.copy_within(from..from + len as usize, to);
             }
         }
         // `fixed + o(k+j)` of the last row, which its other side shares
@@ -381,7 +408,12 @@ impl CondensedQp {
             d.b[ri] = constraints.bound(row) - row.sign * shared;
         }
         if !same {
-            for (&to, &from) in self.mirror_to.iter().zip(&self.mirror_from) {
+            let k = if step_on {
+                self.mirrors_not_on
+            } else {
+                self.mirror_to.len()
+            };
+            for (&to, &from) in self.mirror_to[..k].iter().zip(&self.mirror_from[..k]) {
                 d.a_nz[to as usize] = -d.a_nz[from as usize];
             }
         }
