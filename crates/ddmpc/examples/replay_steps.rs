@@ -3,7 +3,8 @@
 //! `valgrind --tool=callgrind --callgrind-out-file=/dev/null \
 //!   target/release/examples/replay_steps CONFIG N REPS [reset]`,
 //! CONFIG one of `fast`, `qp`, `binding`, `exact`, `current`, `limit` (the 4 A limit with the
-//! default settings, as `benches/compare.py --scenario constrained`). Subtracting the count of
+//! default settings, as `benches/compare.py --scenario constrained`), `between` (the same with
+//! the limit between the samples too). Subtracting the count of
 //! `REPS = 1` from a larger `REPS` leaves the steps alone.
 
 use ddmpc::{
@@ -40,6 +41,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
         "limit" => MpcSettings {
             max_current: Some(4.0),
+            ..d
+        },
+        "between" => MpcSettings {
+            max_current: Some(4.0),
+            current_limit_between_samples: true,
             ..d
         },
         other => return Err(format!("unknown config {other:?}").into()),
