@@ -32,6 +32,7 @@ mod kernels;
 mod model;
 mod problem;
 mod reference;
+mod ring;
 pub mod robustness;
 mod simulation;
 mod solvers;

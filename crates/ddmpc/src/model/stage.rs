@@ -11,6 +11,7 @@ use crate::error::Result;
 use crate::model::discretize::DiscreteModel;
 use crate::model::exact::ExactStages;
 use crate::reference::robot::{Reference, Sample};
+use crate::ring::RingStart;
 
 /// Number of inputs.
 pub const NU: usize = 2;
@@ -33,7 +34,7 @@ pub struct LtvModel {
     /// Index of `x̄_K = [x̄, ȳ, ᾱ]` inside `x̄`.
     pub pose_offset: usize,
     capacity: usize,
-    first: usize,
+    start: RingStart,
     n_stages: usize,
     a: Vec<f64>,
     b: Vec<f64>,
@@ -75,7 +76,7 @@ impl StageBuilder {
 
     /// Writes stage `k` from the reference at `k` and `k + 1` and appends it to the ring.
     pub fn push(&self, model: &mut LtvModel, reference: &Reference) -> Result<()> {
-        let k = model.first + model.n_stages;
+        let k = model.first_stage() + model.n_stages;
         match self {
             StageBuilder::Paper(disc) => {
                 let s = *reference.sample(k);
@@ -132,7 +133,7 @@ impl LtvModel {
     pub fn paper(reference: &Reference, disc: &DiscreteModel) -> Self {
         let b = StageBuilder::Paper(*disc);
         let mut m = b.ring(reference.len() - 1);
-        m.first = reference.first();
+        m.start = RingStart::at(reference.first(), m.capacity);
         for _ in 0..reference.len() - 1 {
             // the paper model cannot fail
             let _ = b.push(&mut m, reference);
@@ -147,7 +148,7 @@ impl LtvModel {
             nx,
             pose_offset,
             capacity,
-            first: 0,
+            start: RingStart::default(),
             n_stages: 0,
             a: vec![0.0; capacity * nx * nx],
             b: vec![0.0; capacity * nx * NU],
@@ -160,14 +161,14 @@ impl LtvModel {
 
     /// Empties the ring; the next stage pushed is `k`.
     pub(crate) fn restart(&mut self, k: usize) {
-        self.first = k;
+        self.start = RingStart::at(k, self.capacity);
         self.n_stages = 0;
         self.revision = next_revision();
     }
 
     /// Drops the stages from `end` on.
     pub(crate) fn truncate(&mut self, end: usize) {
-        self.n_stages = end.saturating_sub(self.first).min(self.n_stages);
+        self.n_stages = end.saturating_sub(self.first_stage()).min(self.n_stages);
         self.revision = next_revision();
     }
 
@@ -181,9 +182,9 @@ impl LtvModel {
 
     /// Records stage `k` (just written) as held, dropping the oldest when full.
     fn commit(&mut self, k: usize) {
-        debug_assert_eq!(k, self.first + self.n_stages);
+        debug_assert_eq!(k, self.first_stage() + self.n_stages);
         if self.n_stages == self.capacity {
-            self.first += 1;
+            self.start.advance(self.capacity);
         } else {
             self.n_stages += 1;
         }
@@ -191,7 +192,7 @@ impl LtvModel {
 
     /// The slot of stage `k`, zeroed where a stage may write.
     pub(crate) fn slot_mut(&mut self, k: usize) -> (&mut [f64], &mut [f64], &mut [f64]) {
-        let i = k % self.capacity;
+        let i = self.start.slot(k, self.capacity);
         let (na, nb, nc) = (self.nx * self.nx, self.nx * NU, self.nx);
         let a = &mut self.a[i * na..(i + 1) * na];
         let b = &mut self.b[i * nb..(i + 1) * nb];
@@ -219,12 +220,12 @@ impl LtvModel {
 
     /// The first stage held.
     pub fn first_stage(&self) -> usize {
-        self.first
+        self.start.first()
     }
 
     /// Whether stage `k` is held.
     pub fn contains(&self, k: usize) -> bool {
-        k >= self.first && k < self.first + self.n_stages
+        k >= self.first_stage() && k < self.first_stage() + self.n_stages
     }
 
     /// Number of stages held.
@@ -237,10 +238,10 @@ impl LtvModel {
         debug_assert!(
             self.contains(k),
             "stage {k} outside {}..{}",
-            self.first,
-            self.first + self.n_stages
+            self.first_stage(),
+            self.first_stage() + self.n_stages
         );
-        k % self.capacity
+        self.start.slot(k, self.capacity)
     }
 
     /// Incremental state dimension, eq (23): `x_p = [x̄; ū(k−1)]`.

@@ -8,6 +8,7 @@ use crate::model::discretize::DiscreteModel;
 use crate::model::dynamics::{wheel_speeds, ContinuousModel};
 use crate::model::params::RobotParams;
 use crate::reference::trajectory::{PathPoint, Trajectory};
+use crate::ring::RingStart;
 
 /// Below this reference speed \[m/s\] the heading `α_r` is undefined.
 pub const MIN_REFERENCE_SPEED: f64 = 1e-6;
@@ -118,7 +119,7 @@ pub struct Sample {
 pub struct Reference {
     /// `T` (s).
     pub sample_time_s: f64,
-    first: usize,
+    start: RingStart,
     len: usize,
     slots: Vec<Sample>,
 }
@@ -153,7 +154,7 @@ impl Reference {
     pub(crate) fn with_capacity(sample_time_s: f64, capacity: usize) -> Self {
         Self {
             sample_time_s,
-            first: 0,
+            start: RingStart::default(),
             len: 0,
             slots: vec![Sample::default(); capacity.max(2)],
         }
@@ -171,17 +172,17 @@ impl Reference {
 
     /// The first sample held.
     pub fn first(&self) -> usize {
-        self.first
+        self.start.first()
     }
 
     /// One past the last sample held.
     pub fn end(&self) -> usize {
-        self.first + self.len
+        self.first() + self.len
     }
 
     /// Whether sample `k` is held.
     pub fn contains(&self, k: usize) -> bool {
-        k >= self.first && k < self.end()
+        k >= self.first() && k < self.end()
     }
 
     /// Sample `k`; it must be held (see [`Self::contains`]).
@@ -190,10 +191,10 @@ impl Reference {
         debug_assert!(
             self.contains(k),
             "sample {k} outside {}..{}",
-            self.first,
+            self.first(),
             self.end()
         );
-        &self.slots[k % self.slots.len()]
+        &self.slots[self.start.slot(k, self.slots.len())]
     }
 
     /// `[x_r, y_r, α_r](k)`.
@@ -229,30 +230,30 @@ impl Reference {
 
     /// Restarts the ring at sample `k`.
     pub(crate) fn reset(&mut self, k: usize, s: Sample) {
-        self.first = k;
-        self.len = 1;
         let n = self.slots.len();
-        self.slots[k % n] = s;
+        self.start = RingStart::at(k, n);
+        self.len = 1;
+        self.slots[self.start.slot(k, n)] = s;
     }
 
     /// Drops the samples from `end` on.
     pub(crate) fn truncate(&mut self, end: usize) {
-        self.len = end.saturating_sub(self.first).min(self.len);
+        self.len = end.saturating_sub(self.first()).min(self.len);
     }
 
     /// The last sample held, mutably (its `u_d` is written when the next one is known).
     fn last_mut(&mut self) -> &mut Sample {
         let (n, i) = (self.slots.len(), self.end() - 1);
-        &mut self.slots[i % n]
+        &mut self.slots[self.start.slot(i, n)]
     }
 
     /// Appends the sample `end()`, dropping the oldest when full.
     fn push(&mut self, s: Sample) {
         let n = self.slots.len();
         let k = self.end();
-        self.slots[k % n] = s;
+        self.slots[self.start.slot(k, n)] = s;
         if self.len == n {
-            self.first += 1;
+            self.start.advance(n);
         } else {
             self.len += 1;
         }
