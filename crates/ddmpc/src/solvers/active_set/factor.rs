@@ -238,12 +238,9 @@ impl Factor {
                 // the block's later columns take column j's update now, in pivot order
                 let (head, tail) = l.split_at_mut((j + 1) * n);
                 let col_j = &head[j * n..];
-                for (c, lc) in tail
-                    .chunks_exact_mut(n)
-                    .take(k + 3 - j)
-                    .enumerate()
-                    .map(|(i, v)| (j + 1 + i, v))
-                {
+                // columns by index, not `chunks_exact_mut(n)`, which divides by `n` each call
+                for c in j + 1..k + 4 {
+                    let lc = &mut tail[(c - j - 1) * n..(c - j) * n];
                     let a = col_j[c];
                     if a != 0.0 {
                         for (v, &x) in lc[c..n].iter_mut().zip(&col_j[c..n]) {
@@ -256,11 +253,8 @@ impl Factor {
             let (c0, rest) = head[k * n..].split_at(n);
             let (c1, rest) = rest.split_at(n);
             let (c2, c3) = rest.split_at(n);
-            for (c, lc) in tail
-                .chunks_exact_mut(n)
-                .enumerate()
-                .map(|(i, v)| (k + 4 + i, v))
-            {
+            for c in k + 4..n {
+                let lc = &mut tail[(c - k - 4) * n..(c - k - 3) * n];
                 let m = [c0[c], c1[c], c2[c], c3[c]];
                 if m.iter().all(|&x| x != 0.0) {
                     for ((((v, &x0), &x1), &x2), &x3) in lc[c..n]
@@ -300,11 +294,8 @@ impl Factor {
             pivot_column(l, n, k1)?;
             let (head, tail) = l.split_at_mut((k + 2) * n);
             let (colk, colk1) = head[k * n..].split_at(n);
-            for (c, lc) in tail
-                .chunks_exact_mut(n)
-                .enumerate()
-                .map(|(i, v)| (k + 2 + i, v))
-            {
+            for c in k + 2..n {
+                let lc = &mut tail[(c - k - 2) * n..(c - k - 1) * n];
                 let (a, b) = (colk[c], colk1[c]);
                 let (lk, lk1) = (&colk[c..n], &colk1[c..n]);
                 match (a != 0.0, b != 0.0) {
