@@ -323,6 +323,23 @@ fn four_amps(n: usize) -> MpcConfig {
     .unwrap()
 }
 
+/// The largest gap, relative to `1 + |z|`, between the controller's last active-set solution
+/// and the bare solver's on the same dense problem factored afresh; asserts it is at most 1e-9.
+fn fresh_factor_gap(ctrl: &Controller, what: &str) -> f64 {
+    let path = internals::active_set(ctrl).unwrap();
+    let qp = dense_qp(ctrl);
+    let mut fresh = ActiveSetQp::new(qp.n, qp.lower.len(), ActiveSetSettings::default()).unwrap();
+    let o = fresh.solve(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, None);
+    assert!(o.is_solved(), "{what}: {o:?}");
+    let mut worst = 0.0f64;
+    for (i, (a, b)) in path.solution().iter().zip(fresh.solution()).enumerate() {
+        let gap = (a - b).abs() / (1.0 + b.abs());
+        assert!(gap <= 1e-9, "{what}, z[{i}]: {a} against {b} afresh");
+        worst = worst.max(gap);
+    }
+    worst
+}
+
 /// From N = 6 on, each step's factor is the last step's slid one stage on (copied and
 /// updated by the three pose rows of the new last stage, no Cholesky). Along the paper loop
 /// with 4 A, every step after the first slides at N = 6, 20 and 45 (none at N = 5), and each
@@ -345,17 +362,7 @@ fn slid_factors_give_the_optimum_of_a_fresh_factor() {
             assert!(out.status.is_solved(), "N = {n}, k = {k}: {:?}", out.status);
             let path = internals::active_set(&ctrl).unwrap();
             slid += usize::from(path.slid());
-            let qp = dense_qp(&ctrl);
-            let mut fresh =
-                ActiveSetQp::new(qp.n, qp.lower.len(), ActiveSetSettings::default()).unwrap();
-            let o = fresh.solve(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, None);
-            assert!(o.is_solved(), "N = {n}, k = {k}: {o:?}");
-            for (i, (a, b)) in path.solution().iter().zip(fresh.solution()).enumerate() {
-                assert!(
-                    (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
-                    "N = {n}, k = {k}, z[{i}]: {a} against {b}"
-                );
-            }
+            fresh_factor_gap(&ctrl, &format!("N = {n}, k = {k}"));
         }
         let want = if n >= 6 { run.state.len() - 1 } else { 0 };
         assert_eq!(slid, want, "N = {n}");
@@ -401,16 +408,7 @@ fn a_factor_slid_for_twenty_thousand_steps_keeps_the_optimum_of_a_fresh_one() {
         binding += usize::from(binds);
         // every binding step in the last lap, and every 500th step before it
         if k % 500 == 0 || (binds && k + 630 >= steps) {
-            let qp = dense_qp(&ctrl);
-            let mut fresh =
-                ActiveSetQp::new(qp.n, qp.lower.len(), ActiveSetSettings::default()).unwrap();
-            let o = fresh.solve(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, None);
-            assert!(o.is_solved(), "k = {k}: {o:?}");
-            for (i, (a, b)) in path.solution().iter().zip(fresh.solution()).enumerate() {
-                let gap = (a - b).abs() / (1.0 + b.abs());
-                assert!(gap <= 1e-9, "k = {k}, z[{i}]: {a} slid against {b} afresh");
-                worst = worst.max(gap);
-            }
+            worst = worst.max(fresh_factor_gap(&ctrl, &format!("k = {k}")));
             checked += 1;
         }
         plant.advance(&mut state, out.u);
