@@ -37,6 +37,7 @@ struct Worst {
     kkt: f64,
     cold_iterations: usize,
     warm_right_iterations: usize,
+    scaled_violation: f64,
 }
 
 /// Accuracy thresholds of the suites.
@@ -102,6 +103,16 @@ fn check_against_clarabel(qp: &Qp, rng: &mut Rng, worst: &mut Worst, what: &str,
             "{what}, {label}: {out:?}"
         );
         let z = s.solution();
+        // The optimum is certified to the solver's own tolerance, not only to the KKT check's:
+        // beside rounding (the rows' products in the unscaled `z`), no row is violated by more
+        // than `primal_tolerance` relative to `‖a_i‖ + |bound|`.
+        let z_max = z.iter().fold(1f64, |m, v| m.max(v.abs()));
+        let violation = qp.scaled_violation(z);
+        worst.scaled_violation = worst.scaled_violation.max(violation);
+        assert!(
+            violation <= ActiveSetSettings::default().primal_tolerance + 1e-14 * z_max,
+            "{what}, {label}: a row violated by {violation:e} (relative)"
+        );
         let k = kkt(qp, z, s.multipliers());
         worst.kkt = worst.kkt.max(k.max());
         assert!(k.max() <= KKT_MAX, "{what}, {label}: KKT {k:?}");

@@ -30,6 +30,26 @@ impl Qp {
     pub fn row_dot(&self, i: usize, z: &[f64]) -> f64 {
         self.row(i).iter().zip(z).map(|(a, b)| a * b).sum()
     }
+    /// The largest violation of a row with a nonzero entry, each side over `‖a_i‖ + |bound|`:
+    /// the measure the solver's tolerance bounds when it reports an optimum.
+    pub fn scaled_violation(&self, z: &[f64]) -> f64 {
+        let mut worst = f64::NEG_INFINITY;
+        for i in 0..self.m() {
+            let norm = self.row(i).iter().map(|v| v * v).sum::<f64>().sqrt();
+            if norm == 0.0 {
+                continue;
+            }
+            let s = self.row_dot(i, z);
+            let (lo, up) = (self.lower[i], self.upper[i]);
+            if lo.is_finite() {
+                worst = worst.max((lo - s) / (norm + lo.abs()));
+            }
+            if up.is_finite() {
+                worst = worst.max((s - up) / (norm + up.abs()));
+            }
+        }
+        worst
+    }
     pub fn objective(&self, z: &[f64]) -> f64 {
         let n = self.n;
         let mut f = 0.0;

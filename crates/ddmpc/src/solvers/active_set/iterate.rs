@@ -144,9 +144,10 @@ impl ActiveSetQp {
     }
 
     /// The inactive constraint with the largest scaled violation above the tolerance
-    /// (the lowest index among equals).
-    fn most_violated(&self) -> Option<usize> {
-        let mut best = self.settings.primal_tolerance;
+    /// (the lowest index among equals), and the largest scaled violation of any inactive
+    /// constraint (−∞ if none has a finite bound).
+    pub(super) fn most_violated(&self) -> (Option<usize>, f64) {
+        let mut top = f64::NEG_INFINITY;
         let mut found = None;
         for i in 0..self.m {
             if self.state[i] != INACTIVE {
@@ -156,20 +157,36 @@ impl ActiveSetQp {
             let (lo, up) = (self.lower[i], self.upper[i]);
             if lo > f64::NEG_INFINITY {
                 let v = (lo - s) * self.inv_lower[i];
-                if v > best {
-                    best = v;
+                if v > top {
+                    top = v;
                     found = Some(2 * i);
                 }
             }
             if up < f64::INFINITY {
                 let v = (s - up) * self.inv_upper[i];
-                if v > best {
-                    best = v;
+                if v > top {
+                    top = v;
                     found = Some(2 * i + 1);
                 }
             }
         }
-        found
+        (found.filter(|_| top > self.settings.primal_tolerance), top)
+    }
+
+    /// Whether moving the iterate from `before` to `x` keeps every inactive constraint's
+    /// scaled violation within half the tolerance, given `top`, the largest before the move:
+    /// a row's violation `(l − a·z) / (‖a‖ + |l|)` changes by at most `‖a‖ ‖Δz‖ / (‖a‖ + |l|)
+    /// ≤ ‖Δz‖`, `Δz = D Δx` (the rows' norms are of the unscaled rows). A non-finite move
+    /// is never within.
+    pub(super) fn moved_within(&self, before: &[f64], top: f64) -> bool {
+        let dz2: f64 = self
+            .x
+            .iter()
+            .zip(before)
+            .zip(&self.scale)
+            .map(|((&x, &b), &d)| ((x - b) * d) * ((x - b) * d))
+            .sum();
+        top + dz2.sqrt() <= 0.5 * self.settings.primal_tolerance
     }
 
     /// Loads the problem, warm-starts and iterates; the inputs are already checked.
@@ -229,7 +246,8 @@ impl ActiveSetQp {
                 verified = true;
                 next_refactor = iter + refactor_every;
             }
-            let Some(c) = self.most_violated() else {
+            let (violated, top) = self.most_violated();
+            let Some(c) = violated else {
                 if !self.x.iter().all(|v| v.is_finite()) {
                     return self.finish(ActiveSetStatus::NumericalError, iter);
                 }
@@ -237,8 +255,18 @@ impl ActiveSetQp {
                     return self.finish(ActiveSetStatus::Solved, iter);
                 }
                 // Accept only what the factorisation itself gives, not the updated iterate.
+                // The updated one is kept in `z` (free until the next direction): when the
+                // refresh moves it too little to make any row violated, that is certified
+                // without scanning the rows again.
+                let mut before = std::mem::take(&mut self.z);
+                before.copy_from_slice(&self.x);
                 self.refresh();
                 verified = self.drop_negative() == 0;
+                let within = verified && self.moved_within(&before, top);
+                self.z = before;
+                if within {
+                    return self.finish(ActiveSetStatus::Solved, iter);
+                }
                 continue;
             };
             verified = false;
