@@ -32,7 +32,8 @@
 //! - **Termination.** Ties are broken by the lowest index, an iteration cap bounds the work,
 //!   the factorisation is rebuilt every `refactor_every` iterations, and the answer is
 //!   accepted only after `x` and the multipliers are recomputed from the factorisation and
-//!   checked. A violated constraint that is dependent on the active set with no multiplier to
+//!   checked (the rows are scanned again only when the recomputation moved `x` by more than
+//!   the rows' margin can take). A violated constraint that is dependent on the active set with no multiplier to
 //!   decrease proves the problem infeasible.
 //! - **Sliding Hessians.** A receding horizon's condensed Hessian at the next step is the
 //!   last one with its first stage dropped, a new stage in front and a low-rank term of the
