@@ -12,6 +12,8 @@ from . import _core
 
 # Defaults come from the Rust core, so the two cannot drift apart.
 _D = _core.DEFAULT_CONFIG
+# `MeasurementNoise`'s fields in the order of `measurement_noise`
+_NOISE_FIELDS = ("position", "angle", "relative_speed", "relative_current")
 
 
 def _floats(name: str, value: Any, n: int) -> tuple[float, ...]:
@@ -104,10 +106,21 @@ class MpcConfig:
     """Kalman filter random walk per sample of the disturbances ``[voltage (fraction of U0),
     axle torque N·m, speed gain and side slip (relative), yaw rate rad/s]``."""
     kf_measurement_noise: Sequence[float] = tuple(_D["kf_measurement_noise"])
-    """Kalman filter measurement noise ``[current A, wheel speed rad/s, position m,
-    heading rad]``."""
+    """Kalman filter measurement noise floor ``[current A, wheel speed rad/s, position m,
+    heading rad]``, added (in variance) to ``measurement_noise``."""
+    measurement_noise: Any = tuple(_D["measurement_noise"])
+    """The sensors' noise, as a ``MeasurementNoise`` (its seed is ignored) or
+    ``(position m, angle rad, relative_speed, relative_current)``; the relative ones scale
+    the reference's wheel speeds and currents. The filter's measurement covariance follows
+    it. All zero (the default) declares none; ``simulate`` with ``noise`` then gives the
+    controller the simulated noise."""
 
     def __post_init__(self) -> None:
+        noise = self.measurement_noise
+        if all(hasattr(noise, a) for a in _NOISE_FIELDS):
+            object.__setattr__(
+                self, "measurement_noise", tuple(getattr(noise, a) for a in _NOISE_FIELDS)
+            )
         for name, n in (
             ("Qy", 3),
             ("Rdu", 2),
@@ -116,6 +129,7 @@ class MpcConfig:
             ("kf_state_noise", 4),
             ("kf_disturbance_noise", 4),
             ("kf_measurement_noise", 4),
+            ("measurement_noise", 4),
         ):
             object.__setattr__(self, name, _floats(name, getattr(self, name), n))
         # checked once, here; controllers and simulations take the native copy as it is

@@ -1,9 +1,11 @@
-//! Prints the robustness table of the README:
+//! Prints the robustness table of docs/model.md:
 //! `cargo run --release --example robustness [-- --qy 1,10,10 --rdu 10,10 --horizon 5]`.
-//! Each model runs without and with offset-free tracking (`offset_free`, full measurement).
+//! Both models, each without and with offset-free tracking, on the S-curve, the circle (RMS
+//! over the last 30 s) and the figure eight (RMS over its last lap); the controller is nominal
+//! and only the plant and the measurements are perturbed.
 
-use ddmpc::robustness::{run_scenarios, standard_scenarios};
-use ddmpc::{ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams};
+use ddmpc::robustness::{run_table, table_scenarios, table_trajectories, TableRow};
+use ddmpc::{ModelKind, MpcConfig, MpcSettings, RobotParams};
 
 fn list<const M: usize>(v: Option<String>) -> [f64; M] {
     let vals: Vec<f64> = v
@@ -35,30 +37,40 @@ fn main() -> Result<(), ddmpc::Error> {
             }
         }
     }
-    println!("| model | offset-free | scenario | RMS error [m] | max error [m] | u range | peak current between samples [A] | fallbacks |");
-    println!("|---|---|---|---|---|---|---|---|");
-    for (model, offset_free) in [
-        (ModelKind::Paper, false),
-        (ModelKind::Paper, true),
-        (ModelKind::Exact, false),
-        (ModelKind::Exact, true),
-    ] {
+    let (trajectories, scenarios) = (table_trajectories()?, table_scenarios(&p));
+    let run = |model, offset_free| -> Result<Vec<TableRow>, ddmpc::Error> {
         let cfg = MpcConfig::new(MpcSettings {
             model,
             offset_free,
             ..base.clone()
         })?;
-        for (name, r) in run_scenarios(&p, &cfg, &PaperSCurve, &standard_scenarios(&p))? {
+        run_table(&p, &cfg, &trajectories, &scenarios)
+    };
+    println!(
+        "| trajectory | scenario | model | RMS [m] | RMS offset-free [m] | ratio | u range \
+         (offset-free) | at a bound | peak current between samples [A] | fallbacks |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for model in [ModelKind::Paper, ModelKind::Exact] {
+        let (plain, of) = (run(model, false)?, run(model, true)?);
+        for (a, b) in plain.iter().zip(&of) {
             println!(
-                "| {} | {} | {name} | {:.4} | {:.4} | [{:.3}, {:.3}] | {:.2} | {} |",
+                "| {} | {} | {} | {:.4} | {:.4} | {:.2} | [{:.2}, {:.2}] | {:.0} % / {:.0} % | \
+                 {:.2} / {:.2} | {} / {} |",
+                a.trajectory,
+                a.scenario,
                 model.as_str(),
-                if offset_free { "yes" } else { "no" },
-                r.rms_position_error(),
-                r.max_position_error(),
-                r.u_min(),
-                r.u_max(),
-                r.peak_current_between_samples_a,
-                r.fallback_steps()
+                a.rms_m,
+                b.rms_m,
+                b.rms_m / a.rms_m.max(1e-300),
+                b.u_range[0],
+                b.u_range[1],
+                100.0 * a.at_bound,
+                100.0 * b.at_bound,
+                a.peak_current_a,
+                b.peak_current_a,
+                a.fallbacks,
+                b.fallbacks
             );
         }
     }

@@ -278,9 +278,16 @@ pub struct MpcSettings {
     /// `[voltage (fraction of U0), wheel torque N·m, speed gain and side slip (relative),
     /// yaw rate rad/s]`.
     pub kf_disturbance_noise: [f64; 4],
-    /// Kalman filter: measurement noise (standard deviations)
-    /// `[current A, wheel speed rad/s, position m, heading rad]`.
+    /// Kalman filter: measurement noise floor (standard deviations)
+    /// `[current A, wheel speed rad/s, position m, heading rad]`, added (in variance) to
+    /// [`Self::measurement_noise`].
     pub kf_measurement_noise: [f64; 4],
+    /// The sensors' noise as the simulation's `MeasurementNoise` declares it (standard
+    /// deviations): `[position m, heading rad, speed relative, current relative]`, the
+    /// relative ones of the reference's wheel speeds and currents. The filter's measurement
+    /// covariance follows it; all zero (the default) declares none, and a simulation with
+    /// noise then gives its controller the simulated noise.
+    pub measurement_noise: [f64; 4],
 }
 
 impl Default for MpcSettings {
@@ -311,6 +318,7 @@ impl Default for MpcSettings {
             kf_state_noise: [0.5, 5.0, 0.01, 0.01],
             kf_disturbance_noise: [0.1, 0.1, 0.02, 0.1],
             kf_measurement_noise: [0.05, 1.0, 0.01, 0.01],
+            measurement_noise: [0.0; 4],
         }
     }
 }
@@ -538,7 +546,14 @@ impl MpcSettings {
             "kf_measurement_noise",
             FieldKind::Floats(4),
             "A, rad/s, m, rad",
-            "Kalman filter measurement noise of [current, wheel speed, position, heading]",
+            "Kalman filter measurement noise floor of [current, wheel speed, position, heading]",
+        ),
+        field(
+            "measurement_noise",
+            FieldKind::Floats(4),
+            "m, rad, 1, 1",
+            "declared sensor noise [position, heading, relative speed, relative current]; the \
+             filter's measurement covariance follows it (zero: none declared)",
         ),
     ];
 
@@ -571,6 +586,7 @@ impl MpcSettings {
             "kf_state_noise" => V::Floats(self.kf_state_noise.to_vec()),
             "kf_disturbance_noise" => V::Floats(self.kf_disturbance_noise.to_vec()),
             "kf_measurement_noise" => V::Floats(self.kf_measurement_noise.to_vec()),
+            "measurement_noise" => V::Floats(self.measurement_noise.to_vec()),
             _ => return Err(unknown(name)),
         })
     }
@@ -613,6 +629,7 @@ impl MpcSettings {
             ("kf_state_noise", V::Floats(v)) => self.kf_state_noise = array(name, &v)?,
             ("kf_disturbance_noise", V::Floats(v)) => self.kf_disturbance_noise = array(name, &v)?,
             ("kf_measurement_noise", V::Floats(v)) => self.kf_measurement_noise = array(name, &v)?,
+            ("measurement_noise", V::Floats(v)) => self.measurement_noise = array(name, &v)?,
             (n, v) if Self::FIELDS.iter().any(|f| f.name == n) => return Err(wrong(&v)),
             (n, _) => return Err(unknown(n)),
         }
@@ -695,6 +712,7 @@ impl MpcSettings {
         for (name, v) in [
             ("kf_state_noise", &self.kf_state_noise),
             ("kf_disturbance_noise", &self.kf_disturbance_noise),
+            ("measurement_noise", &self.measurement_noise),
         ] {
             for (i, &s) in v.iter().enumerate() {
                 non_negative(&format!("{name}[{i}]"), s)?;

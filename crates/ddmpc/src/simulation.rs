@@ -163,9 +163,16 @@ struct Normal {
 }
 
 impl Normal {
+    /// Every seed its own stream: the state is the seed through SplitMix64's finaliser, a
+    /// bijection of `u64`, so neighbouring seeds start far apart (xorshift needs a nonzero
+    /// state; the one seed that maps to zero takes the finaliser's constant instead).
     fn new(seed: u64) -> Self {
+        let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
         Self {
-            state: seed ^ 0x9E37_79B9_7F4A_7C15 | 1,
+            state: if z == 0 { 0x9E37_79B9_7F4A_7C15 } else { z },
             spare: None,
         }
     }
@@ -221,6 +228,18 @@ pub fn simulate(
     options: &SimulationOptions,
 ) -> Result<SimulationResult> {
     validate_options(options)?;
+    // a controller that declares no sensor noise gets the simulated one
+    let config = match options.noise {
+        Some(n) if config.measurement_noise == [0.0; 4] => config.with(|s| {
+            s.measurement_noise = [
+                n.position_m,
+                n.angle_rad,
+                n.relative_speed,
+                n.relative_current,
+            ]
+        })?,
+        _ => config,
+    };
     let t_s = config.T;
     let mut ctrl = Controller::new(params, config, trajectory)?;
     let n_rows = match options.t_end_s {
@@ -317,4 +336,29 @@ pub fn simulate(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn neighbouring_seeds_give_independent_noise() {
+        // the old seeding (`seed ^ C | 1`) gave seeds 2k and 2k + 1 the same stream
+        for seed in 0..2000u64 {
+            let (mut a, mut b) = (Normal::new(seed), Normal::new(seed + 1));
+            let xa: Vec<f64> = (0..64).map(|_| a.sample()).collect();
+            let xb: Vec<f64> = (0..64).map(|_| b.sample()).collect();
+            assert!(xa.iter().zip(&xb).all(|(u, v)| u != v), "seeds {seed}, {}", seed + 1);
+            // and uncorrelated: |r| of 64 normal pairs is below 0.5 with overwhelming odds
+            let r: f64 = xa.iter().zip(&xb).map(|(u, v)| u * v).sum::<f64>()
+                / (xa.iter().map(|u| u * u).sum::<f64>() * xb.iter().map(|v| v * v).sum::<f64>())
+                    .sqrt();
+            assert!(r.abs() < 0.5, "seeds {seed}, {}: correlation {r}", seed + 1);
+        }
+        for seed in [0, u64::MAX, 0x9E37_79B9_7F4A_7C15u64.wrapping_neg()] {
+            let mut g = Normal::new(seed);
+            assert!((0..100).map(|_| g.sample()).all(f64::is_finite), "seed {seed}");
+        }
+    }
 }

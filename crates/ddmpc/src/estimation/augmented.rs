@@ -46,6 +46,11 @@ impl AugmentedFilter {
         }
     }
 
+    /// The diagonal of `R`, one variance per measurement row (it may change every step).
+    pub fn measurement_variance_mut(&mut self) -> &mut [f64] {
+        &mut self.r
+    }
+
     /// Time update `z ← F z + [w; 0]`, `P ← F P Fᵀ + Q` with `F = [[A, B_d], [0, I]]`; `a` is
     /// `nx × nx`, `b_d` is `nx × n_d`, both column-major, `p` is `nz × nz` column-major and
     /// symmetric.

@@ -2,6 +2,7 @@
 
 use nalgebra::{DMatrix, Matrix4x2};
 
+use super::filter_model::FilterModel;
 use crate::error::{Error, Result};
 use crate::model::stage::LtvModel;
 use crate::reference::robot::Reference;
@@ -105,6 +106,18 @@ impl DisturbanceModel {
     /// half a sample's turn. They need not be exact: the estimate absorbs the difference, and
     /// the same `B_d` serves the filter and the prediction.
     pub fn fill(&self, model: &LtvModel, reference: &Reference, k: usize, out: &mut [f64]) {
+        self.fill_stage((model.a(k), model.b(k)), model, reference, k, out);
+    }
+
+    /// [`Self::fill`] on the stage `(A, B)` = `ab` of `model`'s shape (the filter's stage).
+    pub(crate) fn fill_stage(
+        &self,
+        (a, b): (&[f64], &[f64]),
+        model: &LtvModel,
+        reference: &Reference,
+        k: usize,
+        out: &mut [f64],
+    ) {
         let (nx, po) = (model.nx, model.pose_offset);
         let t = reference.sample_time_s;
         out.fill(0.0);
@@ -113,7 +126,6 @@ impl DisturbanceModel {
         let v = 0.5 * (reference.v(k) + reference.v(k + 1));
         let v = v.signum() * v.abs().max(MIN_GAIN_SPEED);
         let omega = 0.5 * (reference.omega(k) + reference.omega(k + 1));
-        let (a, b) = (model.a(k), model.b(k));
         let heading = &a[(po + 2) * nx..(po + 3) * nx];
         // yaw rate `w` over the sample: the heading moves by `w T`, the position by half of it
         let yaw = |o: &mut [f64], w: f64| {
@@ -159,12 +171,13 @@ impl DisturbanceModel {
             .then(|| [(b11 * t0 - b01 * t1) / det, (b00 * t1 - b10 * t0) / det])
     }
 
-    /// The detectability condition of offset-free estimation at every stage:
-    /// `rank [I − A(k), −B_d(k); C, C_d] = n_x + n_d` with the measured rows `C` and
+    /// The detectability condition of offset-free estimation at every stage of the filter's
+    /// model: `rank [I − A(k), −B_d(k); C, C_d] = n_x + n_d` with the measured rows `C` and
     /// `C_d = 0` (every disturbance here enters the dynamics). Fails naming the first stage.
-    pub fn check_rank(
+    pub(crate) fn check_rank(
         &self,
         model: &LtvModel,
+        filter: &mut FilterModel,
         reference: &Reference,
         measured_states: &[usize],
         stages: usize,
@@ -177,8 +190,10 @@ impl DisturbanceModel {
         let cd = DMatrix::zeros(ny, nd);
         let mut bd = vec![0.0; nx * nd];
         for k in 0..stages {
-            self.fill(model, reference, k, &mut bd);
-            let a = DMatrix::from_column_slice(nx, nx, model.a(k));
+            filter.load(model, k);
+            let (a, b) = filter.stage(model, k);
+            self.fill_stage((a, b), model, reference, k, &mut bd);
+            let a = DMatrix::from_column_slice(nx, nx, a);
             let b = DMatrix::from_column_slice(nx, nd, &bd);
             let rank = offset_free_rank(&(DMatrix::identity(nx, nx) - a), &b, &c, &cd);
             if rank < nx + nd {

@@ -53,6 +53,7 @@
 
 pub(crate) mod augmented;
 pub(crate) mod disturbance;
+pub(crate) mod filter_model;
 pub(crate) mod kalman;
 
 use nalgebra::{DMatrix, DVector, Matrix2x4};
@@ -63,6 +64,7 @@ use crate::model::stage::LtvModel;
 use crate::reference::robot::{wrap_angle, Reference};
 use augmented::AugmentedFilter;
 use disturbance::{Disturbance, DisturbanceModel, ALL_DISTURBANCES};
+use filter_model::FilterModel;
 
 /// What the estimator holds after a step: the plant state and the disturbances.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,9 +107,14 @@ pub struct Estimator {
     horizon: usize,
     c_d: Matrix2x4<f64>,
     q: DMatrix<f64>,
-    r: DMatrix<f64>,
     p0: DMatrix<f64>,
+    /// Per measurement row: the variance that does not change (the floor and the declared
+    /// absolute noise), and the declared relative noise with the reference state it scales.
+    r_fixed: Vec<f64>,
+    r_relative: Vec<(f64, usize)>,
     filter: AugmentedFilter,
+    /// The stage the filter runs on (the paper model's without its velocity delay).
+    filter_model: FilterModel,
     /// Work buffers of a step: `[x̄; d]`, its covariance (column-major), the innovation,
     /// `B ū + c` and `B_d` (column-major) of one stage.
     z: Vec<f64>,
@@ -150,7 +157,14 @@ impl Estimator {
             .map(|&i| if i < 4 { i } else { po + i - 4 })
             .collect();
         let ny = measured_states.len();
-        disturbances.check_rank(model, reference, &measured_states, model.n_stages())?;
+        let mut filter_model = FilterModel::new(model);
+        disturbances.check_rank(
+            model,
+            &mut filter_model,
+            reference,
+            &measured_states,
+            model.n_stages(),
+        )?;
         let nd = disturbances.len();
         let nz = nx + nd;
         let [s_cur, s_speed, s_pos, s_head] = config.kf_state_noise;
@@ -185,15 +199,25 @@ impl Estimator {
             q[(nx + j, nx + j)] = s * s;
             p0[(nx + j, nx + j)] = (100.0 * s).powi(2);
         }
-        let mut r = DMatrix::zeros(ny, ny);
-        for (row, &i) in measured_states.iter().enumerate() {
-            r[(row, row)] = meas_sigma(i).powi(2);
-        }
+        // the declared sensor noise: absolute on the pose, relative on speeds and currents
+        let [n_pos, n_head, n_speed, n_cur] = config.measurement_noise;
+        let declared = |i: usize| match i {
+            0 | 1 => (0.0, n_cur),
+            2 | 3 => (0.0, n_speed),
+            i if i == po + 2 => (n_head, 0.0),
+            _ => (n_pos, 0.0),
+        };
+        let r_fixed: Vec<f64> = measured_states
+            .iter()
+            .map(|&i| meas_sigma(i).powi(2) + declared(i).0.powi(2))
+            .collect();
+        let r_relative: Vec<(f64, usize)> =
+            measured_states.iter().map(|&i| (declared(i).1, i)).collect();
         let filter = AugmentedFilter::new(
             nx,
             measured_states.clone(),
             q.diagonal().as_slice().to_vec(),
-            r.diagonal().as_slice().to_vec(),
+            r_fixed.clone(),
         );
         let snapshot = || Snapshot {
             k: None,
@@ -208,9 +232,11 @@ impl Estimator {
             horizon: config.N,
             c_d,
             q,
-            r,
             p0,
+            r_fixed,
+            r_relative,
             filter,
+            filter_model,
             z: vec![0.0; nz],
             p: vec![0.0; nz * nz],
             e: vec![0.0; ny],
@@ -262,12 +288,14 @@ impl Estimator {
                 self.z.copy_from_slice(base.x.as_slice());
                 self.p.copy_from_slice(base.p.as_slice());
                 self.load_transition(model, reference, k - 1, du);
+                let (a, _) = self.filter_model.stage(model, k - 1);
                 self.filter
-                    .predict(&mut self.z, &mut self.p, model.a(k - 1), &self.b_d, &self.w);
+                    .predict(&mut self.z, &mut self.p, a, &self.b_d, &self.w);
                 for (row, &s) in self.measured_states.iter().enumerate() {
                     self.e[row] = y_dev[row] - self.z[s];
                 }
                 self.e[self.heading] = wrap_angle(self.e[self.heading]);
+                self.load_measurement_noise(reference, k);
                 self.filter.update(&mut self.z, &mut self.p, &mut self.e)?;
                 if i == 0 {
                     std::mem::swap(&mut self.last, &mut self.before_last);
@@ -310,12 +338,30 @@ impl Estimator {
         Ok(())
     }
 
-    /// `B_d` and `w = B ū + c` of stage `k`: with `A(k)`, the transition
+    /// `R(k)`: the fixed variances plus the relative noise of the reference's speeds and
+    /// currents at `k` (the plant's are near them; the filter's gain must not depend on the
+    /// noisy measurement itself).
+    fn load_measurement_noise(&mut self, reference: &Reference, k: usize) {
+        let x_r = reference.x_d(k);
+        let r = self.filter.measurement_variance_mut();
+        for ((o, &fixed), &(rel, i)) in r.iter_mut().zip(&self.r_fixed).zip(&self.r_relative) {
+            *o = if rel > 0.0 {
+                fixed + (rel * x_r[i]).powi(2)
+            } else {
+                fixed
+            };
+        }
+    }
+
+    /// The filter's stage `k`, its `B_d` and `w = B ū + c`: with its `A`, the transition
     /// `F = [[A, B_d], [0, I]]`, `[w; 0]`.
     fn load_transition(&mut self, model: &LtvModel, reference: &Reference, k: usize, du: [f64; 2]) {
         let nx = self.nx;
-        self.disturbances.fill(model, reference, k, &mut self.b_d);
-        let (b, c) = (model.b(k), model.c(k));
+        self.filter_model.load(model, k);
+        let (a, b) = self.filter_model.stage(model, k);
+        self.disturbances
+            .fill_stage((a, b), model, reference, k, &mut self.b_d);
+        let c = model.c(k);
         for r in 0..nx {
             self.w[r] = c[r] + b[r] * du[0] + b[nx + r] * du[1];
         }
@@ -384,9 +430,10 @@ impl Estimator {
         DMatrix<f64>,
     ) {
         self.load_transition(model, reference, k, du);
+        let a = self.filter_model.stage(model, k).0.to_vec();
         let (nx, nz) = (self.nx, self.z.len());
         let mut f = DMatrix::identity(nz, nz);
-        f.view_mut((0, 0), (nx, nx)).copy_from_slice(model.a(k));
+        f.view_mut((0, 0), (nx, nx)).copy_from_slice(&a);
         f.view_mut((0, nx), (nx, nz - nx))
             .copy_from_slice(&self.b_d);
         let mut w = DVector::zeros(nz);
@@ -395,6 +442,10 @@ impl Estimator {
         for (row, &i) in self.measured_states.iter().enumerate() {
             h[(row, i)] = 1.0;
         }
-        (f, w, self.q.clone(), h, self.r.clone(), self.p0.clone())
+        self.load_measurement_noise(reference, k);
+        let r = DMatrix::from_diagonal(&DVector::from_column_slice(
+            self.filter.measurement_variance_mut(),
+        ));
+        (f, w, self.q.clone(), h, r, self.p0.clone())
     }
 }
