@@ -252,9 +252,13 @@ pub struct MpcSettings {
     pub soft_constraint_weight: f64,
     /// Prediction model.
     pub model: ModelKind,
-    /// Iteration limit of the QP solver.
+    /// Iteration limit of each QP solve, honoured as given: active-set changes (one row added
+    /// or dropped) for the active set, interior-point iterations for Clarabel. A solve that
+    /// hits it falls back ([`StepStatus::MaxIterations`](crate::StepStatus::MaxIterations)).
     pub max_iterations: u32,
-    /// Wall-time limit of one solve \[s\]; `None` for none. A solve that hits it falls back.
+    /// Wall-time limit of one QP solve \[s\], checked before each iteration; `None` for none.
+    /// A solve that hits it falls back
+    /// ([`StepStatus::MaxTime`](crate::StepStatus::MaxTime)).
     pub time_limit: Option<f64>,
     /// Try the unconstrained optimum first and skip the QP solve when it satisfies every
     /// constraint (it is then the QP's optimum): up to
@@ -308,7 +312,7 @@ impl Default for MpcSettings {
             output_max: [f64::INFINITY; 3],
             soft_constraint_weight: 1e4,
             model: ModelKind::Paper,
-            max_iterations: 100,
+            max_iterations: 1000,
             time_limit: None,
             fast_path: true,
             formulation: Formulation::Auto,
@@ -490,7 +494,7 @@ impl MpcSettings {
         field("model", FieldKind::Choice(MODELS), "", "prediction model"),
         count(
             "max_iterations",
-            "iteration limit of the QP solver",
+            "iteration limit of each QP solve (active-set changes or interior-point iterations)",
             ITERATIONS_RANGE,
         ),
         field(

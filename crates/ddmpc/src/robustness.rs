@@ -254,11 +254,10 @@ pub fn run_table(
     for t in trajectories {
         for s in scenarios {
             let r = simulate(*params, config.clone(), &*t.trajectory, &s.options)?;
-            let at_bound = r
-                .u
-                .iter()
-                .filter(|u| u.iter().any(|&v| v <= lo + tol || v >= hi - tol))
-                .count();
+            let at_bound =
+                r.u.iter()
+                    .filter(|u| u.iter().any(|&v| v <= lo + tol || v >= hi - tol))
+                    .count();
             rows.push(TableRow {
                 model: config.model,
                 offset_free: config.offset_free,

@@ -349,7 +349,11 @@ mod tests {
             let (mut a, mut b) = (Normal::new(seed), Normal::new(seed + 1));
             let xa: Vec<f64> = (0..64).map(|_| a.sample()).collect();
             let xb: Vec<f64> = (0..64).map(|_| b.sample()).collect();
-            assert!(xa.iter().zip(&xb).all(|(u, v)| u != v), "seeds {seed}, {}", seed + 1);
+            assert!(
+                xa.iter().zip(&xb).all(|(u, v)| u != v),
+                "seeds {seed}, {}",
+                seed + 1
+            );
             // and uncorrelated: |r| of 64 normal pairs is below 0.5 with overwhelming odds
             let r: f64 = xa.iter().zip(&xb).map(|(u, v)| u * v).sum::<f64>()
                 / (xa.iter().map(|u| u * u).sum::<f64>() * xb.iter().map(|v| v * v).sum::<f64>())
@@ -358,7 +362,10 @@ mod tests {
         }
         for seed in [0, u64::MAX, 0x9E37_79B9_7F4A_7C15u64.wrapping_neg()] {
             let mut g = Normal::new(seed);
-            assert!((0..100).map(|_| g.sample()).all(f64::is_finite), "seed {seed}");
+            assert!(
+                (0..100).map(|_| g.sample()).all(f64::is_finite),
+                "seed {seed}"
+            );
         }
     }
 }

@@ -689,6 +689,27 @@ fn the_iteration_cap_is_a_status() {
     assert!(s.solution().iter().all(|v| v.is_finite()));
 }
 
+#[test]
+fn the_deadline_is_a_status() {
+    let mut rng = Rng(0x5eed_0008);
+    let qp = random_slack_mpc(&mut rng, 10, 2);
+    let mut s = ActiveSetQp::new(qp.n, qp.m(), ActiveSetSettings::default()).unwrap();
+    let free = solve(&mut s, &qp, None);
+    assert!(free.is_solved() && free.iterations > 0);
+    let z = s.solution().to_vec();
+    // passed before the first iteration
+    s.set_deadline(Some(std::time::Instant::now()));
+    let out = solve(&mut s, &qp, None);
+    assert_eq!(out.status, ActiveSetStatus::MaxTime);
+    assert_eq!(out.iterations, 0);
+    assert!(s.solution().iter().all(|v| v.is_finite()));
+    // one that never comes changes nothing
+    s.set_deadline(std::time::Instant::now().checked_add(std::time::Duration::from_secs(3600)));
+    let again = solve(&mut s, &qp, None);
+    assert_eq!(again, free);
+    assert_eq!(s.solution(), &z[..]);
+}
+
 /// 0 heap allocations per solve after construction: cold, warm, infeasible, refused.
 #[test]
 fn solving_allocates_nothing() {

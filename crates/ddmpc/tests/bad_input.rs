@@ -4,7 +4,7 @@
 
 use ddmpc::{
     simulate, Circle, Controller, Error, MpcConfig, MpcSettings, PaperSCurve, PiecewisePolynomial,
-    RobotParams, SimulationOptions, Solver, StepStatus,
+    RobotParams, SimulationOptions, SolvePath, Solver, StepOutput, StepStatus,
 };
 
 fn on_reference(ctrl: &Controller, k: usize) -> [f64; 7] {
@@ -205,6 +205,96 @@ fn time_limit_falls_back() {
         .u
         .iter()
         .all(|v| v.is_finite() && (0.0..=1.0).contains(v)));
+}
+
+/// Every step of the S-curve with the 4 A limit on the active set (no fast path), 2 cm off
+/// the reference: `(output, clamped feed-forward)`.
+fn active_set_steps(max_iterations: u32, time_limit: Option<f64>) -> Vec<(StepOutput, [f64; 2])> {
+    let cfg = MpcConfig::new(MpcSettings {
+        max_iterations,
+        time_limit,
+        max_current: Some(4.0),
+        fast_path: false,
+        solver: Solver::ActiveSet,
+        N: 20,
+        ..Default::default()
+    })
+    .unwrap();
+    let mut ctrl = Controller::new(RobotParams::default(), cfg, &PaperSCurve).unwrap();
+    (0..ctrl.n_steps())
+        .map(|k| {
+            let out = ctrl.step(k, &on_reference(&ctrl, k)).unwrap();
+            let ff = ctrl.feedforward(k).unwrap();
+            (out, [ff[0].clamp(0.0, 1.0), ff[1].clamp(0.0, 1.0)])
+        })
+        .collect()
+}
+
+#[test]
+fn the_active_set_honours_the_iteration_limit() {
+    let free = active_set_steps(1000, None);
+    let most = free.iter().map(|(o, _)| o.iterations).max().unwrap();
+    assert!(
+        most >= 2,
+        "the limit must bind somewhere: {most} iterations at most"
+    );
+    assert!(free.iter().all(|(o, _)| o.status == StepStatus::Solved));
+    let cut = active_set_steps(1, None);
+    let mut hit = 0;
+    for (k, (out, ff)) in cut.iter().enumerate() {
+        assert!(
+            out.iterations <= 1,
+            "k = {k}: {} iterations",
+            out.iterations
+        );
+        match out.status {
+            StepStatus::Solved => {}
+            StepStatus::MaxIterations => {
+                hit += 1;
+                assert_eq!(
+                    out.path,
+                    SolvePath::ActiveSet,
+                    "k = {k}: no Clarabel after a limit"
+                );
+                assert_eq!(
+                    out.u, *ff,
+                    "k = {k}: the fallback is the clamped feed-forward"
+                );
+            }
+            s => panic!("k = {k}: {s:?}"),
+        }
+    }
+    assert!(hit > 0);
+}
+
+#[test]
+fn the_active_set_honours_the_time_limit() {
+    let free = active_set_steps(1000, None);
+    // a limit that passes before the first iteration: every step that iterates stops
+    let cut = active_set_steps(1000, Some(1e-12));
+    let mut hit = 0;
+    for (k, ((out, ff), (f, _))) in cut.iter().zip(&free).enumerate() {
+        match out.status {
+            StepStatus::Solved => assert_eq!(out.iterations, 0, "k = {k}"),
+            StepStatus::MaxTime => {
+                hit += 1;
+                assert_eq!(out.path, SolvePath::ActiveSet, "k = {k}");
+                assert_eq!(out.u, *ff, "k = {k}");
+                assert!(f.iterations > 0 || k > 0, "k = {k}");
+            }
+            s => panic!("k = {k}: {s:?}"),
+        }
+    }
+    assert!(hit > 0);
+    // a limit that never binds changes nothing, bit for bit
+    let loose = active_set_steps(1000, Some(1e3));
+    for (k, ((a, _), (b, _))) in loose.iter().zip(&free).enumerate() {
+        assert_eq!(
+            (a.u, a.status, a.iterations),
+            (b.u, b.status, b.iterations),
+            "k = {k}"
+        );
+    }
 }
 
 #[test]

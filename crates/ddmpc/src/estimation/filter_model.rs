@@ -134,9 +134,60 @@ mod tests {
                 assert!((a_out[(r, c)] - want).abs() < 1e-15, "A[{r}, {c}]");
             }
             for c in 0..2 {
-                let want = if r >= 6 { pose_u[(r - 6, c)] } else { b[(r, c)] };
+                let want = if r >= 6 {
+                    pose_u[(r - 6, c)]
+                } else {
+                    b[(r, c)]
+                };
                 assert!((b_out[(r, c)] - want).abs() < 1e-15, "B[{r}, {c}]");
             }
         }
+    }
+
+    /// The cause (module docs): after a change of wheel speeds the paper's stage (eq 20) moves
+    /// the pose by nothing until a sample later, the plant at once. The exact discretisation
+    /// (matrix exponential of the continuous model) is the independent reference.
+    #[test]
+    fn after_a_speed_change_the_filter_moves_the_pose_as_the_plant_and_eq_20_does_not() {
+        use crate::{Circle, Controller, ModelKind, MpcConfig, MpcSettings, RobotParams};
+        let circle = Circle {
+            radius_m: 1.0,
+            angular_rate_rad_s: 0.5,
+            center: [0.0, 0.0],
+            phase_rad: 0.3,
+            duration_s: 10.0,
+        };
+        let ctrl = |model| {
+            let cfg = MpcConfig::new(MpcSettings {
+                model,
+                ..Default::default()
+            })
+            .unwrap();
+            Controller::new(RobotParams::default(), cfg, &circle).unwrap()
+        };
+        let (paper, exact) = (ctrl(ModelKind::Paper), ctrl(ModelKind::Exact));
+        let (pm, em) = (paper.model(), exact.model());
+        let k = 2;
+        // wheel speeds up by 1 and 0.5 rad/s, the delayed velocity still the reference's
+        let dx = [0.0, 0.0, 1.0, 0.5];
+        let pose = |a: &[f64], nx: usize, po: usize| -> [f64; 3] {
+            core::array::from_fn(|r| (0..4).map(|c| a[c * nx + po + r] * dx[c]).sum())
+        };
+        let want = pose(em.a(k), em.nx, em.pose_offset);
+        let mut filter = FilterModel::new(pm);
+        filter.load(pm, k);
+        let got = pose(filter.stage(pm, k).0, pm.nx, pm.pose_offset);
+        let eq20 = pose(pm.a(k), pm.nx, pm.pose_offset);
+        let dist = |p: [f64; 3]| -> f64 {
+            p.iter()
+                .zip(&want)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let norm = want.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(norm > 1e-3, "the plant moves: {want:?}");
+        assert!(dist(got) < 0.05 * norm, "filter {got:?}, plant {want:?}");
+        assert!(dist(eq20) > 0.95 * norm, "eq (20) {eq20:?}, plant {want:?}");
     }
 }

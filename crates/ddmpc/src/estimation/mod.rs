@@ -197,7 +197,11 @@ impl Estimator {
         for (j, d) in disturbances.kinds.iter().enumerate() {
             let s = config.kf_disturbance_noise[d.noise_group()];
             q[(nx + j, nx + j)] = s * s;
-            p0[(nx + j, nx + j)] = (100.0 * s).powi(2);
+            let p0m: f64 = std::env::var("SCRATCH_P0")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(100.0); // SCRATCH
+            p0[(nx + j, nx + j)] = (p0m * s).powi(2);
         }
         // the declared sensor noise: absolute on the pose, relative on speeds and currents
         let [n_pos, n_head, n_speed, n_cur] = config.measurement_noise;
@@ -211,8 +215,10 @@ impl Estimator {
             .iter()
             .map(|&i| meas_sigma(i).powi(2) + declared(i).0.powi(2))
             .collect();
-        let r_relative: Vec<(f64, usize)> =
-            measured_states.iter().map(|&i| (declared(i).1, i)).collect();
+        let r_relative: Vec<(f64, usize)> = measured_states
+            .iter()
+            .map(|&i| (declared(i).1, i))
+            .collect();
         let filter = AugmentedFilter::new(
             nx,
             measured_states.clone(),

@@ -17,6 +17,7 @@
 //! starts at `Δu(0)` and every solve runs the full length.
 
 use std::collections::HashMap;
+use std::time::{Duration, Instant};
 
 use crate::config::MpcConfig;
 use crate::error::Result;
@@ -127,6 +128,8 @@ pub struct ActiveSetPath {
     factored: Option<(usize, u64)>,
     /// The dense rows from here on are the slacks' `s ≥ 0`.
     first_slack_row: usize,
+    /// The config's `time_limit`, from the start of [`Self::solve`].
+    time_limit: Option<Duration>,
 }
 
 /// Position in the solver's column-major lower triangle of `P`'s entry `(r, c)` of `z`'s
@@ -136,11 +139,11 @@ fn lower_position(perm: &[usize], r: usize, c: usize) -> usize {
     a.max(b) + a.min(b) * perm.len()
 }
 
-/// The active set's settings for a QP with `n` variables: the iteration cap grows with the
-/// problem (each iteration adds or drops one row), never below the config's.
-fn settings(config: &MpcConfig, n: usize) -> ActiveSetSettings {
+/// The active set's settings: the config's iteration cap as given (an iteration adds or
+/// drops one row).
+fn settings(config: &MpcConfig) -> ActiveSetSettings {
     ActiveSetSettings {
-        max_iterations: (config.max_iterations as usize).max(10 * n),
+        max_iterations: config.max_iterations as usize,
         ..ActiveSetSettings::default()
     }
 }
@@ -250,8 +253,7 @@ impl ActiveSetPath {
                 }
             }
         }
-        let mut solver =
-            ActiveSetQp::new(n, md, settings(config, n)).map_err(crate::Error::from)?;
+        let mut solver = ActiveSetQp::new(n, md, settings(config)).map_err(crate::Error::from)?;
         solver
             .set_row_pattern(&a_start, &a_cols)
             .map_err(crate::Error::from)?;
@@ -279,6 +281,10 @@ impl ActiveSetPath {
             factored: None,
             last_path: SolvePath::ActiveSet,
             first_slack_row,
+            // an unrepresentable limit (beyond `Duration`) is no limit
+            time_limit: config
+                .time_limit
+                .and_then(|t| Duration::try_from_secs_f64(t).ok()),
         })
     }
 
@@ -459,7 +465,10 @@ impl ActiveSetPath {
     }
 
     /// Solves the data of step `k` by the active set; when it neither certifies the optimum
-    /// nor infeasibility, by `clarabel` on the same data. `hessian` as in [`Self::prepare`]
+    /// nor infeasibility nor hits a limit, by `clarabel` on the same data. A limit (the
+    /// config's `max_iterations` or `time_limit`, counted from this call) ends the step with
+    /// its status: the active set's iterates are not feasible before the last, and Clarabel
+    /// would overrun the limit. `hessian` as in [`Self::prepare`]
     /// (`None`: factor whatever `P` holds).
     pub fn solve(
         &mut self,
@@ -469,6 +478,11 @@ impl ActiveSetPath {
         clarabel: &mut ClarabelQp,
         slide: Option<&HessianSlide<'_>>,
     ) -> Result<QpSolution> {
+        let start = self.time_limit.map(|_| Instant::now());
+        let deadline = start
+            .zip(self.time_limit)
+            .and_then(|(s, t)| s.checked_add(t));
+        self.solver.set_deadline(deadline);
         let factored = self.factor(data, hessian, slide);
         self.load(data);
         self.shift_warm_start(k);
@@ -490,11 +504,18 @@ impl ActiveSetPath {
         self.warm_k = None;
         // A certified infeasibility (a violated row dependent on the active ones with no
         // multiplier left to decrease) needs no second opinion: Clarabel can report such a
-        // problem `Solved` at a point that violates the rows.
-        if out.is_some_and(|o| o.status == ActiveSetStatus::Infeasible) {
+        // problem `Solved` at a point that violates the rows. Nor does a limit: Clarabel
+        // would overrun it.
+        let limit = out.and_then(|o| match o.status {
+            ActiveSetStatus::Infeasible => Some(StepStatus::Infeasible),
+            ActiveSetStatus::MaxIterations => Some(StepStatus::MaxIterations),
+            ActiveSetStatus::MaxTime => Some(StepStatus::MaxTime),
+            _ => None,
+        });
+        if let Some(status) = limit {
             self.last_path = SolvePath::ActiveSet;
             return Ok(QpSolution {
-                status: StepStatus::Infeasible,
+                status,
                 iterations: u32::try_from(out.map_or(0, |o| o.iterations)).unwrap_or(u32::MAX),
                 du0: [f64::NAN; 2],
             });

@@ -276,6 +276,12 @@ impl ActiveSetQp {
                 if iter >= max_iter {
                     return self.finish(ActiveSetStatus::MaxIterations, iter);
                 }
+                if self
+                    .deadline
+                    .is_some_and(|d| std::time::Instant::now() >= d)
+                {
+                    return self.finish(ActiveSetStatus::MaxTime, iter);
+                }
                 iter += 1;
                 self.project(c);
                 self.factor.directions(&mut self.z, &mut self.rdir);
@@ -361,7 +367,7 @@ impl ActiveSetQp {
         }
         if matches!(
             status,
-            ActiveSetStatus::Solved | ActiveSetStatus::MaxIterations
+            ActiveSetStatus::Solved | ActiveSetStatus::MaxIterations | ActiveSetStatus::MaxTime
         ) {
             for k in 0..self.factor.nact() {
                 let c = self.active[k];

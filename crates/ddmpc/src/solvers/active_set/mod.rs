@@ -230,6 +230,9 @@ pub enum ActiveSetStatus {
     Infeasible,
     /// The iteration cap was reached; the solution is the last iterate (not feasible).
     MaxIterations,
+    /// The deadline of [`ActiveSetQp::set_deadline`] passed; the solution is the last
+    /// iterate (not feasible).
+    MaxTime,
     /// The iterate left the finite numbers (a badly conditioned problem).
     NumericalError,
     /// An input was refused before solving; nothing was changed.
@@ -313,6 +316,8 @@ pub struct ActiveSetQp {
     solution: Vec<f64>,
     multipliers: Vec<f64>,
     active_rows: Vec<ActiveRow>,
+    /// Solves stop with [`ActiveSetStatus::MaxTime`] once this instant has passed.
+    deadline: Option<std::time::Instant>,
 }
 
 impl ActiveSetQp {
@@ -380,6 +385,7 @@ impl ActiveSetQp {
             solution: vec![0.0; n],
             multipliers: vec![0.0; m_max],
             active_rows: Vec::with_capacity(n),
+            deadline: None,
         })
     }
 
@@ -396,6 +402,12 @@ impl ActiveSetQp {
     /// The settings it was built with.
     pub fn settings(&self) -> &ActiveSetSettings {
         &self.settings
+    }
+
+    /// Solves from now on stop with [`ActiveSetStatus::MaxTime`] once `deadline` has passed,
+    /// checked before each iteration; `None` (the default) for no deadline.
+    pub fn set_deadline(&mut self, deadline: Option<std::time::Instant>) {
+        self.deadline = deadline;
     }
 
     /// Solves with Hessian `p` (dense `n × n`, column-major, symmetric: only the lower
@@ -623,7 +635,7 @@ impl ActiveSetQp {
 
     /// One multiplier per row of the last solve, with `P z + q + Aᵀ y = 0`: `y_i ≤ 0` at a
     /// lower bound, `y_i ≥ 0` at an upper bound, 0 for an inactive row. Written when the
-    /// solve ended `Solved` or `MaxIterations` (then those of the last iterate), zero
+    /// solve ended `Solved`, `MaxIterations` or `MaxTime` (then those of the last iterate), zero
     /// otherwise.
     pub fn multipliers(&self) -> &[f64] {
         &self.multipliers[..self.m]
@@ -631,7 +643,7 @@ impl ActiveSetQp {
 
     /// The active rows of the last solve: equalities first, then in the order they entered.
     /// An equality row is listed at the side its multiplier's sign points to. After
-    /// `MaxIterations` it is the last iterate's set, a warm start for a retry; empty after
+    /// `MaxIterations` or `MaxTime` it is the last iterate's set, a warm start for a retry; empty after
     /// any other status but `Solved`.
     pub fn active_set(&self) -> &[ActiveRow] {
         &self.active_rows
