@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+import re
+
 import numpy as np
 import pytest
 
@@ -41,9 +44,16 @@ def test_native_filter_matches_numpy_on_random_data() -> None:
         np.testing.assert_allclose(p, pn, rtol=1e-9, atol=1e-10)
 
 
-def test_the_controllers_filter_matches_numpy_on_its_own_model() -> None:
-    cfg = dd.MpcConfig(model="exact", offset_free=True)
+NOISE = dd.MeasurementNoise(position=0.02, angle=0.015, relative_speed=0.03, relative_current=0.04)
+
+
+@pytest.mark.parametrize("declared", [None, NOISE])
+def test_the_controllers_filter_matches_numpy_on_its_own_model(
+    declared: dd.MeasurementNoise | None,
+) -> None:
+    cfg = dd.MpcConfig(model="exact", offset_free=True, measurement_noise=declared or (0, 0, 0, 0))
     ctrl = dd.Controller(dd.RobotParams(), cfg, dd.trajectory.paper_s_curve())
+    floor = np.array(cfg.kf_measurement_noise)
     inner = ctrl._inner
     ref = ctrl.reference()
     rng = np.random.default_rng(5)
@@ -69,6 +79,15 @@ def test_the_controllers_filter_matches_numpy_on_its_own_model() -> None:
             mats = inner.estimator_matrices(k - 1, (float(du[0]), float(du[1])))
             assert mats is not None
             f, w, q, h, r, _ = mats
+            # R(k): the floor plus the declared noise, absolute on the pose and relative to
+            # the reference's currents and speeds at k
+            var = np.concatenate([floor[[0, 0, 1, 1]], floor[[2, 2, 3]]]) ** 2
+            if declared is not None:
+                rel = np.array([declared.relative_current] * 2 + [declared.relative_speed] * 2)
+                var[:4] += (rel * ref["x_d"][k]) ** 2
+                var[4:] += np.array([declared.position] * 2 + [declared.angle]) ** 2
+            np.testing.assert_allclose(np.diag(r), var, rtol=1e-12)
+            np.testing.assert_array_equal(r, np.diag(np.diag(r)))
             x = f @ x + w[:, 0]
             p = f @ p @ f.T + q
             s = h @ p @ h.T + r
@@ -116,3 +135,31 @@ def test_a_load_torque_slows_the_plant_and_offset_free_removes_its_error() -> No
     )
     assert on.rms_position_error < 0.25 * off.rms_position_error
     assert on.u.min() >= 0.0 and on.u.max() <= 1.0
+
+
+def test_simulate_declares_its_noise_to_the_controller() -> None:
+    noise = dd.MeasurementNoise(
+        position=0.01, angle=0.01, relative_speed=0.02, relative_current=0.02, seed=3
+    )
+    p, s = dd.RobotParams(), dd.trajectory.paper_s_curve()
+    undeclared = dd.simulate(p, dd.MpcConfig(offset_free=True), s, noise=noise)
+    declared = dd.simulate(p, dd.MpcConfig(offset_free=True, measurement_noise=noise), s, noise=noise)
+    other = dd.simulate(
+        p, dd.MpcConfig(offset_free=True, measurement_noise=(0.05, 0.01, 0.02, 0.02)), s, noise=noise
+    )
+    np.testing.assert_array_equal(undeclared.u, declared.u)
+    assert np.abs(other.u - declared.u).max() > 1e-6
+    assert dd.MpcConfig(measurement_noise=noise).measurement_noise == (0.01, 0.01, 0.02, 0.02)
+
+
+@pytest.mark.parametrize(
+    ("value", "text"),
+    [
+        ((0.01, -0.1, 0, 0), "`measurement_noise[1]` = -0.1"),
+        ((0.01, math.nan, 0, 0), "`measurement_noise[1]` = NaN"),
+        ((0.01, 0.0, 0.0), "measurement_noise"),
+    ],
+)
+def test_bad_measurement_noise_is_named(value: tuple[float, ...], text: str) -> None:
+    with pytest.raises(dd.InvalidValueError, match=re.escape(text)):
+        dd.MpcConfig(measurement_noise=value)

@@ -194,6 +194,15 @@ def test_no_panic_reaches_python_on_extreme_states() -> None:
             dd.MpcConfig(time_limit=1e-12, N=20, fast_path=False, solver="clarabel"),
             "fallback:max_time",
         ),
+        # the active set honours both limits as given (a bound binds at k = 0)
+        (
+            dd.MpcConfig(max_iterations=1, u_max=0.3, fast_path=False, solver="active_set"),
+            "fallback:max_iterations",
+        ),
+        (
+            dd.MpcConfig(time_limit=1e-12, u_max=0.3, fast_path=False, solver="active_set"),
+            "fallback:max_time",
+        ),
         (dd.MpcConfig(u_min=0.9, u_max=0.9, max_du=0.01), "fallback:infeasible"),
         (
             dd.MpcConfig(

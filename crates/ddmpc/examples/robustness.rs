@@ -2,7 +2,8 @@
 //! `cargo run --release --example robustness [-- --qy 1,10,10 --rdu 10,10 --horizon 5]`.
 //! Both models, each without and with offset-free tracking, on the S-curve, the circle (RMS
 //! over the last 30 s) and the figure eight (RMS over its last lap); the controller is nominal
-//! and only the plant and the measurements are perturbed.
+//! and only the plant and the measurements are perturbed. Where a column has two entries they
+//! are without / with offset-free.
 
 use ddmpc::robustness::{run_table, table_scenarios, table_trajectories, TableRow};
 use ddmpc::{ModelKind, MpcConfig, MpcSettings, RobotParams};
@@ -47,15 +48,15 @@ fn main() -> Result<(), ddmpc::Error> {
         run_table(&p, &cfg, &trajectories, &scenarios)
     };
     println!(
-        "| trajectory | scenario | model | RMS [m] | RMS offset-free [m] | ratio | u range \
-         (offset-free) | at a bound | peak current between samples [A] | fallbacks |"
+        "| trajectory | scenario | model | RMS [m] | RMS offset-free [m] | ratio | u range | at a \
+         bound | peak current between samples [A] | fallbacks |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
     for model in [ModelKind::Paper, ModelKind::Exact] {
         let (plain, of) = (run(model, false)?, run(model, true)?);
         for (a, b) in plain.iter().zip(&of) {
             println!(
-                "| {} | {} | {} | {:.4} | {:.4} | {:.2} | [{:.2}, {:.2}] | {:.0} % / {:.0} % | \
+                "| {} | {} | {} | {:.4} | {:.4} | {:.2} | [{:.2}, {:.2}] / [{:.2}, {:.2}] | {:.0} % / {:.0} % | \
                  {:.2} / {:.2} | {} / {} |",
                 a.trajectory,
                 a.scenario,
@@ -63,6 +64,8 @@ fn main() -> Result<(), ddmpc::Error> {
                 a.rms_m,
                 b.rms_m,
                 b.rms_m / a.rms_m.max(1e-300),
+                a.u_range[0],
+                a.u_range[1],
                 b.u_range[0],
                 b.u_range[1],
                 100.0 * a.at_bound,

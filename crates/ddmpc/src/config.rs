@@ -319,9 +319,9 @@ impl Default for MpcSettings {
             solver: Solver::Auto,
             offset_free: false,
             measured: Measured::Full,
-            kf_state_noise: [0.5, 5.0, 0.01, 0.01],
-            kf_disturbance_noise: [0.1, 0.1, 0.02, 0.1],
-            kf_measurement_noise: [0.05, 1.0, 0.01, 0.01],
+            kf_state_noise: [0.05, 0.5, 0.001, 0.001],
+            kf_disturbance_noise: [0.01, 0.01, 0.002, 0.01],
+            kf_measurement_noise: [0.005, 0.1, 0.001, 0.001],
             measurement_noise: [0.0; 4],
         }
     }

@@ -197,11 +197,9 @@ impl Estimator {
         for (j, d) in disturbances.kinds.iter().enumerate() {
             let s = config.kf_disturbance_noise[d.noise_group()];
             q[(nx + j, nx + j)] = s * s;
-            let p0m: f64 = std::env::var("SCRATCH_P0")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(100.0); // SCRATCH
-            p0[(nx + j, nx + j)] = (p0m * s).powi(2);
+            // 100 samples' walk: with the defaults 0.5 U0, 0.5 N·m, 15 %, 0.2 rad/s
+            // 100 samples' walk: with the defaults 1 U0, 1 N·m, 20 %, 1 rad/s
+            p0[(nx + j, nx + j)] = (100.0 * s).powi(2);
         }
         // the declared sensor noise: absolute on the pose, relative on speeds and currents
         let [n_pos, n_head, n_speed, n_cur] = config.measurement_noise;
@@ -418,8 +416,9 @@ impl Estimator {
         &self.last.p
     }
 
-    /// `(F, w)` of stage `k` under the input deviation `du`, `Q`, `H`, `R` and `P0`, as the
-    /// filter uses them (allocates; for checks against other implementations).
+    /// `(F, w)` of stage `k` under the input deviation `du`, `Q`, `H`, `R` of the update at
+    /// `k + 1` and `P0`, as the filter uses them (allocates; for checks against other
+    /// implementations).
     #[allow(clippy::type_complexity)]
     pub fn matrices(
         &mut self,
@@ -448,7 +447,7 @@ impl Estimator {
         for (row, &i) in self.measured_states.iter().enumerate() {
             h[(row, i)] = 1.0;
         }
-        self.load_measurement_noise(reference, k);
+        self.load_measurement_noise(reference, k + 1);
         let r = DMatrix::from_diagonal(&DVector::from_column_slice(
             self.filter.measurement_variance_mut(),
         ));
