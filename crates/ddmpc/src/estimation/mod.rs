@@ -39,11 +39,29 @@
 //! # Filter
 //! A Kalman filter on `[x̄; d]`: the stage models `x̄(k+1) = A(k) x̄ + B(k) ū + c(k) + B_d(k) d`,
 //! `d(k+1) = d(k)`, driven by the input deviation actually applied, with the measured
-//! deviations from the reference (heading wrapped). The covariances come from the settings
-//! `kf_state_noise`, `kf_disturbance_noise`, `kf_measurement_noise`. The filter
-//! ([`augmented`]) works on the blocks: the disturbance rows of the transition are an
-//! identity and the measurement picks states, so a step costs a fraction of the dense
-//! filter's products and allocates nothing.
+//! deviations from the reference (heading wrapped). For the paper model `A(k)`, `B(k)` are
+//! eq (20)'s without its one-step velocity delay in the pose rows ([`filter_model`] says
+//! why: on eq (20) itself the filter reads every change of speed as a yaw-rate disturbance,
+//! and the loop diverges). The filter ([`augmented`]) works on the blocks: the disturbance
+//! rows of the transition are an identity and the measurement picks states, so a step costs
+//! a fraction of the dense filter's products and allocates nothing.
+//!
+//! # Tuning
+//! `Q` comes from `kf_state_noise` and `kf_disturbance_noise` (per-sample random walks),
+//! `P0` of the disturbances is 100 samples of their walk. `R(k)` is the floor
+//! `kf_measurement_noise` plus the sensors' noise the user declares (`measurement_noise`, the
+//! shape of the simulation's `MeasurementNoise`; `simulate` declares its own noise when the
+//! config declares none): absolute on the pose, relative to the reference's currents and
+//! speeds at `k` (the gain must not depend on the noisy measurement itself). A Kalman gain
+//! depends only on the ratios of `Q`, `P0` and `R`, so the defaults are one tuning scaled
+//! down as a whole (10× in standard deviation) until the floor is a tenth of a typical
+//! sensor's noise: without declared noise the filter is as fast as that tuning, with it the
+//! declared noise dominates `R` and the gain drops where the measurement deserves less
+//! trust. The ratios keep the exact model's offset-free targets: its S-curve error under
+//! ±20 % parameter errors halves only with kinematic walks this fast (a fifth of the yaw
+//! walk gives 0.67 of the error without offset-free). The scale was chosen on the
+//! robustness table (`robustness::table_scenarios`): it takes the exact model's noisy circle
+//! and figure eight from 1.44× and 1.47× the error without offset-free to 1.03× and 1.04×.
 //!
 //! # Use in the MPC
 //! The estimate replaces the measured `x̄(k)` in `x_p(k)`, and `B_d(k+j) d̂` is added to the
