@@ -532,32 +532,58 @@ fn replace_path(c: &mut Criterion) {
     g.finish();
 }
 
-/// A step with the estimator against one without (issue 11: ≤ 1.3×): exact model, N = 5, the
-/// paper scenario, default config otherwise. The configs run interleaved, twice each, so a
-/// change of load on the shared machine hits all of them; the group also prints a paired
-/// ratio: the median over many rounds of one 32-step loop per config, back to back.
+/// A step with the estimator against one without (≤ 1.3×): both models, N = 5, the paper
+/// scenario, default config otherwise. The configs run interleaved, twice each, so a change of
+/// load on the shared machine hits all of them; the group also prints a paired ratio: the
+/// median over many rounds of one 32-step loop per config, back to back, against the same
+/// model's config without the estimator.
 fn estimator_step(c: &mut Criterion) {
     use ddmpc::Measured;
+    let (exact, paper) = (ModelKind::Exact, ModelKind::Paper);
     let configs = [
-        ("offset_free=false,measured=full", false, Measured::Full),
-        ("offset_free=true,measured=full", true, Measured::Full),
         (
-            "offset_free=false,measured=no_currents",
+            "exact,offset_free=false,measured=full",
+            exact,
+            false,
+            Measured::Full,
+        ),
+        (
+            "exact,offset_free=true,measured=full",
+            exact,
+            true,
+            Measured::Full,
+        ),
+        (
+            "exact,offset_free=false,measured=no_currents",
+            exact,
             false,
             Measured::NoCurrents,
         ),
         (
-            "offset_free=true,measured=no_currents",
+            "exact,offset_free=true,measured=no_currents",
+            exact,
             true,
             Measured::NoCurrents,
+        ),
+        (
+            "paper,offset_free=false,measured=full",
+            paper,
+            false,
+            Measured::Full,
+        ),
+        (
+            "paper,offset_free=true,measured=full",
+            paper,
+            true,
+            Measured::Full,
         ),
     ];
     // controller and its loop's measurements per config
     let mut loops: Vec<(&str, Controller, Vec<Vec<f64>>)> = configs
         .iter()
-        .map(|&(name, offset_free, measured)| {
+        .map(|&(name, model, offset_free, measured)| {
             let cfg = MpcConfig::new(MpcSettings {
-                model: ModelKind::Exact,
+                model,
                 offset_free,
                 measured,
                 ..config(5, Formulation::Auto).settings().clone()
@@ -593,13 +619,19 @@ fn estimator_step(c: &mut Criterion) {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    let base = median(&mut per_step[0]);
+    let medians: Vec<f64> = per_step.iter_mut().map(median).collect();
     for (i, (name, _, ys)) in loops.iter().enumerate() {
-        let m = median(&mut per_step[i]);
+        // the same model's config without the estimator: the first of its model
+        let base = medians[configs
+            .iter()
+            .position(|c| c.1 == configs[i].1)
+            .unwrap_or(0)];
         eprintln!(
-            "step_estimator paired, {rounds} rounds of {} steps: {name}: median {m:.2} µs/step, {:.2}× the first",
+            "step_estimator paired, {rounds} rounds of {} steps: {name}: median {:.2} µs/step, \
+             {:.2}× the model's without the estimator",
             ys.len(),
-            m / base
+            medians[i],
+            medians[i] / base
         );
     }
     let mut g = c.benchmark_group("step_estimator");

@@ -163,3 +163,41 @@ def test_simulate_declares_its_noise_to_the_controller() -> None:
 def test_bad_measurement_noise_is_named(value: tuple[float, ...], text: str) -> None:
     with pytest.raises(dd.InvalidValueError, match=re.escape(text)):
         dd.MpcConfig(measurement_noise=value)
+
+
+@pytest.mark.parametrize("bad", [1e300, 10.0])
+def test_one_outlier_is_rejected_and_the_controller_keeps_tracking(bad: float) -> None:
+    p = dd.RobotParams()
+    circle = dd.trajectory.circle(radius=1.0, angular_rate=0.5, duration=30.0)
+    runs = []
+    for fault in (False, True):
+        cfg = dd.MpcConfig(offset_free=True)
+        ctrl = dd.Controller(p, cfg, circle)
+        plant = dd.Plant(p, cfg.T)
+        x = ctrl.initial_state()
+        errors, outs = [], []
+        assert ctrl.n_steps is not None
+        for k in range(ctrl.n_steps):
+            y = x.copy()
+            if fault and k == 50:
+                y[4] = bad if bad > 1e100 else y[4] + bad
+            out = ctrl.step(k, y)
+            r = ctrl.reference_state(k)
+            errors.append(float(np.hypot(x[4] - r[4], x[5] - r[5])))
+            outs.append(out)
+            x, _ = plant.advance(x, out.u)
+        runs.append((errors, outs))
+    (clean, _), (errors, outs) = runs
+    assert outs[50].rejected is not None
+    assert outs[50].rejected.tolist() == [False] * 4 + [True, False, False]
+    assert all(o.solved for o in outs[50:150])
+    assert not any(o.rejected.any() for o in outs[51:])  # type: ignore[union-attr]
+    # within 5 s back within 1.1× of the run without the fault
+    assert all(e <= 1.1 * c + 1e-4 for e, c in zip(errors[100:], clean[100:], strict=True))
+
+
+def test_the_innovation_gate_is_a_checked_setting() -> None:
+    assert dd.MpcConfig().innovation_gate == 100.0
+    assert dd.MpcConfig(innovation_gate=None).innovation_gate is None
+    with pytest.raises(dd.InvalidValueError, match="`innovation_gate` = -1"):
+        dd.MpcConfig(innovation_gate=-1.0)

@@ -79,9 +79,12 @@ class MpcConfig:
     model: Literal["paper", "exact"] = _D["model"]
     """Prediction model: the paper's eqs (19)–(20), or the exactly discretised error model."""
     max_iterations: int = _D["max_iterations"]
-    """Iteration limit of the QP solver."""
+    """Iteration limit of each QP solve, honoured as given: active-set changes for the active
+    set, interior-point iterations for Clarabel. A solve that hits it falls back
+    (``"fallback:max_iterations"``)."""
     time_limit: float | None = _D["time_limit"]
-    """Wall-time limit of one solve [s]; a solve that hits it falls back to the feed-forward."""
+    """Wall-time limit of one QP solve [s], checked before each iteration; a solve that hits it
+    falls back to the feed-forward (``"fallback:max_time"``)."""
     fast_path: bool = _D["fast_path"]
     """Try the unconstrained optimum first; skip the QP solve when it satisfies every
     constraint (it is then the QP's optimum). With the active set up to N = 60 that optimum is
@@ -114,6 +117,11 @@ class MpcConfig:
     the reference's wheel speeds and currents. The filter's measurement covariance follows
     it. All zero (the default) declares none; ``simulate`` with ``noise`` then gives the
     controller the simulated noise."""
+    innovation_gate: float | None = _D["innovation_gate"]
+    """The estimator rejects a measured value whose innovation exceeds this many standard
+    deviations of its prediction; None takes every value. A value rejected for two samples
+    in a row is gated ever more widely (doubling per sample, up to 10⁶×), so a real jump is
+    taken in and a value no state could produce never. ``StepOutput.rejected`` reports it."""
 
     def __post_init__(self) -> None:
         noise = self.measurement_noise

@@ -64,6 +64,10 @@ class StepOutput:
     """(7,) the estimator's ``[iL, iR, wL, wR, x, y, alpha]``, when the controller has one."""
     disturbance: NDArray[np.float64] | None = None
     """The estimated disturbances, named by ``DISTURBANCE_NAMES``, when there is an estimator."""
+    rejected: NDArray[np.bool_] | None = None
+    """(7,) which measured values of ``[iL, iR, wL, wR, x, y, alpha]`` the estimator's
+    innovation gate rejected at this step (``MpcConfig.innovation_gate``), when there is an
+    estimator."""
 
     @property
     def solved(self) -> bool:

@@ -74,6 +74,14 @@ impl PyStepOutput {
             .estimate
             .map(|e| PyArray1::from_slice(py, &e.disturbance))
     }
+    /// Which measured values of `[iL, iR, wL, wR, x, y, alpha]` the innovation gate rejected,
+    /// None without an estimator.
+    #[getter]
+    fn rejected<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<bool>>> {
+        self.inner
+            .estimate
+            .map(|e| PyArray1::from_slice(py, &e.rejected))
+    }
     fn __repr__(&self) -> String {
         format!(
             "StepOutput(u={:?}, status={:?}, path={:?}, iterations={}, solve_time_us={:.1})",
@@ -307,15 +315,17 @@ impl PyController {
             intern!(py, "error"),
             out.error.as_ref().map(ToString::to_string),
         )?;
-        let (est, dist) = match out.estimate {
+        let (est, dist, rejected) = match out.estimate {
             Some(e) => (
                 Some(PyArray1::from_slice(py, &e.state)),
                 Some(PyArray1::from_slice(py, &e.disturbance)),
+                Some(PyArray1::from_slice(py, &e.rejected)),
             ),
-            None => (None, None),
+            None => (None, None, None),
         };
         d.set_item(intern!(py, "estimated_state"), est)?;
         d.set_item(intern!(py, "disturbance"), dist)?;
+        d.set_item(intern!(py, "rejected"), rejected)?;
         Ok(obj)
     }
 

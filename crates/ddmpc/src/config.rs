@@ -292,6 +292,11 @@ pub struct MpcSettings {
     /// covariance follows it; all zero (the default) declares none, and a simulation with
     /// noise then gives its controller the simulated noise.
     pub measurement_noise: [f64; 4],
+    /// The estimator rejects a measured value whose innovation exceeds this many standard
+    /// deviations of its prediction (`|e_i| > g·√S_ii`, the normalised innovation); `None`
+    /// takes every value. A value rejected for several samples in a row is gated ever more
+    /// widely (a real jump is taken in, a value no state could produce never).
+    pub innovation_gate: Option<f64>,
 }
 
 impl Default for MpcSettings {
@@ -323,6 +328,7 @@ impl Default for MpcSettings {
             kf_disturbance_noise: [0.01, 0.01, 0.002, 0.01],
             kf_measurement_noise: [0.005, 0.1, 0.001, 0.001],
             measurement_noise: [0.0; 4],
+            innovation_gate: Some(100.0),
         }
     }
 }
@@ -559,6 +565,13 @@ impl MpcSettings {
             "declared sensor noise [position, heading, relative speed, relative current]; the \
              filter's measurement covariance follows it (zero: none declared)",
         ),
+        field(
+            "innovation_gate",
+            FieldKind::OptionalFloat,
+            "σ",
+            "the estimator rejects a measured value whose innovation exceeds this many standard \
+             deviations (none: take every value)",
+        ),
     ];
 
     /// The setting called `name`.
@@ -591,6 +604,7 @@ impl MpcSettings {
             "kf_disturbance_noise" => V::Floats(self.kf_disturbance_noise.to_vec()),
             "kf_measurement_noise" => V::Floats(self.kf_measurement_noise.to_vec()),
             "measurement_noise" => V::Floats(self.measurement_noise.to_vec()),
+            "innovation_gate" => V::OptionalFloat(self.innovation_gate),
             _ => return Err(unknown(name)),
         })
     }
@@ -634,6 +648,7 @@ impl MpcSettings {
             ("kf_disturbance_noise", V::Floats(v)) => self.kf_disturbance_noise = array(name, &v)?,
             ("kf_measurement_noise", V::Floats(v)) => self.kf_measurement_noise = array(name, &v)?,
             ("measurement_noise", V::Floats(v)) => self.measurement_noise = array(name, &v)?,
+            ("innovation_gate", V::OptionalFloat(v)) => self.innovation_gate = v,
             (n, v) if Self::FIELDS.iter().any(|f| f.name == n) => return Err(wrong(&v)),
             (n, _) => return Err(unknown(n)),
         }
@@ -724,6 +739,9 @@ impl MpcSettings {
         }
         for (i, &s) in self.kf_measurement_noise.iter().enumerate() {
             positive(&format!("kf_measurement_noise[{i}]"), s)?;
+        }
+        if let Some(g) = self.innovation_gate {
+            positive("innovation_gate", g)?;
         }
         Ok(())
     }

@@ -104,18 +104,42 @@ impl AugmentedFilter {
         }
     }
 
+    /// The normalised innovation `|e_i| / √S_ii` of each measurement row, `S = H P Hᵀ + R`.
+    pub fn normalised_innovation(&self, p: &[f64], e: &[f64], out: &mut [f64]) {
+        let nz = self.nz;
+        for ((o, &ei), (&s, &r)) in out.iter_mut().zip(e).zip(self.measured.iter().zip(&self.r)) {
+            *o = ei.abs() / (p[s * nz + s] + r).sqrt();
+        }
+    }
+
     /// Measurement update with the innovation `e = y − H z` (the caller forms it, so an angle
     /// can be wrapped): with `S = H P Hᵀ + R = L Lᵀ` and `W = P Hᵀ L⁻ᵀ`, `z ← z + W L⁻¹ e`
-    /// and `P ← P − W Wᵀ` (the gain `K = W L⁻¹`). `e` is overwritten. On an innovation
+    /// and `P ← P − W Wᵀ` (the gain `K = W L⁻¹`). Rows with `skip[i]` take no part: the
+    /// update is the one of the other rows alone. `e` is overwritten. On an innovation
     /// covariance that is not positive definite, `z` and `p` are unchanged.
-    pub fn update(&mut self, z: &mut [f64], p: &mut [f64], e: &mut [f64]) -> Result<()> {
+    pub fn update(
+        &mut self,
+        z: &mut [f64],
+        p: &mut [f64],
+        e: &mut [f64],
+        skip: &[bool],
+    ) -> Result<()> {
         let (nz, ny) = (self.nz, self.measured.len());
-        // S = P[sel, sel] + R, factored in place (lower triangle, column-major)
+        // S = P[sel, sel] + R, factored in place (lower triangle, column-major); a skipped
+        // row is a unit block of its own, so its L column is zero below the diagonal
         for (j, &sj) in self.measured.iter().enumerate() {
             for (i, &si) in self.measured.iter().enumerate().skip(j) {
-                self.l[j * ny + i] = p[sj * nz + si];
+                self.l[j * ny + i] = if skip[i] || skip[j] {
+                    0.0
+                } else {
+                    p[sj * nz + si]
+                };
             }
-            self.l[j * ny + j] += self.r[j];
+            self.l[j * ny + j] = if skip[j] {
+                1.0
+            } else {
+                self.l[j * ny + j] + self.r[j]
+            };
         }
         for j in 0..ny {
             let mut d = self.l[j * ny + j];
@@ -143,6 +167,11 @@ impl AugmentedFilter {
         for (i, &si) in self.measured.iter().enumerate() {
             let (done, rest) = self.w.split_at_mut(i * nz);
             let wi = &mut rest[..nz];
+            if skip[i] {
+                wi.fill(0.0);
+                e[i] = 0.0;
+                continue;
+            }
             wi.copy_from_slice(&p[si * nz..(si + 1) * nz]);
             for j in 0..i {
                 let lij = self.l[j * ny + i];
@@ -265,6 +294,7 @@ mod tests {
             nx in prop::sample::select(vec![7usize, 9]),
             nd in 0usize..=7,
             mask in 1u32..(1 << 7),
+            skip_mask in 0u32..(1 << 7),
         ) {
             let measured: Vec<usize> = (0..7).filter(|i| mask & (1 << i) != 0).collect();
             let nz = nx + nd;
@@ -298,11 +328,24 @@ mod tests {
                 prop_assert!((u - v).abs() <= 1e-12 * scale, "predicted P {u} vs {v}");
             }
 
-            dense
-                .update(&h, &DMatrix::from_diagonal(&DVector::from_vec(r)), &e_dense)
-                .unwrap();
+            // skipped rows: the dense filter updates on the others alone
+            let skip: Vec<bool> = (0..measured.len()).map(|i| skip_mask & (1 << i) != 0).collect();
+            let kept: Vec<usize> = (0..measured.len()).filter(|&i| !skip[i]).collect();
+            if !kept.is_empty() {
+                let h_kept = DMatrix::from_fn(kept.len(), nz, |i, j| h[(kept[i], j)]);
+                let r_kept = DVector::from_fn(kept.len(), |i, _| r[kept[i]]);
+                let e_kept = DVector::from_fn(kept.len(), |i, _| e_dense[kept[i]]);
+                let mut kept_filter = KalmanFilter::new(nz, kept.len());
+                kept_filter.x.copy_from(&dense.x);
+                kept_filter.p.copy_from(&dense.p);
+                kept_filter
+                    .update(&h_kept, &DMatrix::from_diagonal(&r_kept), &e_kept)
+                    .unwrap();
+                dense.x.copy_from(&kept_filter.x);
+                dense.p.copy_from(&kept_filter.p);
+            }
             let mut e: Vec<f64> = measured.iter().enumerate().map(|(i, &s)| y[i] - z[s]).collect();
-            filter.update(&mut z, &mut p, &mut e).unwrap();
+            filter.update(&mut z, &mut p, &mut e, &skip).unwrap();
             for (u, v) in z.iter().zip(dense.x.iter()) {
                 prop_assert!((u - v).abs() <= 1e-10 * (1.0 + v.abs()), "updated z {u} vs {v}");
             }
@@ -324,7 +367,9 @@ mod tests {
         let mut p = vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
         let mut z = vec![1.0, 2.0, 3.0];
         let (p0, z0) = (p.clone(), z.clone());
-        let err = filter.update(&mut z, &mut p, &mut [1.0]).unwrap_err();
+        let err = filter
+            .update(&mut z, &mut p, &mut [1.0], &[false])
+            .unwrap_err();
         assert!(err.to_string().contains("positive definite"), "{err}");
         assert_eq!((z, p), (z0, p0));
     }

@@ -92,7 +92,17 @@ pub struct Estimate {
     /// `[voltage_L, voltage_R, torque_L, torque_R, speed_gain, side_slip, yaw_rate]`
     /// (fraction of `U0`, N·m, relative, relative, rad/s); zero where the model has none.
     pub disturbance: [f64; 7],
+    /// Which measured values of `[i_L, i_R, ω_L, ω_R, x, y, α]` the innovation gate
+    /// rejected at this step (`MpcConfig::innovation_gate`); false where not measured.
+    pub rejected: [bool; 7],
 }
+
+/// Samples a value may be rejected in a row before its gate widens (doubling per sample),
+/// and the most doublings: a jump the robot really made (moved by hand, a new position fix)
+/// is taken in three samples later, while a gate never wider than 10⁶ times its setting keeps
+/// out what no state could produce.
+const GATE_PATIENCE: u32 = 2;
+const GATE_MAX_DOUBLINGS: u32 = 20;
 
 /// Names of [`Estimate::disturbance`]'s entries.
 pub const DISTURBANCE_NAMES: [&str; 7] = [
@@ -110,6 +120,8 @@ struct Snapshot {
     k: Option<usize>,
     x: DVector<f64>,
     p: DMatrix<f64>,
+    /// Per measured value: samples rejected in a row, and whether this step rejected it.
+    rejected_run: Vec<u32>,
 }
 
 /// The estimator of one controller.
@@ -133,6 +145,11 @@ pub struct Estimator {
     filter: AugmentedFilter,
     /// The stage the filter runs on (the paper model's without its velocity delay).
     filter_model: FilterModel,
+    /// `MpcConfig::innovation_gate`.
+    gate: Option<f64>,
+    /// Work buffers of the gate: normalised innovations, rows skipped.
+    nis: Vec<f64>,
+    skip: Vec<bool>,
     /// Work buffers of a step: `[x̄; d]`, its covariance (column-major), the innovation,
     /// `B ū + c` and `B_d` (column-major) of one stage.
     z: Vec<f64>,
@@ -245,6 +262,7 @@ impl Estimator {
             k: None,
             x: DVector::zeros(nz),
             p: DMatrix::zeros(nz, nz),
+            rejected_run: vec![0; ny],
         };
         Ok(Self {
             heading: ny - 1,
@@ -259,6 +277,9 @@ impl Estimator {
             r_relative,
             filter,
             filter_model,
+            gate: config.innovation_gate,
+            nis: vec![0.0; ny],
+            skip: vec![false; ny],
             z: vec![0.0; nz],
             p: vec![0.0; nz * nz],
             e: vec![0.0; ny],
@@ -318,9 +339,21 @@ impl Estimator {
                 }
                 self.e[self.heading] = wrap_angle(self.e[self.heading]);
                 self.load_measurement_noise(reference, k);
-                self.filter.update(&mut self.z, &mut self.p, &mut self.e)?;
+                self.gate_innovation(i);
+                self.filter
+                    .update(&mut self.z, &mut self.p, &mut self.e, &self.skip)?;
                 if i == 0 {
                     std::mem::swap(&mut self.last, &mut self.before_last);
+                }
+                // the prior is now `before_last`: its runs, one longer where rejected
+                for ((run, &prior), &skipped) in self
+                    .last
+                    .rejected_run
+                    .iter_mut()
+                    .zip(&self.before_last.rejected_run)
+                    .zip(&self.skip)
+                {
+                    *run = if skipped { prior.saturating_add(1) } else { 0 };
                 }
             }
             None => {
@@ -336,6 +369,8 @@ impl Estimator {
                 }
                 self.p.copy_from_slice(self.p0.as_slice());
                 self.before_last.k = None;
+                self.last.rejected_run.fill(0);
+                self.skip.fill(false);
             }
         }
         self.last.k = Some(k);
@@ -358,6 +393,27 @@ impl Estimator {
             }
         }
         Ok(())
+    }
+
+    /// Sets `skip` from the normalised innovations against the gate, widened for a value
+    /// the prior (`last` for `prior == 0`, else `before_last`) already rejected for long.
+    fn gate_innovation(&mut self, prior: usize) {
+        let Some(gate) = self.gate else {
+            return;
+        };
+        let runs = if prior == 0 {
+            &self.last.rejected_run
+        } else {
+            &self.before_last.rejected_run
+        };
+        self.filter
+            .normalised_innovation(&self.p, &self.e, &mut self.nis);
+        for (row, (&nis, &run)) in self.nis.iter().zip(runs).enumerate() {
+            let doublings = run.saturating_sub(GATE_PATIENCE).min(GATE_MAX_DOUBLINGS);
+            // NaN is rejected too
+            let skip = nis.is_nan() || nis > gate * f64::from(1u32 << doublings);
+            self.skip[row] = skip;
+        }
     }
 
     /// `R(k)`: the fixed variances plus the relative noise of the reference's speeds and
@@ -426,7 +482,15 @@ impl Estimator {
         for (j, d) in self.disturbances.kinds.iter().enumerate() {
             disturbance[d.index()] = x[self.nx + j];
         }
-        Estimate { state, disturbance }
+        let mut rejected = [false; 7];
+        for (&s, &run) in self.measured_states.iter().zip(&self.last.rejected_run) {
+            rejected[if s < 4 { s } else { 4 + s - po }] = run > 0;
+        }
+        Estimate {
+            state,
+            disturbance,
+            rejected,
+        }
     }
 
     /// The filter's covariance after the last step.
