@@ -63,6 +63,17 @@
 //! robustness table (`robustness::table_scenarios`): it takes the exact model's noisy circle
 //! and figure eight from 1.44× and 1.47× the error without offset-free to 1.03× and 1.04×.
 //!
+//! # Sensor faults
+//! Before each update the filter gates every measured value on its normalised innovation
+//! `|e_i| / √S_ii` (`S = H P Hᵀ + R` of the prior): beyond `innovation_gate` the value takes
+//! no part in the update, which is then the one of the other values alone, and the step's
+//! [`Estimate::rejected`] says so. One glitch (1e300 m, 10 m) is dropped and the estimate
+//! stays where the other sensors and the model put it. A value rejected two samples in a row
+//! is gated twice as widely at every further sample, up to 10⁶× the setting, so a jump the
+//! robot really made is taken in three samples later and a value no state could produce
+//! never. With the default 100σ and the default tuning no run of the robustness table rejects
+//! anything, and a 1 cm noise that was not declared sits near 7σ.
+//!
 //! # Use in the MPC
 //! The estimate replaces the measured `x̄(k)` in `x_p(k)`, and `B_d(k+j) d̂` is added to the
 //! affine term of every horizon stage (`StepData::extra_affine`), so the prediction, every
