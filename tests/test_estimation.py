@@ -143,9 +143,14 @@ def test_simulate_declares_its_noise_to_the_controller() -> None:
     )
     p, s = dd.RobotParams(), dd.trajectory.paper_s_curve()
     undeclared = dd.simulate(p, dd.MpcConfig(offset_free=True), s, noise=noise)
-    declared = dd.simulate(p, dd.MpcConfig(offset_free=True, measurement_noise=noise), s, noise=noise)
+    declared = dd.simulate(
+        p, dd.MpcConfig(offset_free=True, measurement_noise=noise), s, noise=noise
+    )
     other = dd.simulate(
-        p, dd.MpcConfig(offset_free=True, measurement_noise=(0.05, 0.01, 0.02, 0.02)), s, noise=noise
+        p,
+        dd.MpcConfig(offset_free=True, measurement_noise=(0.05, 0.01, 0.02, 0.02)),
+        s,
+        noise=noise,
     )
     np.testing.assert_array_equal(undeclared.u, declared.u)
     assert np.abs(other.u - declared.u).max() > 1e-6
@@ -192,7 +197,7 @@ def test_one_outlier_is_rejected_and_the_controller_keeps_tracking(bad: float) -
     assert outs[50].rejected.tolist() == [False] * 4 + [True, False, False]
     assert all(o.solved for o in outs[50:150])
     assert not any(o.rejected.any() for o in outs[51:])  # type: ignore[union-attr]
-    # within 5 s back within 1.1× of the run without the fault
+    # within 5 s back within 1.1 times the run without the fault
     assert all(e <= 1.1 * c + 1e-4 for e, c in zip(errors[100:], clean[100:], strict=True))
 
 

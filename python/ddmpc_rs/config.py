@@ -120,7 +120,7 @@ class MpcConfig:
     innovation_gate: float | None = _D["innovation_gate"]
     """The estimator rejects a measured value whose innovation exceeds this many standard
     deviations of its prediction; None takes every value. A value rejected for two samples
-    in a row is gated ever more widely (doubling per sample, up to 10⁶×), so a real jump is
+    in a row is gated ever more widely (doubling per sample, up to 10⁶ times), so a real jump is
     taken in and a value no state could produce never. ``StepOutput.rejected`` reports it."""
 
     def __post_init__(self) -> None:
