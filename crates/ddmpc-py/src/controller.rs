@@ -11,7 +11,7 @@ use pyo3::types::{PyDict, PyType};
 
 use crate::config::{PyMpcConfig, PyRobotParams};
 use crate::convert::{self, fixed_vector, rows};
-use crate::errors::{invalid, CoreError};
+use crate::errors::{detach_interruptible, invalid, CoreError};
 use crate::trajectory::PyTrajectory;
 
 /// What one control step reports.
@@ -469,9 +469,7 @@ impl PyController {
             None => native.inner.n_steps() + native.inner.config().N + 1,
         };
         let inner = &native.inner;
-        let r = py
-            .detach(|| inner.sample_reference(first, end))
-            .map_err(CoreError)?;
+        let r = detach_interruptible(py, |hook| inner.sample_reference_with(first, end, hook))?;
         let d = PyDict::new(py);
         let ks = first..end;
         let pose: Vec<[f64; 3]> = ks.clone().map(|k| r.pose(k)).collect();

@@ -1,7 +1,7 @@
 //! Core errors as Python exceptions. The newtype exists because the orphan rule forbids
 //! `impl From<ddmpc::Error> for PyErr` in this crate.
 
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyMemoryError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
 pyo3::create_exception!(
@@ -37,7 +37,35 @@ impl From<CoreError> for PyErr {
             ddmpc::Error::InvalidValue { .. }
             | ddmpc::Error::Shape { .. }
             | ddmpc::Error::Reference { .. } => InvalidValueError::new_err(msg),
+            ddmpc::Error::OutOfMemory { .. } => PyMemoryError::new_err(msg),
+            ddmpc::Error::Interrupted { .. } => PyKeyboardInterrupt::new_err(msg),
         }
+    }
+}
+
+/// Runs `f` with the GIL released, handing it an interrupt hook that looks for a signal
+/// (`Python::check_signals`, so Ctrl-C on the main thread); the signal handler's own
+/// exception (`KeyboardInterrupt`) replaces the core's [`ddmpc::Error::Interrupted`].
+pub fn detach_interruptible<T: Send>(
+    py: Python<'_>,
+    f: impl Send + FnOnce(&mut dyn FnMut() -> bool) -> ddmpc::Result<T>,
+) -> PyResult<T> {
+    let (result, pending) = py.detach(|| {
+        let mut pending: Option<PyErr> = None;
+        let mut hook = || match Python::attach(|py| py.check_signals()) {
+            Ok(()) => false,
+            Err(e) => {
+                pending = Some(e);
+                true
+            }
+        };
+        let result = f(&mut hook);
+        (result, pending)
+    });
+    match (result, pending) {
+        (Ok(v), _) => Ok(v),
+        (Err(ddmpc::Error::Interrupted { .. }), Some(e)) => Err(e),
+        (Err(e), _) => Err(CoreError(e).into()),
     }
 }
 

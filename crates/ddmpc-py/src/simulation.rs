@@ -6,7 +6,7 @@ use pyo3::types::PyDict;
 
 use crate::config::{PyMpcConfig, PyRobotParams};
 use crate::convert::rows;
-use crate::errors::{invalid, CoreError};
+use crate::errors::{detach_interruptible, invalid};
 use crate::trajectory::PyTrajectory;
 
 fn noise(d: &Bound<'_, PyDict>) -> PyResult<ddmpc::MeasurementNoise> {
@@ -68,9 +68,9 @@ pub fn simulate<'py>(
         load_torque: [load_torque.0, load_torque.1],
     };
     let traj = trajectory.inner.clone();
-    let r = py
-        .detach(|| ddmpc::simulate(p, c, traj.as_ref(), &options))
-        .map_err(CoreError)?;
+    let r = detach_interruptible(py, |hook| {
+        ddmpc::simulate_with(p, c, traj.as_ref(), &options, hook)
+    })?;
     let d = PyDict::new(py);
     d.set_item("t", PyArray1::from_slice(py, &r.t))?;
     d.set_item("state", rows(py, &r.state))?;

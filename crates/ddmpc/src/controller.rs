@@ -11,6 +11,7 @@ use crate::config::{Measured, ModelKind, MpcConfig};
 use crate::error::{Error, Result};
 use crate::estimation::disturbance::DisturbanceModel;
 use crate::estimation::{default_disturbances, Estimate, Estimator};
+use crate::limits::MAX_SAMPLES;
 use crate::model::discretize::DiscreteModel;
 use crate::model::dynamics::{dynamics_matrices, load_torque_matrix};
 use crate::model::params::RobotParams;
@@ -238,7 +239,31 @@ impl Controller {
     /// `memory` samples of the path's start, else equal to rounding; see the window's notes).
     /// Allocates O(end − first).
     pub fn sample_reference(&self, first: usize, end: usize) -> Result<Reference> {
-        self.window.sample(first, end)
+        self.sample_reference_with(first, end, &mut || false)
+    }
+
+    /// [`Self::sample_reference`], calling `interrupted` about every
+    /// [`crate::INTERRUPT_CHECK_INTERVAL`]: when it returns true the computation stops with
+    /// [`Error::Interrupted`]. A range of more than [`crate::MAX_SAMPLES`] is refused (as
+    /// `stop`) before anything is allocated.
+    pub fn sample_reference_with(
+        &self,
+        first: usize,
+        end: usize,
+        interrupted: &mut dyn FnMut() -> bool,
+    ) -> Result<Reference> {
+        if end > first && end - first > MAX_SAMPLES {
+            return Err(Error::invalid(
+                "stop",
+                end,
+                &format!(
+                    "the range from start = {first} holds {} samples, more than the limit \
+                     MAX_SAMPLES = {MAX_SAMPLES}",
+                    end - first
+                ),
+            ));
+        }
+        self.window.sample(first, end, interrupted)
     }
 
     /// The reference robot's state `[i_L, i_R, ω_L, ω_R, x, y, α]` at step `k`.

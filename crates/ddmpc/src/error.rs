@@ -54,6 +54,22 @@ pub enum Error {
         /// The time it happened \[s\].
         t_s: f64,
     },
+    /// The caller's interrupt hook asked a long run to stop (Ctrl-C in Python).
+    #[error("interrupted at step {step}")]
+    Interrupted {
+        /// The step (or sample) the run had reached.
+        step: usize,
+    },
+    /// Memory for a result of a size within the limits could not be reserved.
+    #[error("out of memory: {what} of {count} entries ({bytes} bytes) could not be reserved")]
+    OutOfMemory {
+        /// What was being allocated.
+        what: &'static str,
+        /// Entries asked for.
+        count: usize,
+        /// Bytes asked for.
+        bytes: usize,
+    },
 }
 
 impl Error {
@@ -82,6 +98,17 @@ impl Error {
             got: got.to_string(),
         }
     }
+}
+
+/// An empty vector with room for `count` entries, or [`Error::OutOfMemory`] (never an abort).
+pub(crate) fn try_vec<T>(what: &'static str, count: usize) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(count).map_err(|_| Error::OutOfMemory {
+        what,
+        count,
+        bytes: count.saturating_mul(std::mem::size_of::<T>()),
+    })?;
+    Ok(v)
 }
 
 /// The crate's result type.

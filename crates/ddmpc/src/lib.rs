@@ -29,6 +29,7 @@ mod controller;
 mod error;
 mod estimation;
 mod kernels;
+mod limits;
 mod model;
 mod problem;
 mod reference;
@@ -44,6 +45,7 @@ pub use config::{
 pub use controller::{Controller, StepOutput, STATE_LEN};
 pub use error::{Error, Result};
 pub use estimation::{Estimate, DISTURBANCE_NAMES};
+pub use limits::{INTERRUPT_CHECK_INTERVAL, MAX_SAMPLES};
 pub use model::discretize::{zoh, DiscreteModel};
 pub use model::dynamics::{dynamics_matrices, load_torque_matrix, steady_state, ContinuousModel};
 pub use model::params::RobotParams;
@@ -53,7 +55,9 @@ pub use reference::trajectory::{
     sample_phase, Circle, CloneTrajectory, FigureEight, Lemniscate, PaperSCurve, PathPoint,
     PiecewisePolynomial, Trajectory, Waypoints,
 };
-pub use simulation::{simulate, MeasurementNoise, SimulationOptions, SimulationResult};
+pub use simulation::{
+    simulate, simulate_with, MeasurementNoise, SimulationOptions, SimulationResult,
+};
 pub use solvers::{SolvePath, StepStatus};
 
 /// The engine's inner pieces, for the crate's own tests and benchmarks only: no stability

@@ -3,11 +3,29 @@
 
 use crate::config::MpcConfig;
 use crate::controller::Controller;
-use crate::error::{finite, non_negative, positive, Error, Result};
+use crate::error::{finite, non_negative, positive, try_vec, Error, Result};
+use crate::limits::{InterruptCheck, MAX_SAMPLES};
 use crate::model::params::RobotParams;
 use crate::model::plant::{Plant, PlantState};
 use crate::reference::trajectory::Trajectory;
 use crate::solvers::{SolvePath, StepStatus};
+
+/// `floor(t_end / t_s) + 1` samples, refused by name past [`MAX_SAMPLES`] (a float that does
+/// not fit a `usize` included).
+fn samples_until(field: &str, t_end: f64, t_s: f64) -> Result<usize> {
+    let steps = (t_end / t_s + 1e-9).floor();
+    if !(steps < MAX_SAMPLES as f64) {
+        return Err(Error::invalid(
+            field,
+            format!("{t_end:e}"),
+            &format!(
+                "needs {steps:e} samples of T = {t_s} s, more than the limit MAX_SAMPLES = \
+                 {MAX_SAMPLES}"
+            ),
+        ));
+    }
+    Ok(steps as usize + 1)
+}
 
 /// Gaussian measurement noise (standard deviations); speeds and currents relative to their value.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -220,20 +238,38 @@ pub fn simulate(
     trajectory: &dyn Trajectory,
     options: &SimulationOptions,
 ) -> Result<SimulationResult> {
+    simulate_with(params, config, trajectory, options, &mut || false)
+}
+
+/// [`simulate`], calling `interrupted` about every [`INTERRUPT_CHECK_INTERVAL`]: when it
+/// returns true the run stops with [`Error::Interrupted`]. A run longer than [`MAX_SAMPLES`]
+/// is refused before anything is allocated.
+pub fn simulate_with(
+    params: RobotParams,
+    config: MpcConfig,
+    trajectory: &dyn Trajectory,
+    options: &SimulationOptions,
+    interrupted: &mut dyn FnMut() -> bool,
+) -> Result<SimulationResult> {
     validate_options(options)?;
     let t_s = config.T;
+    // the controller's set-up does not depend on the run's length
     let mut ctrl = Controller::new(params, config, trajectory)?;
     let n_rows = match options.t_end_s {
-        None if ctrl.n_steps() == usize::MAX => {
+        None if trajectory.duration_s() == f64::INFINITY => {
             return Err(Error::invalid(
                 "t_end",
                 "None",
                 "is needed for a trajectory without end",
             ))
         }
-        None => ctrl.n_steps(),
+        None => samples_until(
+            "t_end (None: the trajectory's duration)",
+            trajectory.duration_s(),
+            t_s,
+        )?,
         Some(t_end) => {
-            let n = (t_end / t_s + 1e-9).floor() as usize + 1;
+            let n = samples_until("t_end", t_end, t_s)?;
             if n > ctrl.n_steps() {
                 return Err(Error::invalid(
                     "t_end",
@@ -260,21 +296,24 @@ pub fn simulate(
         *s += off;
     }
     let mut rng = options.noise.map(|n| (n, Normal::new(n.seed)));
+    let log = "simulation log";
     let mut out = SimulationResult {
-        t: Vec::with_capacity(n_rows),
-        state: Vec::with_capacity(n_rows),
-        u: Vec::with_capacity(n_rows),
-        reference: Vec::with_capacity(n_rows),
-        u_reference: Vec::with_capacity(n_rows),
-        velocity_reference: Vec::with_capacity(n_rows),
-        solve_time_us: Vec::with_capacity(n_rows),
-        step_time_us: Vec::with_capacity(n_rows),
-        iterations: Vec::with_capacity(n_rows),
-        status: Vec::with_capacity(n_rows),
-        path: Vec::with_capacity(n_rows),
+        t: try_vec(log, n_rows)?,
+        state: try_vec(log, n_rows)?,
+        u: try_vec(log, n_rows)?,
+        reference: try_vec(log, n_rows)?,
+        u_reference: try_vec(log, n_rows)?,
+        velocity_reference: try_vec(log, n_rows)?,
+        solve_time_us: try_vec(log, n_rows)?,
+        step_time_us: try_vec(log, n_rows)?,
+        iterations: try_vec(log, n_rows)?,
+        status: try_vec(log, n_rows)?,
+        path: try_vec(log, n_rows)?,
         peak_current_between_samples_a: state[0].abs().max(state[1].abs()),
     };
+    let mut check = InterruptCheck::new();
     for k in 0..n_rows {
+        check.check(k, interrupted)?;
         let mut measured = state;
         if let Some((n, g)) = rng.as_mut() {
             measured[0] += n.relative_current * state[0].abs() * g.sample();

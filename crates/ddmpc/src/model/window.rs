@@ -15,6 +15,7 @@ use std::sync::Arc;
 
 use crate::config::{ModelKind, MpcConfig};
 use crate::error::{Error, Result};
+use crate::limits::InterruptCheck;
 use crate::model::discretize::DiscreteModel;
 use crate::model::dynamics::{dynamics_matrices, ContinuousModel};
 use crate::model::exact::ExactStages;
@@ -213,7 +214,12 @@ impl Window {
     /// The reference at samples `first..end` in a ring of its own, by the same recursion: from
     /// sample 0 (or the older kept path's start) when `first` is within reach of it, else
     /// restarted `memory_steps` before `first`.
-    pub fn sample(&self, first: usize, end: usize) -> Result<Reference> {
+    pub fn sample(
+        &self,
+        first: usize,
+        end: usize,
+        interrupted: &mut dyn FnMut() -> bool,
+    ) -> Result<Reference> {
         if end <= first {
             return Err(Error::invalid(
                 "reference end",
@@ -231,13 +237,15 @@ impl Window {
                 ),
             ));
         }
-        let mut r = Reference::with_capacity(self.reference.sample_time_s, end - first);
+        let mut r = Reference::try_with_capacity(self.reference.sample_time_s, end - first)?;
         let start = first
             .saturating_sub(self.inversion.memory_steps)
             .max(self.first_step());
         self.inversion
             .restart(&mut r, Self::trajectory_at(&self.segments, start), start)?;
+        let mut check = InterruptCheck::new();
         while r.end() < end {
+            check.check(r.end(), interrupted)?;
             let traj = Self::trajectory_at(&self.segments, r.end());
             self.inversion.extend(&mut r, traj)?;
         }

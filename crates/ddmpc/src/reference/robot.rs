@@ -134,20 +134,33 @@ impl Reference {
         disc: &DiscreteModel,
         n_samples: usize,
     ) -> Result<Self> {
-        if n_samples < 2 {
+        if !(2..=crate::limits::MAX_SAMPLES).contains(&n_samples) {
             return Err(Error::invalid(
                 "reference samples",
                 n_samples,
-                "need at least 2",
+                &format!("need 2..={}", crate::limits::MAX_SAMPLES),
             ));
         }
         let inv = Inversion::new(params, cont, disc)?;
-        let mut r = Self::with_capacity(disc.sample_time_s, n_samples);
+        let mut r = Self::try_with_capacity(disc.sample_time_s, n_samples)?;
         inv.restart(&mut r, traj, 0)?;
         for _ in 1..n_samples {
             inv.extend(&mut r, traj)?;
         }
         Ok(r)
+    }
+
+    /// [`Self::with_capacity`], or [`Error::OutOfMemory`] when the ring cannot be reserved.
+    pub(crate) fn try_with_capacity(sample_time_s: f64, capacity: usize) -> Result<Self> {
+        let n = capacity.max(2);
+        let mut slots = crate::error::try_vec("reference", n)?;
+        slots.resize(n, Sample::default());
+        Ok(Self {
+            sample_time_s,
+            start: RingStart::default(),
+            len: 0,
+            slots,
+        })
     }
 
     /// An empty ring for `capacity` samples.

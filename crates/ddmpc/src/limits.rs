@@ -1,0 +1,41 @@
+//! Limits on what one call may take: the samples it holds and how long it runs before it
+//! looks for an interrupt.
+
+use std::time::{Duration, Instant};
+
+use crate::error::{Error, Result};
+
+/// Most samples one run logs, and most samples one reference range holds: 10^7, about 160
+/// bytes a row in the core (1.6 GB), as much again once copied to numpy. A longer run or range
+/// is refused by name before anything is allocated.
+pub const MAX_SAMPLES: usize = 10_000_000;
+
+/// How often a long loop calls its interrupt hook.
+pub const INTERRUPT_CHECK_INTERVAL: Duration = Duration::from_millis(50);
+
+/// Calls `hook` when [`INTERRUPT_CHECK_INTERVAL`] has passed since the last call; a hook that
+/// returns true stops the loop with [`Error::Interrupted`].
+#[derive(Debug)]
+pub(crate) struct InterruptCheck {
+    last: Instant,
+}
+
+impl InterruptCheck {
+    pub(crate) fn new() -> Self {
+        Self {
+            last: Instant::now(),
+        }
+    }
+
+    pub(crate) fn check(&mut self, step: usize, hook: &mut dyn FnMut() -> bool) -> Result<()> {
+        if self.last.elapsed() < INTERRUPT_CHECK_INTERVAL {
+            return Ok(());
+        }
+        self.last = Instant::now();
+        if hook() {
+            Err(Error::Interrupted { step })
+        } else {
+            Ok(())
+        }
+    }
+}
