@@ -1,75 +1,104 @@
-//! Sizes that cannot fit are refused by name before anything is allocated, and long runs stop
-//! when their interrupt hook asks.
+//! Physical limits beyond the paper: currents between samples, voltage rate, wheel speeds.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use ddmpc::{
-    simulate, simulate_with, Circle, Controller, Error, MpcConfig, RobotParams, SimulationOptions,
-    MAX_SAMPLES,
+    simulate, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams, SimulationOptions,
+    SimulationResult,
 };
 
-fn endless() -> Circle {
-    Circle::new(1.5, 1.5, [0.0, 0.0], 0.0)
-        .unwrap()
-        .with_duration(f64::INFINITY)
-        .unwrap()
-}
-
-fn run(t_end: f64) -> Result<(), Error> {
-    let options = SimulationOptions {
-        t_end_s: Some(t_end),
-        ..SimulationOptions::default()
-    };
+fn run(cfg: MpcConfig) -> SimulationResult {
     simulate(
         RobotParams::default(),
-        MpcConfig::default(),
-        &endless(),
-        &options,
+        cfg,
+        &PaperSCurve,
+        &SimulationOptions {
+            plant_substep_s: 1e-4,
+            ..Default::default()
+        },
     )
-    .map(|_| ())
+    .unwrap()
 }
 
 #[test]
-fn a_run_too_long_to_log_is_refused_by_name() {
-    // 1e12 s once asked for 80 TB and aborted; 1e18 overflowed the capacity; 1e300 saturated
-    // the cast and ran 0 rows
-    for t_end in [1e12, 1e18, 1e300, MAX_SAMPLES as f64 * 0.1] {
-        let e = run(t_end).unwrap_err().to_string();
-        assert!(e.contains("`t_end`") && e.contains("MAX_SAMPLES"), "{e}");
+fn current_limit_between_samples_holds_on_the_plant_grid() {
+    for model in [ModelKind::Paper, ModelKind::Exact] {
+        let at_samples = run(MpcConfig::new(MpcSettings {
+            max_current: Some(4.0),
+            model,
+            ..Default::default()
+        })
+        .unwrap());
+        // the sample-instant limit lets the current overshoot in between
+        assert!(
+            at_samples.peak_current_between_samples_a > 4.3,
+            "{model:?}: {}",
+            at_samples.peak_current_between_samples_a
+        );
+        let r = run(MpcConfig::new(MpcSettings {
+            max_current: Some(4.0),
+            current_limit_between_samples: true,
+            model,
+            ..Default::default()
+        })
+        .unwrap());
+        assert!(
+            r.peak_current_between_samples_a <= 4.04,
+            "{model:?}: {}",
+            r.peak_current_between_samples_a
+        );
+        assert!(r.u_min() >= 0.0 && r.u_max() <= 1.0);
+        assert!(
+            r.rms_position_error() < 0.3,
+            "{model:?}: {}",
+            r.rms_position_error()
+        );
     }
 }
 
 #[test]
-fn a_reference_range_too_long_is_refused_by_name() {
-    let ctrl = Controller::new(RobotParams::default(), MpcConfig::default(), &endless()).unwrap();
-    let e = ctrl.sample_reference(0, 1_000_000_000_000).unwrap_err();
-    assert!(e.to_string().contains("`stop`"), "{e}");
-    // the limit itself is a size, not a panic: just past it is refused, within it works
-    assert!(ctrl.sample_reference(5, 6 + MAX_SAMPLES).is_err());
-    assert_eq!(ctrl.sample_reference(5, 25).unwrap().end(), 25);
+fn voltage_rate_limit_is_active_and_respected() {
+    let free = run(MpcConfig::default());
+    let rate = |r: &SimulationResult| {
+        r.u.windows(2)
+            .map(|w| (w[1][0] - w[0][0]).abs().max((w[1][1] - w[0][1]).abs()))
+            .fold(0.0, f64::max)
+    };
+    let d_free = rate(&free);
+    let limit = 0.5 * d_free;
+    let r = run(MpcConfig::new(MpcSettings {
+        max_du: Some(limit),
+        ..Default::default()
+    })
+    .unwrap());
+    let d = rate(&r);
+    assert!(d <= limit + 1e-9, "max |Δu| {d} > {limit}");
+    assert!(
+        d > 0.95 * limit,
+        "the limit should be active: {d} vs {limit}"
+    );
+    assert!(r.u_min() >= 0.0 && r.u_max() <= 1.0);
 }
 
 #[test]
-fn the_interrupt_hook_stops_a_run_and_is_asked_every_interval() {
-    let options = SimulationOptions {
-        t_end_s: Some(1e5),
-        ..SimulationOptions::default()
+fn wheel_speed_limit_is_active_and_respected() {
+    let free = run(MpcConfig::default());
+    let w_max = |r: &SimulationResult| {
+        r.state
+            .iter()
+            .map(|s| s[2].abs().max(s[3].abs()))
+            .fold(0.0, f64::max)
     };
-    let mut calls = 0;
-    let e = simulate_with(
-        RobotParams::default(),
-        MpcConfig::default(),
-        &endless(),
-        &options,
-        &mut || {
-            calls += 1;
-            calls == 3
-        },
-    )
-    .unwrap_err();
-    let Error::Interrupted { step } = e else {
-        panic!("{e}")
-    };
-    // three intervals of 50 ms, far short of the 10⁶ steps asked for
-    assert_eq!(calls, 3);
-    assert!(step > 0 && step < 1_000_000, "{step}");
+    let w_free = w_max(&free);
+    let limit = 0.9 * w_free;
+    let r = run(MpcConfig::new(MpcSettings {
+        max_wheel_speed: Some(limit),
+        ..Default::default()
+    })
+    .unwrap());
+    let w = w_max(&r);
+    assert!(w <= limit * 1.01, "wheel speed {w} > {limit}");
+    assert!(
+        w > 0.97 * limit,
+        "the limit should be active: {w} vs {limit}"
+    );
 }
