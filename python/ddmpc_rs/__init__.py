@@ -11,7 +11,8 @@ True
 """
 
 from . import plotting, trajectory
-from ._core import DdmpcError, InvalidValueError, ReferencePoint, __version__
+from ._arrays import InvalidTypeError
+from ._core import MAX_SAMPLES, DdmpcError, InvalidValueError, ReferencePoint, __version__
 from .config import MpcConfig
 from .controller import DISTURBANCE_NAMES, Controller, StepOutput, StepStatus
 from .model import Plant, discretize, dynamics_matrices, steady_state
@@ -25,7 +26,9 @@ __all__ = [
     "DISTURBANCE_NAMES",
     "Controller",
     "DdmpcError",
+    "InvalidTypeError",
     "InvalidValueError",
+    "MAX_SAMPLES",
     "MeasurementNoise",
     "MpcConfig",
     "Plant",

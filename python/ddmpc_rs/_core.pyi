@@ -12,7 +12,11 @@ __all__ = [
     "DEFAULT_CONFIG",
     "DEFAULT_PARAMS",
     "DISTURBANCE_NAMES",
+    "INTERRUPT_CHECK_INTERVAL_S",
+    "MAX_NOISE",
+    "MAX_SAMPLES",
     "PARAM_FIELDS",
+    "PARAM_RANGE",
     "STEP_STATUSES",
     "Controller",
     "DdmpcError",
@@ -38,6 +42,10 @@ DISTURBANCE_NAMES: tuple[str, ...]
 DEFAULT_CONFIG: dict[str, Any]
 CONFIG_FIELDS: tuple[tuple[str, str, str, str], ...]
 STEP_STATUSES: tuple[str, ...]
+MAX_SAMPLES: int
+MAX_NOISE: float
+PARAM_RANGE: tuple[float, float]
+INTERRUPT_CHECK_INTERVAL_S: float
 
 class InvalidValueError(ValueError): ...
 class DdmpcError(RuntimeError): ...
@@ -92,6 +100,8 @@ class Trajectory:
     @staticmethod
     def waypoints(t: _F, x: _F, y: _F) -> Trajectory: ...
     def append(self, t: float, x: float, y: float) -> None: ...
+    @property
+    def copied_waypoints(self) -> int | None: ...
     @staticmethod
     def piecewise_polynomial(breaks: _F, coeffs_x: _F, coeffs_y: _F) -> Trajectory: ...
     @property
@@ -180,6 +190,7 @@ def simulate(
     initial_offset: tuple[float, float, float] = ...,
     noise: Mapping[str, Any] | None = None,
     load_torque: tuple[float, float] = ...,
+    cancel: Any | None = None,
 ) -> dict[str, Any]: ...
 def kalman_filter(
     f: list[_F],

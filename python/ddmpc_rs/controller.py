@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
+from ._arrays import expect_type
 from .config import MpcConfig
 from .params import RobotParams
 from .trajectory import Trajectory, check_trajectory
@@ -107,13 +108,19 @@ class Controller:
     Raises
     ------
     InvalidValueError
-        If ``trajectory`` is not a :class:`Trajectory`, or the reference cannot be followed
-        (it stops, or turns more than π/2 per sample).
+        If the reference cannot be followed (it stops, or turns more than π/2 per sample);
+        its subclass ``InvalidTypeError`` (also a ``TypeError``) if ``params``, ``config``
+        or ``trajectory`` is not of its class.
     DdmpcError
         If the reference's inversion is unstable for this robot and sample time.
+
+    A controller is not copied: ``copy.copy``, ``copy.deepcopy`` and ``pickle`` raise a
+    ``TypeError`` (a copy sharing the native controller would step the original).
     """
 
     def __init__(self, params: RobotParams, config: MpcConfig, trajectory: Trajectory) -> None:
+        expect_type("params", params, RobotParams, "a RobotParams")
+        expect_type("config", config, MpcConfig, "an MpcConfig")
         check_trajectory("trajectory", trajectory)
         self.params = params
         self.config = config
@@ -240,6 +247,22 @@ class Controller:
                 f"invalid `k` = {int(k)}: must be a step in 0..{self.n_steps}"
             )
         return int(k)
+
+    def __copy__(self) -> Controller:
+        # a shallow copy would share the native controller: stepping it would step this one
+        raise TypeError(
+            "a Controller cannot be copied (its solver and loop state are native); build "
+            "another with Controller(ctrl.params, ctrl.config, ctrl.trajectory)"
+        )
+
+    def __deepcopy__(self, memo: dict[int, object]) -> Controller:
+        return self.__copy__()
+
+    def __reduce__(self) -> tuple[object, ...]:
+        raise TypeError(
+            "a Controller cannot be pickled (its solver and loop state are native); send "
+            "its params, config and trajectory and build it where it runs"
+        )
 
     def __repr__(self) -> str:
         return repr(self._inner)

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
+from ._arrays import expect_type, number, numbers
 from .config import MpcConfig
 from .controller import StepStatus
 from .params import RobotParams
@@ -293,22 +294,33 @@ def simulate(
     Raises
     ------
     InvalidValueError
-        If an argument is invalid (the message names it and its value).
+        If an argument is invalid (the message names it and its value); an argument of the
+        wrong type raises its subclass ``InvalidTypeError``, also a ``TypeError``. A run of
+        more than ``MAX_SAMPLES`` samples is refused before it starts.
+    KeyboardInterrupt
+        On Ctrl-C (the run looks for it every 50 ms).
     DdmpcError
         If the controller cannot be set up for this robot and trajectory.
     """
+    expect_type("params", params, RobotParams, "a RobotParams")
+    expect_type("config", config, MpcConfig, "an MpcConfig")
     check_trajectory("trajectory", trajectory)
-    dx, dy, da = initial_offset
+    if plant_params is not None:
+        expect_type("plant_params", plant_params, RobotParams, "a RobotParams or None")
+    if noise is not None:
+        expect_type("noise", noise, MeasurementNoise, "a MeasurementNoise or None")
+    dx, dy, da = numbers("initial_offset", initial_offset, 3)
+    torque = numbers("load_torque", load_torque, 2)
     raw = _core.simulate(
         params.native,
         config.native,
         trajectory,
-        None if t_end is None else float(t_end),
+        None if t_end is None else number("t_end", t_end),
         None if plant_params is None else plant_params.native,
-        float(plant_substep),
-        (float(dx), float(dy), float(da)),
+        number("plant_substep", plant_substep),
+        (dx, dy, da),
         None if noise is None else dataclasses.asdict(noise),
-        (float(load_torque[0]), float(load_torque[1])),
+        (torque[0], torque[1]),
     )
     robot = params if plant_params is None else plant_params
     _, _, c = _core.dynamics_matrices(robot.native)
@@ -341,5 +353,5 @@ def simulate(
         plant_params=plant_params,
         plant_substep=float(plant_substep),
         trajectory=trajectory,
-        load_torque=(float(load_torque[0]), float(load_torque[1])),
+        load_torque=(torque[0], torque[1]),
     )

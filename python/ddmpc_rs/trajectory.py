@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from ._arrays import float_array
+from ._arrays import InvalidTypeError, float_array
 
 Trajectory = _core.Trajectory
 
@@ -138,7 +138,8 @@ def waypoints(t: ArrayLike, x: ArrayLike, y: ArrayLike) -> Trajectory:
 
 
 def check_trajectory(name: str, traj: object) -> None:
-    """Raises an ``InvalidValueError`` naming ``name`` unless ``traj`` is a :class:`Trajectory`,
+    """Raises an ``InvalidTypeError`` (an ``InvalidValueError`` and a ``TypeError``) naming
+    ``name`` unless ``traj`` is a :class:`Trajectory`,
     with a hint for the usual mistakes (waypoint arrays, a callable)."""
     if isinstance(traj, Trajectory):
         return
@@ -157,7 +158,7 @@ def check_trajectory(name: str, traj: object) -> None:
             "; build one with dd.trajectory.paper_s_curve(), circle(), figure_eight(), "
             "lemniscate() or from_waypoints(t, x, y)"
         )
-    raise _core.InvalidValueError(
+    raise InvalidTypeError(
         f"invalid `{name}` = {shown}: expected a Trajectory, got {type(traj).__name__}{hint}"
     )
 

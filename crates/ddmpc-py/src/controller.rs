@@ -187,7 +187,7 @@ fn as_float_array<'py>(field: &str, v: &Bound<'py, PyAny>) -> PyResult<Bound<'py
 fn step_index(k: &Bound<'_, PyAny>, n_steps: usize) -> PyResult<usize> {
     let range = || {
         if n_steps == usize::MAX {
-            "must be >= 0".to_string()
+            format!("must be in 0..{n_steps} (the path has no end; usize::MAX marks that)")
         } else {
             format!("must be a step in 0..{n_steps}")
         }
@@ -469,7 +469,9 @@ impl PyController {
             None => native.inner.n_steps() + native.inner.config().N + 1,
         };
         let inner = &native.inner;
-        let r = detach_interruptible(py, |hook| inner.sample_reference_with(first, end, hook))?;
+        let r = detach_interruptible(py, None, |hook| {
+            inner.sample_reference_with(first, end, hook)
+        })?;
         let d = PyDict::new(py);
         let ks = first..end;
         let pose: Vec<[f64; 3]> = ks.clone().map(|k| r.pose(k)).collect();

@@ -44,19 +44,31 @@ impl From<CoreError> for PyErr {
 }
 
 /// Runs `f` with the GIL released, handing it an interrupt hook that looks for a signal
-/// (`Python::check_signals`, so Ctrl-C on the main thread); the signal handler's own
-/// exception (`KeyboardInterrupt`) replaces the core's [`ddmpc::Error::Interrupted`].
+/// (`Python::check_signals`, so Ctrl-C on the main thread) and, when given, asks
+/// `cancel.is_set()` (a `threading.Event` set by a sweep that stops, for runs on other
+/// threads). The signal handler's own exception (`KeyboardInterrupt`) replaces the core's
+/// [`ddmpc::Error::Interrupted`].
 pub fn detach_interruptible<T: Send>(
     py: Python<'_>,
+    cancel: Option<Py<PyAny>>,
     f: impl Send + FnOnce(&mut dyn FnMut() -> bool) -> ddmpc::Result<T>,
 ) -> PyResult<T> {
     let (result, pending) = py.detach(|| {
         let mut pending: Option<PyErr> = None;
-        let mut hook = || match Python::attach(|py| py.check_signals()) {
-            Ok(()) => false,
-            Err(e) => {
-                pending = Some(e);
-                true
+        let mut hook = || {
+            let stop = Python::attach(|py| {
+                py.check_signals()?;
+                match &cancel {
+                    Some(c) => c.call_method0(py, "is_set")?.is_truthy(py),
+                    None => Ok(false),
+                }
+            });
+            match stop {
+                Ok(stop) => stop,
+                Err(e) => {
+                    pending = Some(e);
+                    true
+                }
             }
         };
         let result = f(&mut hook);

@@ -29,6 +29,13 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         convert::config_dict(py, &ddmpc::MpcSettings::default())?,
     )?;
     m.add("CONFIG_FIELDS", config::config_fields(py)?)?;
+    m.add("MAX_SAMPLES", ddmpc::MAX_SAMPLES)?;
+    m.add("MAX_NOISE", ddmpc::MAX_NOISE)?;
+    m.add("PARAM_RANGE", ddmpc::PARAM_RANGE)?;
+    m.add(
+        "INTERRUPT_CHECK_INTERVAL_S",
+        ddmpc::INTERRUPT_CHECK_INTERVAL.as_secs_f64(),
+    )?;
     let statuses: Vec<&str> = ddmpc::StepStatus::ALL.iter().map(|s| s.as_str()).collect();
     m.add("STEP_STATUSES", pyo3::types::PyTuple::new(py, statuses)?)?;
     m.add_class::<config::PyMpcConfig>()?;

@@ -39,11 +39,12 @@ fn noise(d: &Bound<'_, PyDict>) -> PyResult<ddmpc::MeasurementNoise> {
     Ok(n)
 }
 
-/// Runs the closed loop; returns a dict of arrays and metrics.
+/// Runs the closed loop; returns a dict of arrays and metrics. Ctrl-C stops it (checked
+/// every [`ddmpc::INTERRUPT_CHECK_INTERVAL`]), and so does `cancel.is_set()` when given.
 #[pyfunction]
 #[pyo3(signature = (params, config, trajectory, t_end=None, plant_params=None,
                     plant_substep=1e-4, initial_offset=(0.0, 0.0, 0.0), noise=None,
-                    load_torque=(0.0, 0.0)))]
+                    load_torque=(0.0, 0.0), cancel=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -56,6 +57,7 @@ pub fn simulate<'py>(
     initial_offset: (f64, f64, f64),
     noise: Option<&Bound<'py, PyDict>>,
     load_torque: (f64, f64),
+    cancel: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params.inner;
     let c = config.inner.clone();
@@ -68,7 +70,7 @@ pub fn simulate<'py>(
         load_torque: [load_torque.0, load_torque.1],
     };
     let traj = trajectory.inner.clone();
-    let r = detach_interruptible(py, |hook| {
+    let r = detach_interruptible(py, cancel, |hook| {
         ddmpc::simulate_with(p, c, traj.as_ref(), &options, hook)
     })?;
     let d = PyDict::new(py);

@@ -122,6 +122,7 @@ impl PyTrajectory {
     }
 
     /// Adds the waypoint `(t, x, y)` after the last one; only the last two pieces change.
+    /// O(1) amortised: the copies (this object's, a controller's) share the points.
     fn append(&mut self, t: f64, x: f64, y: f64) -> PyResult<()> {
         let Some(w) = self.waypoints.as_mut() else {
             return Err(invalid(
@@ -160,6 +161,13 @@ impl PyTrajectory {
         )
         .map_err(CoreError)?;
         Ok(Self::new(pp, "piecewise_polynomial"))
+    }
+
+    /// Waypoints copied from another path's log when two copies of one path were extended
+    /// differently (0 when only extended one way); None unless a waypoints trajectory.
+    #[getter]
+    fn copied_waypoints(&self) -> Option<usize> {
+        self.waypoints.as_ref().map(ddmpc::Waypoints::copied)
     }
 
     /// Length of the run [s].

@@ -7,7 +7,8 @@
 //! binding, the command line and TOML parsing read one table.
 #![allow(non_snake_case)] // paper symbols: T, N, Qy, Rdu
 
-use crate::error::{finite, non_negative, positive, Error, Result};
+use crate::error::{finite, non_negative, positive, within, Error, Result};
+use crate::limits::{MAX_NOISE, MIN_MEASUREMENT_NOISE};
 
 /// Largest horizon accepted: beyond it the condensed QP is large and nothing is gained.
 pub const MAX_HORIZON: usize = 500;
@@ -713,17 +714,24 @@ impl MpcSettings {
         }
         // zero process noise is allowed (a model trusted exactly); the measurement noise must
         // be positive so the innovation covariance stays invertible
+        // bounded so their squares and the covariances stay finite (1e160 once made every
+        // other step fail on the innovation covariance)
         for (name, v) in [
             ("kf_state_noise", &self.kf_state_noise),
             ("kf_disturbance_noise", &self.kf_disturbance_noise),
             ("measurement_noise", &self.measurement_noise),
         ] {
             for (i, &s) in v.iter().enumerate() {
-                non_negative(&format!("{name}[{i}]"), s)?;
+                within(&format!("{name}[{i}]"), s, 0.0, MAX_NOISE)?;
             }
         }
         for (i, &s) in self.kf_measurement_noise.iter().enumerate() {
-            positive(&format!("kf_measurement_noise[{i}]"), s)?;
+            within(
+                &format!("kf_measurement_noise[{i}]"),
+                s,
+                MIN_MEASUREMENT_NOISE,
+                MAX_NOISE,
+            )?;
         }
         Ok(())
     }

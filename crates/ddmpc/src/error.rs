@@ -132,6 +132,30 @@ pub(crate) fn positive(field: &str, v: f64) -> Result<f64> {
     }
 }
 
+/// `v` as written, in exponent form when far from 1 (`1e160`, not 161 digits).
+pub(crate) fn shown(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e6).contains(&a) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
+}
+
+/// `Ok(v)` if `lo <= v <= hi`, else an error naming `field` and the range.
+pub(crate) fn within(field: &str, v: f64, lo: f64, hi: f64) -> Result<f64> {
+    finite(field, v)?;
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(Error::invalid(
+            field,
+            shown(v),
+            &format!("must be in [{}, {}]", shown(lo), shown(hi)),
+        ))
+    }
+}
+
 pub(crate) fn non_negative(field: &str, v: f64) -> Result<f64> {
     finite(field, v)?;
     if v >= 0.0 {

@@ -45,7 +45,9 @@ pub use config::{
 pub use controller::{Controller, StepOutput, STATE_LEN};
 pub use error::{Error, Result};
 pub use estimation::{Estimate, DISTURBANCE_NAMES};
-pub use limits::{INTERRUPT_CHECK_INTERVAL, MAX_SAMPLES};
+pub use limits::{
+    INTERRUPT_CHECK_INTERVAL, MAX_NOISE, MAX_SAMPLES, MIN_MEASUREMENT_NOISE, PARAM_RANGE,
+};
 pub use model::discretize::{zoh, DiscreteModel};
 pub use model::dynamics::{dynamics_matrices, load_torque_matrix, steady_state, ContinuousModel};
 pub use model::params::RobotParams;
@@ -53,8 +55,9 @@ pub use model::plant::{Plant, PlantState, SampleExtremes};
 pub use reference::robot::{reference_point, wrap_angle, Reference, ReferencePoint, Sample};
 pub use reference::trajectory::{
     sample_phase, Circle, CloneTrajectory, FigureEight, Lemniscate, PaperSCurve, PathPoint,
-    PiecewisePolynomial, Trajectory, Waypoints,
+    PiecewisePolynomial, Trajectory,
 };
+pub use reference::waypoints::Waypoints;
 pub use simulation::{
     simulate, simulate_with, MeasurementNoise, SimulationOptions, SimulationResult,
 };

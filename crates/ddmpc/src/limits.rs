@@ -10,6 +10,17 @@ use crate::error::{Error, Result};
 /// is refused by name before anything is allocated.
 pub const MAX_SAMPLES: usize = 10_000_000;
 
+/// Largest robot parameter in SI units, and the smallest positive one: within them the model's
+/// products (eq 10, the 8×8 steady state) stay far from overflow and rank loss.
+pub const PARAM_RANGE: (f64, f64) = (1e-12, 1e12);
+
+/// Largest Kalman-filter and declared sensor noise (standard deviations): their squares and
+/// the covariances built from them stay finite. Far beyond any sensor (1e6 m, 1e6 rad).
+pub const MAX_NOISE: f64 = 1e6;
+
+/// Smallest `kf_measurement_noise`: its variance keeps the innovation covariance invertible.
+pub const MIN_MEASUREMENT_NOISE: f64 = 1e-12;
+
 /// How often a long loop calls its interrupt hook.
 pub const INTERRUPT_CHECK_INTERVAL: Duration = Duration::from_millis(50);
 

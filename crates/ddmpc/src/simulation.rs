@@ -17,7 +17,7 @@ fn samples_until(field: &str, t_end: f64, t_s: f64) -> Result<usize> {
     if !(steps < MAX_SAMPLES as f64) {
         return Err(Error::invalid(
             field,
-            format!("{t_end:e}"),
+            crate::error::shown(t_end),
             &format!(
                 "needs {steps:e} samples of T = {t_s} s, more than the limit MAX_SAMPLES = \
                  {MAX_SAMPLES}"

@@ -1,7 +1,8 @@
 //! Robot parameters, eqs (1)–(8). Field names are the paper's symbols.
 #![allow(non_snake_case)]
 
-use crate::error::{non_negative, positive, Result};
+use crate::error::{within, Result};
+use crate::limits::PARAM_RANGE;
 
 /// Physical parameters of the robot (SI units). The defaults are a plausible 2 kg robot on a
 /// 10 V supply (the paper's source values are not published); see docs/model.md §9.
@@ -70,12 +71,14 @@ impl RobotParams {
         "R", "Rz", "L", "K", "J", "kr", "U0", "r", "pG", "lL", "lR", "lT", "m", "JT", "kv", "kw",
     ];
 
-    /// Every quantity finite; those that physics needs strictly positive are.
+    /// Every quantity at most [`PARAM_RANGE`]`.1`; those that physics needs strictly positive
+    /// at least [`PARAM_RANGE`]`.0`, the others (`lT`, `kr`, `kv`, `kw`) at least 0.
     pub fn validate(&self) -> Result<()> {
+        let (lo, hi) = PARAM_RANGE;
         for (name, v) in self.values() {
             match name {
-                "lT" | "kr" | "kv" | "kw" => non_negative(name, v)?,
-                _ => positive(name, v)?,
+                "lT" | "kr" | "kv" | "kw" => within(name, v, 0.0, hi)?,
+                _ => within(name, v, lo, hi)?,
             };
         }
         Ok(())

@@ -4,5 +4,6 @@
 pub(crate) mod jet;
 pub(crate) mod robot;
 pub(crate) mod trajectory;
+pub(crate) mod waypoints;
 
 pub use robot::Reference;

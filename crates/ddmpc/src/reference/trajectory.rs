@@ -76,7 +76,7 @@ fn duration(v: f64) -> Result<f64> {
     }
 }
 
-fn from_jets(x: Jet, y: Jet) -> PathPoint {
+pub(crate) fn from_jets(x: Jet, y: Jet) -> PathPoint {
     PathPoint {
         x: x.derivatives(),
         y: y.derivatives(),
@@ -339,7 +339,7 @@ impl PiecewisePolynomial {
     }
 }
 
-fn poly_jet(c: &[f64; 6], h: Jet) -> Jet {
+pub(crate) fn poly_jet(c: &[f64; 6], h: Jet) -> Jet {
     // Horner in jets.
     let mut acc = Jet::constant(c[5]);
     for &cj in c[..5].iter().rev() {
@@ -359,154 +359,6 @@ impl Trajectory for PiecewisePolynomial {
     }
     fn duration_s(&self) -> f64 {
         self.breaks[self.breaks.len() - 1] - self.breaks[0]
-    }
-}
-
-/// Timed waypoints `(t_i, x_i, y_i)` joined by quintic Hermite pieces, for planners that stream
-/// points: [`Waypoints::append`] changes only the last two pieces, so the path already driven
-/// stays as it was. Times are the controller's (`t = k·T`). At each inner waypoint the velocity
-/// and acceleration are those of the parabola through it and its neighbours (continuous to the
-/// second derivative); at the ends the velocity is the chord's and the acceleration zero, and
-/// outside `[t_0, t_n]` the path goes on straight at that velocity, so it never stops.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Waypoints {
-    t: Vec<f64>,
-    p: Vec<[f64; 2]>,
-    /// Local power coefficients of piece `i` on `[t_i, t_{i+1}]`, per coordinate.
-    pieces: Vec<[[f64; 6]; 2]>,
-}
-
-impl Waypoints {
-    /// At least 2 waypoints, `t` strictly increasing, all finite.
-    pub fn new(t: &[f64], x: &[f64], y: &[f64]) -> Result<Self> {
-        if t.len() < 2 {
-            return Err(Error::shape("t", "at least 2 waypoints", t.len()));
-        }
-        for (name, v) in [("x", x), ("y", y)] {
-            if v.len() != t.len() {
-                return Err(Error::shape(
-                    name,
-                    format!("{} entries like `t`", t.len()),
-                    v.len(),
-                ));
-            }
-        }
-        let mut w = Self {
-            t: Vec::with_capacity(t.len()),
-            p: Vec::with_capacity(t.len()),
-            pieces: Vec::with_capacity(t.len()),
-        };
-        for i in 0..t.len() {
-            w.push_point(i, t[i], x[i], y[i])?;
-        }
-        for i in 0..t.len() - 1 {
-            w.pieces.push(w.piece(i));
-        }
-        Ok(w)
-    }
-
-    /// Adds the waypoint `(t, x, y)` after the last one (`t` later than every waypoint).
-    /// On an error the trajectory is unchanged.
-    pub fn append(&mut self, t: f64, x: f64, y: f64) -> Result<()> {
-        let n = self.t.len();
-        self.push_point(n, t, x, y)?;
-        // the old last waypoint is now an inner one: its piece changes, and one is added
-        self.pieces[n - 2] = self.piece(n - 2);
-        let last = self.piece(n - 1);
-        self.pieces.push(last);
-        Ok(())
-    }
-
-    /// The waypoint times.
-    pub fn times(&self) -> &[f64] {
-        &self.t
-    }
-
-    fn push_point(&mut self, i: usize, t: f64, x: f64, y: f64) -> Result<()> {
-        finite(&format!("t[{i}]"), t)?;
-        finite(&format!("x[{i}]"), x)?;
-        finite(&format!("y[{i}]"), y)?;
-        if let Some(&prev) = self.t.last() {
-            if t <= prev {
-                return Err(Error::invalid(
-                    &format!("t[{i}]"),
-                    t,
-                    &format!("must be later than the previous waypoint (t = {prev})"),
-                ));
-            }
-        }
-        self.t.push(t);
-        self.p.push([x, y]);
-        Ok(())
-    }
-
-    /// Velocity and acceleration at waypoint `i`, per coordinate.
-    fn knot(&self, i: usize) -> [[f64; 2]; 2] {
-        let n = self.t.len();
-        let chord = |a: usize| {
-            let h = self.t[a + 1] - self.t[a];
-            [0, 1].map(|c| (self.p[a + 1][c] - self.p[a][c]) / h)
-        };
-        if i == 0 || i == n - 1 {
-            let s = chord(if i == 0 { 0 } else { n - 2 });
-            return [[s[0], 0.0], [s[1], 0.0]];
-        }
-        let (h0, h1) = (self.t[i] - self.t[i - 1], self.t[i + 1] - self.t[i]);
-        let (s0, s1) = (chord(i - 1), chord(i));
-        [0, 1].map(|c| {
-            let v = (h1 * s0[c] + h0 * s1[c]) / (h0 + h1);
-            let a = 2.0 * (s1[c] - s0[c]) / (h0 + h1);
-            [v, a]
-        })
-    }
-
-    /// Quintic Hermite coefficients on `[t_i, t_{i+1}]` matching position, velocity and
-    /// acceleration at both ends.
-    fn piece(&self, i: usize) -> [[f64; 6]; 2] {
-        let h = self.t[i + 1] - self.t[i];
-        let (k0, k1) = (self.knot(i), self.knot(i + 1));
-        [0, 1].map(|c| {
-            let (p0, p1) = (self.p[i][c], self.p[i + 1][c]);
-            let ([v0, a0], [v1, a1]) = (k0[c], k1[c]);
-            let (h2, h3) = (h * h, h * h * h);
-            [
-                p0,
-                v0,
-                0.5 * a0,
-                (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) * h - (3.0 * a0 - a1) * h2) / (2.0 * h3),
-                (30.0 * (p0 - p1) + (14.0 * v1 + 16.0 * v0) * h + (3.0 * a0 - 2.0 * a1) * h2)
-                    / (2.0 * h3 * h),
-                (12.0 * (p1 - p0) - 6.0 * (v1 + v0) * h - (a0 - a1) * h2) / (2.0 * h3 * h2),
-            ]
-        })
-    }
-}
-
-impl Trajectory for Waypoints {
-    fn eval(&self, t: f64) -> PathPoint {
-        let n = self.t.len();
-        let straight = |i: usize| {
-            let k = self.knot(i);
-            let h = Jet::var(t - self.t[i]);
-            from_jets(h * k[0][0] + self.p[i][0], h * k[1][0] + self.p[i][1])
-        };
-        if t < self.t[0] {
-            return straight(0);
-        }
-        if t > self.t[n - 1] {
-            return straight(n - 1);
-        }
-        let i = match self.t.partition_point(|&b| b <= t) {
-            0 => 0,
-            i => (i - 1).min(n - 2),
-        };
-        let h = Jet::var(t - self.t[i]);
-        let [cx, cy] = &self.pieces[i];
-        from_jets(poly_jet(cx, h), poly_jet(cy, h))
-    }
-    /// Up to the last waypoint's time.
-    fn duration_s(&self) -> f64 {
-        self.t[self.t.len() - 1]
     }
 }
 
@@ -545,44 +397,6 @@ mod tests {
         assert_eq!(pp.duration_s(), 3.0);
         assert!(PiecewisePolynomial::new(vec![0.0, 0.0], vec![[0.0; 6]], vec![[0.0; 6]]).is_err());
         assert!(PiecewisePolynomial::new(vec![0.0, 1.0], vec![], vec![[0.0; 6]]).is_err());
-    }
-
-    #[test]
-    fn waypoints_pass_through_their_points_with_continuous_second_derivatives() {
-        let (t, x, y) = (
-            [0.0, 1.0, 2.5, 3.0],
-            [0.0, 1.0, 1.5, 3.0],
-            [0.0, 0.5, -1.0, 0.0],
-        );
-        let w = Waypoints::new(&t, &x, &y).unwrap();
-        for i in 0..4 {
-            let p = w.eval(t[i]);
-            assert!((p.x[0] - x[i]).abs() < 1e-13 && (p.y[0] - y[i]).abs() < 1e-13);
-        }
-        for &ti in &t[1..3] {
-            let (a, b) = (w.eval(ti - 1e-9), w.eval(ti + 1e-9));
-            for d in 0..3 {
-                assert!((a.x[d] - b.x[d]).abs() < 1e-6, "order {d} at {ti}");
-                assert!((a.y[d] - b.y[d]).abs() < 1e-6, "order {d} at {ti}");
-            }
-        }
-        // appending changes only the last two pieces
-        let mut w2 = w.clone();
-        w2.append(4.0, 4.0, 1.0).unwrap();
-        assert_eq!(w.eval(1.7), w2.eval(1.7));
-        assert_ne!(w.eval(2.7), w2.eval(2.7));
-        let full = Waypoints::new(
-            &[0.0, 1.0, 2.5, 3.0, 4.0],
-            &[0.0, 1.0, 1.5, 3.0, 4.0],
-            &[0.0, 0.5, -1.0, 0.0, 1.0],
-        )
-        .unwrap();
-        assert_eq!(full, w2);
-        assert!(w2.append(4.0, 0.0, 0.0).is_err());
-        assert_eq!(full, w2, "a refused point changes nothing");
-        // beyond the last point the path goes on straight
-        let (a, b) = (w2.eval(5.0), w2.eval(6.0));
-        assert!(a.x[2] == 0.0 && (b.x[0] - a.x[0] - a.x[1]).abs() < 1e-12);
     }
 
     #[test]
