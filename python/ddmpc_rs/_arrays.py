@@ -45,7 +45,12 @@ def number(name: str, value: object) -> float:
     or None is not a number)."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
         expect_type(name, value, (), "a number")
-    return float(value)  # type: ignore[arg-type]
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except OverflowError:  # an int past the float range
+        raise _core.InvalidValueError(
+            f"invalid `{name}` = {value}: too large for a float"
+        ) from None
 
 
 def numbers(name: str, value: object, n: int) -> tuple[float, ...]:

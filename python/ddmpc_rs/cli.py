@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -159,24 +160,48 @@ def config_from_args(args: argparse.Namespace) -> MpcConfig:
     return base.replace(**changes)
 
 
-def _wait_with_progress(worker: threading.Thread, steps: int) -> None:
-    """Joins ``worker``; past :data:`PROGRESS_AFTER_S` reports the elapsed time on stderr
-    (one updating line on a terminal, a line every 10 s in a log)."""
-    start = time.monotonic()
-    tty = sys.stderr.isatty()
-    shown = False
-    worker.join(timeout=PROGRESS_AFTER_S)
-    while worker.is_alive():
-        elapsed = time.monotonic() - start
-        end = "" if tty else "\n"
-        print(
-            f"\rsimulating {steps} steps ... {elapsed:.0f} s", end=end, file=sys.stderr, flush=True
-        )
-        shown = True
-        worker.join(timeout=1.0 if tty else 10.0)
-    if shown:
-        lead = "\r" if tty else ""
-        print(f"{lead}simulated {steps} steps in {time.monotonic() - start:.1f} s", file=sys.stderr)
+def check_out_dir(out: Path) -> None:
+    """Creates ``out`` and checks that files can be written there, before any run: an
+    unwritable ``--out`` fails in a second, not after the whole run. Raises ``OSError``."""
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryFile(dir=out):
+        pass
+
+
+class _Progress:
+    """Past :data:`PROGRESS_AFTER_S` reports the elapsed time on stderr from a thread of its
+    own (one updating line on a terminal, a line every 10 s in a log), while the main thread
+    runs the simulation and so receives Ctrl-C."""
+
+    def __init__(self, steps: int) -> None:
+        self.steps = steps
+        self.done = threading.Event()
+        self.start = time.monotonic()
+        self.shown = False
+        self.thread = threading.Thread(target=self._report, daemon=True)
+
+    def __enter__(self) -> _Progress:
+        self.thread.start()
+        return self
+
+    def _report(self) -> None:
+        tty = sys.stderr.isatty()
+        wait = PROGRESS_AFTER_S
+        while not self.done.wait(wait):
+            elapsed = time.monotonic() - self.start
+            end = "" if tty else "\n"
+            msg = f"\rsimulating {self.steps} steps ... {elapsed:.0f} s"
+            print(msg, end=end, file=sys.stderr, flush=True)
+            self.shown = True
+            wait = 1.0 if tty else 10.0
+
+    def __exit__(self, *exc: object) -> None:
+        self.done.set()
+        self.thread.join()
+        if self.shown:
+            lead = "\r" if sys.stderr.isatty() else ""
+            took = time.monotonic() - self.start
+            print(f"{lead}simulated {self.steps} steps in {took:.1f} s", file=sys.stderr)
 
 
 def _run(args: argparse.Namespace) -> SimulationResult:
@@ -191,23 +216,11 @@ def _run(args: argparse.Namespace) -> SimulationResult:
             lap = math.ceil(traj.duration / config.T - 1e-9) * config.T
             traj = trajectory.circle(duration=lap)
     t_end = args.t_end if args.t_end is not None else traj.duration
-    steps = math.floor(t_end / config.T + 1e-9) + 1
-    result: dict[str, Any] = {}
-
-    def work() -> None:
-        try:
-            result["res"] = simulate(params, config, traj, t_end)
-        except BaseException as e:  # re-raised on the main thread
-            result["err"] = e
-
-    # The simulation releases the GIL, so this thread can report while it runs.
-    worker = threading.Thread(target=work, daemon=True)
-    worker.start()
-    _wait_with_progress(worker, steps)
-    if "err" in result:
-        raise result["err"]
-    res: SimulationResult = result["res"]
-    return res
+    # only for the progress line: simulate itself refuses a t_end that is not a number of
+    # samples it can hold
+    steps = math.floor(t_end / config.T + 1e-9) + 1 if math.isfinite(t_end) else 0
+    with _Progress(steps):
+        return simulate(params, config, traj, t_end)
 
 
 def _print_metrics(m: dict[str, Any], files: Sequence[Path]) -> None:
@@ -230,9 +243,9 @@ def _print_metrics(m: dict[str, Any], files: Sequence[Path]) -> None:
 
 
 def simulate_command(args: argparse.Namespace) -> int:
-    res = _run(args)
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    check_out_dir(out)
+    res = _run(args)
     files: list[Path] = []
     if not args.no_figures:
         import matplotlib
@@ -262,14 +275,19 @@ def simulate_command(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Runs ``ddmpc``. A user error (a bad value or file, an unwritable ``--out``) is one
+    line on stderr and status 2; Ctrl-C is status 130; neither prints a traceback."""
     args = _parser().parse_args(argv)
     try:
         if args.command == "sweep":
             return sweep_cli.sweep_command(args)
         return simulate_command(args)
-    except (_core.InvalidValueError, _core.DdmpcError, OSError) as e:
+    except (_core.InvalidValueError, _core.DdmpcError, OSError, MemoryError) as e:
         print(f"ddmpc: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("ddmpc: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

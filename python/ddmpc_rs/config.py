@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import tomllib
 from collections.abc import Sequence
 from typing import Any, Literal
 
 from . import _core
+from ._toml import load_table
 
 # Defaults come from the Rust core, so the two cannot drift apart.
 _D = _core.DEFAULT_CONFIG
@@ -152,12 +152,10 @@ class MpcConfig:
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str]) -> MpcConfig:
         """Settings from a TOML file: the names of this class as keys, top level or in an
-        ``[mpc]`` table. Settings not in the file keep their defaults."""
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-        table = data.get("mpc", data)
-        if not isinstance(table, dict):
-            raise _core.InvalidValueError(f"invalid `mpc` = {table!r} in {path}: expected a table")
+        ``[mpc]`` table (other tables, such as ``[robot]``, are left to their readers).
+        Settings not in the file keep their defaults. A file with both top-level keys and an
+        ``[mpc]`` table, or that is not TOML, raises ``InvalidValueError`` naming it."""
+        table = load_table(path, "mpc")
         known = [name for name, *_ in _core.CONFIG_FIELDS]
         for name in table:
             if name not in known:

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import tomllib
 from collections.abc import Mapping
 from typing import Any
 
 from . import _core
+from ._toml import load_table
 
 _D = _core.DEFAULT_PARAMS
 
@@ -106,18 +106,13 @@ class RobotParams:
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str]) -> RobotParams:
-        """Parameters from a TOML file: symbols as top-level keys or in a ``[robot]`` table.
+        """Parameters from a TOML file: symbols as top-level keys or in a ``[robot]`` table
+        (other tables, such as ``[mpc]``, are left to their readers).
 
-        Symbols not in the file keep their defaults.
+        Symbols not in the file keep their defaults. A file with both top-level keys and a
+        ``[robot]`` table, or that is not TOML, raises ``InvalidValueError`` naming it.
         """
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-        table = data.get("robot", data)
-        if not isinstance(table, dict):
-            raise _core.InvalidValueError(
-                f"invalid `robot` = {table!r} in {path}: expected a table"
-            )
-        return cls.from_mapping(table, source=str(path))
+        return cls.from_mapping(load_table(path, "robot"), source=str(path))
 
 
 def _rebuild(values: dict[str, float]) -> RobotParams:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import os
+import threading
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -153,13 +154,20 @@ class SimulationResult:
         Raises
         ------
         InvalidValueError
-            If ``substep`` is not a positive number.
+            If ``substep`` is not a positive number, or the grid would hold more than
+            ``MAX_SAMPLES`` points.
         """
         h = 0.5 * self.plant_substep if substep is None else float(substep)
         if not (h > 0 and np.isfinite(h)):
             raise _core.InvalidValueError(f"invalid `substep` = {substep!r}: must be > 0")
         T = self.config.T
-        per = max(1, int(np.ceil(T / h - 1e-9)))
+        per = T / h
+        if per * max(len(self) - 1, 1) > _core.MAX_SAMPLES:  # checked before numpy allocates
+            raise _core.InvalidValueError(
+                f"invalid `substep` = {substep!r}: {len(self) - 1} samples of {per:.3g} points "
+                f"each, more than MAX_SAMPLES = {_core.MAX_SAMPLES} points"
+            )
+        per = max(1, int(np.ceil(per - 1e-9)))
         robot = self.params if self.plant_params is None else self.plant_params
         a, b, _ = _core.dynamics_matrices(robot.native)
         # the axle load torque enters like a third and fourth input (docs/model.md §8)
@@ -302,6 +310,34 @@ def simulate(
     DdmpcError
         If the controller cannot be set up for this robot and trajectory.
     """
+    return _simulate(
+        params,
+        config,
+        trajectory,
+        t_end,
+        plant_params=plant_params,
+        plant_substep=plant_substep,
+        initial_offset=initial_offset,
+        noise=noise,
+        load_torque=load_torque,
+    )
+
+
+def _simulate(
+    params: RobotParams,
+    config: MpcConfig,
+    trajectory: Trajectory,
+    t_end: float | None = None,
+    *,
+    plant_params: RobotParams | None = None,
+    plant_substep: float = 1e-4,
+    initial_offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    noise: MeasurementNoise | None = None,
+    load_torque: tuple[float, float] = (0.0, 0.0),
+    cancel: threading.Event | None = None,
+) -> SimulationResult:
+    """:func:`simulate`, stopped with ``KeyboardInterrupt`` once ``cancel`` is set (a sweep's
+    runs on other threads, which Ctrl-C does not reach)."""
     expect_type("params", params, RobotParams, "a RobotParams")
     expect_type("config", config, MpcConfig, "an MpcConfig")
     check_trajectory("trajectory", trajectory)
@@ -321,6 +357,7 @@ def simulate(
         (dx, dy, da),
         None if noise is None else dataclasses.asdict(noise),
         (torque[0], torque[1]),
+        cancel,
     )
     robot = params if plant_params is None else plant_params
     _, _, c = _core.dynamics_matrices(robot.native)

@@ -14,6 +14,7 @@ import functools
 import itertools
 import math
 import sys
+import threading
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -24,7 +25,7 @@ from . import sweep_backends as _backends
 from . import trajectory as _traj
 from .config import MpcConfig
 from .params import RobotParams
-from .simulation import MeasurementNoise, SimulationResult, simulate
+from .simulation import MeasurementNoise, SimulationResult, _simulate
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -33,6 +34,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BACKENDS",
+    "CONNECT_TIMEOUT_S",
+    "MAX_RUNS",
     "METRICS",
     "TIMING_COLUMNS",
     "SweepPlan",
@@ -42,6 +45,13 @@ __all__ = [
 ]
 
 BACKENDS = ("threads", "processes", "dask")
+
+#: Most runs one sweep plans (trajectories × grid points × samples): its plan alone holds a
+#: few kB a run, so a larger sweep is refused before anything is listed.
+MAX_RUNS = 1_000_000
+
+#: Seconds a sweep waits to connect to a Dask scheduler given by address.
+CONNECT_TIMEOUT_S = 5.0
 
 #: Metric columns of the table, in order.
 METRICS = (
@@ -143,10 +153,10 @@ class _Run:
     plant_substep: float
 
 
-def _simulate_run(r: _Run) -> SimulationResult:
+def _simulate_run(r: _Run, cancel: threading.Event | None = None) -> SimulationResult:
     traj = _built(r.trajectory) if isinstance(r.trajectory, TrajectorySpec) else r.trajectory
     try:
-        return simulate(
+        return _simulate(
             r.params if isinstance(r.params, RobotParams) else RobotParams(**r.params),
             r.config,
             traj,
@@ -154,6 +164,7 @@ def _simulate_run(r: _Run) -> SimulationResult:
             plant_params=RobotParams(**r.plant),
             plant_substep=r.plant_substep,
             noise=None if r.noise is None else MeasurementNoise(**r.noise),
+            cancel=cancel,
         )
     except _core.InvalidValueError as e:
         raise _core.InvalidValueError(f"run {r.run}: {e}") from None
@@ -168,9 +179,12 @@ def _metrics(res: SimulationResult) -> dict[str, Any]:
     return {k: m[k] for k in METRICS}
 
 
-def _run_chunk(chunk: Sequence[_Run]) -> list[tuple[int, dict[str, Any]]]:
-    """The task a worker executes: a few runs, so that scheduling costs little per run."""
-    return [(r.run, _metrics(_simulate_run(r))) for r in chunk]
+def _run_chunk(
+    chunk: Sequence[_Run], cancel: threading.Event | None = None
+) -> list[tuple[int, dict[str, Any]]]:
+    """The task a worker executes: a few runs, so that scheduling costs little per run.
+    ``cancel`` (threads only) stops the runs when the sweep stops early (Ctrl-C)."""
+    return [(r.run, _metrics(_simulate_run(r, cancel))) for r in chunk]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -200,6 +214,7 @@ class SweepPlan:
         client: Any = None,
         chunk_size: int | None = None,
         progress: bool | None = None,
+        connect_timeout: float = CONNECT_TIMEOUT_S,
     ) -> Iterator[dict[str, Any]]:
         """The table's rows as they finish, in no fixed order (``row["run"]`` says which).
 
@@ -212,13 +227,17 @@ class SweepPlan:
         workers = _check_count("workers", workers, 1)
         if chunk_size is not None:
             _check_count("chunk_size", chunk_size, 1)
+        timeout = _seconds("connect_timeout", connect_timeout)
         chunks = _chunks(self.runs, workers, chunk_size)
         if self.backend == "threads":
-            results = _backends.on_threads(_run_chunk, chunks, workers)
+            # runs on other threads do not see Ctrl-C: the sweep stops them through this
+            cancel = threading.Event()
+            run = functools.partial(_run_chunk, cancel=cancel)
+            results = _backends.on_threads(run, chunks, workers, cancel)
         elif self.backend == "processes":
             results = _backends.on_processes(_run_chunk, chunks, workers)
         else:
-            results = _backends.on_dask(_run_chunk, chunks, workers, client)
+            results = _backends.on_dask(_run_chunk, chunks, workers, client, timeout)
         shown = sys.stderr.isatty() if progress is None else progress
         return _stream(self.inputs, results, shown)
 
@@ -229,11 +248,18 @@ class SweepPlan:
         client: Any = None,
         chunk_size: int | None = None,
         progress: bool | None = None,
+        connect_timeout: float = CONNECT_TIMEOUT_S,
     ) -> pd.DataFrame:
         """Runs the sweep: one row a run, sorted by ``run`` (see :func:`sweep`)."""
         import pandas as pd
 
-        rows = self.iter(workers=workers, client=client, chunk_size=chunk_size, progress=progress)
+        rows = self.iter(
+            workers=workers,
+            client=client,
+            chunk_size=chunk_size,
+            progress=progress,
+            connect_timeout=connect_timeout,
+        )
         return pd.DataFrame(sorted(rows, key=lambda r: int(r["run"])))
 
 
@@ -243,6 +269,15 @@ def _check_count(name: str, value: Any, minimum: int) -> int:
     if value < minimum:
         raise _invalid(name, value, f"must be >= {minimum}")
     return int(value)
+
+
+def _seconds(name: str, value: Any) -> float:
+    """A positive, finite number of seconds."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise _invalid(name, value, "expected a number of seconds")
+    if not 0.0 < float(value) < math.inf:
+        raise _invalid(name, value, "must be > 0 and finite")
+    return float(value)
 
 
 def _amplitude(name: str, value: Any) -> float:
@@ -279,6 +314,9 @@ def _grid_points(config: MpcConfig, grid: Mapping[str, Sequence[Any]] | None) ->
         if len(list(values)) == 0:
             raise _invalid(f"grid[{k!r}]", values, "needs at least one value")
     keys = list(grid)
+    points = math.prod(len(list(grid[k])) for k in keys)
+    if points > MAX_RUNS:
+        raise _invalid("grid", f"<{points} points>", f"more than MAX_RUNS = {MAX_RUNS} runs")
     return [
         config.replace(**dict(zip(keys, combo, strict=True)))
         for combo in itertools.product(*(list(grid[k]) for k in keys))
@@ -342,6 +380,8 @@ def plan_sweep(
     if backend not in BACKENDS:
         raise _invalid("backend", backend, f"must be one of {', '.join(map(repr, BACKENDS))}")
     samples = _check_count("samples", samples, 1)
+    if samples > MAX_RUNS:
+        raise _invalid("samples", samples, f"more than MAX_RUNS = {MAX_RUNS} runs")
     seed = _check_count("seed", seed, 0)
     if perturbed not in ("plant", "both"):
         raise _invalid("perturbed", perturbed, "must be 'plant' or 'both'")
@@ -359,6 +399,14 @@ def plan_sweep(
     if shared:  # the table could not tell them apart
         raise _core.DdmpcError(f"sweep: columns {sorted(shared)} would appear twice")
     trajs = _trajectories(trajectory, backend)
+    total = len(trajs) * len(configs) * samples
+    if total > MAX_RUNS:
+        raise _invalid(
+            "samples",
+            samples,
+            f"{len(trajs)} trajectories × {len(configs)} grid points × {samples} samples = "
+            f"{total} runs, more than MAX_RUNS = {MAX_RUNS}",
+        )
 
     # Sample s is the s-th child of SeedSequence(seed): the same robot and noise seed for every
     # grid point and trajectory, whatever runs where.
@@ -445,6 +493,7 @@ def sweep(
     plant_substep: float = 1e-4,
     chunk_size: int | None = None,
     progress: bool | None = None,
+    connect_timeout: float = CONNECT_TIMEOUT_S,
 ) -> pd.DataFrame:
     """Runs the closed loop for every trajectory, grid point and sample; one row a run.
 
@@ -459,7 +508,8 @@ def sweep(
 
     ``backend``: ``"threads"`` (``workers`` threads, default one a core), ``"processes"``
     (``workers`` processes) or ``"dask"`` (``client``: a ``distributed.Client`` or a scheduler
-    address; without one a ``LocalCluster`` of ``workers`` processes). Runs go out in tasks of
+    address, which must answer within ``connect_timeout`` seconds; without one a
+    ``LocalCluster`` of ``workers`` processes). Runs go out in tasks of
     ``chunk_size`` runs (default: about 8 tasks a worker, at most 32 runs). ``progress`` shows a
     bar on stderr (default: when stderr is a terminal).
 
@@ -482,4 +532,10 @@ def sweep(
         plant_substep=plant_substep,
         backend=backend,
     )
-    return plan.table(workers=workers, client=client, chunk_size=chunk_size, progress=progress)
+    return plan.table(
+        workers=workers,
+        client=client,
+        chunk_size=chunk_size,
+        progress=progress,
+        connect_timeout=connect_timeout,
+    )

@@ -11,6 +11,7 @@ import importlib
 import multiprocessing
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
@@ -35,7 +36,14 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def on_threads(fn: Callable[[T], R], tasks: Sequence[T], workers: int) -> Iterator[R]:
+def on_threads(
+    fn: Callable[[T], R],
+    tasks: Sequence[T],
+    workers: int,
+    cancel: threading.Event | None = None,
+) -> Iterator[R]:
+    """``cancel`` is set when the iteration ends early (Ctrl-C, an error, a consumer that
+    stops): ``fn`` watches it, so the running tasks stop within 50 ms instead of finishing."""
     # Threads run in parallel because the simulation releases the GIL.
     with cf.ThreadPoolExecutor(max_workers=workers, thread_name_prefix="ddmpc-sweep") as ex:
         futures = [ex.submit(fn, t) for t in tasks]
@@ -43,6 +51,8 @@ def on_threads(fn: Callable[[T], R], tasks: Sequence[T], workers: int) -> Iterat
             for f in cf.as_completed(futures):
                 yield f.result()
         finally:
+            if cancel is not None:
+                cancel.set()
             for f in futures:
                 f.cancel()
 
@@ -89,9 +99,16 @@ def on_processes(fn: Callable[[T], R], tasks: Sequence[T], workers: int) -> Iter
                 )
 
 
-def on_dask(fn: Callable[[T], R], tasks: Sequence[T], workers: int, client: Any) -> Iterator[R]:
-    """``client``: a ``distributed.Client``, a scheduler address, or ``None`` for a
-    ``LocalCluster`` of ``workers`` processes that lives as long as the sweep."""
+def on_dask(
+    fn: Callable[[T], R],
+    tasks: Sequence[T],
+    workers: int,
+    client: Any,
+    connect_timeout: float = 5.0,
+) -> Iterator[R]:
+    """``client``: a ``distributed.Client``, a scheduler address (which must answer within
+    ``connect_timeout`` seconds), or ``None`` for a ``LocalCluster`` of ``workers`` processes
+    that lives as long as the sweep."""
     try:
         # A plain module object: Dask is an optional extra and ships no type hints.
         distributed: Any = importlib.import_module("distributed")
@@ -106,7 +123,15 @@ def on_dask(fn: Callable[[T], R], tasks: Sequence[T], workers: int, client: Any)
         client = distributed.Client(cluster)
         owned += [client, cluster]
     elif isinstance(client, str):
-        client = distributed.Client(client)
+        address = client
+        try:
+            client = distributed.Client(address, timeout=connect_timeout)
+        except (OSError, TimeoutError) as e:
+            # Dask's own default waits 30 s, then raises deep from its comms layer
+            raise _core.DdmpcError(
+                f"sweep: no Dask scheduler answered at {address!r} within "
+                f"{connect_timeout:g} s (connect_timeout): {e}"
+            ) from None
         owned.append(client)
     token = f"ddmpc-sweep-{os.getpid()}-{time.time_ns()}"
     # The scheduler gives a task whose worker died to another worker.

@@ -15,7 +15,7 @@ from . import _core
 from .config import MpcConfig
 from .params import RobotParams
 from .simulation import MeasurementNoise
-from .sweep import BACKENDS, TRAJECTORY_BUILDERS, plan_sweep
+from .sweep import BACKENDS, CONNECT_TIMEOUT_S, TRAJECTORY_BUILDERS, plan_sweep
 from .sweep_backends import default_workers
 
 #: Trajectories the command line knows by name (``waypoints`` needs arrays).
@@ -85,6 +85,13 @@ def add_parser(sub: Any) -> None:
     s.add_argument("--workers", type=int, default=None, help="workers (default: one a core)")
     s.add_argument(
         "--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask scheduler's address"
+    )
+    s.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=CONNECT_TIMEOUT_S,
+        metavar="SECONDS",
+        help=f"how long to wait for --scheduler to answer (default: {CONNECT_TIMEOUT_S:g})",
     )
     s.add_argument(
         "--out", type=Path, default=Path("ddmpc-sweep"), help="output directory (./ddmpc-sweep)"
@@ -173,6 +180,10 @@ def sweep_command(args: argparse.Namespace) -> int:
         raise _core.InvalidValueError(
             f"invalid `--backend` = {backend!r}: --scheduler needs the dask backend"
         )
+    from .cli import check_out_dir  # cli imports this module
+
+    out: Path = args.out
+    check_out_dir(out)
     params = RobotParams.from_toml(args.params) if args.params else RobotParams()
     noise = None
     if args.noise_position or args.noise_angle or args.noise_speed or args.noise_current:
@@ -196,11 +207,14 @@ def sweep_command(args: argparse.Namespace) -> int:
         backend=backend,
     )
     start = time.perf_counter()
-    table = plan.table(workers=args.workers, client=args.scheduler, progress=True)
+    table = plan.table(
+        workers=args.workers,
+        client=args.scheduler,
+        progress=True,
+        connect_timeout=args.connect_timeout,
+    )
     seconds = time.perf_counter() - start
 
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
     files = [out / "sweep.csv"]
     table.to_csv(files[0], index=False)
     if importlib.util.find_spec("pyarrow") is not None:

@@ -198,8 +198,8 @@ def from_waypoints(t: ArrayLike, x: ArrayLike, y: ArrayLike) -> Trajectory:
     Raises
     ------
     InvalidValueError
-        If the arrays are not 1-D of one length, an entry is not finite, or ``t`` is not
-        strictly increasing.
+        If the arrays are not 1-D of one length, an entry is not finite, ``t`` is not
+        strictly increasing, or no finite spline goes through the points.
     """
     from scipy.interpolate import PPoly, make_interp_spline
 
@@ -218,13 +218,26 @@ def from_waypoints(t: ArrayLike, x: ArrayLike, y: ArrayLike) -> Trajectory:
         )
     s = tt - tt[0]
     pieces = []
-    for v in (xx, yy):
-        slope0 = (v[1] - v[0]) / s[1]
-        slope1 = (v[-1] - v[-2]) / (s[-1] - s[-2])
-        spline = make_interp_spline(
-            s, v, k=5, bc_type=([(1, slope0), (2, 0.0)], [(1, slope1), (2, 0.0)])
-        )
-        pieces.append(PPoly.from_spline(spline))
+    for name, v in (("x", xx), ("y", yy)):
+        with np.errstate(all="ignore"):  # overflow is checked below, by name
+            slope0 = (v[1] - v[0]) / s[1]
+            slope1 = (v[-1] - v[-2]) / (s[-1] - s[-2])
+            try:
+                spline = make_interp_spline(
+                    s, v, k=5, bc_type=([(1, slope0), (2, 0.0)], [(1, slope1), (2, 0.0)])
+                )
+            except (ValueError, np.linalg.LinAlgError) as e:
+                raise _core.InvalidValueError(
+                    f"invalid `t`, `{name}`: no spline through these waypoints ({e}; times too "
+                    "close together or values too large)"
+                ) from None
+            pp = PPoly.from_spline(spline)
+        if not np.all(np.isfinite(pp.c)):
+            raise _core.InvalidValueError(
+                f"invalid `t`, `{name}`: the spline through these waypoints overflows (times "
+                "too close together or values too large)"
+            )
+        pieces.append(pp)
     # Both splines share their knots; drop the zero-length pieces of the repeated end knots.
     breaks = pieces[0].x
     keep = np.flatnonzero(np.diff(breaks) > 0)

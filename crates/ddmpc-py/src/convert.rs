@@ -8,7 +8,7 @@ use pyo3::types::PyDict;
 
 use crate::errors::{invalid, shape, CoreError};
 
-fn float(field: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
+pub fn float(field: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
     if v.is_instance_of::<pyo3::types::PyBool>() {
         return Err(invalid(field, v.repr()?, "expected a number, not a bool"));
     }

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use numpy::{PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
-use crate::convert::vector;
+use crate::convert::{float, vector};
 use crate::errors::{invalid, shape, CoreError};
 
 /// A reference path `(x_r(t), y_r(t))` with derivatives to order 4, evaluated in Rust.
@@ -123,7 +123,13 @@ impl PyTrajectory {
 
     /// Adds the waypoint `(t, x, y)` after the last one; only the last two pieces change.
     /// O(1) amortised: the copies (this object's, a controller's) share the points.
-    fn append(&mut self, t: f64, x: f64, y: f64) -> PyResult<()> {
+    fn append(
+        &mut self,
+        t: &Bound<'_, PyAny>,
+        x: &Bound<'_, PyAny>,
+        y: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let (t, x, y) = (float("t", t)?, float("x", x)?, float("y", y)?);
         let Some(w) = self.waypoints.as_mut() else {
             return Err(invalid(
                 "append",
@@ -233,6 +239,16 @@ impl PyTrajectory {
             out.push([r.x, r.y, r.alpha, r.v, r.omega, r.dv, r.domega]);
         }
         Ok(crate::convert::rows(py, &out))
+    }
+
+    /// A copy that shares the path's data (a trajectory is a value; waypoints appended to
+    /// one copy do not appear in the other).
+    fn __copy__(&self) -> Self {
+        self.clone()
+    }
+
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
+        self.clone()
     }
 
     fn __repr__(&self) -> String {

@@ -119,7 +119,7 @@ pub(crate) fn finite(field: &str, v: f64) -> Result<f64> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(Error::invalid(field, v, "must be finite"))
+        Err(Error::invalid(field, shown(v), "must be finite"))
     }
 }
 
@@ -128,7 +128,7 @@ pub(crate) fn positive(field: &str, v: f64) -> Result<f64> {
     if v > 0.0 {
         Ok(v)
     } else {
-        Err(Error::invalid(field, v, "must be > 0"))
+        Err(Error::invalid(field, shown(v), "must be > 0"))
     }
 }
 
@@ -161,6 +161,6 @@ pub(crate) fn non_negative(field: &str, v: f64) -> Result<f64> {
     if v >= 0.0 {
         Ok(v)
     } else {
-        Err(Error::invalid(field, v, "must be >= 0"))
+        Err(Error::invalid(field, shown(v), "must be >= 0"))
     }
 }

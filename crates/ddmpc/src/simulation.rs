@@ -282,11 +282,17 @@ pub fn simulate_with(
                 "is needed for a trajectory without end",
             ))
         }
-        None => samples_until(
-            "t_end (None: the trajectory's duration)",
-            trajectory.duration_s(),
-            t_s,
-        )?,
+        None => samples_until("t_end", trajectory.duration_s(), t_s).map_err(|_| {
+            Error::invalid(
+                "t_end",
+                "None",
+                &format!(
+                    "the trajectory's duration {} s needs more than the limit MAX_SAMPLES = \
+                     {MAX_SAMPLES} samples of T = {t_s} s; pass a shorter t_end",
+                    crate::error::shown(trajectory.duration_s())
+                ),
+            )
+        })?,
         Some(t_end) => {
             let n = samples_until("t_end", t_end, t_s)?;
             if n > ctrl.n_steps() {
