@@ -161,8 +161,9 @@ def config_from_args(args: argparse.Namespace) -> MpcConfig:
 
 
 def check_out_dir(out: Path) -> None:
-    """Creates ``out`` and checks that files can be written there, before any run: an
-    unwritable ``--out`` fails in a second, not after the whole run. Raises ``OSError``."""
+    """Creates ``out`` and checks that files can be written there, once the arguments are
+    checked and before the run: an unwritable ``--out`` fails in a second, not after the
+    whole run. Raises ``OSError``."""
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryFile(dir=out):
         pass
@@ -204,7 +205,7 @@ class _Progress:
             print(f"{lead}simulated {self.steps} steps in {took:.1f} s", file=sys.stderr)
 
 
-def _run(args: argparse.Namespace) -> SimulationResult:
+def _run(args: argparse.Namespace, out: Path) -> SimulationResult:
     params = RobotParams.from_toml(args.params) if args.params else RobotParams()
     config = config_from_args(args)
     if args.trajectory == "circle" and args.t_end is not None:
@@ -219,6 +220,8 @@ def _run(args: argparse.Namespace) -> SimulationResult:
     # only for the progress line: simulate itself refuses a t_end that is not a number of
     # samples it can hold
     steps = math.floor(t_end / config.T + 1e-9) + 1 if math.isfinite(t_end) else 0
+    # the arguments are good: now `out`, so that a bad one fails before the run
+    check_out_dir(out)
     with _Progress(steps):
         return simulate(params, config, traj, t_end)
 
@@ -244,8 +247,7 @@ def _print_metrics(m: dict[str, Any], files: Sequence[Path]) -> None:
 
 def simulate_command(args: argparse.Namespace) -> int:
     out: Path = args.out
-    check_out_dir(out)
-    res = _run(args)
+    res = _run(args, out)
     files: list[Path] = []
     if not args.no_figures:
         import matplotlib

@@ -180,10 +180,6 @@ def sweep_command(args: argparse.Namespace) -> int:
         raise _core.InvalidValueError(
             f"invalid `--backend` = {backend!r}: --scheduler needs the dask backend"
         )
-    from .cli import check_out_dir  # cli imports this module
-
-    out: Path = args.out
-    check_out_dir(out)
     params = RobotParams.from_toml(args.params) if args.params else RobotParams()
     noise = None
     if args.noise_position or args.noise_angle or args.noise_speed or args.noise_current:
@@ -206,6 +202,10 @@ def sweep_command(args: argparse.Namespace) -> int:
         t_end=args.t_end,
         backend=backend,
     )
+    from .cli import check_out_dir  # cli imports this module
+
+    out: Path = args.out
+    check_out_dir(out)  # before the runs, once their arguments are checked
     start = time.perf_counter()
     table = plan.table(
         workers=args.workers,
