@@ -59,7 +59,7 @@ SIZES: list[tuple[str, Callable[[], Any], str, str]] = [
         "MAX_RUNS",
     ),
     (
-        "sweep grid × samples",
+        "sweep grid x samples",
         lambda: dd.sweep(
             P, C, "paper", samples=10**4, perturb=0.1, seed=0, grid={"N": list(range(1, 201))}
         ),
@@ -75,7 +75,9 @@ SIZES: list[tuple[str, Callable[[], Any], str, str]] = [
 ]
 
 
-@pytest.mark.parametrize(("call", "name", "limit"), [c[1:] for c in SIZES], ids=[c[0] for c in SIZES])
+@pytest.mark.parametrize(
+    ("call", "name", "limit"), [c[1:] for c in SIZES], ids=[c[0] for c in SIZES]
+)
 def test_hostile_sizes_raise_a_value_error_naming_the_argument(
     call: Callable[[], Any], name: str, limit: str
 ) -> None:

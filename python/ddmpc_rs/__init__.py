@@ -24,11 +24,11 @@ from .trajectory import Trajectory
 __all__ = [
     "CSV_COLUMNS",
     "DISTURBANCE_NAMES",
+    "MAX_SAMPLES",
     "Controller",
     "DdmpcError",
     "InvalidTypeError",
     "InvalidValueError",
-    "MAX_SAMPLES",
     "MeasurementNoise",
     "MpcConfig",
     "Plant",

@@ -46,7 +46,7 @@ __all__ = [
 
 BACKENDS = ("threads", "processes", "dask")
 
-#: Most runs one sweep plans (trajectories × grid points × samples): its plan alone holds a
+#: Most runs one sweep plans (trajectories x grid points x samples): its plan alone holds a
 #: few kB a run, so a larger sweep is refused before anything is listed.
 MAX_RUNS = 1_000_000
 
@@ -404,7 +404,7 @@ def plan_sweep(
         raise _invalid(
             "samples",
             samples,
-            f"{len(trajs)} trajectories × {len(configs)} grid points × {samples} samples = "
+            f"{len(trajs)} trajectories x {len(configs)} grid points x {samples} samples = "
             f"{total} runs, more than MAX_RUNS = {MAX_RUNS}",
         )
 
