@@ -61,7 +61,7 @@ SIZES: list[tuple[str, Callable[[], Any], str, str]] = [
     (
         "sweep grid x samples",
         lambda: dd.sweep(
-            P, C, "paper", samples=10**4, perturb=0.1, seed=0, grid={"N": list(range(1, 201))}
+            P, C, "paper", samples=10**3, perturb=0.1, seed=0, grid={"N": list(range(1, 201))}
         ),
         "samples",
         "MAX_RUNS",

@@ -46,9 +46,10 @@ __all__ = [
 
 BACKENDS = ("threads", "processes", "dask")
 
-#: Most runs one sweep plans (trajectories x grid points x samples): its plan alone holds a
-#: few kB a run, so a larger sweep is refused before anything is listed.
-MAX_RUNS = 1_000_000
+#: Most runs one sweep plans (trajectories x grid points x samples): the plan holds about
+#: 3 kB a run (300 MB at the limit) and takes 0.2 ms a run to list, so a larger sweep is
+#: refused before anything is listed.
+MAX_RUNS = 100_000
 
 #: Seconds a sweep waits to connect to a Dask scheduler given by address.
 CONNECT_TIMEOUT_S = 5.0

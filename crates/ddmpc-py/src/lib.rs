@@ -14,6 +14,8 @@ mod trajectory;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
+    // load numpy's API capsule now: loaded on first use, a Ctrl-C pending then is a panic
+    drop(numpy::PyArray1::<f64>::zeros(py, 0, false));
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add(
         "PARAM_FIELDS",
