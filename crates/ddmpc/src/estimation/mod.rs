@@ -39,11 +39,29 @@
 //! # Filter
 //! A Kalman filter on `[x̄; d]`: the stage models `x̄(k+1) = A(k) x̄ + B(k) ū + c(k) + B_d(k) d`,
 //! `d(k+1) = d(k)`, driven by the input deviation actually applied, with the measured
-//! deviations from the reference (heading wrapped). The covariances come from the settings
-//! `kf_state_noise`, `kf_disturbance_noise`, `kf_measurement_noise`. The filter
-//! ([`augmented`]) works on the blocks: the disturbance rows of the transition are an
-//! identity and the measurement picks states, so a step costs a fraction of the dense
-//! filter's products and allocates nothing.
+//! deviations from the reference (heading wrapped). For the paper model `A(k)`, `B(k)` are
+//! eq (20)'s without its one-step velocity delay in the pose rows ([`filter_model`] says
+//! why: on eq (20) itself the filter reads every change of speed as a yaw-rate disturbance,
+//! and the loop diverges). The filter ([`augmented`]) works on the blocks: the disturbance
+//! rows of the transition are an identity and the measurement picks states, so a step costs
+//! a fraction of the dense filter's products and allocates nothing.
+//!
+//! # Tuning
+//! `Q` comes from `kf_state_noise` and `kf_disturbance_noise` (per-sample random walks),
+//! `P0` of the disturbances is 100 samples of their walk. `R(k)` is the floor
+//! `kf_measurement_noise` plus the sensors' noise the user declares (`measurement_noise`, the
+//! shape of the simulation's `MeasurementNoise`; `simulate` declares its own noise when the
+//! config declares none): absolute on the pose, relative to the reference's currents and
+//! speeds at `k` (the gain must not depend on the noisy measurement itself). A Kalman gain
+//! depends only on the ratios of `Q`, `P0` and `R`, so the defaults are one tuning scaled
+//! down as a whole (10× in standard deviation) until the floor is a tenth of a typical
+//! sensor's noise: without declared noise the filter is as fast as that tuning, with it the
+//! declared noise dominates `R` and the gain drops where the measurement deserves less
+//! trust. The ratios keep the exact model's offset-free targets: its S-curve error under
+//! ±20 % parameter errors halves only with kinematic walks this fast (a fifth of the yaw
+//! walk gives 0.67 of the error without offset-free). The scale was chosen on the
+//! robustness table (`robustness::table_scenarios`): it takes the exact model's noisy circle
+//! and figure eight from 1.44× and 1.47× the error without offset-free to 1.03× and 1.04×.
 //!
 //! # Use in the MPC
 //! The estimate replaces the measured `x̄(k)` in `x_p(k)`, and `B_d(k+j) d̂` is added to the
@@ -197,11 +215,9 @@ impl Estimator {
         for (j, d) in disturbances.kinds.iter().enumerate() {
             let s = config.kf_disturbance_noise[d.noise_group()];
             q[(nx + j, nx + j)] = s * s;
-            let p0m: f64 = std::env::var("SCRATCH_P0")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(100.0); // SCRATCH
-            p0[(nx + j, nx + j)] = (p0m * s).powi(2);
+            // 100 samples' walk: with the defaults 0.5 U0, 0.5 N·m, 15 %, 0.2 rad/s
+            // 100 samples' walk: with the defaults 1 U0, 1 N·m, 20 %, 1 rad/s
+            p0[(nx + j, nx + j)] = (100.0 * s).powi(2);
         }
         // the declared sensor noise: absolute on the pose, relative on speeds and currents
         let [n_pos, n_head, n_speed, n_cur] = config.measurement_noise;
@@ -418,8 +434,9 @@ impl Estimator {
         &self.last.p
     }
 
-    /// `(F, w)` of stage `k` under the input deviation `du`, `Q`, `H`, `R` and `P0`, as the
-    /// filter uses them (allocates; for checks against other implementations).
+    /// `(F, w)` of stage `k` under the input deviation `du`, `Q`, `H`, `R` of the update at
+    /// `k + 1` and `P0`, as the filter uses them (allocates; for checks against other
+    /// implementations).
     #[allow(clippy::type_complexity)]
     pub fn matrices(
         &mut self,
@@ -448,7 +465,7 @@ impl Estimator {
         for (row, &i) in self.measured_states.iter().enumerate() {
             h[(row, i)] = 1.0;
         }
-        self.load_measurement_noise(reference, k);
+        self.load_measurement_noise(reference, k + 1);
         let r = DMatrix::from_diagonal(&DVector::from_column_slice(
             self.filter.measurement_variance_mut(),
         ));
