@@ -220,6 +220,7 @@ def test_a_file_that_is_not_toml_is_named(tmp_path: Path, content: bytes, messag
         (lambda: dd.MpcConfig(measurement_noise=(1e160, 0, 0, 0)), r"measurement_noise\[0\]"),
         (lambda: dd.RobotParams(K=1e-300), r"`K` = 1e-300: must be in \[1e-12, 1e12\]"),
         (lambda: dd.RobotParams(m=1e200), r"`m` = 1e200"),
+        (lambda: dd.MpcConfig(T=1e-300), r"`T` = 1e-300: sample time below 1 µs"),
     ],
 )
 def test_settings_out_of_their_finite_range_are_refused_by_name(
@@ -241,6 +242,7 @@ def test_the_noise_limits_still_run() -> None:
         (lambda: dd.simulate(P, C, S, load_torque=(0, 0, 0)), "`load_torque`.*expected 2"),
         (lambda: dd.simulate(P, C, S, initial_offset=(0, 0)), "`initial_offset`.*expected 3"),
         (lambda: dd.simulate(P, C, S, initial_offset=1.0), "`initial_offset`.*sequence of 3"),
+        (lambda: dd.Plant(P, 0.1, load_torque=(0, 0, 0)), "`load_torque`.*expected 2"),
         (lambda: dd.MpcConfig(Qy=(1, 2)), r"`Qy` has shape \(2,\), expected \(3,\)"),
     ],
 )

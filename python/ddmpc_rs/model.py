@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from ._arrays import float_array
+from ._arrays import expect_type, float_array, number, numbers
 from .params import RobotParams
 
 FloatArray = NDArray[np.float64]
@@ -114,8 +114,11 @@ class Plant:
         substep: float = 1e-4,
         load_torque: tuple[float, float] = (0.0, 0.0),
     ) -> None:
-        tl, tr = load_torque
-        self._inner = _core.Plant(params.native, float(T), float(substep), (float(tl), float(tr)))
+        expect_type("params", params, RobotParams, "a RobotParams")
+        tl, tr = numbers("load_torque", load_torque, 2)
+        self._inner = _core.Plant(
+            params.native, number("T", T), number("substep", substep), (tl, tr)
+        )
 
     @property
     def load_torque(self) -> tuple[float, float]:

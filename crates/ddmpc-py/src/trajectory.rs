@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use numpy::{PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::convert::{float, vector};
@@ -47,6 +47,18 @@ fn finite_time(t: f64) -> PyResult<f64> {
     } else {
         Err(invalid("t", t, "must be finite"))
     }
+}
+
+/// Sample times, at most [`ddmpc::MAX_SAMPLES`]: the result is ten times their size.
+fn times(t: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
+    if t.len() > ddmpc::MAX_SAMPLES {
+        return Err(invalid(
+            "t",
+            format!("<{} times>", t.len()),
+            &format!("more than MAX_SAMPLES = {}", ddmpc::MAX_SAMPLES),
+        ));
+    }
+    vector("t", t)
 }
 
 impl PyTrajectory {
@@ -199,7 +211,7 @@ impl PyTrajectory {
         py: Python<'py>,
         t: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
-        let t = vector("t", &t)?;
+        let t = times(&t)?;
         let arr = numpy::ndarray::Array3::from_shape_fn((t.len(), 2, 5), |(i, r, j)| {
             let p = self.inner.eval(t[i]);
             if r == 0 {
@@ -232,7 +244,7 @@ impl PyTrajectory {
         py: Python<'py>,
         t: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let t = vector("t", &t)?;
+        let t = times(&t)?;
         let mut out = Vec::with_capacity(t.len());
         for &ti in &t {
             let r = ddmpc::reference_point(self.inner.as_ref(), ti).map_err(CoreError)?;

@@ -647,6 +647,14 @@ impl MpcSettings {
         if self.T > 10.0 {
             return Err(Error::invalid("T", self.T, "sample time above 10 s"));
         }
+        // below a microsecond a path's steps (duration / T) no longer fit the step counter
+        if self.T < 1e-6 {
+            return Err(Error::invalid(
+                "T",
+                crate::error::shown(self.T),
+                "sample time below 1 µs",
+            ));
+        }
         if self.N == 0 || self.N > MAX_HORIZON {
             return Err(Error::invalid("N", self.N, HORIZON_RANGE));
         }
