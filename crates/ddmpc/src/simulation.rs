@@ -14,7 +14,7 @@ use crate::solvers::{SolvePath, StepStatus};
 /// not fit a `usize` included).
 fn samples_until(field: &str, t_end: f64, t_s: f64) -> Result<usize> {
     let steps = (t_end / t_s + 1e-9).floor();
-    if !(steps < MAX_SAMPLES as f64) {
+    if steps.is_nan() || steps >= MAX_SAMPLES as f64 {
         return Err(Error::invalid(
             field,
             crate::error::shown(t_end),
@@ -248,7 +248,7 @@ pub fn simulate(
     simulate_with(params, config, trajectory, options, &mut || false)
 }
 
-/// [`simulate`], calling `interrupted` about every [`INTERRUPT_CHECK_INTERVAL`]: when it
+/// [`simulate`], calling `interrupted` about every [`crate::INTERRUPT_CHECK_INTERVAL`]: when it
 /// returns true the run stops with [`Error::Interrupted`]. A run longer than [`MAX_SAMPLES`]
 /// is refused before anything is allocated.
 pub fn simulate_with(
