@@ -67,6 +67,18 @@ SIZES: list[tuple[str, Callable[[], Any], str, str]] = [
         "MAX_RUNS",
     ),
     (
+        "sweep workers 1e9",
+        lambda: dd.sweep(P, C, "paper", samples=1, perturb=0.0, seed=0, workers=10**9),
+        "workers",
+        "MAX_WORKERS",
+    ),
+    (
+        "trajectory sample 2e7 times",
+        lambda: S.sample(np.zeros(2 * 10**7)),
+        "t",
+        "MAX_SAMPLES",
+    ),
+    (
         "currents between samples",
         lambda: dd.simulate(P, C, S).currents_between_samples(1e-300),
         "substep",

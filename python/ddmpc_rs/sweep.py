@@ -36,6 +36,7 @@ __all__ = [
     "BACKENDS",
     "CONNECT_TIMEOUT_S",
     "MAX_RUNS",
+    "MAX_WORKERS",
     "METRICS",
     "TIMING_COLUMNS",
     "SweepPlan",
@@ -50,6 +51,9 @@ BACKENDS = ("threads", "processes", "dask")
 #: 3 kB a run (300 MB at the limit) and takes 0.2 ms a run to list, so a larger sweep is
 #: refused before anything is listed.
 MAX_RUNS = 100_000
+
+#: Most threads or processes one sweep starts.
+MAX_WORKERS = 1024
 
 #: Seconds a sweep waits to connect to a Dask scheduler given by address.
 CONNECT_TIMEOUT_S = 5.0
@@ -226,6 +230,8 @@ class SweepPlan:
         if workers is None:
             workers = _backends.default_workers()
         workers = _check_count("workers", workers, 1)
+        if workers > MAX_WORKERS:
+            raise _invalid("workers", workers, f"more than MAX_WORKERS = {MAX_WORKERS}")
         if chunk_size is not None:
             _check_count("chunk_size", chunk_size, 1)
         timeout = _seconds("connect_timeout", connect_timeout)
