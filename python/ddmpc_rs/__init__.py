@@ -11,7 +11,8 @@ True
 """
 
 from . import plotting, trajectory
-from ._core import DdmpcError, InvalidValueError, ReferencePoint, __version__
+from ._arrays import InvalidTypeError
+from ._core import MAX_SAMPLES, DdmpcError, InvalidValueError, ReferencePoint, __version__
 from .config import MpcConfig
 from .controller import DISTURBANCE_NAMES, Controller, StepOutput, StepStatus
 from .model import Plant, discretize, dynamics_matrices, steady_state
@@ -23,8 +24,10 @@ from .trajectory import Trajectory
 __all__ = [
     "CSV_COLUMNS",
     "DISTURBANCE_NAMES",
+    "MAX_SAMPLES",
     "Controller",
     "DdmpcError",
+    "InvalidTypeError",
     "InvalidValueError",
     "MeasurementNoise",
     "MpcConfig",

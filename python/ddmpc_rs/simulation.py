@@ -5,12 +5,14 @@ from __future__ import annotations
 import csv
 import dataclasses
 import os
+import threading
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
+from ._arrays import expect_type, number, numbers
 from .config import MpcConfig
 from .controller import StepStatus
 from .params import RobotParams
@@ -152,13 +154,20 @@ class SimulationResult:
         Raises
         ------
         InvalidValueError
-            If ``substep`` is not a positive number.
+            If ``substep`` is not a positive number, or the grid would hold more than
+            ``MAX_SAMPLES`` points.
         """
         h = 0.5 * self.plant_substep if substep is None else float(substep)
         if not (h > 0 and np.isfinite(h)):
             raise _core.InvalidValueError(f"invalid `substep` = {substep!r}: must be > 0")
         T = self.config.T
-        per = max(1, int(np.ceil(T / h - 1e-9)))
+        per = T / h
+        if per * max(len(self) - 1, 1) > _core.MAX_SAMPLES:  # checked before numpy allocates
+            raise _core.InvalidValueError(
+                f"invalid `substep` = {substep!r}: {len(self) - 1} samples of {per:.3g} points "
+                f"each, more than MAX_SAMPLES = {_core.MAX_SAMPLES} points"
+            )
+        per = max(1, int(np.ceil(per - 1e-9)))
         robot = self.params if self.plant_params is None else self.plant_params
         a, b, _ = _core.dynamics_matrices(robot.native)
         # the axle load torque enters like a third and fourth input (docs/model.md §8)
@@ -293,22 +302,62 @@ def simulate(
     Raises
     ------
     InvalidValueError
-        If an argument is invalid (the message names it and its value).
+        If an argument is invalid (the message names it and its value); an argument of the
+        wrong type raises its subclass ``InvalidTypeError``, also a ``TypeError``. A run of
+        more than ``MAX_SAMPLES`` samples is refused before it starts.
+    KeyboardInterrupt
+        On Ctrl-C (the run looks for it every 50 ms).
     DdmpcError
         If the controller cannot be set up for this robot and trajectory.
     """
+    return _simulate(
+        params,
+        config,
+        trajectory,
+        t_end,
+        plant_params=plant_params,
+        plant_substep=plant_substep,
+        initial_offset=initial_offset,
+        noise=noise,
+        load_torque=load_torque,
+    )
+
+
+def _simulate(
+    params: RobotParams,
+    config: MpcConfig,
+    trajectory: Trajectory,
+    t_end: float | None = None,
+    *,
+    plant_params: RobotParams | None = None,
+    plant_substep: float = 1e-4,
+    initial_offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    noise: MeasurementNoise | None = None,
+    load_torque: tuple[float, float] = (0.0, 0.0),
+    cancel: threading.Event | None = None,
+) -> SimulationResult:
+    """:func:`simulate`, stopped with ``KeyboardInterrupt`` once ``cancel`` is set (a sweep's
+    runs on other threads, which Ctrl-C does not reach)."""
+    expect_type("params", params, RobotParams, "a RobotParams")
+    expect_type("config", config, MpcConfig, "an MpcConfig")
     check_trajectory("trajectory", trajectory)
-    dx, dy, da = initial_offset
+    if plant_params is not None:
+        expect_type("plant_params", plant_params, RobotParams, "a RobotParams or None")
+    if noise is not None:
+        expect_type("noise", noise, MeasurementNoise, "a MeasurementNoise or None")
+    dx, dy, da = numbers("initial_offset", initial_offset, 3)
+    torque = numbers("load_torque", load_torque, 2)
     raw = _core.simulate(
         params.native,
         config.native,
         trajectory,
-        None if t_end is None else float(t_end),
+        None if t_end is None else number("t_end", t_end),
         None if plant_params is None else plant_params.native,
-        float(plant_substep),
-        (float(dx), float(dy), float(da)),
+        number("plant_substep", plant_substep),
+        (dx, dy, da),
         None if noise is None else dataclasses.asdict(noise),
-        (float(load_torque[0]), float(load_torque[1])),
+        (torque[0], torque[1]),
+        cancel,
     )
     robot = params if plant_params is None else plant_params
     _, _, c = _core.dynamics_matrices(robot.native)
@@ -341,5 +390,5 @@ def simulate(
         plant_params=plant_params,
         plant_substep=float(plant_substep),
         trajectory=trajectory,
-        load_torque=(float(load_torque[0]), float(load_torque[1])),
+        load_torque=(torque[0], torque[1]),
     )

@@ -15,7 +15,7 @@ from . import _core
 from .config import MpcConfig
 from .params import RobotParams
 from .simulation import MeasurementNoise
-from .sweep import BACKENDS, TRAJECTORY_BUILDERS, plan_sweep
+from .sweep import BACKENDS, CONNECT_TIMEOUT_S, TRAJECTORY_BUILDERS, plan_sweep
 from .sweep_backends import default_workers
 
 #: Trajectories the command line knows by name (``waypoints`` needs arrays).
@@ -85,6 +85,13 @@ def add_parser(sub: Any) -> None:
     s.add_argument("--workers", type=int, default=None, help="workers (default: one a core)")
     s.add_argument(
         "--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask scheduler's address"
+    )
+    s.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=CONNECT_TIMEOUT_S,
+        metavar="SECONDS",
+        help=f"how long to wait for --scheduler to answer (default: {CONNECT_TIMEOUT_S:g})",
     )
     s.add_argument(
         "--out", type=Path, default=Path("ddmpc-sweep"), help="output directory (./ddmpc-sweep)"
@@ -195,12 +202,19 @@ def sweep_command(args: argparse.Namespace) -> int:
         t_end=args.t_end,
         backend=backend,
     )
-    start = time.perf_counter()
-    table = plan.table(workers=args.workers, client=args.scheduler, progress=True)
-    seconds = time.perf_counter() - start
+    from .cli import check_out_dir  # cli imports this module
 
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    check_out_dir(out)  # before the runs, once their arguments are checked
+    start = time.perf_counter()
+    table = plan.table(
+        workers=args.workers,
+        client=args.scheduler,
+        progress=True,
+        connect_timeout=args.connect_timeout,
+    )
+    seconds = time.perf_counter() - start
+
     files = [out / "sweep.csv"]
     table.to_csv(files[0], index=False)
     if importlib.util.find_spec("pyarrow") is not None:

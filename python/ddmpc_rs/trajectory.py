@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from ._arrays import float_array
+from ._arrays import InvalidTypeError, float_array
 
 Trajectory = _core.Trajectory
 
@@ -138,7 +138,8 @@ def waypoints(t: ArrayLike, x: ArrayLike, y: ArrayLike) -> Trajectory:
 
 
 def check_trajectory(name: str, traj: object) -> None:
-    """Raises an ``InvalidValueError`` naming ``name`` unless ``traj`` is a :class:`Trajectory`,
+    """Raises an ``InvalidTypeError`` (an ``InvalidValueError`` and a ``TypeError``) naming
+    ``name`` unless ``traj`` is a :class:`Trajectory`,
     with a hint for the usual mistakes (waypoint arrays, a callable)."""
     if isinstance(traj, Trajectory):
         return
@@ -157,7 +158,7 @@ def check_trajectory(name: str, traj: object) -> None:
             "; build one with dd.trajectory.paper_s_curve(), circle(), figure_eight(), "
             "lemniscate() or from_waypoints(t, x, y)"
         )
-    raise _core.InvalidValueError(
+    raise InvalidTypeError(
         f"invalid `{name}` = {shown}: expected a Trajectory, got {type(traj).__name__}{hint}"
     )
 
@@ -197,8 +198,8 @@ def from_waypoints(t: ArrayLike, x: ArrayLike, y: ArrayLike) -> Trajectory:
     Raises
     ------
     InvalidValueError
-        If the arrays are not 1-D of one length, an entry is not finite, or ``t`` is not
-        strictly increasing.
+        If the arrays are not 1-D of one length, an entry is not finite, ``t`` is not
+        strictly increasing, or no finite spline goes through the points.
     """
     from scipy.interpolate import PPoly, make_interp_spline
 
@@ -217,13 +218,26 @@ def from_waypoints(t: ArrayLike, x: ArrayLike, y: ArrayLike) -> Trajectory:
         )
     s = tt - tt[0]
     pieces = []
-    for v in (xx, yy):
-        slope0 = (v[1] - v[0]) / s[1]
-        slope1 = (v[-1] - v[-2]) / (s[-1] - s[-2])
-        spline = make_interp_spline(
-            s, v, k=5, bc_type=([(1, slope0), (2, 0.0)], [(1, slope1), (2, 0.0)])
-        )
-        pieces.append(PPoly.from_spline(spline))
+    for name, v in (("x", xx), ("y", yy)):
+        with np.errstate(all="ignore"):  # overflow is checked below, by name
+            slope0 = (v[1] - v[0]) / s[1]
+            slope1 = (v[-1] - v[-2]) / (s[-1] - s[-2])
+            try:
+                spline = make_interp_spline(
+                    s, v, k=5, bc_type=([(1, slope0), (2, 0.0)], [(1, slope1), (2, 0.0)])
+                )
+            except (ValueError, np.linalg.LinAlgError) as e:
+                raise _core.InvalidValueError(
+                    f"invalid `t`, `{name}`: no spline through these waypoints ({e}; times too "
+                    "close together or values too large)"
+                ) from None
+            pp = PPoly.from_spline(spline)
+        if not np.all(np.isfinite(pp.c)):
+            raise _core.InvalidValueError(
+                f"invalid `t`, `{name}`: the spline through these waypoints overflows (times "
+                "too close together or values too large)"
+            )
+        pieces.append(pp)
     # Both splines share their knots; drop the zero-length pieces of the repeated end knots.
     breaks = pieces[0].x
     keep = np.flatnonzero(np.diff(breaks) > 0)

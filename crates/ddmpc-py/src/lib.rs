@@ -14,6 +14,8 @@ mod trajectory;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
+    // load numpy's API capsule now: loaded on first use, a Ctrl-C pending then is a panic
+    drop(numpy::PyArray1::<f64>::zeros(py, 0, false));
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add(
         "PARAM_FIELDS",
@@ -29,6 +31,13 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         convert::config_dict(py, &ddmpc::MpcSettings::default())?,
     )?;
     m.add("CONFIG_FIELDS", config::config_fields(py)?)?;
+    m.add("MAX_SAMPLES", ddmpc::MAX_SAMPLES)?;
+    m.add("MAX_NOISE", ddmpc::MAX_NOISE)?;
+    m.add("PARAM_RANGE", ddmpc::PARAM_RANGE)?;
+    m.add(
+        "INTERRUPT_CHECK_INTERVAL_S",
+        ddmpc::INTERRUPT_CHECK_INTERVAL.as_secs_f64(),
+    )?;
     let statuses: Vec<&str> = ddmpc::StepStatus::ALL.iter().map(|s| s.as_str()).collect();
     m.add("STEP_STATUSES", pyo3::types::PyTuple::new(py, statuses)?)?;
     m.add_class::<config::PyMpcConfig>()?;

@@ -2,10 +2,10 @@
 
 use std::sync::Arc;
 
-use numpy::{PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
-use crate::convert::vector;
+use crate::convert::{float, vector};
 use crate::errors::{invalid, shape, CoreError};
 
 /// A reference path `(x_r(t), y_r(t))` with derivatives to order 4, evaluated in Rust.
@@ -47,6 +47,18 @@ fn finite_time(t: f64) -> PyResult<f64> {
     } else {
         Err(invalid("t", t, "must be finite"))
     }
+}
+
+/// Sample times, at most [`ddmpc::MAX_SAMPLES`]: the result is ten times their size.
+fn times(t: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
+    if t.len() > ddmpc::MAX_SAMPLES {
+        return Err(invalid(
+            "t",
+            format!("<{} times>", t.len()),
+            &format!("more than MAX_SAMPLES = {}", ddmpc::MAX_SAMPLES),
+        ));
+    }
+    vector("t", t)
 }
 
 impl PyTrajectory {
@@ -122,7 +134,14 @@ impl PyTrajectory {
     }
 
     /// Adds the waypoint `(t, x, y)` after the last one; only the last two pieces change.
-    fn append(&mut self, t: f64, x: f64, y: f64) -> PyResult<()> {
+    /// O(1) amortised: the copies (this object's, a controller's) share the points.
+    fn append(
+        &mut self,
+        t: &Bound<'_, PyAny>,
+        x: &Bound<'_, PyAny>,
+        y: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let (t, x, y) = (float("t", t)?, float("x", x)?, float("y", y)?);
         let Some(w) = self.waypoints.as_mut() else {
             return Err(invalid(
                 "append",
@@ -162,6 +181,13 @@ impl PyTrajectory {
         Ok(Self::new(pp, "piecewise_polynomial"))
     }
 
+    /// Waypoints copied from another path's log when two copies of one path were extended
+    /// differently (0 when only extended one way); None unless a waypoints trajectory.
+    #[getter]
+    fn copied_waypoints(&self) -> Option<usize> {
+        self.waypoints.as_ref().map(ddmpc::Waypoints::copied)
+    }
+
     /// Length of the run [s].
     #[getter]
     fn duration(&self) -> f64 {
@@ -185,7 +211,7 @@ impl PyTrajectory {
         py: Python<'py>,
         t: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
-        let t = vector("t", &t)?;
+        let t = times(&t)?;
         let arr = numpy::ndarray::Array3::from_shape_fn((t.len(), 2, 5), |(i, r, j)| {
             let p = self.inner.eval(t[i]);
             if r == 0 {
@@ -218,13 +244,23 @@ impl PyTrajectory {
         py: Python<'py>,
         t: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let t = vector("t", &t)?;
+        let t = times(&t)?;
         let mut out = Vec::with_capacity(t.len());
         for &ti in &t {
             let r = ddmpc::reference_point(self.inner.as_ref(), ti).map_err(CoreError)?;
             out.push([r.x, r.y, r.alpha, r.v, r.omega, r.dv, r.domega]);
         }
         Ok(crate::convert::rows(py, &out))
+    }
+
+    /// A copy that shares the path's data (a trajectory is a value; waypoints appended to
+    /// one copy do not appear in the other).
+    fn __copy__(&self) -> Self {
+        self.clone()
+    }
+
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
+        self.clone()
     }
 
     fn __repr__(&self) -> String {

@@ -54,6 +54,22 @@ pub enum Error {
         /// The time it happened \[s\].
         t_s: f64,
     },
+    /// The caller's interrupt hook asked a long run to stop (Ctrl-C in Python).
+    #[error("interrupted at step {step}")]
+    Interrupted {
+        /// The step (or sample) the run had reached.
+        step: usize,
+    },
+    /// Memory for a result of a size within the limits could not be reserved.
+    #[error("out of memory: {what} of {count} entries ({bytes} bytes) could not be reserved")]
+    OutOfMemory {
+        /// What was being allocated.
+        what: &'static str,
+        /// Entries asked for.
+        count: usize,
+        /// Bytes asked for.
+        bytes: usize,
+    },
 }
 
 impl Error {
@@ -84,6 +100,17 @@ impl Error {
     }
 }
 
+/// An empty vector with room for `count` entries, or [`Error::OutOfMemory`] (never an abort).
+pub(crate) fn try_vec<T>(what: &'static str, count: usize) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(count).map_err(|_| Error::OutOfMemory {
+        what,
+        count,
+        bytes: count.saturating_mul(std::mem::size_of::<T>()),
+    })?;
+    Ok(v)
+}
+
 /// The crate's result type.
 pub type Result<T> = std::result::Result<T, Error>;
 
@@ -92,7 +119,7 @@ pub(crate) fn finite(field: &str, v: f64) -> Result<f64> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(Error::invalid(field, v, "must be finite"))
+        Err(Error::invalid(field, shown(v), "must be finite"))
     }
 }
 
@@ -101,7 +128,31 @@ pub(crate) fn positive(field: &str, v: f64) -> Result<f64> {
     if v > 0.0 {
         Ok(v)
     } else {
-        Err(Error::invalid(field, v, "must be > 0"))
+        Err(Error::invalid(field, shown(v), "must be > 0"))
+    }
+}
+
+/// `v` as written, in exponent form when far from 1 (`1e160`, not 161 digits).
+pub(crate) fn shown(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e6).contains(&a) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
+}
+
+/// `Ok(v)` if `lo <= v <= hi`, else an error naming `field` and the range.
+pub(crate) fn within(field: &str, v: f64, lo: f64, hi: f64) -> Result<f64> {
+    finite(field, v)?;
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(Error::invalid(
+            field,
+            shown(v),
+            &format!("must be in [{}, {}]", shown(lo), shown(hi)),
+        ))
     }
 }
 
@@ -110,6 +161,6 @@ pub(crate) fn non_negative(field: &str, v: f64) -> Result<f64> {
     if v >= 0.0 {
         Ok(v)
     } else {
-        Err(Error::invalid(field, v, "must be >= 0"))
+        Err(Error::invalid(field, shown(v), "must be >= 0"))
     }
 }

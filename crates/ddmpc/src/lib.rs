@@ -29,6 +29,7 @@ mod controller;
 mod error;
 mod estimation;
 mod kernels;
+mod limits;
 mod model;
 mod problem;
 mod reference;
@@ -44,6 +45,9 @@ pub use config::{
 pub use controller::{Controller, StepOutput, STATE_LEN};
 pub use error::{Error, Result};
 pub use estimation::{Estimate, DISTURBANCE_NAMES};
+pub use limits::{
+    INTERRUPT_CHECK_INTERVAL, MAX_NOISE, MAX_SAMPLES, MIN_MEASUREMENT_NOISE, PARAM_RANGE,
+};
 pub use model::discretize::{zoh, DiscreteModel};
 pub use model::dynamics::{dynamics_matrices, load_torque_matrix, steady_state, ContinuousModel};
 pub use model::params::RobotParams;
@@ -51,9 +55,12 @@ pub use model::plant::{Plant, PlantState, SampleExtremes};
 pub use reference::robot::{reference_point, wrap_angle, Reference, ReferencePoint, Sample};
 pub use reference::trajectory::{
     sample_phase, Circle, CloneTrajectory, FigureEight, Lemniscate, PaperSCurve, PathPoint,
-    PiecewisePolynomial, Trajectory, Waypoints,
+    PiecewisePolynomial, Trajectory,
 };
-pub use simulation::{simulate, MeasurementNoise, SimulationOptions, SimulationResult};
+pub use reference::waypoints::Waypoints;
+pub use simulation::{
+    simulate, simulate_with, MeasurementNoise, SimulationOptions, SimulationResult,
+};
 pub use solvers::{SolvePath, StepStatus};
 
 /// The engine's inner pieces, for the crate's own tests and benchmarks only: no stability
