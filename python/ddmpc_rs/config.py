@@ -83,8 +83,9 @@ class MpcConfig:
     set, interior-point iterations for Clarabel. A solve that hits it falls back
     (``"fallback:max_iterations"``)."""
     time_limit: float | None = _D["time_limit"]
-    """Wall-time limit of one QP solve [s], checked before each iteration; a solve that hits it
-    falls back to the feed-forward (``"fallback:max_time"``)."""
+    """Wall-time limit of one QP solve [s], counted from its start (the Hessian's factor
+    included) and checked after the factor, during the warm start and before each iteration; a
+    solve that hits it falls back to the feed-forward (``"fallback:max_time"``)."""
     fast_path: bool = _D["fast_path"]
     """Try the unconstrained optimum first; skip the QP solve when it satisfies every
     constraint (it is then the QP's optimum). With the active set up to N = 60 that optimum is

@@ -103,8 +103,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         hit.len(),
         StepStatus::MaxTime.as_str()
     );
-    // the limit is checked before each iteration: a step whose set-up (the factor, the warm
-    // start) outlasts it stops before its first
+    // the limit is checked after the factor, in the warm start and before each iteration:
+    // a step whose set-up outlasts it stops before its first iteration
     for (what, iterated) in [("in an iteration", true), ("in the set-up", false)] {
         line(
             &format!("solve time / limit, steps that hit it {what}"),
@@ -122,6 +122,33 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "fixed cost (step − solve) [µs], steps that hit it",
         hit.iter()
             .map(|o| o.step_time_us - o.solve_time_us)
+            .collect(),
+    );
+    // A 1 ns limit stops every QP step right after the Hessian's factor: the part of a solve
+    // no limit can cut, to add to the limit.
+    let floor = run(
+        &MpcConfig::new(MpcSettings {
+            time_limit: Some(1e-9),
+            ..settings
+        })?,
+        duration_s,
+    )?;
+    let mut floor_us: Vec<f64> = floor
+        .iter()
+        .filter(|o| o.status == StepStatus::MaxTime)
+        .map(|o| o.solve_time_us)
+        .collect();
+    floor_us.sort_by(f64::total_cmp);
+    let floor_p50 = quantile(&floor_us, 0.5);
+    println!(
+        "the factor alone (time_limit 1 ns): {} steps, p50 {floor_p50:.2} µs, p99 {:.2} µs",
+        floor_us.len(),
+        quantile(&floor_us, 0.99)
+    );
+    line(
+        "solve time / (limit + the factor's p50), steps that hit it",
+        hit.iter()
+            .map(|o| o.solve_time_us / (limit_us + floor_p50))
             .collect(),
     );
     Ok(())

@@ -257,8 +257,9 @@ pub struct MpcSettings {
     /// or dropped) for the active set, interior-point iterations for Clarabel. A solve that
     /// hits it falls back ([`StepStatus::MaxIterations`](crate::StepStatus::MaxIterations)).
     pub max_iterations: u32,
-    /// Wall-time limit of one QP solve \[s\], checked before each iteration; `None` for none.
-    /// A solve that hits it falls back
+    /// Wall-time limit of one QP solve \[s\], counted from the solve's start (the Hessian's
+    /// factor included) and checked after the factor, before each warm-start activation and
+    /// before each iteration; `None` for none. A solve that hits it falls back
     /// ([`StepStatus::MaxTime`](crate::StepStatus::MaxTime)).
     pub time_limit: Option<f64>,
     /// Try the unconstrained optimum first and skip the QP solve when it satisfies every

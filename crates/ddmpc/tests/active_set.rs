@@ -710,6 +710,33 @@ fn the_deadline_is_a_status() {
     assert_eq!(s.solution(), &z[..]);
 }
 
+/// A deadline that passes during the warm start stops it there: no row of the warm start is
+/// activated after it.
+#[test]
+fn the_deadline_stops_the_warm_start() {
+    let mut rng = Rng(0x5eed_0018);
+    let qp = random_slack_mpc(&mut rng, 10, 2);
+    let mut s = ActiveSetQp::new(qp.n, qp.m(), ActiveSetSettings::default()).unwrap();
+    assert!(solve(&mut s, &qp, None).is_solved());
+    let warm = s.active_set().to_vec();
+    assert!(warm.len() > 2, "{} rows", warm.len());
+    let z = s.solution().to_vec();
+    s.set_deadline(Some(std::time::Instant::now()));
+    let out = solve(&mut s, &qp, Some(&warm));
+    assert_eq!(out.status, ActiveSetStatus::MaxTime);
+    assert_eq!(out.iterations, 0);
+    assert!(s.active_set().is_empty(), "{:?}", s.active_set());
+    assert!(s.solution().iter().all(|v| v.is_finite()));
+    // without the deadline the same warm start solves at once
+    s.set_deadline(None);
+    let warm_out = solve(&mut s, &qp, Some(&warm));
+    assert!(warm_out.is_solved());
+    assert_eq!(warm_out.iterations, 0);
+    for (a, b) in s.solution().iter().zip(&z) {
+        assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{a} against {b}");
+    }
+}
+
 /// 0 heap allocations per solve after construction: cold, warm, infeasible, refused.
 #[test]
 fn solving_allocates_nothing() {

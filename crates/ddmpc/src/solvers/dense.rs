@@ -484,6 +484,18 @@ impl ActiveSetPath {
             .and_then(|(s, t)| s.checked_add(t));
         self.solver.set_deadline(deadline);
         let factored = self.factor(data, hessian, slide);
+        // A factor that outlasted the limit ends the step before the rows are loaded; the
+        // last active set, moved to this step, stays the next step's warm start.
+        if factored && self.solver.past_deadline() {
+            self.shift_warm_start(k);
+            self.warm_k = Some(k);
+            self.last_path = SolvePath::ActiveSet;
+            return Ok(QpSolution {
+                status: StepStatus::MaxTime,
+                iterations: 0,
+                du0: [f64::NAN; 2],
+            });
+        }
         self.load(data);
         self.shift_warm_start(k);
         let (a_src, a_nz) = (&self.a_src, &data.a_nz);
@@ -500,8 +512,6 @@ impl ActiveSetPath {
         for (z, &i) in self.z.iter_mut().zip(&self.perm) {
             *z = zs[i];
         }
-        self.warm.clear();
-        self.warm_k = None;
         // A certified infeasibility (a violated row dependent on the active ones with no
         // multiplier left to decrease) needs no second opinion: Clarabel can report such a
         // problem `Solved` at a point that violates the rows. Nor does a limit: Clarabel
@@ -512,7 +522,21 @@ impl ActiveSetPath {
             ActiveSetStatus::MaxTime => Some(StepStatus::MaxTime),
             _ => None,
         });
+        let iterated = out.is_some_and(|o| o.iterations > 0);
         if let Some(status) = limit {
+            // The next step starts from the last iterate's set, or, when the limit cut the
+            // warm start itself, from this step's whole warm start: a loop whose steps keep
+            // hitting a limit still moves towards the optimum and loses no rows.
+            if status == StepStatus::Infeasible {
+                self.warm.clear();
+                self.warm_k = None;
+            } else {
+                if iterated {
+                    self.warm.clear();
+                    self.warm.extend_from_slice(self.solver.active_set());
+                }
+                self.warm_k = Some(k);
+            }
             self.last_path = SolvePath::ActiveSet;
             return Ok(QpSolution {
                 status,
@@ -520,6 +544,8 @@ impl ActiveSetPath {
                 du0: [f64::NAN; 2],
             });
         }
+        self.warm.clear();
+        self.warm_k = None;
         if let Some(out) = out.filter(|o| o.status == ActiveSetStatus::Solved) {
             self.warm.extend_from_slice(self.solver.active_set());
             self.warm_k = Some(k);

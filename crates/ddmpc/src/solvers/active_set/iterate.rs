@@ -47,6 +47,13 @@ impl ActiveSetQp {
         }
     }
 
+    /// Whether the deadline of [`ActiveSetQp::set_deadline`] has passed.
+    #[inline]
+    pub(crate) fn past_deadline(&self) -> bool {
+        self.deadline
+            .is_some_and(|d| std::time::Instant::now() >= d)
+    }
+
     /// Projects `n_c` for the factor's next direction or addition.
     fn project(&mut self, c: usize) {
         let row = row_of(c);
@@ -211,6 +218,12 @@ impl ActiveSetQp {
             }
         }
         for wr in warm_start {
+            // Each activation is an O(n²) update: a long warm start can outlast the deadline
+            // before the first iteration.
+            if self.past_deadline() {
+                self.refresh();
+                return self.finish(ActiveSetStatus::MaxTime, 0);
+            }
             let (row, upper_side) = (wr.row, wr.side == Side::Upper);
             if row >= self.m || self.state[row] != INACTIVE {
                 continue;
@@ -276,10 +289,7 @@ impl ActiveSetQp {
                 if iter >= max_iter {
                     return self.finish(ActiveSetStatus::MaxIterations, iter);
                 }
-                if self
-                    .deadline
-                    .is_some_and(|d| std::time::Instant::now() >= d)
-                {
+                if self.past_deadline() {
                     return self.finish(ActiveSetStatus::MaxTime, iter);
                 }
                 iter += 1;

@@ -405,7 +405,8 @@ impl ActiveSetQp {
     }
 
     /// Solves from now on stop with [`ActiveSetStatus::MaxTime`] once `deadline` has passed,
-    /// checked before each iteration; `None` (the default) for no deadline.
+    /// checked before each warm-start activation and each iteration; `None` (the default)
+    /// for no deadline.
     pub fn set_deadline(&mut self, deadline: Option<std::time::Instant>) {
         self.deadline = deadline;
     }
