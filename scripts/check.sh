@@ -26,7 +26,8 @@ wheel=$(ls "$WHEELS"/ddmpc_rs-*-cp311-abi3-*.whl)
 step "install the wheel and the test needs into a fresh venv, no Rust on PATH"
 rm -rf "$VENV"
 "$PY" -m venv "$VENV"
-# PATH without cargo or rustup: the install and the Python checks cannot compile anything.
+# cargo and rustc that refuse to run come first on PATH: the install and the Python checks
+# cannot compile anything, even with a Rust in /usr/bin.
 assert_no_rust "$VENV"
 in_venv python -m pip install --quiet --only-binary ddmpc_rs "$wheel[test]"
 in_venv python -c 'import ddmpc_rs, sys; sys.exit("not the wheel" if "check-venv" not in ddmpc_rs.__file__ else 0)'
@@ -50,4 +51,5 @@ step "mypy";           in_venv python -m mypy
 step "stubtest";       in_venv python -m mypy.stubtest ddmpc_rs._core
 # pytest exits 5 when it collects nothing, which fails this script too.
 step "pytest (against the installed wheel)"; in_venv python -m pytest
+assert_no_rust_used "$VENV"
 step "done"

@@ -22,4 +22,5 @@ assert_no_rust "$VENV"
 no_rust "$VENV" python -m pip install --quiet --only-binary ddmpc_rs dist/ddmpc_rs-*-abi3-*.whl
 no_rust "$VENV" ddmpc --version
 no_rust "$VENV" ddmpc simulate --no-figures --json --out "$VENV/smoke"
+assert_no_rust_used "$VENV"
 ls -l dist
