@@ -11,7 +11,8 @@ no_rust() {
     if [ ! -x "$dir/cargo" ]; then
         mkdir -p "$dir"
         for tool in cargo rustc rustup; do
-            printf '#!/bin/sh\necho "%s called where no Rust may run: $*" >&2\necho "%s $*" >>"%s/called"\nexit 1\n' \
+            # pip asks `rustc --version` for its user agent: refused, not marked
+            printf '#!/bin/sh\n[ "$*" = --version ] && exit 1\necho "%s called where no Rust may run: $*" >&2\necho "%s $*" >>"%s/called"\nexit 1\n' \
                 "$tool" "$tool" "$dir" >"$dir/$tool"
             chmod +x "$dir/$tool"
         done

@@ -108,6 +108,80 @@ fn one_implausible_value_is_rejected_and_tracking_recovers() {
     }
 }
 
+/// At the first step the only prior is the reference: each glitch is dropped there too, and
+/// the next measurement is taken in.
+#[test]
+fn a_glitch_at_the_first_step_is_dropped() {
+    for model in [ModelKind::Paper, ModelKind::Exact] {
+        for measured in [Measured::Full, Measured::NoCurrents] {
+            let cfg = config(model, true, measured, Some(100.0));
+            let clean = run(&cfg, usize::MAX, 0, |v| v);
+            for (name, which, bad) in FAULTS {
+                if measured == Measured::NoCurrents && which < 2 {
+                    continue;
+                }
+                let case = format!("{} {measured:?}: {name} at k = 0", model.as_str());
+                let faulty = run(&cfg, 0, which, bad);
+                let est = faulty[0].0.estimate.expect("an estimator runs");
+                assert!(est.rejected[which], "{case}: not rejected");
+                assert!(!faulty[1].0.estimate.unwrap().rejected[which], "{case}");
+                for (k, (out, _)) in faulty.iter().enumerate().take(100) {
+                    assert!(out.status.is_solved(), "{case}: k = {k}: {:?}", out.status);
+                }
+                // the estimator starts a sample later than in the clean run, whose own
+                // start transient (below 1 mm) is still decaying: within 1 mm of 1.1× its
+                for (k, ((_, a), (_, b))) in faulty.iter().zip(&clean).enumerate().skip(50) {
+                    assert!(*a <= 1.1 * b + 1e-3, "{case}: k = {k}: {a} m against {b} m");
+                }
+            }
+        }
+    }
+}
+
+/// A robot that really starts 8 m and 2 rad off the reference: beyond the fresh start's gate,
+/// so dropped at first, then taken in at the next sample; 10 s later the run is as close to
+/// the path as without a gate.
+#[test]
+fn a_start_far_off_the_path_is_taken_in() {
+    const DX: f64 = 8.0;
+    const DA: f64 = 2.0;
+    let p = RobotParams::default();
+    let circle = Circle::new(1.0, 0.5, [0.0, 0.0], 0.0)
+        .unwrap()
+        .with_duration(30.0)
+        .unwrap();
+    let run = |gate| {
+        let cfg = config(ModelKind::Exact, true, Measured::Full, gate);
+        let plant = Plant::new(&p, cfg.T, 1e-3).unwrap();
+        let mut ctrl = Controller::new(p.clone(), cfg, &circle).unwrap();
+        let mut x = ctrl.reference_state(0).unwrap();
+        x[4] += DX;
+        x[6] += DA;
+        (0..ctrl.n_steps())
+            .map(|k| {
+                let out = ctrl.step(k, &x).unwrap();
+                assert!(out.status.is_solved(), "k = {k}");
+                let r = ctrl.reference_state(k).unwrap();
+                let err = (x[4] - r[4]).hypot(x[5] - r[5]);
+                plant.advance(&mut x, out.u);
+                (out.estimate.unwrap().rejected, err)
+            })
+            .collect::<Vec<_>>()
+    };
+    let (gated, free) = (run(Some(100.0)), run(None));
+    assert!(gated[0].0[4] && gated[0].0[6], "{:?}", gated[0].0);
+    for i in [4, 6] {
+        let taken = gated.iter().position(|(r, _)| !r[i]).unwrap();
+        assert!(taken <= 1, "state {i} taken in at k = {taken}");
+    }
+    let tail = |v: &[([bool; 7], f64)]| v[100..].iter().map(|(_, e)| *e).fold(0.0, f64::max);
+    let (a, b) = (tail(&gated), tail(&free));
+    assert!(
+        a <= 1.1 * b + 1e-3,
+        "after 10 s: {a} m gated, {b} m without a gate"
+    );
+}
+
 #[test]
 fn without_the_gate_an_outlier_disables_the_offset_free_controller() {
     // the failure the gate exists for: the estimate takes in 1e300 and the steps fall back

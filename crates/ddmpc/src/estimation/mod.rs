@@ -71,7 +71,12 @@
 //! stays where the other sensors and the model put it. A value rejected two samples in a row
 //! is gated twice as widely at every further sample, up to 10⁶× the setting, so a jump the
 //! robot really made is taken in three samples later and a value no state could produce
-//! never. With the default 100σ and the default tuning no run of the robustness table rejects
+//! never. A fresh start (the first step, after `reset`, or after a skipped `k`) has
+//! no prior but the reference: there each value is gated against the reference state with
+//! [`FRESH_START_SCALE`], so by default a start up to 5 A, 50 rad/s, 5 m or 1 rad off the
+//! reference is taken as the robot's, and one beyond is dropped (held at the reference) and the
+//! next step starts afresh: from its own values, taken whatever they are, whether the first was
+//! a glitch or the robot really started further off. With the default 100σ and the default tuning no run of the robustness table rejects
 //! anything, and a 1 cm noise that was not declared sits near 7σ.
 //!
 //! # Use in the MPC
@@ -113,6 +118,10 @@ pub struct Estimate {
 /// is taken in three samples later, while a gate never wider than 10⁶ times its setting keeps
 /// out what no state could produce.
 const GATE_PATIENCE: u32 = 2;
+/// The standard deviation a fresh start gates each measured value with, against the reference
+/// state: currents \[A\], wheel speeds \[rad/s\], position \[m\], heading \[rad\]. Times the
+/// default gate: 5 A, 50 rad/s, 5 m, 1 rad.
+pub const FRESH_START_SCALE: [f64; 4] = [0.05, 0.5, 0.05, 0.01];
 const GATE_MAX_DOUBLINGS: u32 = 20;
 
 /// Names of [`Estimate::disturbance`]'s entries.
@@ -131,8 +140,11 @@ struct Snapshot {
     k: Option<usize>,
     x: DVector<f64>,
     p: DMatrix<f64>,
-    /// Per measured value: samples rejected in a row, and whether this step rejected it.
-    rejected_run: Vec<u32>,
+    /// Per measured value: whether this step rejected it.
+    rejected: Vec<bool>,
+    /// Per measured value: the gate's level, one up for each rejection and one down for each
+    /// value taken in, so a gate widened by a run of rejections narrows again only as fast.
+    gate_level: Vec<u32>,
 }
 
 /// The estimator of one controller.
@@ -161,6 +173,8 @@ pub struct Estimator {
     /// Work buffers of the gate: normalised innovations, rows skipped.
     nis: Vec<f64>,
     skip: Vec<bool>,
+    /// Whether the last step was a fresh start that rejected a value.
+    fresh_start_rejected: bool,
     /// Work buffers of a step: `[x̄; d]`, its covariance (column-major), the innovation,
     /// `B ū + c` and `B_d` (column-major) of one stage.
     z: Vec<f64>,
@@ -243,7 +257,6 @@ impl Estimator {
         for (j, d) in disturbances.kinds.iter().enumerate() {
             let s = config.kf_disturbance_noise[d.noise_group()];
             q[(nx + j, nx + j)] = s * s;
-            // 100 samples' walk: with the defaults 0.5 U0, 0.5 N·m, 15 %, 0.2 rad/s
             // 100 samples' walk: with the defaults 1 U0, 1 N·m, 20 %, 1 rad/s
             p0[(nx + j, nx + j)] = (100.0 * s).powi(2);
         }
@@ -273,7 +286,8 @@ impl Estimator {
             k: None,
             x: DVector::zeros(nz),
             p: DMatrix::zeros(nz, nz),
-            rejected_run: vec![0; ny],
+            rejected: vec![false; ny],
+            gate_level: vec![0; ny],
         };
         Ok(Self {
             heading: ny - 1,
@@ -291,6 +305,7 @@ impl Estimator {
             gate: config.innovation_gate,
             nis: vec![0.0; ny],
             skip: vec![false; ny],
+            fresh_start_rejected: false,
             z: vec![0.0; nz],
             p: vec![0.0; nz * nz],
             e: vec![0.0; ny],
@@ -312,6 +327,7 @@ impl Estimator {
     pub fn reset(&mut self) {
         self.last.k = None;
         self.before_last.k = None;
+        self.fresh_start_rejected = false;
     }
 
     /// One step at `k` from the measured deviations from the reference `y_dev` (heading
@@ -349,6 +365,7 @@ impl Estimator {
                     self.e[row] = y_dev[row] - self.z[s];
                 }
                 self.e[self.heading] = wrap_angle(self.e[self.heading]);
+                self.fresh_start_rejected = false;
                 self.load_measurement_noise(reference, k);
                 self.gate_innovation(i);
                 self.filter
@@ -356,35 +373,51 @@ impl Estimator {
                 if i == 0 {
                     std::mem::swap(&mut self.last, &mut self.before_last);
                 }
-                // the prior is now `before_last`: its runs, one longer where rejected
-                for ((run, &prior), &skipped) in self
+                // the prior is now `before_last`: its levels, one up where rejected
+                for ((level, &prior), &skipped) in self
                     .last
-                    .rejected_run
+                    .gate_level
                     .iter_mut()
-                    .zip(&self.before_last.rejected_run)
+                    .zip(&self.before_last.gate_level)
                     .zip(&self.skip)
                 {
-                    *run = if skipped { prior.saturating_add(1) } else { 0 };
+                    *level = if skipped {
+                        prior.saturating_add(1)
+                    } else {
+                        prior.saturating_sub(1)
+                    };
                 }
+                self.last.rejected.copy_from_slice(&self.skip);
             }
             None => {
                 self.z.fill(0.0);
+                self.p.copy_from_slice(self.p0.as_slice());
+                // a second fresh start in a row takes what it is given: the robot is there
+                let gate = self.gate.filter(|_| !self.fresh_start_rejected);
                 for (row, &s) in self.measured_states.iter().enumerate() {
-                    self.z[s] = y_dev[row];
+                    // NaN is rejected too
+                    let implausible =
+                        gate.is_some_and(|g| !(y_dev[row].abs() <= g * self.fresh_start_scale(s)));
+                    self.skip[row] = implausible;
+                    self.last.gate_level[row] = 0;
+                    // a rejected value stays at the reference's
+                    if !implausible {
+                        self.z[s] = y_dev[row];
+                    }
                 }
+                self.fresh_start_rejected = self.skip.iter().any(|&r| r);
                 if self.pose_offset > 4 {
                     // the paper model's delayed velocity: assume it held over the last sample
                     let v = self.c_d * nalgebra::Vector4::from_column_slice(&self.z[..4]);
                     self.z[4] = v[0];
                     self.z[5] = v[1];
                 }
-                self.p.copy_from_slice(self.p0.as_slice());
+                self.last.rejected.copy_from_slice(&self.skip);
                 self.before_last.k = None;
-                self.last.rejected_run.fill(0);
-                self.skip.fill(false);
             }
         }
-        self.last.k = Some(k);
+        // after a rejected fresh start the next step starts afresh too, from its own values
+        self.last.k = Some(k).filter(|_| !self.fresh_start_rejected);
         self.last.x.copy_from_slice(&self.z);
         self.last.p.copy_from_slice(&self.p);
         // B_d(k+j) d̂ along the horizon
@@ -406,21 +439,31 @@ impl Estimator {
         Ok(())
     }
 
-    /// Sets `skip` from the normalised innovations against the gate, widened for a value
-    /// the prior (`last` for `prior == 0`, else `before_last`) already rejected for long.
+    /// [`FRESH_START_SCALE`] of state `s`.
+    fn fresh_start_scale(&self, s: usize) -> f64 {
+        match s {
+            0 | 1 => FRESH_START_SCALE[0],
+            2 | 3 => FRESH_START_SCALE[1],
+            s if s == self.pose_offset + 2 => FRESH_START_SCALE[3],
+            _ => FRESH_START_SCALE[2],
+        }
+    }
+
+    /// Sets `skip` from the normalised innovations against the gate, widened by the prior's
+    /// gate level (`last` for `prior == 0`, else `before_last`).
     fn gate_innovation(&mut self, prior: usize) {
         let Some(gate) = self.gate else {
             return;
         };
-        let runs = if prior == 0 {
-            &self.last.rejected_run
+        let levels = if prior == 0 {
+            &self.last.gate_level
         } else {
-            &self.before_last.rejected_run
+            &self.before_last.gate_level
         };
         self.filter
             .normalised_innovation(&self.p, &self.e, &mut self.nis);
-        for (row, (&nis, &run)) in self.nis.iter().zip(runs).enumerate() {
-            let doublings = run.saturating_sub(GATE_PATIENCE).min(GATE_MAX_DOUBLINGS);
+        for (row, (&nis, &level)) in self.nis.iter().zip(levels).enumerate() {
+            let doublings = level.saturating_sub(GATE_PATIENCE).min(GATE_MAX_DOUBLINGS);
             // NaN is rejected too
             let skip = nis.is_nan() || nis > gate * f64::from(1u32 << doublings);
             self.skip[row] = skip;
@@ -494,8 +537,8 @@ impl Estimator {
             disturbance[d.index()] = x[self.nx + j];
         }
         let mut rejected = [false; 7];
-        for (&s, &run) in self.measured_states.iter().zip(&self.last.rejected_run) {
-            rejected[if s < 4 { s } else { 4 + s - po }] = run > 0;
+        for (&s, &r) in self.measured_states.iter().zip(&self.last.rejected) {
+            rejected[if s < 4 { s } else { 4 + s - po }] = r;
         }
         Estimate {
             state,
