@@ -396,8 +396,10 @@ impl Estimator {
                 let gate = self.gate.filter(|_| !self.fresh_start_rejected);
                 for (row, &s) in self.measured_states.iter().enumerate() {
                     // NaN is rejected too
-                    let implausible =
-                        gate.is_some_and(|g| !(y_dev[row].abs() <= g * self.fresh_start_scale(s)));
+                    let implausible = gate.is_some_and(|g| {
+                        let v = y_dev[row].abs();
+                        v.is_nan() || v > g * self.fresh_start_scale(s)
+                    });
                     self.skip[row] = implausible;
                     self.last.gate_level[row] = 0;
                     // a rejected value stays at the reference's
