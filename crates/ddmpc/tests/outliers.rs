@@ -153,7 +153,7 @@ fn a_start_far_off_the_path_is_taken_in() {
     let run = |gate| {
         let cfg = config(ModelKind::Exact, true, Measured::Full, gate);
         let plant = Plant::new(&p, cfg.T, 1e-3).unwrap();
-        let mut ctrl = Controller::new(p.clone(), cfg, &circle).unwrap();
+        let mut ctrl = Controller::new(p, cfg, &circle).unwrap();
         let mut x = ctrl.reference_state(0).unwrap();
         x[4] += DX;
         x[6] += DA;
