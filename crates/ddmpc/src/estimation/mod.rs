@@ -68,16 +68,17 @@
 //! `|e_i| / √S_ii` (`S = H P Hᵀ + R` of the prior): beyond `innovation_gate` the value takes
 //! no part in the update, which is then the one of the other values alone, and the step's
 //! [`Estimate::rejected`] says so. One glitch (1e300 m, 10 m) is dropped and the estimate
-//! stays where the other sensors and the model put it. A value rejected two samples in a row
-//! is gated twice as widely at every further sample, up to 10⁶× the setting, so a jump the
-//! robot really made is taken in three samples later and a value no state could produce
-//! never. A fresh start (the first step, after `reset`, or after a skipped `k`) has
+//! stays where the other sensors and the model put it. Each value keeps a level, one up
+//! per rejection and one down per value taken in; from the third level on each level doubles
+//! its gate, up to 10⁶× the setting, so a jump the robot really made is taken in three samples
+//! later and a value no state could produce never. A fresh start (the first step, after `reset`, or after a skipped `k`) has
 //! no prior but the reference: there each value is gated against the reference state with
 //! [`FRESH_START_SCALE`], so by default a start up to 5 A, 50 rad/s, 5 m or 1 rad off the
 //! reference is taken as the robot's, and one beyond is dropped (held at the reference) and the
 //! next step starts afresh: from its own values, taken whatever they are, whether the first was
-//! a glitch or the robot really started further off. With the default 100σ and the default tuning no run of the robustness table rejects
-//! anything, and a 1 cm noise that was not declared sits near 7σ.
+//! a glitch or the robot really started further off. With the default 100σ and the default
+//! tuning no run of the robustness table rejects anything, and a 1 cm noise that was not
+//! declared sits near 7σ.
 //!
 //! # Use in the MPC
 //! The estimate replaces the measured `x̄(k)` in `x_p(k)`, and `B_d(k+j) d̂` is added to the
