@@ -49,7 +49,10 @@ pub use limits::{
     INTERRUPT_CHECK_INTERVAL, MAX_NOISE, MAX_SAMPLES, MIN_MEASUREMENT_NOISE, PARAM_RANGE,
 };
 pub use model::discretize::{zoh, DiscreteModel};
-pub use model::dynamics::{dynamics_matrices, load_torque_matrix, steady_state, ContinuousModel};
+pub use model::dynamics::{
+    chassis_force_matrix, com_coupling_forces, dynamics_matrices, load_torque_matrix, steady_state,
+    ContinuousModel,
+};
 pub use model::params::RobotParams;
 pub use model::plant::{Plant, PlantState, SampleExtremes};
 pub use reference::robot::{reference_point, wrap_angle, Reference, ReferencePoint, Sample};

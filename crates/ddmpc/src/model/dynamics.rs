@@ -58,6 +58,37 @@ pub fn dynamics_matrices(p: &RobotParams) -> Result<ContinuousModel> {
     })
 }
 
+/// Beyond the paper: how a force `F` \[N\] along the heading and a yaw moment `τ` \[N·m\] on
+/// the chassis enter `dx_D/dt` (docs/model.md §1). They take the place of the losses
+/// `−k_v v_B` and `−k_ω ω_B` in eqs (5)–(6), so the columns are `r_G [d_R, d_L] / den` and
+/// `r_G [−b_R, b_L] / den` in the mechanical rows, with eq (10)'s coefficients.
+pub fn chassis_force_matrix(p: &RobotParams) -> Matrix4x2<f64> {
+    let rg = p.r_g();
+    let q = rg * rg / (p.lL + p.lR);
+    let b_l = p.J + p.m * p.lR * q;
+    let b_r = p.J + p.m * p.lL * q;
+    let d_l = p.J * p.lL + p.j_b() * q;
+    let d_r = p.J * p.lR + p.j_b() * q;
+    let den = b_l * d_r + b_r * d_l;
+    Matrix4x2::new(
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        rg * d_r / den,
+        -rg * b_r / den,
+        rg * d_l / den,
+        rg * b_l / den,
+    )
+}
+
+/// Beyond the paper: the chassis terms of a centre of mass `l_T` ahead of B at velocities
+/// `[v_B, ω_B]`: the forward force `m l_T ω_B²` and the yaw moment `−m l_T v_B ω_B`.
+pub fn com_coupling_forces(p: &RobotParams, v: f64, omega: f64) -> Vector2<f64> {
+    let ml = p.m * p.lT;
+    Vector2::new(ml * omega * omega, -ml * v * omega)
+}
+
 /// How a constant external torque on each wheel's axle `[τ_L, τ_R]` \[N·m\] (positive drives
 /// forward, like the motor's) enters `dx_D/dt`: it adds `τ / p_G` to the motor torque `K i`,
 /// so its columns are the current columns of `A_D`'s mechanical rows over `K p_G`.

@@ -5,6 +5,7 @@ use nalgebra::{DMatrix, Matrix4, Matrix4x2, SMatrix, Vector3};
 use crate::config::ModelKind;
 use crate::error::{Error, Result};
 use crate::kernels::dot;
+use crate::model::coupling::{CoupledMotors, SampleJacobian};
 use crate::model::discretize::zoh;
 use crate::model::dynamics::ContinuousModel;
 use crate::model::stage::LtvModel;
@@ -120,6 +121,8 @@ pub(crate) struct ExactStages {
     table: Vec<f64>,
     /// `r_α(T)`: the heading's sensitivity over the whole sample.
     r_a_end: [f64; 6],
+    /// With `com_coupling`: the coupled sample map, whose derivatives replace the quadrature.
+    coupled: Option<CoupledMotors>,
 }
 
 impl ExactStages {
@@ -128,6 +131,7 @@ impl ExactStages {
         disc_a: &Matrix4<f64>,
         disc_b: &Matrix4x2<f64>,
         sample_time_s: f64,
+        coupled: Option<CoupledMotors>,
     ) -> Result<Self> {
         // Φ(τ) = e^{[[A, B], [0, 0]] τ} = [[e^{Aτ}, Γ(τ)], [0, I]] and Ψ(τ) = ∫₀^τ Φ at each node
         let mut aug = DMatrix::<f64>::zeros(6, 6);
@@ -160,6 +164,7 @@ impl ExactStages {
                 })
                 .collect(),
             r_a_end,
+            coupled,
         })
     }
 
@@ -171,13 +176,13 @@ impl ExactStages {
         let a = (0..nx * nx)
             .map(|i| {
                 let (r, col) = (i % nx, i / nx);
-                r >= 4 || (col < 4 && self.disc_a[(r, col)] != 0.0)
+                r >= 4 || (col < 4 && (self.coupled.is_some() || self.disc_a[(r, col)] != 0.0))
             })
             .collect();
         let b = (0..nx * 2)
             .map(|i| {
                 let (r, col) = (i % nx, i / nx);
-                r >= 4 || self.disc_b[(r, col)] != 0.0
+                r >= 4 || self.coupled.is_some() || self.disc_b[(r, col)] != 0.0
             })
             .collect();
         m.set_structure(a, b);
@@ -186,6 +191,9 @@ impl ExactStages {
 
     /// Writes stage `k` into its slot from the reference at `k` and `k + 1`.
     pub fn stage(&self, model: &mut LtvModel, k: usize, reference: &Reference) -> Result<()> {
+        if let Some(c) = &self.coupled {
+            return coupled_stage(c, model, k, reference);
+        }
         let (nx, nu) = (7, 2);
         let (x_r, u_r) = (reference.x_d(k), reference.u_d(k));
         let xi = [x_r[0], x_r[1], x_r[2], x_r[3], u_r[0], u_r[1]];
@@ -283,6 +291,103 @@ impl ExactStages {
         }
         Ok(())
     }
+}
+
+/// Beyond the paper (`com_coupling`): stage `k` as the derivatives of the coupled sample map
+/// along the reference robot, `x_D,r(k)` under `u_D,r(k)`, by the plant's own rule: the
+/// motors' exponential midpoint steps and RK4 on the kinematics fed with their velocities at
+/// each sub-step's start, middle and end, differentiated step by step. The affine term is
+/// where the reference robot lands minus sample `k + 1`, as without the coupling.
+fn coupled_stage(
+    c: &CoupledMotors,
+    model: &mut LtvModel,
+    k: usize,
+    reference: &Reference,
+) -> Result<()> {
+    const NX: usize = 7;
+    // derivatives by [x̄_D0 (4), x̄_K0 (3), ū (2)]; the motors' own are by [x̄_D0, ū]
+    type Row = SMatrix<f64, 1, 9>;
+    let wide = |s: &SampleJacobian| -> SMatrix<f64, 2, 9> {
+        let cs = c.output() * s;
+        let mut out = SMatrix::<f64, 2, 9>::zeros();
+        out.fixed_view_mut::<2, 4>(0, 0)
+            .copy_from(&cs.fixed_view::<2, 4>(0, 0));
+        out.fixed_view_mut::<2, 2>(0, 7)
+            .copy_from(&cs.fixed_view::<2, 2>(0, 4));
+        out
+    };
+    // f = [v cos α, v sin α, ω] and its derivative
+    let f = |a: f64, y: &nalgebra::Vector2<f64>, da: &Row, dy: &SMatrix<f64, 2, 9>| {
+        let (sa, ca) = a.sin_cos();
+        let v = [y[0] * ca, y[0] * sa, y[1]];
+        let dv = [
+            dy.row(0) * ca - da * (y[0] * sa),
+            dy.row(0) * sa + da * (y[0] * ca),
+            dy.row(1).into_owned(),
+        ];
+        (v, dv)
+    };
+    let u = reference.u_d(k);
+    let mut x = reference.x_d(k);
+    let mut s = SampleJacobian::zeros();
+    s.fixed_view_mut::<4, 4>(0, 0).fill_with_identity();
+    let p0 = reference.pose(k);
+    let mut pose = p0;
+    let mut dpose = SMatrix::<f64, 3, 9>::zeros();
+    dpose.fixed_view_mut::<3, 3>(0, 4).fill_with_identity();
+    for (j, h) in c.schedule() {
+        let (y0, dy0) = (c.output() * x, wide(&s));
+        let (xm, sm, xe, se) = c.substep_with_jacobian(j, &x, &s, &u);
+        let (ym, dym) = (c.output() * xm, wide(&sm));
+        let (ye, dye) = (c.output() * xe, wide(&se));
+        let (a0, da0) = (pose[2], dpose.row(2).into_owned());
+        let (k1, d1) = f(a0, &y0, &da0, &dy0);
+        let (k2, d2) = f(a0 + 0.5 * h * k1[2], &ym, &(da0 + d1[2] * (0.5 * h)), &dym);
+        let (k3, d3) = f(a0 + 0.5 * h * k2[2], &ym, &(da0 + d2[2] * (0.5 * h)), &dym);
+        let (k4, d4) = f(a0 + h * k3[2], &ye, &(da0 + d3[2] * h), &dye);
+        for r in 0..3 {
+            pose[r] += h / 6.0 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r]);
+            let d = (d1[r] + (d2[r] + d3[r]) * 2.0 + d4[r]) * (h / 6.0);
+            let mut row = dpose.row_mut(r);
+            row += d;
+        }
+        (x, s) = (xe, se);
+    }
+    let (x1, p1) = (reference.x_d(k + 1), reference.pose(k + 1));
+    let (am, bm, cm) = model.slot_mut(k);
+    for col in 0..NX {
+        for r in 0..4 {
+            am[col * NX + r] = if col < 4 { s[(r, col)] } else { 0.0 };
+        }
+        for r in 0..3 {
+            am[col * NX + 4 + r] = dpose[(r, col)];
+        }
+    }
+    for col in 0..2 {
+        for r in 0..4 {
+            bm[col * NX + r] = s[(r, 4 + col)];
+        }
+        for r in 0..3 {
+            bm[col * NX + 4 + r] = dpose[(r, 7 + col)];
+        }
+    }
+    for r in 0..4 {
+        cm[r] = x[r] - x1[r];
+    }
+    for r in 0..3 {
+        cm[4 + r] = pose[r] - p1[r];
+    }
+    if cm
+        .iter()
+        .chain(am.iter())
+        .chain(bm.iter())
+        .any(|v| !v.is_finite())
+    {
+        return Err(Error::reference(format!(
+            "exact model is not finite at stage {k}"
+        )));
+    }
+    Ok(())
 }
 
 /// `y ← y + a x`.

@@ -2,6 +2,7 @@
 //! discretisation, the stage models along the reference (eqs 19–20, or the exact error model),
 //! and the nonlinear plant that stands in for the real robot in simulation.
 
+pub(crate) mod coupling;
 pub(crate) mod discretize;
 pub(crate) mod dynamics;
 pub(crate) mod exact;

@@ -40,6 +40,10 @@ pub struct RobotParams {
     pub kv: f64,
     /// Rotational resistance \[N·m·s/rad\].
     pub kw: f64,
+    /// Beyond the paper: the chassis terms of a centre of mass `lT` ahead of the axle, a
+    /// forward force `m lT ω_B²` and a yaw moment `−m lT v_B ω_B` (docs/model.md §1). Off is
+    /// the paper's model.
+    pub com_coupling: bool,
 }
 
 impl Default for RobotParams {
@@ -61,12 +65,14 @@ impl Default for RobotParams {
             JT: 0.03,
             kv: 0.5,
             kw: 0.05,
+            com_coupling: false,
         }
     }
 }
 
 impl RobotParams {
-    /// Field names in declaration order, as used by `get`/`set` and in error messages.
+    /// Names of the numeric fields in declaration order, as used by `values`/`set` and in
+    /// error messages (`com_coupling` is the one switch beside them).
     pub const FIELDS: [&'static str; 16] = [
         "R", "Rz", "L", "K", "J", "kr", "U0", "r", "pG", "lL", "lR", "lT", "m", "JT", "kv", "kw",
     ];

@@ -2,10 +2,13 @@
 //! sample. The linear motor/chassis part is integrated exactly (matrix exponential over each
 //! sub-step, so the stiff electrical poles are harmless); the nonlinear kinematics by RK4 on
 //! the same sub-steps, fed with the exact velocities at the sub-step's start, middle and end.
+//! With `com_coupling` the motor/chassis part has the centre-of-mass terms and is integrated
+//! by the exponential midpoint rule (`coupling.rs`).
 
 use nalgebra::{DMatrix, Matrix2x4, Matrix4, Matrix4x2, Vector2, Vector4};
 
 use crate::error::{positive, Error, Result};
+use crate::model::coupling::CoupledMotors;
 use crate::model::discretize::zoh;
 use crate::model::dynamics::{dynamics_matrices, load_torque_matrix};
 use crate::model::params::RobotParams;
@@ -26,6 +29,8 @@ pub struct Plant {
     load_half: Vector4<f64>,
     load_torque: [f64; 2],
     g_load_half: Matrix4x2<f64>,
+    /// With `com_coupling`: the sub-steps of the coupled motors and chassis.
+    coupled: Option<CoupledMotors>,
 }
 
 /// What one sample of plant motion reports besides the new state.
@@ -60,6 +65,11 @@ impl Plant {
         ab.view_mut((0, 2), (4, 2))
             .copy_from(&DMatrix::from_column_slice(4, 2, bt.as_slice()));
         let (eh, gh) = zoh(&a, &ab, 0.5 * h)?;
+        let coupled = if params.com_coupling {
+            Some(CoupledMotors::new(params, &model, sample_time_s, substeps)?)
+        } else {
+            None
+        };
         Ok(Self {
             c: model.c,
             substeps,
@@ -69,6 +79,7 @@ impl Plant {
             load_half: Vector4::zeros(),
             load_torque: [0.0; 2],
             g_load_half: Matrix4x2::from_column_slice(&gh.as_slice()[8..]),
+            coupled,
         })
     }
 
@@ -80,6 +91,9 @@ impl Plant {
         }
         self.load_torque = load_torque;
         self.load_half = self.g_load_half * Vector2::new(load_torque[0], load_torque[1]);
+        if let Some(c) = &mut self.coupled {
+            c.set_load_torque(load_torque);
+        }
         Ok(self)
     }
 
@@ -102,8 +116,16 @@ impl Plant {
         let h = self.h;
         let f = |a: f64, vel: &Vector2<f64>| (vel[0] * a.cos(), vel[0] * a.sin(), vel[1]);
         for _ in 0..self.substeps {
-            let x_mid = self.e_half * xd + self.g_half * u + self.load_half;
-            let x_end = self.e_half * x_mid + self.g_half * u + self.load_half;
+            let (x_mid, x_end) = match &self.coupled {
+                Some(c) => c.substep(0, &xd, &u),
+                None => {
+                    let x_mid = self.e_half * xd + self.g_half * u + self.load_half;
+                    (
+                        x_mid,
+                        self.e_half * x_mid + self.g_half * u + self.load_half,
+                    )
+                }
+            };
             let (v0, v1, v2) = (self.c * xd, self.c * x_mid, self.c * x_end);
             let k1 = f(pa, &v0);
             let k2 = f(pa + 0.5 * h * k1.2, &v1);

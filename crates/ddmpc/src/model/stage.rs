@@ -8,6 +8,7 @@ use nalgebra::DMatrix;
 
 use crate::config::ModelKind;
 use crate::error::Result;
+use crate::model::coupling::CoupledMotors;
 use crate::model::discretize::DiscreteModel;
 use crate::model::exact::ExactStages;
 use crate::reference::robot::{Reference, Sample};
@@ -49,7 +50,9 @@ pub struct LtvModel {
 /// Writes the stage models one stage at a time: the paper's eq (20) or the exact error model.
 #[derive(Debug, Clone)]
 pub(crate) enum StageBuilder {
-    Paper(DiscreteModel),
+    /// With `com_coupling`, the coupled sample map: its derivatives along the reference robot
+    /// are each stage's motor block.
+    Paper(DiscreteModel, Option<CoupledMotors>),
     Exact(ExactStages),
 }
 
@@ -57,7 +60,7 @@ impl StageBuilder {
     /// An empty ring of `capacity` stages of this builder's model.
     pub fn ring(&self, capacity: usize) -> LtvModel {
         match self {
-            StageBuilder::Paper(disc) => {
+            StageBuilder::Paper(disc, _) => {
                 let mut m = LtvModel::zeros(ModelKind::Paper, 9, 6, capacity);
                 // the pattern of a stage at a generic heading and speed
                 let probe = Sample {
@@ -78,9 +81,20 @@ impl StageBuilder {
     pub fn push(&self, model: &mut LtvModel, reference: &Reference) -> Result<()> {
         let k = model.first_stage() + model.n_stages;
         match self {
-            StageBuilder::Paper(disc) => {
+            StageBuilder::Paper(disc, coupled) => {
                 let s = *reference.sample(k);
-                paper_stage(model.slot_mut(k), 9, &s, disc);
+                match coupled {
+                    Some(c) => {
+                        let (_, d) = c.advance_with_jacobian(&s.x_d, &reference.u_d(k));
+                        let local = DiscreteModel {
+                            a_d: d.fixed_view::<4, 4>(0, 0).into_owned(),
+                            b_d: d.fixed_view::<4, 2>(0, 4).into_owned(),
+                            ..*disc
+                        };
+                        paper_stage(model.slot_mut(k), 9, &s, &local);
+                    }
+                    None => paper_stage(model.slot_mut(k), 9, &s, disc),
+                }
             }
             StageBuilder::Exact(e) => e.stage(model, k, reference)?,
         }
@@ -131,7 +145,7 @@ impl LtvModel {
     /// Eq (20) at every stage the reference allows (`reference.len() − 1`, from its first
     /// sample), in a ring that holds them all.
     pub fn paper(reference: &Reference, disc: &DiscreteModel) -> Self {
-        let b = StageBuilder::Paper(*disc);
+        let b = StageBuilder::Paper(*disc, None);
         let mut m = b.ring(reference.len() - 1);
         m.start = RingStart::at(reference.first(), m.capacity);
         for _ in 0..reference.len() - 1 {

@@ -16,6 +16,7 @@ use std::sync::Arc;
 use crate::config::{ModelKind, MpcConfig};
 use crate::error::{Error, Result};
 use crate::limits::InterruptCheck;
+use crate::model::coupling::CoupledMotors;
 use crate::model::discretize::DiscreteModel;
 use crate::model::dynamics::{dynamics_matrices, ContinuousModel};
 use crate::model::exact::ExactStages;
@@ -38,13 +39,18 @@ impl Parts {
         let continuous = dynamics_matrices(params)?;
         let discrete = DiscreteModel::new(&continuous, config.T)?;
         let inversion = Inversion::new(params, &continuous, &discrete)?;
+        let coupled = params
+            .com_coupling
+            .then(|| CoupledMotors::for_model(params, &continuous, config.T))
+            .transpose()?;
         let builder = match config.model {
-            ModelKind::Paper => StageBuilder::Paper(discrete),
+            ModelKind::Paper => StageBuilder::Paper(discrete, coupled),
             ModelKind::Exact => StageBuilder::Exact(ExactStages::new(
                 &continuous,
                 &discrete.a_d,
                 &discrete.b_d,
                 config.T,
+                coupled,
             )?),
         };
         Ok(Self {

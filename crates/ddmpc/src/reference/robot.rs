@@ -4,8 +4,11 @@
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
 use crate::error::{Error, Result};
+use crate::model::coupling::CoupledMotors;
 use crate::model::discretize::DiscreteModel;
-use crate::model::dynamics::{wheel_speeds, ContinuousModel};
+use crate::model::dynamics::{
+    chassis_force_matrix, com_coupling_forces, wheel_speeds, ContinuousModel,
+};
 use crate::model::params::RobotParams;
 use crate::reference::trajectory::{PathPoint, Trajectory};
 use crate::ring::RingStart;
@@ -281,6 +284,9 @@ pub(crate) struct Inversion {
     disc: DiscreteModel,
     cb_inv: Matrix2<f64>,
     ca: nalgebra::Matrix2x4<f64>,
+    /// With `com_coupling`: the coupled sample map the inversion solves, by Newton's method
+    /// from the linear inversion.
+    coupled: Option<CoupledMotors>,
     /// Samples after which the recursion has forgotten its start to rounding: the zero
     /// dynamics' spectral radius `ρ` raised to it is below `1e−17`.
     pub memory_steps: usize,
@@ -305,12 +311,18 @@ impl Inversion {
         } else {
             ((1e-17f64.ln() / rho.ln()).ceil() as usize + 10).min(MAX_MEMORY_STEPS)
         };
+        let coupled = if params.com_coupling {
+            Some(CoupledMotors::for_model(params, cont, disc.sample_time_s)?)
+        } else {
+            None
+        };
         Ok(Self {
             params: *params,
             cont: *cont,
             disc: *disc,
             cb_inv,
             ca,
+            coupled,
             memory_steps,
         })
     }
@@ -355,7 +367,10 @@ impl Inversion {
         let prev = last.pose[2];
         let y_next = Vector2::new(rp.v, rp.omega);
         let u = self.cb_inv * (y_next - self.ca * last.x_d);
-        let x = self.disc.a_d * last.x_d + self.disc.b_d * u;
+        let (u, x) = match &self.coupled {
+            Some(c) => coupled_inversion(c, &last.x_d, u, &y_next, k)?,
+            None => (u, self.disc.a_d * last.x_d + self.disc.b_d * u),
+        };
         last.u_d = u;
         r.push(Sample {
             pose: [rp.x, rp.y, prev + wrap_angle(rp.alpha - prev)],
@@ -368,8 +383,46 @@ impl Inversion {
     }
 }
 
+/// Beyond the paper (`com_coupling`): the input that takes the coupled motors from `x` to the
+/// output `y_next` one sample later, by Newton's method from the linear inversion's `u`;
+/// `(u, x_D(k+1))`. The map is smooth and nearly linear, so it converges in a few steps.
+fn coupled_inversion(
+    c: &CoupledMotors,
+    x: &Vector4<f64>,
+    mut u: Vector2<f64>,
+    y_next: &Vector2<f64>,
+    k: usize,
+) -> Result<(Vector2<f64>, Vector4<f64>)> {
+    let scale = 1.0 + y_next.abs().max();
+    for _ in 0..20 {
+        let (x1, s) = c.advance_with_jacobian(x, &u);
+        let miss = c.output() * x1 - y_next;
+        if miss.abs().max() <= 1e-14 * scale {
+            return Ok((u, x1));
+        }
+        let j: Matrix2<f64> = c.output() * s.fixed_view::<4, 2>(0, 4);
+        let step = j.try_inverse().map(|ji| ji * miss);
+        match step {
+            Some(d) if d.iter().all(|v| v.is_finite()) => u -= d,
+            _ => break,
+        }
+    }
+    // the last iterate, if it is as close as rounding allows
+    let x1 = c.advance(x, &u);
+    let miss = (c.output() * x1 - y_next).abs().max();
+    if miss <= 1e-10 * scale {
+        return Ok((u, x1));
+    }
+    Err(Error::reference(format!(
+        "the reference robot with com_coupling cannot reach [v_r, omega_r] at sample {} \
+         (miss {miss:e})",
+        k + 1
+    )))
+}
+
 /// `x_D,r(0)` from the continuous model: wheel speeds from `(v_r, ω_r)`, currents from the
-/// mechanical rows of eq (10) with the wheel accelerations.
+/// mechanical rows of eq (10) with the wheel accelerations (and, with `com_coupling`, the
+/// chassis terms at `(v_r, ω_r)`).
 fn initial_dynamic_state(
     p: &RobotParams,
     cont: &ContinuousModel,
@@ -379,10 +432,17 @@ fn initial_dynamic_state(
     let dw = wheel_speeds(p, rp.dv, rp.domega);
     let a_i: Matrix2<f64> = cont.a.fixed_view::<2, 2>(2, 0).into_owned();
     let a_w: Matrix2<f64> = cont.a.fixed_view::<2, 2>(2, 2).into_owned();
+    let coupling = if p.com_coupling {
+        let g = chassis_force_matrix(p);
+        let g_w: Matrix2<f64> = g.fixed_view::<2, 2>(2, 0).into_owned();
+        g_w * com_coupling_forces(p, rp.v, rp.omega)
+    } else {
+        Vector2::zeros()
+    };
     let i = a_i
         .try_inverse()
         .ok_or_else(|| Error::reference("torque rows of A_D are singular"))?
-        * (dw - a_w * w);
+        * (dw - a_w * w - coupling);
     Ok(Vector4::new(i[0], i[1], w[0], w[1]))
 }
 

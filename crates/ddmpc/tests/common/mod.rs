@@ -2,7 +2,7 @@
 //! Helpers shared by the integration tests.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use ddmpc::RobotParams;
+use ddmpc::{internals, MpcConfig, Plant, RobotParams, Trajectory};
 
 /// Deterministic uniform numbers for the tests (xorshift64*).
 pub struct Rng(pub u64);
@@ -42,4 +42,90 @@ impl Rng {
 
 pub fn rel_err(a: f64, b: f64, scale: f64) -> f64 {
     (a - b).abs() / scale.max(1e-300)
+}
+
+/// The exact model's stages `ks` against central differences of the nonlinear plant (0.02 ms
+/// sub-steps) at the reference robot, and its drift against where the plant lands: the worst
+/// entry as a fraction of its tolerance (`1e-6` relative on the motors' drift, `1e-7` m on the
+/// pose's, `1e-5` relative on the derivatives). Also checks the drift is real (millimetres).
+pub fn stages_against_plant(
+    p: &RobotParams,
+    cfg: &MpcConfig,
+    traj: &dyn Trajectory,
+    ks: &[usize],
+) -> f64 {
+    let n = ks.iter().max().copied().unwrap_or(0) + 2;
+    let (r, model) = internals::precomputed(p, cfg, traj, n).unwrap();
+    let plant = Plant::new(p, cfg.T, 2e-5).unwrap();
+    assert_eq!(model.nx, 7);
+    let mut worst: f64 = 0.0;
+    for &k in ks {
+        // deviation after one sample from reference state + dx with input u_r + du
+        let next = |dx: [f64; 7], du: [f64; 2]| {
+            let (xr, q) = (r.x_d(k), r.pose(k));
+            let mut s = [
+                xr[0] + dx[0],
+                xr[1] + dx[1],
+                xr[2] + dx[2],
+                xr[3] + dx[3],
+                q[0] + dx[4],
+                q[1] + dx[5],
+                q[2] + dx[6],
+            ];
+            plant.advance(&mut s, [r.u_d(k)[0] + du[0], r.u_d(k)[1] + du[1]]);
+            let (xr1, q1) = (r.x_d(k + 1), r.pose(k + 1));
+            let mut out = [0.0; 7];
+            for i in 0..4 {
+                out[i] = s[i] - xr1[i];
+            }
+            for i in 0..3 {
+                out[4 + i] = s[4 + i] - q1[i];
+            }
+            out
+        };
+        let c = model.c(k);
+        let zero = next([0.0; 7], [0.0; 2]);
+        for i in 0..7 {
+            let tol = if i < 4 {
+                1e-6 * (1.0 + r.x_d(k + 1).abs().max())
+            } else {
+                1e-7
+            };
+            let e = (zero[i] - c[i]).abs() / tol;
+            if e > worst && std::env::var("DDMPC_PROBE").is_ok() {
+                println!("k {k} drift[{i}]: plant {} model {} ({e})", zero[i], c[i]);
+            }
+            worst = worst.max(e);
+        }
+        // the drift is real (the paper model ignores it): millimetres per sample
+        assert!(c[4].abs() + c[5].abs() > 1e-5, "k = {k}: drift {c:?}");
+        let scales = [0.01, 0.01, 1.0, 1.0, 1e-3, 1e-3, 1e-3];
+        for col in 0..9 {
+            let (mut dp, mut dm) = ([0.0; 7], [0.0; 7]);
+            let (mut up, mut um) = ([0.0; 2], [0.0; 2]);
+            let eps = if col < 7 { scales[col] } else { 1e-3 };
+            if col < 7 {
+                dp[col] = eps;
+                dm[col] = -eps;
+            } else {
+                up[col - 7] = eps;
+                um[col - 7] = -eps;
+            }
+            let (fp, fm) = (next(dp, up), next(dm, um));
+            for i in 0..7 {
+                let fd = (fp[i] - fm[i]) / (2.0 * eps);
+                let m = if col < 7 {
+                    model.a(k)[col * 7 + i]
+                } else {
+                    model.b(k)[(col - 7) * 7 + i]
+                };
+                let e = (fd - m).abs() / (1e-5 * (1.0 + m.abs()));
+                if e > worst && std::env::var("DDMPC_PROBE").is_ok() {
+                    println!("k {k} d[{i}]/d[{col}]: fd {fd} model {m} ({e})");
+                }
+                worst = worst.max(e);
+            }
+        }
+    }
+    worst
 }
