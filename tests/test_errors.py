@@ -181,7 +181,7 @@ def test_toml_errors(tmp_path) -> None:  # type: ignore[no-untyped-def]
 
 @settings(max_examples=150, deadline=None)
 @given(
-    st.sampled_from(list(dd.RobotParams.__dataclass_fields__)),
+    st.sampled_from(dd.RobotParams.QUANTITIES),
     st.floats(allow_nan=True, allow_infinity=True),
 )
 def test_any_param_value_is_accepted_or_rejected_cleanly(field: str, value: float) -> None:

@@ -63,7 +63,7 @@ def eq9_steady_state(p: dd.RobotParams, u_l: float, u_r: float) -> np.ndarray:
 
 
 positive = st.floats(min_value=0.2, max_value=5.0)
-PARAM_FIELDS = [f for f in dd.RobotParams.__dataclass_fields__]
+PARAM_FIELDS = dd.RobotParams.QUANTITIES
 
 
 @st.composite
@@ -90,6 +90,7 @@ def test_defaults_are_the_spec_table() -> None:
         JT=0.03,
         kv=0.5,
         kw=0.05,
+        com_coupling=False,
     )
     assert dd.RobotParams().to_dict() == spec
 

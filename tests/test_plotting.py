@@ -241,10 +241,9 @@ def test_model_comparison_plots_each_runs_error(paper_run: dd.SimulationResult) 
 def test_offset_free_figure_plots_both_runs_errors() -> None:
     p = dd.RobotParams()
     # every other parameter +20 %, the rest -20 % (as the README's figure), 20 s of the circle
-    factors = np.resize([1.2, 0.8], len(p.to_dict()))
-    plant = dd.RobotParams(
-        **{n: v * f for (n, v), f in zip(p.to_dict().items(), factors, strict=True)}
-    )
+    names = p.QUANTITIES
+    factors = np.resize([1.2, 0.8], len(names))
+    plant = p.replace(**{n: getattr(p, n) * f for n, f in zip(names, factors, strict=True)})
     circle = dd.trajectory.circle(1.0, 0.5, duration=20.0)
     runs = {
         on: dd.simulate(p, dd.MpcConfig(model="exact", offset_free=on), circle, plant_params=plant)

@@ -15,7 +15,7 @@ from ddmpc_rs import sweep_backends
 from ddmpc_rs.sweep import METRICS, TIMING_COLUMNS, TrajectorySpec, plan_sweep
 
 P, C = dd.RobotParams(), dd.MpcConfig()
-NAMES = list(P.to_dict())
+NAMES = list(P.QUANTITIES)
 NOISE = dd.MeasurementNoise(position=0.005, angle=0.005, relative_speed=0.01)
 TRAJS = ["paper", TrajectorySpec("circle", radius=1.0, angular_rate=1.0)]
 # 2 trajectories x 4 grid points x 5 samples = 40 short runs

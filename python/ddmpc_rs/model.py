@@ -92,11 +92,13 @@ class Plant:
     Parameters
     ----------
     params : RobotParams
-        The simulated robot.
+        The simulated robot; with ``com_coupling`` it has the chassis terms of its centre of
+        mass ahead of the axle.
     T : float
         Sample time [s].
     substep : float
-        Longest sub-step [s]; the motors are integrated exactly, the kinematics by RK4.
+        Longest sub-step [s]; the motors are integrated exactly (with ``com_coupling``, by a
+        fourth-order exponential Runge–Kutta rule), the kinematics by RK4.
     load_torque : tuple of float
         Constant external torque on the wheel axles ``(τ_L, τ_R)`` [N·m] (positive drives
         forward; a slope or a towed load is negative).

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 from . import _core
 from ._toml import load_table
@@ -22,6 +22,9 @@ class RobotParams:
     published). Override any of them by keyword: ``RobotParams(m=3.0)``. Values are checked
     by the Rust core on construction.
     """
+
+    QUANTITIES: ClassVar[tuple[str, ...]] = tuple(_core.PARAM_FIELDS)
+    """The numeric parameters' names (every field but ``com_coupling``)."""
 
     R: float = _D["R"]
     """Armature resistance [Ω]."""
@@ -55,6 +58,10 @@ class RobotParams:
     """Translational resistance [N·s/m]."""
     kw: float = _D["kw"]
     """Rotational resistance [N·m·s/rad]."""
+    com_coupling: bool = False
+    """Beyond the paper: the chassis terms of the centre of mass ``lT`` ahead of the axle, a
+    forward force ``m lT ω_B²`` and a yaw moment ``−m lT v_B ω_B``, in the plant and in the
+    controller's models (``docs/model.md`` §1). ``False`` is the paper's model."""
 
     def __post_init__(self) -> None:
         # checked once, here; controllers and simulations take the native copy as it is
@@ -70,11 +77,11 @@ class RobotParams:
         # the native copy does not pickle; it is rebuilt from the fields
         return (_rebuild, (self.to_dict(),))
 
-    def to_dict(self) -> dict[str, float]:
-        """``{symbol: value}`` for every parameter."""
+    def to_dict(self) -> dict[str, Any]:
+        """``{symbol: value}`` for every parameter, and ``com_coupling``."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
-    def replace(self, **changes: float) -> RobotParams:
+    def replace(self, **changes: Any) -> RobotParams:
         """A copy with some parameters changed."""
         return dataclasses.replace(self, **changes)
 
@@ -90,19 +97,25 @@ class RobotParams:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "mapping") -> RobotParams:
-        """Parameters from ``{symbol: value}``; unknown symbols are an error."""
-        known = set(_core.PARAM_FIELDS)
+        """Parameters from ``{symbol: value}`` (and ``com_coupling``: a bool); unknown symbols
+        are an error."""
+        known = (*cls.QUANTITIES, "com_coupling")
         for name, value in values.items():
             if name not in known:
                 raise _core.InvalidValueError(
                     f"invalid `RobotParams field` = {name!r} in {source}: unknown parameter "
-                    f"name (known: {', '.join(_core.PARAM_FIELDS)})"
+                    f"name (known: {', '.join(known)})"
                 )
-            if isinstance(value, bool) or not isinstance(value, int | float):
+            if name == "com_coupling":
+                if not isinstance(value, bool):
+                    raise _core.InvalidValueError(
+                        f"invalid `{name}` = {value!r} in {source}: expected a bool"
+                    )
+            elif isinstance(value, bool) or not isinstance(value, int | float):
                 raise _core.InvalidValueError(
                     f"invalid `{name}` = {value!r} in {source}: expected a number"
                 )
-        return cls(**{k: float(v) for k, v in values.items()})
+        return cls(**{k: v if k == "com_coupling" else float(v) for k, v in values.items()})
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str]) -> RobotParams:
@@ -115,5 +128,5 @@ class RobotParams:
         return cls.from_mapping(load_table(path, "robot"), source=str(path))
 
 
-def _rebuild(values: dict[str, float]) -> RobotParams:
+def _rebuild(values: dict[str, Any]) -> RobotParams:
     return RobotParams(**values)

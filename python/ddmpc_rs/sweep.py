@@ -149,8 +149,8 @@ class _Run:
 
     run: int
     trajectory: TrajectorySpec | Trajectory  # native only on the threads backend
-    params: RobotParams | dict[str, float]
-    plant: dict[str, float]
+    params: RobotParams | dict[str, Any]
+    plant: dict[str, Any]
     # one object for all runs of a grid point: checked once, not per run under the GIL
     config: MpcConfig
     noise: dict[str, Any] | None
@@ -398,7 +398,8 @@ def plan_sweep(
         if v is not None and (isinstance(v, bool) or not isinstance(v, int | float | np.number)):
             raise _invalid(name, v, "expected a number")
     nominal = params.to_dict()
-    names = list(nominal)
+    # the numeric parameters are perturbed; the switch stays as given
+    names = list(RobotParams.QUANTITIES)
     amp = _amplitudes(perturb, names)
     configs = _grid_points(config, grid)
     cfg_names = list(_flat("", config.to_dict()))
@@ -418,12 +419,14 @@ def plan_sweep(
     # Sample s is the s-th child of SeedSequence(seed): the same robot and noise seed for every
     # grid point and trajectory, whatever runs where.
     base = np.array([nominal[k] for k in names])
-    plants: list[dict[str, float]] = []
+    plants: list[dict[str, Any]] = []
     noise_seeds: list[int] = []
     for s in range(samples):
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(s,)))
         factors = 1.0 + amp * rng.uniform(-1.0, 1.0, size=len(names))
-        plants.append(dict(zip(names, (base * factors).tolist(), strict=True)))
+        plants.append(
+            {**nominal, **dict(zip(names, (base * factors).tolist(), strict=True))}
+        )
         noise_seeds.append(int(rng.integers(0, 2**63)))
 
     runs: list[_Run] = []

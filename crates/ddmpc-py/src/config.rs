@@ -66,6 +66,7 @@ impl PyRobotParams {
         for (name, v) in self.inner.values() {
             d.set_item(name, v)?;
         }
+        d.set_item("com_coupling", self.inner.com_coupling)?;
         Ok(d)
     }
 

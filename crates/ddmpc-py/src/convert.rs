@@ -72,6 +72,16 @@ pub fn params(d: &Bound<'_, PyDict>) -> PyResult<RobotParams> {
                 "names must be strings",
             )
         })?;
+        if name == "com_coupling" {
+            p.com_coupling = v.extract::<bool>().map_err(|_| {
+                invalid(
+                    "com_coupling",
+                    v.repr().map_or("?".into(), |r| r.to_string()),
+                    "expected a bool",
+                )
+            })?;
+            continue;
+        }
         let value = float(&name, &v)?;
         p.set(&name, value).map_err(CoreError)?;
     }

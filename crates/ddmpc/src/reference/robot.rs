@@ -284,7 +284,7 @@ pub(crate) struct Inversion {
     disc: DiscreteModel,
     cb_inv: Matrix2<f64>,
     ca: nalgebra::Matrix2x4<f64>,
-    /// With `com_coupling`: the coupled sample map the inversion solves, by Newton's method
+    /// With `com_coupling`: the coupled sample map the inversion solves, by a chord method
     /// from the linear inversion.
     coupled: Option<CoupledMotors>,
     /// Samples after which the recursion has forgotten its start to rounding: the zero
@@ -384,7 +384,7 @@ impl Inversion {
 }
 
 /// Beyond the paper (`com_coupling`): the input that takes the coupled motors from `x` to the
-/// output `y_next` one sample later, by Newton's method from the linear inversion's `u`;
+/// output `y_next` one sample later, by a chord method from the linear inversion's `u`;
 /// `(u, x_D(k+1))`. The map is smooth and nearly linear, so it converges in a few steps.
 fn coupled_inversion(
     c: &CoupledMotors,
@@ -394,17 +394,22 @@ fn coupled_inversion(
     k: usize,
 ) -> Result<(Vector2<f64>, Vector4<f64>)> {
     let scale = 1.0 + y_next.abs().max();
-    for _ in 0..20 {
-        let (x1, s) = c.advance_with_jacobian(x, &u);
-        let miss = c.output() * x1 - y_next;
-        if miss.abs().max() <= 1e-14 * scale {
-            return Ok((u, x1));
-        }
-        let j: Matrix2<f64> = c.output() * s.fixed_view::<4, 2>(0, 4);
-        let step = j.try_inverse().map(|ji| ji * miss);
-        match step {
-            Some(d) if d.iter().all(|v| v.is_finite()) => u -= d,
-            _ => break,
+    // a chord method: the map's input derivative at the linear inversion's `u`, which the
+    // few per mille the coupling moves `u` leave all but unchanged
+    let (mut x1, s) = c.advance_with_jacobian(x, &u);
+    let j: Matrix2<f64> = c.output() * s.fixed_view::<4, 2>(0, 4);
+    if let Some(j_inv) = j.try_inverse() {
+        for _ in 0..30 {
+            let miss = c.output() * x1 - y_next;
+            if miss.abs().max() <= 1e-14 * scale {
+                return Ok((u, x1));
+            }
+            let d = j_inv * miss;
+            if !d.iter().all(|v| v.is_finite()) {
+                break;
+            }
+            u -= d;
+            x1 = c.advance(x, &u);
         }
     }
     // the last iterate, if it is as close as rounding allows

@@ -1,0 +1,67 @@
+//! The robot with its centre of mass ahead of the axle (`com_coupling` in the plant): each
+//! model without and with offset-free, leaving the terms out of the controller or modelling
+//! them. Prints RMS position errors [m], the feed-forward's input range, and the median step.
+//!
+//! `cargo run --release --example com_coupling`
+
+use ddmpc::internals::median;
+use ddmpc::{
+    internals, simulate, Circle, FigureEight, ModelKind, MpcConfig, MpcSettings, PaperSCurve,
+    RobotParams, SimulationOptions, Trajectory,
+};
+
+fn main() -> ddmpc::Result<()> {
+    let plant = RobotParams {
+        com_coupling: true,
+        ..Default::default()
+    };
+    let circle = Circle::new(1.0, 0.5, [0.0, 0.0], 0.0)?.with_duration(20.0)?;
+    let eight = FigureEight::new(2.0, 0.8)?;
+    let trajs: [(&str, &dyn Trajectory); 3] = [
+        ("S-curve", &PaperSCurve),
+        ("circle, 20 s", &circle),
+        ("figure eight", &eight),
+    ];
+    println!(
+        "| trajectory | N | model | offset-free | terms left out | modelled | step p50 [µs] |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for (name, traj) in trajs {
+        for n in [5, 20] {
+            for model in [ModelKind::Paper, ModelKind::Exact] {
+                for offset_free in [false, true] {
+                    let cfg = MpcConfig::new(MpcSettings {
+                        N: n,
+                        model,
+                        offset_free,
+                        ..Default::default()
+                    })?;
+                    let opts = SimulationOptions {
+                        plant_params: Some(plant),
+                        ..Default::default()
+                    };
+                    let without = simulate(RobotParams::default(), cfg.clone(), traj, &opts)?;
+                    let with = simulate(plant, cfg, traj, &opts)?;
+                    println!(
+                        "| {name} | {n} | {model:?} | {offset_free} | {:.4} | {:.4} | {:.1} ({:.1}) |",
+                        without.rms_position_error(),
+                        with.rms_position_error(),
+                        median(&with.step_time_us),
+                        median(&without.step_time_us),
+                    );
+                }
+            }
+        }
+        // the input the coupled robot needs to follow the path exactly
+        let cfg = MpcConfig::default();
+        let samples = (traj.duration_s() / cfg.T) as usize;
+        let (r, _) = internals::precomputed(&plant, &cfg, traj, samples)?;
+        let (lo, hi) = (0..samples - 1)
+            .flat_map(|k| [r.u_d(k)[0], r.u_d(k)[1]])
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), u| {
+                (lo.min(u), hi.max(u))
+            });
+        println!("| {name}: feed-forward of the coupled robot in [{lo:.4}, {hi:.4}] |");
+    }
+    Ok(())
+}
