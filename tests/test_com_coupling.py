@@ -4,6 +4,7 @@ scipy's stiff integrator of the Newton–Euler equations, and in closed loop."""
 from __future__ import annotations
 
 import pickle
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,7 @@ from scipy.integrate import solve_ivp
 import ddmpc_rs as dd
 
 
-def newton_euler(p: dd.RobotParams, u: np.ndarray):  # noqa: ANN202
+def newton_euler(p: dd.RobotParams, u: np.ndarray) -> Callable[[float, np.ndarray], np.ndarray]:
     """The robot's right-hand side written from the balances: the wheels' torques, then
     m (v' - lT w^2) = F - kv v and (JT + m lT^2) w' + m lT v w = tau - kw w about B."""
     rg, length = p.r / p.pG, p.lL + p.lR
@@ -85,17 +86,27 @@ def test_the_switch_round_trips_and_refuses_what_is_not_a_bool(tmp_path: Path) -
 
 @pytest.mark.parametrize("model", ["paper", "exact"])
 @pytest.mark.parametrize("offset_free", [False, True])
-def test_modelling_the_terms_tracks_the_coupled_robot_better(model: str, offset_free: bool) -> None:
+@pytest.mark.parametrize("max_current", [None, 4.0])
+def test_modelling_the_terms_tracks_the_coupled_robot_better(
+    model: str, offset_free: bool, max_current: float | None
+) -> None:
     plant = dd.RobotParams(com_coupling=True)
-    cfg = dd.MpcConfig(model=model, offset_free=offset_free, max_current=4.0)
+    cfg = dd.MpcConfig(model=model, offset_free=offset_free, max_current=max_current)
     s = dd.trajectory.paper_s_curve()
     with_terms = dd.simulate(plant, cfg, s, plant_params=plant)
     without = dd.simulate(dd.RobotParams(), cfg, s, plant_params=plant)
     for r in (with_terms, without):
         assert r.fallback_steps == 0
-        assert 0.0 <= r.u.min() and r.u.max() <= 1.0
-    assert with_terms.rms_position_error <= without.rms_position_error
-    if model == "exact":
+        assert r.u.min() >= 0.0 and r.u.max() <= 1.0
+    if max_current is not None:
+        # the coupled robot needs more current than 4 A on the S-curve: the model that knows
+        # it keeps the limit at the samples, the one that does not overruns it (and, with
+        # offset-free, tracks closer for it)
+        peak = [np.abs(r.state[:, :2]).max() for r in (with_terms, without)]
+        assert peak[0] <= max_current * 1.005 < max_current * 1.01 < peak[1]
+    if max_current is None or not offset_free:
+        assert with_terms.rms_position_error <= without.rms_position_error
+    if model == "exact" and max_current is None:
         # the coupled exact model is the plant's: the nominal figure of the S-curve
         assert with_terms.rms_position_error < 2e-3 < 0.05 < without.rms_position_error
 

@@ -60,8 +60,8 @@ class RobotParams:
     """Rotational resistance [N·m·s/rad]."""
     com_coupling: bool = False
     """Beyond the paper: the chassis terms of the centre of mass ``lT`` ahead of the axle, a
-    forward force ``m lT ω_B²`` and a yaw moment ``−m lT v_B ω_B``, in the plant and in the
-    controller's models (``docs/model.md`` §1). ``False`` is the paper's model."""
+    forward force ``m lT ω_B²`` and a yaw moment ``-m lT v_B ω_B``, in the plant and in the
+    controller's models (``docs/model.md`` §11). ``False`` is the paper's model."""
 
     def __post_init__(self) -> None:
         # checked once, here; controllers and simulations take the native copy as it is
@@ -115,7 +115,10 @@ class RobotParams:
                 raise _core.InvalidValueError(
                     f"invalid `{name}` = {value!r} in {source}: expected a number"
                 )
-        return cls(**{k: v if k == "com_coupling" else float(v) for k, v in values.items()})
+        kwargs: dict[str, Any] = {
+            k: v if k == "com_coupling" else float(v) for k, v in values.items()
+        }
+        return cls(**kwargs)
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str]) -> RobotParams:

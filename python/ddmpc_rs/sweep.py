@@ -424,9 +424,7 @@ def plan_sweep(
     for s in range(samples):
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(s,)))
         factors = 1.0 + amp * rng.uniform(-1.0, 1.0, size=len(names))
-        plants.append(
-            {**nominal, **dict(zip(names, (base * factors).tolist(), strict=True))}
-        )
+        plants.append({**nominal, **dict(zip(names, (base * factors).tolist(), strict=True))})
         noise_seeds.append(int(rng.integers(0, 2**63)))
 
     runs: list[_Run] = []
