@@ -15,6 +15,14 @@ from ._arrays import InvalidTypeError
 from ._core import MAX_SAMPLES, DdmpcError, InvalidValueError, ReferencePoint, __version__
 from .config import MpcConfig
 from .controller import DISTURBANCE_NAMES, Controller, StepOutput, StepStatus
+from .identification import (
+    IdentificationResult,
+    RunLog,
+    excitation,
+    identify,
+    open_loop,
+    read_log,
+)
 from .model import Plant, discretize, dynamics_matrices, steady_state
 from .params import RobotParams
 from .simulation import CSV_COLUMNS, MeasurementNoise, SimulationResult, simulate
@@ -27,6 +35,7 @@ __all__ = [
     "MAX_SAMPLES",
     "Controller",
     "DdmpcError",
+    "IdentificationResult",
     "InvalidTypeError",
     "InvalidValueError",
     "MeasurementNoise",
@@ -34,6 +43,7 @@ __all__ = [
     "Plant",
     "ReferencePoint",
     "RobotParams",
+    "RunLog",
     "SimulationResult",
     "StepOutput",
     "StepStatus",
@@ -41,7 +51,11 @@ __all__ = [
     "__version__",
     "discretize",
     "dynamics_matrices",
+    "excitation",
+    "identify",
+    "open_loop",
     "plotting",
+    "read_log",
     "simulate",
     "steady_state",
     "sweep",

@@ -6,6 +6,7 @@ import csv
 import dataclasses
 import os
 import threading
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -234,6 +235,40 @@ class SimulationResult:
             w.writerow(CSV_COLUMNS)
             for k in range(len(self)):
                 w.writerow([_cell(c[k]) for c in cols])
+
+    def to_rosbag(
+        self,
+        path: str | os.PathLike[str],
+        storage: str = "mcap",
+        *,
+        start_time_ns: int = 0,
+    ) -> Path:
+        """Writes the run as a rosbag2 directory at ``path``, which must not exist.
+
+        ``storage`` is ``"mcap"`` or ``"sqlite3"``. Standard messages, one per sample on each
+        topic, stamped ``start_time_ns + t[k]``: ``/odom`` (``nav_msgs/Odometry``, point B in
+        the ``odom`` frame, child ``base_link``), ``/tf``, ``/joint_states`` (the motor shaft
+        speeds of ``left_motor``, ``right_motor``), ``/motor/input`` and ``/motor/current``
+        (``std_msgs/Float64MultiArray``: ``[uL, uR]``, ``[iL, iR]``), ``/reference/pose``, and
+        the reference as one ``nav_msgs/Path`` on ``/reference/path``
+        (:data:`ddmpc_rs.rosbag.TOPICS`). ``dd.identify`` reads it back. Needs ``rosbags``
+        (``pip install 'ddmpc_rs[ros]'``).
+
+        Returns
+        -------
+        Path
+            The bag's directory.
+
+        Raises
+        ------
+        InvalidValueError
+            If ``storage`` is neither.
+        FileExistsError
+            If ``path`` exists.
+        """
+        from .rosbag import write_rosbag
+
+        return write_rosbag(self, path, storage=storage, start_time_ns=start_time_ns)
 
     def to_pandas(self) -> pd.DataFrame:
         """The run as a DataFrame with the :data:`CSV_COLUMNS` (needs pandas)."""
