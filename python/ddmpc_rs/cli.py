@@ -13,7 +13,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from . import _core, sweep_cli, trajectory
+from . import _core, identify_cli, sweep_cli, trajectory
 from .config import MpcConfig
 from .params import RobotParams
 from .plotting import FORMATS
@@ -99,7 +99,22 @@ def _parser() -> argparse.ArgumentParser:
         help="also write an animation of the robot: a .gif (default animation.gif in --out) "
         "or a .mp4 (needs ffmpeg)",
     )
+    s.add_argument(
+        "--rosbag",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="also write the run as a rosbag2 (a new directory; a bare name goes into --out), "
+        "which Foxglove and RViz open and `ddmpc identify` reads (needs rosbags)",
+    )
+    s.add_argument(
+        "--rosbag-storage",
+        choices=("mcap", "sqlite3"),
+        default="mcap",
+        help="storage of --rosbag (default: mcap)",
+    )
     sweep_cli.add_parser(sub)
+    identify_cli.add_parser(sub)
     return p
 
 
@@ -222,8 +237,22 @@ def _run(args: argparse.Namespace, out: Path) -> SimulationResult:
     steps = math.floor(t_end / config.T + 1e-9) + 1 if math.isfinite(t_end) else 0
     # the arguments are good: now `out`, so that a bad one fails before the run
     check_out_dir(out)
+    bag = _bag_path(args, out)
+    if bag is not None:
+        if bag.exists():
+            raise FileExistsError(f"--rosbag {str(bag)!r} exists; a bag is written to a new path")
+        from .rosbag import _rosbags
+
+        _rosbags()  # fails here, before the run, without rosbags
     with _Progress(steps):
         return simulate(params, config, traj, t_end)
+
+
+def _bag_path(args: argparse.Namespace, out: Path) -> Path | None:
+    if args.rosbag is None:
+        return None
+    bag: Path = args.rosbag
+    return bag if bag.parent != Path() else out / bag
 
 
 def _print_metrics(m: dict[str, Any], files: Sequence[Path]) -> None:
@@ -261,6 +290,9 @@ def simulate_command(args: argparse.Namespace) -> int:
 
         target = Path(args.animate)
         files.append(animate(res, target if target.parent != Path() else out / target))
+    bag = _bag_path(args, out)
+    if bag is not None:
+        files.append(res.to_rosbag(bag, args.rosbag_storage))
     csv_path = out / "run.csv"
     res.to_csv(csv_path)
     files.append(csv_path)
@@ -277,14 +309,17 @@ def simulate_command(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Runs ``ddmpc``. A user error (a bad value or file, an unwritable ``--out``) is one
-    line on stderr and status 2; Ctrl-C is status 130; neither prints a traceback."""
+    """Runs ``ddmpc``. A user error (a bad value or file, an unwritable ``--out``, a missing
+    optional package) is one line on stderr and status 2; Ctrl-C is status 130; neither
+    prints a traceback."""
     args = _parser().parse_args(argv)
     try:
         if args.command == "sweep":
             return sweep_cli.sweep_command(args)
+        if args.command == "identify":
+            return identify_cli.identify_command(args)
         return simulate_command(args)
-    except (_core.InvalidValueError, _core.DdmpcError, OSError, MemoryError) as e:
+    except (_core.InvalidValueError, _core.DdmpcError, OSError, MemoryError, ImportError) as e:
         print(f"ddmpc: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -89,9 +89,9 @@ class RunLog:
         if not T > 0 or np.max(np.abs(dt - T)) > 0.01 * T:
             worst = int(np.argmax(np.abs(dt - T)))
             raise _core.InvalidValueError(
-                f"invalid `log.t` = {t[worst + 1]!r} at row {worst + 1}: the samples must be "
-                f"uniformly spaced (step {dt[worst]!r} s against the mean {T!r} s, at most 1 % "
-                "apart)"
+                f"invalid `log.t` = {float(t[worst + 1])!r} at row {worst + 1}: the samples "
+                f"must be uniformly spaced (a step of {float(dt[worst])!r} s against the mean "
+                f"{float(T)!r} s, at most 1 % apart)"
             )
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "u", u)
@@ -140,7 +140,7 @@ def _check_finite(name: str, a: FloatArray, cols: Sequence[str]) -> None:
     if bad.size:
         k, j = (int(v) for v in bad[0])
         raise _core.InvalidValueError(
-            f"invalid `{name}` column {cols[j]} = {a[k, j]!r} at row {k}: must be finite"
+            f"invalid `{name}` column {cols[j]} = {float(a[k, j])!r} at row {k}: must be finite"
         )
 
 
@@ -263,7 +263,8 @@ def excitation(
         raise _core.InvalidValueError(
             f"invalid `sum_amplitude`, `difference_amplitude` = {a_sum!r}, {a_diff!r}: must be >= 0"
         )
-    if not (lo <= mid - a_sum - a_diff and mid + a_sum + a_diff <= hi):
+    # 1e-12: the decimal sums of the defaults, [0.05, 0.95] say, round either way
+    if not (lo - 1e-12 <= mid - a_sum - a_diff and mid + a_sum + a_diff <= hi + 1e-12):
         raise _core.InvalidValueError(
             f"invalid `mean` = {mid!r}: mean ± (sum_amplitude + difference_amplitude) = "
             f"[{mid - a_sum - a_diff!r}, {mid + a_sum + a_diff!r}] must lie in "

@@ -236,18 +236,20 @@ def read_rosbag(path: str | os.PathLike[str], *, topics: Mapping[str, str] | Non
     p = Path(path)
     wanted = {names[r]: r for r in ("odometry", "joint_states", "input", "current")}
     found: dict[str, list[tuple[int, Any]]] = {r: [] for r in wanted.values()}
-    with rb.rosbag2.Reader(p) as reader:
-        conns = [c for c in reader.connections if c.topic in wanted]
-        for c in conns:
-            role = wanted[c.topic]
-            if c.msgtype != MSGTYPES[role]:
-                raise _core.InvalidValueError(
-                    f"invalid topic {c.topic} in {os.fspath(p)!r}: type {c.msgtype}, expected "
-                    f"{MSGTYPES[role]}"
-                )
-        for c, stamp, raw in reader.messages(connections=conns):
-            role = wanted[c.topic]
-            found[role].append((stamp, ts.deserialize_cdr(raw, c.msgtype)))
+    try:
+        with rb.rosbag2.Reader(p) as reader:
+            conns = [c for c in reader.connections if c.topic in wanted]
+            for c in conns:
+                role = wanted[c.topic]
+                if c.msgtype != MSGTYPES[role]:
+                    raise _core.InvalidValueError(
+                        f"invalid topic {c.topic} in {os.fspath(p)!r}: type {c.msgtype}, "
+                        f"expected {MSGTYPES[role]}"
+                    )
+            for c, stamp, raw in reader.messages(connections=conns):
+                found[wanted[c.topic]].append((stamp, ts.deserialize_cdr(raw, c.msgtype)))
+    except rb.rosbag2.ReaderError as e:
+        raise _core.InvalidValueError(f"invalid bag {os.fspath(p)!r}: {e}") from None
     for role in ("odometry", "joint_states", "input"):
         if not found[role]:
             raise _core.InvalidValueError(
