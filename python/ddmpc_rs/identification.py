@@ -103,7 +103,7 @@ class RunLog:
     @property
     def sample_time(self) -> float:
         """The mean step of ``t``, to whole nanoseconds (a bag's clock) [s]."""
-        T = (self.t[-1] - self.t[0]) / (len(self) - 1)
+        T = float(self.t[-1] - self.t[0]) / (len(self) - 1)
         return round(T * 1e9) / 1e9
 
     @property
@@ -315,9 +315,10 @@ def _positive(name: str, value: object) -> float:
 def _seed(seed: object) -> int:
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
         expect_type("seed", seed, (), "an int")
-    if int(seed) < 0:  # type: ignore[call-overload]
+    value: int = int(seed)  # type: ignore[call-overload]
+    if value < 0:
         raise _core.InvalidValueError(f"invalid `seed` = {seed!r}: must be >= 0")
-    return int(seed)  # type: ignore[call-overload]
+    return value
 
 
 def open_loop(
@@ -377,7 +378,7 @@ def open_loop(
             *(np.full(len(truth), v) for v in (noise.position, noise.position, noise.angle)),
         ]
         measured += g * np.column_stack(scale)
-    return RunLog(T * np.arange(len(inputs)), inputs, measured)
+    return RunLog(T * np.arange(len(inputs), dtype=np.float64), inputs, measured)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

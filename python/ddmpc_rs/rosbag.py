@@ -211,7 +211,8 @@ def _array(ts: Any, values: Any, label: str) -> Any:
 def read_rosbag(path: str | os.PathLike[str], *, topics: Mapping[str, str] | None = None) -> RunLog:
     """The log of a bag with the topics of :data:`TOPICS` (``topics`` renames some roles).
 
-    The input topic sets the samples (its bag timestamps); the odometry and the joint states
+    The input topic sets the samples (its bag timestamps; the log's ``t`` counts from the
+    first of them); the odometry and the joint states
     are matched to each by their header stamp, the currents by their bag timestamp, each
     within half a sample. Without a current topic the log has no currents.
 
@@ -291,7 +292,8 @@ def read_rosbag(path: str | os.PathLike[str], *, topics: Mapping[str, str] | Non
     if found["current"]:
         for k, m in enumerate(match("current", found["current"])):
             state[k, :2] = _values(m, 2, names["current"])
-    return RunLog(t_ns / 1e9, u, state)
+    # from the first sample: seconds since the epoch in a float keep only 0.2 µs
+    return RunLog((t_ns - t_ns[0]) / 1e9, u, state)
 
 
 def _values(msg: Any, n: int, topic: str) -> NDArray[np.float64]:
