@@ -119,8 +119,9 @@ def test_identify_from_the_bag_equals_identify_from_the_csv(
     a = dd.identify(bag, start, fit)
     b = dd.identify(tmp_path / "run.csv", start, fit)
     for n in fit:
-        assert a.params.to_dict()[n] == pytest.approx(b.params.to_dict()[n], rel=1e-9), n
-        assert a.standard_error[n] == pytest.approx(b.standard_error[n], rel=1e-6), n
+        assert a.params.to_dict()[n] == pytest.approx(b.params.to_dict()[n], rel=1e-10), n
+        # the finite-difference Jacobian feels the heading's last bits (quaternion)
+        assert a.standard_error[n] == pytest.approx(b.standard_error[n], rel=1e-4), n
     assert a.identifiable == b.identifiable
     # and the fit is the plant's: a noise-free closed loop
     for n in fit:

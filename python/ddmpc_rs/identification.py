@@ -637,7 +637,6 @@ class _Problem:
                     f"it weighs the residual of {c} (for a channel at rest, 0 · RMS is 0)"
                 )
         self.weights = np.array([1.0 / sigma[c] for c in self.channels])
-        self.starts = list(range(0, len(log) - 1, per))
 
     def params_at(self, x: FloatArray) -> RobotParams:
         values = self.initial.to_dict()
