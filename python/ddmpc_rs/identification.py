@@ -397,8 +397,8 @@ class IdentificationResult:
     direction of the scaled Jacobian whose singular value is below ``rcond`` times the
     largest."""
     residuals: FloatArray
-    """(m, c) simulated minus measured at the fitted parameters, columns
-    :attr:`residual_names` (the heading wrapped to (-π, π])."""
+    """(n - 1, c): simulated minus measured at samples 1 … n - 1 with the fitted parameters,
+    columns :attr:`residual_names` (the heading wrapped to (-π, π])."""
     residual_names: tuple[str, ...]
     singular_values: FloatArray
     """Of the Jacobian of the weighted residuals by the log of each fitted parameter, in
