@@ -128,9 +128,11 @@ def test_combinations_the_plant_cannot_see_are_flagged() -> None:
     assert {"r", "pG", "lT"} <= set(res.not_identifiable)
     assert math.isinf(res.standard_error["r"]) and math.isinf(res.standard_error["pG"])
     errors = relative_errors(res, true)
-    for n in ("R", "K", "lL", "lR"):
+    for n in ("R", "Rz", "K"):
         assert res.identifiable[n] and abs(errors[n]) <= 0.03, (n, errors[n])
+    # the combinations themselves are fitted
     assert abs(res.params.r_G / true.r_G - 1) <= 0.01
+    assert abs(res.params.lL + res.params.lR - true.lL - true.lR) <= 0.01 * (true.lL + true.lR)
     for n in fit:
         if res.identifiable[n]:
             assert abs(errors[n]) <= 0.03, (n, errors[n])

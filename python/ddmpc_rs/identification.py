@@ -442,7 +442,7 @@ def identify(
     fit: Iterable[str] = DEFAULT_FIT,
     *,
     noise: MeasurementNoise = DOCUMENTED_NOISE,
-    segment: float = 1.0,
+    segment: float | None = None,
     max_error: float = 0.01,
     rcond: float = 1e-7,
     substep: float = 1e-2,
@@ -456,10 +456,10 @@ def identify(
     inputs over the whole run, and its prediction of every measured quantity at every sample
     is compared with the log. The motors and the chassis are linear and stable, so their
     simulation stays close to the log whatever the guess; the pose integrates the heading,
-    so it restarts from the measured pose every ``segment`` seconds, which keeps a wrong
-    guess's heading error from growing into metres. Each residual is weighted by its
-    measurement noise (the relative ones times the channel's RMS); each parameter is
-    searched in log scale within :data:`SEARCH_FACTOR` of its initial value.
+    so it restarts from the measured pose every ``segment`` seconds (two samples by default),
+    which keeps a wrong guess's heading error from growing into metres. Each residual is
+    weighted by its measurement noise (the relative ones times the channel's RMS); each
+    parameter is searched in log scale within :data:`SEARCH_FACTOR` of its initial value.
 
     The standard errors are those of the linearised fit: from the Jacobian at the solution
     (by the log of each parameter, so the columns are relative) and the residuals' variance,
@@ -484,8 +484,9 @@ def identify(
         Parameter names (fields of ``RobotParams``).
     noise : MeasurementNoise
         The sensors' noise, the weights of the residuals (``seed`` is not used).
-    segment : float
-        Interval [s] at which the pose restarts from the measured one, at least two samples.
+    segment : float, optional
+        Interval [s] at which the pose restarts from the measured one, at least two samples
+        (the default).
     max_error : float
         Largest relative standard error of an identifiable parameter.
     rcond : float
@@ -520,7 +521,9 @@ def identify(
     expect_type("noise", noise, MeasurementNoise, "a MeasurementNoise")
     names = _fit_names(fit, initial)
     T = log.sample_time
-    per = round(_positive("segment", segment) / T)
+    # two samples by default: over 20 trials the shortest restarts gave both the smallest
+    # errors and standard errors that hold (docs/real-robot.md)
+    per = 2 if segment is None else round(_positive("segment", segment) / T)
     if per < 2:
         raise _core.InvalidValueError(
             f"invalid `segment` = {segment!r}: shorter than two samples of T = {T!r} s"

@@ -55,7 +55,12 @@ def add_parser(sub: Any) -> None:
     s.add_argument(
         "--noise-current", type=float, default=d.relative_current, help="relative std of currents"
     )
-    s.add_argument("--segment", type=float, default=1.0, help="interval of the pose's restarts [s]")
+    s.add_argument(
+        "--segment",
+        type=float,
+        default=None,
+        help="interval of the pose's restarts [s] (default: two samples)",
+    )
     s.add_argument(
         "--max-error",
         type=float,
