@@ -397,8 +397,9 @@ class IdentificationResult:
     direction of the scaled Jacobian whose singular value is below ``rcond`` times the
     largest."""
     residuals: FloatArray
-    """(n - 1, c): simulated minus measured at samples 1 … n - 1 with the fitted parameters,
-    columns :attr:`residual_names` (the heading wrapped to (-π, π])."""
+    """(n, c): simulated minus measured at every sample with the fitted parameters, columns
+    :attr:`residual_names` (the heading wrapped to (-π, π]; the motors' row 0 is the start,
+    zero)."""
     residual_names: tuple[str, ...]
     singular_values: FloatArray
     """Of the Jacobian of the weighted residuals by the log of each fitted parameter, in
@@ -442,7 +443,7 @@ def identify(
     fit: Iterable[str] = DEFAULT_FIT,
     *,
     noise: MeasurementNoise = DOCUMENTED_NOISE,
-    segment: float | None = None,
+    segment: float = 1.0,
     max_error: float = 0.01,
     rcond: float = 1e-7,
     substep: float = 1e-2,
@@ -455,11 +456,14 @@ def identify(
     measured, from the model at the measured speeds and input), is driven by the logged
     inputs over the whole run, and its prediction of every measured quantity at every sample
     is compared with the log. The motors and the chassis are linear and stable, so their
-    simulation stays close to the log whatever the guess; the pose integrates the heading,
-    so it restarts from the measured pose every ``segment`` seconds (two samples by default),
-    which keeps a wrong guess's heading error from growing into metres. Each residual is
-    weighted by its measurement noise (the relative ones times the channel's RMS); each
-    parameter is searched in log scale within :data:`SEARCH_FACTOR` of its initial value.
+    simulation stays close to the log whatever the guess. The pose integrates the heading,
+    so it restarts every ``segment`` seconds, which keeps a wrong guess's heading error from
+    growing into metres; each segment's start pose is fitted too (the kinematics do not
+    depend on where the robot is, so a better start moves the segment rigidly, solved in
+    closed form for every guess: variable projection), which keeps the start's noise out of
+    the fit. Each residual is weighted by its measurement noise (the relative ones times the
+    channel's RMS); each parameter is searched in log scale within :data:`SEARCH_FACTOR` of
+    its initial value.
 
     The standard errors are those of the linearised fit: from the Jacobian at the solution
     (by the log of each parameter, so the columns are relative) and the residuals' variance,
@@ -484,9 +488,8 @@ def identify(
         Parameter names (fields of ``RobotParams``).
     noise : MeasurementNoise
         The sensors' noise, the weights of the residuals (``seed`` is not used).
-    segment : float, optional
-        Interval [s] at which the pose restarts from the measured one, at least two samples
-        (the default).
+    segment : float
+        Interval [s] of the pose's restarts, at least two samples.
     max_error : float
         Largest relative standard error of an identifiable parameter.
     rcond : float
@@ -521,9 +524,7 @@ def identify(
     expect_type("noise", noise, MeasurementNoise, "a MeasurementNoise")
     names = _fit_names(fit, initial)
     T = log.sample_time
-    # two samples by default: over 20 trials the shortest restarts gave both the smallest
-    # errors and standard errors that hold (docs/real-robot.md)
-    per = 2 if segment is None else round(_positive("segment", segment) / T)
+    per = round(_positive("segment", segment) / T)
     if per < 2:
         raise _core.InvalidValueError(
             f"invalid `segment` = {segment!r}: shorter than two samples of T = {T!r} s"
@@ -546,7 +547,7 @@ def identify(
     _, sv, vt = np.linalg.svd(jac, full_matrices=False)
     rel = sv / sv[0] if sv[0] > 0 else np.zeros_like(sv)
     rank = int((rel > rcond).sum())
-    s2 = 2.0 * float(sol.cost) / max(jac.shape[0] - rank, 1)
+    s2 = 2.0 * float(sol.cost) / max(jac.shape[0] - rank - problem.projected, 1)
     # variance of each log p: the directions below rcond are not seen at all (infinite)
     var = (vt[:rank] ** 2 / sv[:rank, None] ** 2).sum(axis=0) * s2
     var[(vt[rank:] ** 2).sum(axis=0) > 1e-6] = math.inf
@@ -640,6 +641,9 @@ class _Problem:
                     f"it weighs the residual of {c} (for a channel at rest, 0 · RMS is 0)"
                 )
         self.weights = np.array([1.0 / sigma[c] for c in self.channels])
+        self.pose_weights = (1.0 / noise.position**2, 1.0 / noise.angle**2)
+        # every segment's start pose is fitted: three values fewer to judge the fit by
+        self.projected = 3 * len(range(0, len(log), per))
 
     def params_at(self, x: FloatArray) -> RobotParams:
         values = self.initial.to_dict()
@@ -655,24 +659,70 @@ class _Problem:
             a, b, _ = dynamics_matrices(p)
             # quasi-steady currents: the electrical poles are far faster than a sample
             solve_i = np.linalg.solve(a[:2, :2], np.eye(2))
-        log, out = self.log, []
+        log, n, per = self.log, len(self.log), self.per
+        sim = np.empty((n, 7))
         x_k = self.measured[0].copy()
         if not self.currents:
             x_k[:2] = -solve_i @ (a[:2, 2:] @ x_k[2:4] + b[:2] @ log.u[0])
-        for k in range(len(log) - 1):
-            if k % self.per == 0:
+        sim[0] = x_k
+        for k in range(n - 1):
+            if k % per == 0:
                 # the pose restarts from the measured one; the motors run on
-                x_k[4:] = self.measured[k, 4:]
+                x_k[4:] = sim[k, 4:] = self.measured[k, 4:]
             x_k, _ = advance(x_k, log.u[k])
-            out.append(x_k)
-        sim = np.asarray(out)[:, self.cols]
-        meas = self.measured[1 : 1 + len(out)][:, self.cols]
-        r = sim - meas
-        r[:, -1] = (r[:, -1] + math.pi) % (2 * math.pi) - math.pi
-        return np.asarray(r)
+            sim[k + 1] = x_k
+        r = np.empty((n, 7))
+        r[:, :4] = sim[:, :4] - self.measured[:, :4]
+        r[:, 4:] = self._pose_residuals(sim[:, 4:])
+        return np.asarray(r[:, self.cols])
+
+    def _pose_residuals(self, sim: FloatArray) -> FloatArray:
+        """Each segment's simulated poses moved rigidly (a turn about its start and a shift)
+        to fit the measured ones best: the kinematics do not depend on where the robot is,
+        so the moved poses are the plant's from a better start, and the start's noise stays
+        out of the fit (variable projection)."""
+        n, per = len(sim), self.per
+        meas = self.measured[:, 4:]
+        seg = np.arange(n) // per
+        first = np.arange(0, n, per)
+        count = np.bincount(seg).astype(float)
+        wp, wa = self.pose_weights
+        d = sim[:, :2] - sim[first][seg, :2]
+        phi = np.zeros(len(first))
+        shift = np.zeros((len(first), 2))
+        for _ in range(2):  # Gauss-Newton; the turn is of the order of the heading noise
+            c, sn = np.cos(phi)[seg], np.sin(phi)[seg]
+            rd = np.column_stack([c * d[:, 0] - sn * d[:, 1], sn * d[:, 0] + c * d[:, 1]])
+            e = sim[first][seg, :2] + rd + shift[seg] - meas[:, :2]
+            ea = _wrap(sim[:, 2] + phi[seg] - meas[:, 2])
+            jp = np.column_stack([-rd[:, 1], rd[:, 0]])
+            h = np.zeros((len(first), 3, 3))
+            h[:, 0, 0] = h[:, 1, 1] = wp * count
+            h[:, :2, 2] = h[:, 2, :2] = wp * _sums(jp, seg, len(first))
+            h[:, 2, 2] = wp * np.bincount(seg, (jp**2).sum(axis=1)) + wa * count
+            g = np.zeros((len(first), 3))
+            g[:, :2] = wp * _sums(e, seg, len(first))
+            g[:, 2] = wp * np.bincount(seg, (jp * e).sum(axis=1)) + wa * np.bincount(seg, ea)
+            step = np.linalg.solve(h, -g[:, :, None])[:, :, 0]
+            shift += step[:, :2]
+            phi += step[:, 2]
+        c, sn = np.cos(phi)[seg], np.sin(phi)[seg]
+        rd = np.column_stack([c * d[:, 0] - sn * d[:, 1], sn * d[:, 0] + c * d[:, 1]])
+        out = np.empty((n, 3))
+        out[:, :2] = sim[first][seg, :2] + rd + shift[seg] - meas[:, :2]
+        out[:, 2] = _wrap(sim[:, 2] + phi[seg] - meas[:, 2])
+        return out
 
     def weighted(self, x: FloatArray) -> FloatArray:
         return np.asarray((self.residuals(x) * self.weights).ravel())
+
+
+def _wrap(a: FloatArray) -> FloatArray:
+    return np.asarray((a + math.pi) % (2 * math.pi) - math.pi)
+
+
+def _sums(v: FloatArray, seg: NDArray[np.int64], m: int) -> FloatArray:
+    return np.column_stack([np.bincount(seg, v[:, j], minlength=m) for j in range(v.shape[1])])
 
 
 def perturbed(params: RobotParams, amplitude: float, seed: int) -> RobotParams:

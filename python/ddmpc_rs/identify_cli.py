@@ -58,8 +58,8 @@ def add_parser(sub: Any) -> None:
     s.add_argument(
         "--segment",
         type=float,
-        default=None,
-        help="interval of the pose's restarts [s] (default: two samples)",
+        default=1.0,
+        help="interval of the pose's restarts [s] (default: 1)",
     )
     s.add_argument(
         "--max-error",
