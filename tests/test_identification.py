@@ -111,6 +111,31 @@ def test_identifiable_parameters_within_3_percent_and_the_mpc_within_1_2(seed: i
             assert guessed > 2 * fitted  # the defaults are far worse: the fit did the work
 
 
+def test_the_projection_undoes_a_rigid_move_of_each_segment() -> None:
+    # measured poses that are the plant's moved rigidly, segment by segment (a turn about the
+    # segment's start and a shift): the fitted start poses take the move out exactly
+    from ddmpc_rs.identification import _Problem
+
+    log = dd.open_loop(NOMINAL, dd.excitation(T, 10.0, 0), T)
+    problem = _Problem(log, NOMINAL, ("R",), DOCUMENTED_NOISE, 10, 1e-2)
+    sim = log.state[:, 4:].copy()
+    moved = problem.measured.copy()
+    rng = np.random.default_rng(1)
+    for k0 in range(0, len(log), 10):
+        phi, shift = rng.uniform(-0.05, 0.05), rng.uniform(-0.03, 0.03, 2)
+        s = sim[k0 : k0 + 10]
+        d = s[:, :2] - s[0, :2]
+        c, sn = math.cos(phi), math.sin(phi)
+        turned = np.column_stack([c * d[:, 0] - sn * d[:, 1], sn * d[:, 0] + c * d[:, 1]])
+        moved[k0 : k0 + 10, 4:6] = s[0, :2] + turned + shift
+        moved[k0 : k0 + 10, 6] = s[:, 2] + phi
+    problem.measured = moved
+    assert np.abs(problem._pose_residuals(sim)).max() < 1e-9
+    # and a move that is not rigid stays in the residuals
+    moved[5, 4] += 0.02
+    assert np.abs(problem._pose_residuals(sim)).max() > 0.01
+
+
 def test_combinations_the_plant_cannot_see_are_flagged() -> None:
     # everything fitted but the supply voltage: r and pG act only as r/pG, JT and lT only as
     # JT + m lT²; the plant itself shows it
