@@ -31,7 +31,7 @@ def main() -> None:
     ap.add_argument("--no-mpc", action="store_true", help="skip the closed loops")
     args = ap.parse_args()
     nominal = dd.RobotParams()
-    names = [n for n in nominal.to_dict() if isinstance(nominal.to_dict()[n], float)]
+    names = dd.RobotParams.QUANTITIES
     fit = tuple(n for n in names if n != "U0") if args.fit == "all" else tuple(args.fit.split(","))
     T = 0.1
     worst, ratios, z = 0.0, {"S": [], "8": []}, []

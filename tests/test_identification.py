@@ -148,7 +148,7 @@ def test_combinations_the_plant_cannot_see_are_flagged() -> None:
     for twin in (same_ratio, same_inertia):
         np.testing.assert_allclose(dd.open_loop(twin, u, T).state, base, rtol=1e-9, atol=1e-9)
 
-    fit = tuple(n for n in NOMINAL.to_dict() if n != "U0")
+    fit = tuple(n for n in dd.RobotParams.QUANTITIES if n != "U0")
     res = dd.identify(noisy_log(true, 1), NOMINAL.replace(U0=true.U0), fit)
     assert {"r", "pG", "lT"} <= set(res.not_identifiable)
     assert math.isinf(res.standard_error["r"]) and math.isinf(res.standard_error["pG"])

@@ -175,7 +175,7 @@ def test_the_command_line_logs_identifies_and_runs_with_the_fit(tmp_path: Path) 
     dd.open_loop(true, dd.excitation(0.1, 30.0, 4), 0.1, noise=noise).to_csv(tmp_path / "log.csv")
     start = true.replace(**{n: NOMINAL.to_dict()[n] for n in ("R", "K", "kv", "kw")})
     (tmp_path / "start.toml").write_text(
-        "".join(f"{k} = {v!r}\n" for k, v in start.to_dict().items())
+        "".join(f"{k} = {getattr(start, k)!r}\n" for k in dd.RobotParams.QUANTITIES)
     )
     p = ddmpc(
         "identify", "log.csv", "--fit", "R,K,kv,kw", "--params", "start.toml", "--out",
