@@ -255,6 +255,8 @@ def test_bad_fits_name_the_field(tmp_path: Path) -> None:
     log = dd.open_loop(NOMINAL, dd.excitation(T, 3.0, 0), T)
     with pytest.raises(dd.InvalidValueError, match=r"`fit` entry 'Q': not a parameter"):
         dd.identify(log, fit=("R", "Q"))
+    with pytest.raises(dd.InvalidValueError, match=r"'com_coupling': a switch, not a number"):
+        dd.identify(log, fit=("R", "com_coupling"))
     with pytest.raises(dd.InvalidValueError, match=r"`fit`: R named twice"):
         dd.identify(log, fit=("R", "R"))
     with pytest.raises(dd.InvalidValueError, match=r"`segment` = 0.1: shorter than two"):

@@ -579,12 +579,14 @@ def _fit_names(fit: Iterable[str], initial: RobotParams) -> tuple[str, ...]:
     if not names:
         raise _core.InvalidValueError("invalid `fit` = (): name at least one parameter")
     for n in names:
-        if not isinstance(n, str) or n not in fields:
+        if not isinstance(n, str) or n not in values:
             raise _core.InvalidValueError(
                 f"invalid `fit` entry {n!r}: not a parameter (known: {', '.join(fields)})"
             )
-        if isinstance(values[n], bool) or not isinstance(values[n], float):
-            raise _core.InvalidValueError(f"invalid `fit` entry {n!r}: not a number to fit")
+        if n not in fields or not isinstance(values[n], float):
+            raise _core.InvalidValueError(
+                f"invalid `fit` entry {n!r}: a switch, not a number to fit"
+            )
         if not values[n] > 0:
             raise _core.InvalidValueError(
                 f"invalid `{n}` = {values[n]!r} in `initial`: a fitted parameter starts > 0"
