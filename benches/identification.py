@@ -8,6 +8,7 @@ the fitted parameters over the MPC's with the true ones.
     python benches/identification.py                      # 20 trials, the default fit
     python benches/identification.py --fit all            # every parameter but U0
     python benches/identification.py --no-currents --fit K,kv,kw
+    python benches/identification.py --com-coupling --fit R,Rz,K,J,JT,kv,kw,lT
 """
 
 from __future__ import annotations
@@ -29,6 +30,9 @@ def main() -> None:
     ap.add_argument("--no-currents", action="store_true", help="the log without currents")
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--no-mpc", action="store_true", help="skip the closed loops")
+    ap.add_argument(
+        "--com-coupling", action="store_true", help="the robot and the fit with com_coupling"
+    )
     args = ap.parse_args()
     nominal = dd.RobotParams()
     names = dd.RobotParams.QUANTITIES
@@ -37,9 +41,12 @@ def main() -> None:
     worst, ratios, z = 0.0, {"S": [], "8": []}, []
     flagged: dict[str, int] = dict.fromkeys(fit, 0)
     took = []
-    print(f"fit {', '.join(fit)}; {'no currents' if args.no_currents else 'full state'}")
+    print(
+        f"fit {', '.join(fit)}; {'no currents' if args.no_currents else 'full state'}"
+        f"{'; com_coupling' if args.com_coupling else ''}"
+    )
     for seed in range(args.trials):
-        true = perturbed(nominal, 0.2, seed)
+        true = perturbed(nominal, 0.2, seed).replace(com_coupling=args.com_coupling)
         noise = dd.MeasurementNoise(
             DOCUMENTED_NOISE.position,
             DOCUMENTED_NOISE.angle,

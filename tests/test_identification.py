@@ -165,6 +165,23 @@ def test_combinations_the_plant_cannot_see_are_flagged() -> None:
     assert res.rms_residual["x"] < 0.025
 
 
+def test_with_the_coupling_terms_the_centre_of_mass_is_identified() -> None:
+    # com_coupling: m lT acts on its own (the forward force m lT w², the yaw moment), so lT and
+    # JT separate; the paper's model on the same log leaves residuals far above the noise
+    true = perturbed(NOMINAL, 0.2, 2).replace(com_coupling=True)
+    fit = (*DEFAULT_FIT, "lT")
+    log = noisy_log(true, 2)
+    res = dd.identify(log, measured_start(true, fit), fit)
+    errors = relative_errors(res, true)
+    assert res.identifiable["lT"] and res.identifiable["JT"]
+    for n in fit:
+        if res.identifiable[n]:
+            assert abs(errors[n]) <= 0.03, (n, errors[n])
+    assert res.rms_residual["alpha"] < 0.015
+    paper = dd.identify(log, measured_start(true, DEFAULT_FIT).replace(com_coupling=False))
+    assert paper.rms_residual["alpha"] > 5 * res.rms_residual["alpha"]
+
+
 def test_without_currents_the_speeds_and_pose_alone_fit() -> None:
     true = perturbed(NOMINAL, 0.2, 0)
     fit = ("K", "kv", "kw")
