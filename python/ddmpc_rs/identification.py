@@ -393,9 +393,9 @@ class IdentificationResult:
     standard_error: dict[str, float]
     """Standard error of each fitted parameter [its unit]; inf where not identifiable."""
     identifiable: dict[str, bool]
-    """False for each fitted parameter the data cannot tell apart from others: it lies in a
-    direction of the scaled Jacobian whose singular value is below ``rcond`` times the
-    largest."""
+    """False for each fitted parameter the log does not pin: its relative standard error is
+    above ``max_error`` (infinite when it has a share in a direction of the Jacobian whose
+    singular value is below ``rcond`` times the largest)."""
     residuals: FloatArray
     """(n, c): simulated minus measured at every sample with the fitted parameters, columns
     :attr:`residual_names` (the heading wrapped to (-π, π]; the motors' row 0 is the start,
@@ -531,6 +531,12 @@ def identify(
         )
     rcond = _positive("rcond", rcond)
     max_error = _positive("max_error", max_error)
+    if max_nfev is not None and (
+        isinstance(max_nfev, bool) or not isinstance(max_nfev, int) or max_nfev < 1
+    ):
+        raise _core.InvalidValueError(
+            f"invalid `max_nfev` = {max_nfev!r}: expected a positive int or None"
+        )
     problem = _Problem(log, initial, names, noise, per, _positive("substep", substep))
     x0 = np.zeros(len(names))
     bound = math.log(SEARCH_FACTOR)
