@@ -10,7 +10,7 @@ currents, wheel speeds and the pose error, solved as a QP (Clarabel) at every sa
 True
 """
 
-from . import plotting, trajectory
+from . import plants, plotting, trajectory
 from ._arrays import InvalidTypeError
 from ._core import MAX_SAMPLES, DdmpcError, InvalidValueError, ReferencePoint, __version__
 from .config import MpcConfig
@@ -41,6 +41,7 @@ __all__ = [
     "__version__",
     "discretize",
     "dynamics_matrices",
+    "plants",
     "plotting",
     "simulate",
     "steady_state",

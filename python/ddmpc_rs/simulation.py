@@ -21,6 +21,7 @@ from .trajectory import check_trajectory
 if TYPE_CHECKING:
     import pandas as pd
 
+    from ._python_loop import PlantLike
     from .trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
@@ -265,6 +266,7 @@ def simulate(
     initial_offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
     noise: MeasurementNoise | None = None,
     load_torque: tuple[float, float] = (0.0, 0.0),
+    plant: PlantLike | None = None,
 ) -> SimulationResult:
     """Runs the closed loop from the reference's initial state (plus ``initial_offset``).
 
@@ -293,6 +295,14 @@ def simulate(
     load_torque : (float, float)
         Constant external torque ``(τ_L, τ_R)`` [N·m] on the plant's wheel axles (positive
         drives forward; a slope is negative) that the controller does not know.
+    plant : object with ``advance(state, u)``, optional
+        A plant of one's own in place of the built-in one, e.g. a
+        :class:`~ddmpc_rs.plants.MujocoPlant`: ``advance(state, u)`` returns the state one
+        sample later and the largest ``|i|`` inside it, as :class:`~ddmpc_rs.Plant` does.
+        The loop then runs in Python with the same steps and log; ``plant_params``,
+        ``plant_substep`` and ``load_torque`` belong to the plant object and are refused
+        here, and the noise (same fields) is drawn by numpy from ``noise.seed``. The result's
+        ``plant_params`` is the plant's ``params`` attribute where it has one.
 
     Returns
     -------
@@ -320,6 +330,48 @@ def simulate(
         initial_offset=initial_offset,
         noise=noise,
         load_torque=load_torque,
+    )
+
+
+def _simulate_on(
+    plant: PlantLike,
+    params: RobotParams,
+    config: MpcConfig,
+    trajectory: Trajectory,
+    t_end: float | None,
+    *,
+    plant_params: RobotParams | None,
+    plant_substep: float,
+    initial_offset: tuple[float, float, float],
+    noise: MeasurementNoise | None,
+    load_torque: tuple[float, float],
+) -> SimulationResult:
+    """:func:`simulate` on a plant object, in Python."""
+    from . import _python_loop
+
+    expect_type("params", params, RobotParams, "a RobotParams")
+    expect_type("config", config, MpcConfig, "an MpcConfig")
+    check_trajectory("trajectory", trajectory)
+    if noise is not None:
+        expect_type("noise", noise, MeasurementNoise, "a MeasurementNoise or None")
+    for name, value, default in (
+        ("plant_params", plant_params, None),
+        ("plant_substep", plant_substep, 1e-4),
+        ("load_torque", tuple(numbers("load_torque", load_torque, 2)), (0.0, 0.0)),
+    ):
+        if value != default:
+            raise _core.InvalidValueError(
+                f"invalid `{name}` = {value!r}: set it on the plant object, not with `plant`"
+            )
+    dx, dy, da = numbers("initial_offset", initial_offset, 3)
+    return _python_loop.run(
+        params,
+        config,
+        trajectory,
+        plant,
+        None if t_end is None else number("t_end", t_end),
+        (dx, dy, da),
+        noise,
     )
 
 
