@@ -128,7 +128,7 @@ def run(
     _, _, c = _core.dynamics_matrices(robot.native)
     solved = sum(1 for s in status if s.solved)
     return SimulationResult(
-        t=np.arange(n) * T,
+        t=np.arange(n, dtype=np.float64) * T,
         state=states,
         u=inputs,
         reference=pose,

@@ -320,6 +320,19 @@ def simulate(
     DdmpcError
         If the controller cannot be set up for this robot and trajectory.
     """
+    if plant is not None:
+        return _simulate_on(
+            plant,
+            params,
+            config,
+            trajectory,
+            t_end,
+            plant_params=plant_params,
+            plant_substep=plant_substep,
+            initial_offset=initial_offset,
+            noise=noise,
+            load_torque=load_torque,
+        )
     return _simulate(
         params,
         config,

@@ -4,7 +4,7 @@
 module does not.
 """
 
-from ._mjcf import Contact
+from ._mjcf import EngineSettings
 from ._mujoco import MujocoPlant
 
-__all__ = ["Contact", "MujocoPlant"]
+__all__ = ["EngineSettings", "MujocoPlant"]

@@ -20,29 +20,32 @@ CASTER_MASS_KG = 0.01
 
 
 @dataclasses.dataclass(frozen=True)
-class Contact:
+class EngineSettings:
     """The contact and integration settings of the engine (see ``docs/physics-engine.md``)."""
 
-    timestep: float = 2.5e-4
+    timestep: float = 5e-4
     """MuJoCo's step [s]; the motors' currents are stepped exactly over each."""
-    timeconst: float = 5e-4
+    timeconst: float = 1e-3
     """``solref`` time constant of every contact [s] (MuJoCo's default is 0.02)."""
     dampratio: float = 1.0
     """``solref`` damping ratio."""
     solimp: tuple[float, float, float] = (0.99, 0.999, 1e-4)
     """``solimp`` ``(d0, dwidth, width)``: the constraint's impedance (default
     ``(0.9, 0.95, 0.001)``)."""
-    impratio: float = 100.0
-    """Friction-to-normal impedance ratio (elliptic cones): higher holds the wheels' grip
-    stiffer against creep."""
-    noslip_iterations: int = 20
-    """MuJoCo's no-slip post-pass, which removes the soft model's creep in friction."""
+    impratio: float = 1.0
+    """Friction-to-normal impedance ratio (elliptic cones); higher makes the friction
+    stiffer than the normal contact (MuJoCo's default, 1, is enough here)."""
+    integrator: str = "implicitfast"
+    """MuJoCo's integrator: ``"implicitfast"``, ``"Euler"``, ``"implicit"`` or ``"RK4"``."""
+    noslip_iterations: int = 0
+    """MuJoCo's no-slip post-pass, which removes the soft model's creep in friction (not
+    needed with the stiff contacts above; MuJoCo's default is 0)."""
 
 
 def robot_mjcf(
     p: RobotParams,
     *,
-    contact: Contact,
+    engine: EngineSettings,
     friction: float,
     wheel_radii: tuple[float, float],
     payload_mass: float,
@@ -79,7 +82,7 @@ def robot_mjcf(
     # roll and pitch inertias of a plausible box; they touch the planar motion only through
     # the small tilts of the contacts
     i_xx, i_yy = 0.5 * i_zz, 0.6 * i_zz
-    c = contact
+    c = engine
     s0, s1, s2 = c.solimp
     hx, hy, hz = 0.5 * caster_x + 0.05, min(p.lL, p.lR) - 0.02, 0.02
     px, py, pz = payload_offset
@@ -94,7 +97,7 @@ def robot_mjcf(
       </body>"""
     return f"""<mujoco model="ddmpc_robot">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{c.timestep!r}" integrator="implicitfast" cone="elliptic"
+  <option timestep="{c.timestep!r}" integrator="{c.integrator}" cone="elliptic"
           impratio="{c.impratio!r}" noslip_iterations="{c.noslip_iterations}"/>
   <default>
     <geom solref="{c.timeconst!r} {c.dampratio!r}" solimp="{s0!r} {s1!r} {s2!r}"/>

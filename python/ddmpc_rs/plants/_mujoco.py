@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 from .. import _core
 from .._arrays import expect_type, float_array, number, numbers
 from ..params import RobotParams
-from ._mjcf import Contact, robot_mjcf
+from ._mjcf import EngineSettings, robot_mjcf
 
 FloatArray = NDArray[np.float64]
 
@@ -42,11 +42,11 @@ class MujocoPlant:
     is ``lT`` ahead of B, the whole robot weighs ``m`` and has inertia ``JT`` about the
     vertical through its centre of mass, each wheel's axis carries ``J pG²``, the motors'
     loss ``kr`` is the hinges' damping ``kr pG²``, and the chassis' losses ``kv``, ``kw``
-    are a force ``−kv v_B`` along the heading through B and a moment ``−kw ω_B``
+    are a force ``-kv v_B`` along the heading through B and a moment ``-kw ω_B``
     (``docs/physics-engine.md``). The physics engine has the terms of the centre of mass
     ahead of the axle whatever ``params.com_coupling`` says: it is a rigid body.
 
-    The motors' electrical equations, ``L di/dt = u U0 − R i − Rz (i_L + i_R) − K ω``, are
+    The motors' electrical equations, ``L di/dt = u U0 - R i - Rz (i_L + i_R) - K ω``, are
     integrated beside MuJoCo: over each engine step the currents are stepped exactly under
     the back-EMF of the shaft speed extrapolated to the step's middle, and the hinges get
     the step's mean motor torque ``K i pG``.
@@ -67,10 +67,10 @@ class MujocoPlant:
         The wheels' sliding friction coefficient on the floor.
     com_coupling : bool
         True (the default) is the rigid body. False applies the opposite of the two terms
-        of ``docs/model.md`` §11 (a force ``−m lT ω_B²`` along the heading and a moment
+        of ``docs/model.md`` §11 (a force ``-m lT ω_B²`` along the heading and a moment
         ``+m lT v_B ω_B``) so that the engine's robot follows the paper's model: a check of
         the engine against ``Plant(RobotParams(com_coupling=False))``, not a robot.
-    contact : Contact, optional
+    engine : EngineSettings, optional
         Engine step and contact settings; the defaults hold the wheels' rolling radius
         within 10⁻⁵ relative (``docs/physics-engine.md``).
     caster_x : float
@@ -107,7 +107,7 @@ class MujocoPlant:
         wheel_radii: tuple[float, float] | None = None,
         friction: float = 1.0,
         com_coupling: bool = True,
-        contact: Contact | None = None,
+        engine: EngineSettings | None = None,
         caster_x: float = 0.2,
         com_height: float = 0.0,
         log_contacts: bool = False,
@@ -128,8 +128,8 @@ class MujocoPlant:
         self.wheel_radii = (_positive("wheel_radii[0]", rl), _positive("wheel_radii[1]", rr))
         self.friction = _positive("friction", friction)
         self.com_coupling = com_coupling
-        self.contact = Contact() if contact is None else contact
-        expect_type("contact", self.contact, Contact, "a Contact or None")
+        self.engine = EngineSettings() if engine is None else engine
+        expect_type("engine", self.engine, EngineSettings, "an EngineSettings or None")
         self.caster_x = _positive("caster_x", caster_x)
         if self.caster_x <= params.lT:
             raise _core.InvalidValueError(
@@ -144,7 +144,7 @@ class MujocoPlant:
         try:
             xml = robot_mjcf(
                 params,
-                contact=self.contact,
+                engine=self.engine,
                 friction=self.friction,
                 wheel_radii=self.wheel_radii,
                 payload_mass=self.payload_mass,
@@ -171,8 +171,7 @@ class MujocoPlant:
         self._steps = max(1, round(self.T / m.opt.timestep))
         if abs(self._steps * m.opt.timestep - self.T) > 1e-9 * self.T:
             raise _core.InvalidValueError(
-                f"invalid `T` = {T!r}: not a whole number of engine steps of "
-                f"{m.opt.timestep} s"
+                f"invalid `T` = {T!r}: not a whole number of engine steps of {m.opt.timestep} s"
             )
         self._electrical(m.opt.timestep)
         self._settle()
@@ -189,7 +188,7 @@ class MujocoPlant:
         a = -s / p.L
         w, v = np.linalg.eigh(a)  # symmetric: real poles
         e = v @ np.diag(np.exp(w * h)) @ v.T
-        # the mean of e^{A t} over the step: A⁻¹ (e^{Ah} − I) / h
+        # the mean of e^{A t} over the step: A⁻¹ (e^{Ah} - I) / h
         mean = v @ np.diag(np.expm1(w * h) / (w * h)) @ v.T
         self._s_inv = np.linalg.inv(s)
         self._exp = e
@@ -232,6 +231,7 @@ class MujocoPlant:
         mj.mj_forward(m, d)
         self._current = s[:2].copy()
         self._speed_prev = s[2:4].copy()
+        self._twist_prev = (v, w)
         self._alpha = float(a)
         self._last = s.copy()
 
@@ -251,7 +251,7 @@ class MujocoPlant:
         Returns
         -------
         state : ndarray, shape (7,)
-            The state one sample later: currents, motor shaft speeds ``pG × hinge speed``,
+            The state one sample later: currents, motor shaft speeds ``pG * hinge speed``,
             and point B's pose (``alpha`` continuous over turns).
         peak_current : float
             The largest ``|iL|, |iR|`` at the engine's steps inside the sample [A].
@@ -308,6 +308,7 @@ class MujocoPlant:
         il, ir = float(self._current[0]), float(self._current[1])
         wl_prev, wr_prev = float(self._speed_prev[0]), float(self._speed_prev[1])
         peak = max(abs(il), abs(ir))
+        v_prev, w_prev = self._twist_prev
         qpos, qvel, xfrc, qfrc = d.qpos, d.qvel, d.xfrc_applied, d.qfrc_applied
         xpos, xipos = d.xpos, d.xipos
         kv, kw = p.kv, p.kw
@@ -339,8 +340,10 @@ class MujocoPlant:
             f = -kv * v
             tz = -kw * w
             if cancel:
-                f -= ml * w * w
-                tz += ml * v * w
+                vm, wm = 1.5 * v - 0.5 * v_prev, 1.5 * w - 0.5 * w_prev
+                f -= ml * wm * wm
+                tz += ml * vm * wm
+            v_prev, w_prev = v, w
             fx, fy = f * hx, f * hy
             # the force acts at B; MuJoCo applies xfrc at the body's centre of mass, whose
             # offset from B it kept from the last step
@@ -356,6 +359,7 @@ class MujocoPlant:
                 self._log_contacts()
         self._current[:] = (il, ir)
         self._speed_prev[:] = (wl_prev, wr_prev)
+        self._twist_prev = (v_prev, w_prev)
         return peak
 
     @property
