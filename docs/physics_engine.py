@@ -1,5 +1,5 @@
 """The figures of docs/physics-engine.md: ``python docs/physics_engine.py [open-loop | contacts |
-closed-loop] [--timestep S]`` (all three without an argument; needs
+closed-loop | perturbations] [--timestep S]`` (all four without an argument; needs
 ``pip install 'ddmpc_rs[mujoco]'``). Prints the tables as Markdown. ``--timestep`` sets the
 engine's step in the closed loops (the contacts' time constant follows at twice it); the
 default is the plant's, 0.5 ms. The closed loops take a minute or two.
@@ -201,15 +201,41 @@ def closed_loop(engine: EngineSettings) -> None:
             print(f"| {name} | {n} | {' | '.join(cells)} | {u_range} |", flush=True)
 
 
+def perturbations(engine: EngineSettings) -> None:
+    """Each of the perturbed robot's changes alone, on the circle with offset-free."""
+    p = COUPLED
+    circle = dd.trajectory.circle(1.0, 0.5, duration=60.0)
+    robots = {
+        "+20 % m, JT, J": MujocoPlant(
+            p.replace(m=1.2 * p.m, JT=1.2 * p.JT, J=1.2 * p.J), T, engine=engine
+        ),
+        "right wheel 20 % smaller": MujocoPlant(p, T, wheel_radii=(p.r, 0.8 * p.r), engine=engine),
+        "0.3 kg 10 cm to the left": MujocoPlant(
+            p, T, payload_mass=0.3, payload_offset=(0.0, 0.1, 0.0), engine=engine
+        ),
+    }
+    print("| circle, offset-free, N = 5 | RMS last 30 s [mm] |")
+    print("|---|---|")
+    for name, plant in robots.items():
+        r = dd.simulate(p, dd.MpcConfig(model="exact", offset_free=True), circle, plant=plant)
+        e = r.position_error[r.t >= 30.0 - 1e-9]
+        print(f"| {name} | {float(np.sqrt(np.mean(e**2))) * 1e3:.3f} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("part", nargs="?", choices=("open-loop", "contacts", "closed-loop"))
+    ap.add_argument(
+        "part", nargs="?", choices=("open-loop", "contacts", "closed-loop", "perturbations")
+    )
+    ap.add_argument("--timestep", type=float, default=EngineSettings().timestep)
     args = ap.parse_args()
+    engine = EngineSettings(timestep=args.timestep, timeconst=2 * args.timestep)
     start = time.perf_counter()
     for part, run in (
         ("open-loop", open_loop),
         ("contacts", contacts),
-        ("closed-loop", closed_loop),
+        ("closed-loop", lambda: closed_loop(engine)),
+        ("perturbations", lambda: perturbations(engine)),
     ):
         if args.part in (None, part):
             print(f"\n## {part}\n")

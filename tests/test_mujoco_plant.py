@@ -184,7 +184,7 @@ def test_no_chattering_on_the_s_curves_feedforward() -> None:
         d = np.diff(n)
         assert np.max(np.abs(d[calm])) < 0.01  # N per step, against 6-9 N
         flips = np.sum((np.sign(d[1:]) != np.sign(d[:-1])) & calm[1:] & calm[:-1])
-        assert flips <= 3 * 10  # at most 3 per sample of 200 steps; measured 0-10 in all
+        assert flips <= 3 * 10  # at most 3 per sample of 200 steps; measured under 1
     assert np.max(np.abs(log[:, 6])) < 1e-5  # m/s vertically
     assert np.max(np.abs(log[:, 7])) < 1e-4  # rad/s in pitch
     # and the grip holds: friction below the cone
@@ -244,7 +244,7 @@ def closed(traj: dd.Trajectory, plant: MujocoPlant | dd.Plant, **cfg: object) ->
 @needs_mujoco
 @pytest.mark.parametrize("offset_free", [False, True])
 def test_closed_loop_s_curve_on_the_engine(offset_free: bool) -> None:
-    # measured 1.2 / 1.1 mm; the target is 15 mm
+    # measured 1.5 / 1.4 mm; the target is 15 mm
     rms = closed(dd.trajectory.paper_s_curve(), MujocoPlant(COUPLED, T), offset_free=offset_free)
     assert rms < 3e-3
 
@@ -262,9 +262,9 @@ def test_closed_loop_figure_eight_on_the_engine_is_the_projects_plants() -> None
 
 @needs_mujoco
 def test_closed_loop_circle_on_the_engine_and_on_a_perturbed_robot() -> None:
-    """The circle's last 30 s of 60: nominal 0.4 mm at N = 5; the perturbed robot (+20 %
+    """The circle's last 30 s of 60: nominal 0.86 mm at N = 5; the perturbed robot (+20 %
     mass and inertias, the right wheel 20 % smaller, 0.3 kg 10 cm to the left) with
-    offset-free 1.3 mm at N = 20 (5.0 mm at N = 5). The target is 5 mm."""
+    offset-free 1.15 mm at N = 20 (4.5 mm at N = 5). The target is 5 mm."""
     circle = dd.trajectory.circle(1.0, 0.5, duration=60.0)
 
     def last_30_s(r: dd.SimulationResult) -> float:
