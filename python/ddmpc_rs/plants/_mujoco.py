@@ -122,6 +122,10 @@ class MujocoPlant:
                 f"invalid `payload_mass` = {payload_mass!r}: must be >= 0"
             )
         off = numbers("payload_offset", payload_offset, 3)
+        if not all(math.isfinite(v) for v in off):
+            raise _core.InvalidValueError(
+                f"invalid `payload_offset` = {payload_offset!r}: must be finite"
+            )
         self.payload_offset = (off[0], off[1], off[2])
         radii = (params.r, params.r) if wheel_radii is None else wheel_radii
         rl, rr = numbers("wheel_radii", radii, 2)
@@ -137,6 +141,8 @@ class MujocoPlant:
                 f"mass (lT = {params.lT})"
             )
         self.com_height = number("com_height", com_height)
+        if not math.isfinite(self.com_height):
+            raise _core.InvalidValueError(f"invalid `com_height` = {com_height!r}: must be finite")
         mujoco = _import_mujoco()
         self._mj = mujoco
         expect_type("log_contacts", log_contacts, bool, "a bool")
@@ -178,6 +184,7 @@ class MujocoPlant:
         self._last: FloatArray | None = None
         self._current = np.zeros(2)
         self._speed_prev = np.zeros(2)
+        self._twist_prev = (0.0, 0.0)
         self._alpha = 0.0
 
     # --- the motors' electrical part -------------------------------------------------------
@@ -225,7 +232,7 @@ class MujocoPlant:
         rot = np.empty(9)
         mj.mju_quat2Mat(rot, q)
         d.qvel[3:6] = rot.reshape(3, 3).T @ np.array([0.0, 0.0, w])
-        # wheel hinges: their rolling speeds on the actual radii keep B's speed
+        # the hinges turn at the shaft speeds over the gearbox
         for j, dof in enumerate(self._dof):
             d.qvel[dof] = s[2 + j] / p.pG
         mj.mj_forward(m, d)
@@ -365,10 +372,11 @@ class MujocoPlant:
     @property
     def contact_log(self) -> FloatArray:
         """(n, 8), one row per engine step since construction (with ``log_contacts``):
-        ``[t, N_L, N_R, N_caster, F_L, F_R, v_z, ω_pitch]``: the normal forces of the left
-        and right wheels and the caster [N], the wheels' friction forces (the magnitude in
-        the floor's plane) [N], the chassis' vertical speed at B [m/s] and pitch rate
-        [rad/s]. Empty without ``log_contacts``."""
+        ``[t, N_L, N_R, N_caster, F_L, F_R, v_z, ω_pitch]``: the engine's time since the robot
+        was last placed [s], the normal forces of the left and right wheels and the caster
+        [N], the wheels' friction forces (their magnitude in the contact plane) [N], the
+        chassis' vertical speed at B [m/s] and its pitch rate [rad/s]. Empty without
+        ``log_contacts``. ``docs/physics-engine.md`` reads chattering off it."""
         return np.array(self._log if self._log else np.empty((0, 8)), dtype=np.float64)
 
     def _log_contacts(self) -> None:
