@@ -4,7 +4,6 @@ plant in open loop, its contacts, and the controller on it in closed loop
 
 from __future__ import annotations
 
-import importlib.util
 import math
 
 import numpy as np
@@ -13,8 +12,17 @@ import pytest
 import ddmpc_rs as dd
 from ddmpc_rs.plants import EngineSettings, MujocoPlant
 
+
+def mujoco_usable() -> bool:
+    try:
+        import mujoco
+    except ImportError:
+        return False
+    return hasattr(mujoco, "MjModel")
+
+
 needs_mujoco = pytest.mark.skipif(
-    importlib.util.find_spec("mujoco") is None,
+    not mujoco_usable(),
     reason="MuJoCo is not installed (pip install 'ddmpc_rs[mujoco]'; the test extra has it)",
 )
 

@@ -20,12 +20,13 @@ SETTLE_S = 0.3
 
 
 def _import_mujoco() -> Any:
+    hint = "MujocoPlant needs MuJoCo: pip install 'ddmpc_rs[mujoco]' (or pip install mujoco)"
     try:
         import mujoco
     except ImportError as e:
-        raise ImportError(
-            "MujocoPlant needs MuJoCo: pip install 'ddmpc_rs[mujoco]' (or pip install mujoco)"
-        ) from e
+        raise ImportError(hint) from e
+    if not hasattr(mujoco, "MjModel"):  # a half-removed install leaves an empty package
+        raise ImportError(hint)
     return mujoco
 
 
