@@ -59,10 +59,17 @@ def gap_mm(a: np.ndarray, b: np.ndarray) -> float:
 
 def open_loop() -> None:
     print("| 2 s of inputs | path [m] | engine vs Plant [mm] | 0.25 ms step [mm] |", end="")
-    print(" MuJoCo's defaults [mm] | vs the paper's Plant [mm] |")
-    print("|---|---|---|---|---|---|")
+    print(" losses off [mm] | MuJoCo's defaults [mm] | vs the paper's Plant [mm] |")
+    print("|---|---|---|---|---|---|---|")
     fine = EngineSettings(timestep=2.5e-4, timeconst=5e-4)
-    for name, (s0, u) in cases(COUPLED).items():
+    # kr, kv, kw at the smallest value RobotParams takes
+    lossless = COUPLED.replace(kr=1e-12, kv=1e-12, kw=1e-12)
+    for (name, (s0, u)), (_, (s0_l, u_l)) in zip(
+        cases(COUPLED).items(), cases(lossless).items(), strict=True
+    ):
+        off = gap_mm(
+            drive(dd.Plant(lossless, T), s0_l, u_l), drive(MujocoPlant(lossless, T), s0_l, u_l)
+        )
         ours = drive(dd.Plant(COUPLED, T), s0, u)
         path = float(np.sum(np.hypot(np.diff(ours[:, 4]), np.diff(ours[:, 5]))))
         engine = drive(MujocoPlant(COUPLED, T), s0, u)
@@ -71,7 +78,7 @@ def open_loop() -> None:
         paper = drive(dd.Plant(dd.RobotParams(), T), s0, u)
         print(
             f"| {name} | {path:.2f} | {gap_mm(ours, engine):.3f} | {gap_mm(ours, finer):.3f} | "
-            f"{gap_mm(ours, soft):.1f} | {gap_mm(paper, engine):.0f} |"
+            f"{off:.3f} | {gap_mm(ours, soft):.1f} | {gap_mm(paper, engine):.0f} |"
         )
     paper = dd.RobotParams()
     print("\nThe two terms cancelled in the engine (`com_coupling=False`) against the paper's")
