@@ -34,12 +34,16 @@ MUJOCO_DEFAULTS = EngineSettings(
 )
 
 
-def feedforward(traj: dd.Trajectory, n: int) -> tuple[np.ndarray, np.ndarray]:
-    c = dd.Controller(COUPLED, dd.MpcConfig(), traj)
+def feedforward(
+    traj: dd.Trajectory, n: int, p: dd.RobotParams = COUPLED
+) -> tuple[np.ndarray, np.ndarray]:
+    c = dd.Controller(p, dd.MpcConfig(), traj)
     return c.initial_state(), np.array([c.feedforward(k) for k in range(n)])
 
 
-def open_loop_cases(n: int = 20) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def open_loop_cases(
+    n: int = 20, p: dd.RobotParams = COUPLED
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """2 s of inputs from rest, and of the trajectories' feed-forward from their start."""
     t = np.arange(n) * T
     rest = np.zeros(7)
@@ -47,9 +51,9 @@ def open_loop_cases(n: int = 20) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         "straight": (rest, np.tile([0.5, 0.5], (n, 1))),
         "turn": (rest, np.tile([0.25, 0.3], (n, 1))),
         "varying": (rest, np.c_[0.3 + 0.15 * np.sin(2 * t), 0.3 + 0.15 * np.cos(3 * t)]),
-        "s_curve": feedforward(dd.trajectory.paper_s_curve(), n),
-        "circle": feedforward(dd.trajectory.circle(1.0, 0.5, duration=20.0), n),
-        "eight": feedforward(dd.trajectory.figure_eight(), n),
+        "s_curve": feedforward(dd.trajectory.paper_s_curve(), n, p),
+        "circle": feedforward(dd.trajectory.circle(1.0, 0.5, duration=20.0), n, p),
+        "eight": feedforward(dd.trajectory.figure_eight(), n, p),
     }
 
 
@@ -114,6 +118,15 @@ def test_the_engine_and_the_coupled_plant_agree_within_a_millimetre_over_2_s(cas
     # the paper's plant, without the terms, is far off on every path that turns
     if case not in ("straight", "circle"):
         assert gap(drive(dd.Plant(dd.RobotParams(), T), s0, inputs), engine) > 0.02
+
+
+@needs_mujoco
+def test_the_engine_and_the_coupled_plant_agree_with_the_small_losses_off() -> None:
+    lossless = COUPLED.replace(kr=1e-12, kv=1e-12, kw=1e-12)  # the least RobotParams takes
+    for case, (s0, inputs) in open_loop_cases(p=lossless).items():
+        ours = drive(dd.Plant(lossless, T), s0, inputs)
+        engine = drive(MujocoPlant(lossless, T), s0, inputs)
+        assert gap(ours, engine) < 2e-3, case  # 0.07-1.05 mm
 
 
 @needs_mujoco
