@@ -89,6 +89,20 @@ def test_the_python_loop_on_the_projects_plant_is_the_native_loop() -> None:
     assert python.fallback_steps == native.fallback_steps == 0
 
 
+def test_the_python_loop_without_currents_and_with_noise() -> None:
+    cfg = dd.MpcConfig(model="exact", measured="no_currents")
+    traj = dd.trajectory.circle(1.0, 0.5, duration=5.0)
+    native = dd.simulate(COUPLED, cfg, traj)
+    python = dd.simulate(COUPLED, cfg, traj, plant=dd.Plant(COUPLED, T))
+    np.testing.assert_array_equal(python.u, native.u)
+    # numpy's noise is not the core's, but declared alike and as large
+    noise = dd.MeasurementNoise(position=0.005, angle=0.005, seed=3)
+    a = dd.simulate(COUPLED, cfg, traj, noise=noise)
+    b = dd.simulate(COUPLED, cfg, traj, noise=noise, plant=dd.Plant(COUPLED, T))
+    assert not np.array_equal(a.u, b.u)
+    assert 0.3 < b.rms_position_error / a.rms_position_error < 3.0
+
+
 def test_the_python_loop_refuses_what_belongs_to_the_plant() -> None:
     p, cfg, traj = dd.RobotParams(), dd.MpcConfig(), dd.trajectory.paper_s_curve()
     with pytest.raises(dd.InvalidValueError, match="plant_params"):

@@ -302,7 +302,8 @@ def simulate(
         The loop then runs in Python with the same steps and log; ``plant_params``,
         ``plant_substep`` and ``load_torque`` belong to the plant object and are refused
         here, and the noise (same fields) is drawn by numpy from ``noise.seed``. The result's
-        ``plant_params`` is the plant's ``params`` attribute where it has one.
+        ``plant_params`` is the plant's ``params`` attribute where it has one. The GIL is
+        released only while the controller steps, and Ctrl-C stops the loop at once.
 
     Returns
     -------
