@@ -30,7 +30,7 @@ class EngineSettings:
     dampratio: float = 1.0
     """``solref`` damping ratio."""
     solimp: tuple[float, float, float] = (0.99, 0.999, 1e-4)
-    """``solimp`` ``(d0, dwidth, width)``: the constraint's impedance (default
+    """``solimp`` ``(d0, dwidth, width)``: the constraint's impedance (MuJoCo's default
     ``(0.9, 0.95, 0.001)``)."""
     impratio: float = 1.0
     """Friction-to-normal impedance ratio (elliptic cones); higher makes the friction
