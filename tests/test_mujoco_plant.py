@@ -250,6 +250,23 @@ def test_the_plant_continues_its_run_or_places_the_robot_afresh() -> None:
 
 
 @needs_mujoco
+def test_the_payload_and_the_friction_act() -> None:
+    # 0.3 kg 10 cm to the left of B: the whole weight stands on the floor, and the wheels'
+    # difference carries the payload's moment about the heading (the caster is on it)
+    plant = MujocoPlant(
+        COUPLED, T, payload_mass=0.3, payload_offset=(0.0, 0.1, 0.0), log_contacts=True
+    )
+    plant.advance(np.zeros(7), [0.0, 0.0])
+    n_l, n_r, n_c = plant.contact_log[-1, 1:4]
+    assert n_l + n_r + n_c == pytest.approx((COUPLED.m + 0.3) * 9.81, rel=1e-3)
+    assert (n_l - n_r) * COUPLED.lL == pytest.approx(0.3 * 9.81 * 0.1, rel=1e-3)
+    # on ice the S-curve's feed-forward slides off the coupled plant's path
+    s0, inputs = open_loop_cases()["s_curve"]
+    ours = drive(dd.Plant(COUPLED, T), s0, inputs)
+    assert gap(ours, drive(MujocoPlant(COUPLED, T, friction=0.2), s0, inputs)) > 0.1
+
+
+@needs_mujoco
 def test_bad_values_are_refused_by_name() -> None:
     with pytest.raises(dd.InvalidValueError, match="friction"):
         MujocoPlant(COUPLED, T, friction=0.0)
