@@ -2,7 +2,8 @@
 
 The controller follows Sharma, Dušek, Honc, *Predictive control of differential drive mobile
 robot considering dynamics and kinematics*: a linear time-varying MPC over the motor
-currents, wheel speeds and the pose error, solved as a QP (Clarabel) at every sample.
+currents, wheel speeds and the pose error, solved as a QP at every sample (the unconstrained
+optimum, else a warm-started active set, with Clarabel behind it).
 
 >>> import ddmpc_rs as dd
 >>> res = dd.simulate(dd.RobotParams(), dd.MpcConfig(), dd.trajectory.paper_s_curve())

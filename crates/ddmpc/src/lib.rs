@@ -3,7 +3,9 @@
 //! Trajectory tracking of a differential-drive robot by constrained linear time-varying MPC
 //! that sets the two motor voltages (Sharma, Dušek, Honc: *Predictive control of differential
 //! drive mobile robot considering dynamics and kinematics*). The model includes the DC motors'
-//! electrical dynamics, the chassis dynamics and the kinematics; the QP is solved by Clarabel.
+//! electrical dynamics, the chassis dynamics and the kinematics. Each step's QP is solved by
+//! the unconstrained optimum when it meets every row, else by the crate's warm-started dual
+//! active set, with Clarabel behind it (`MpcConfig::solver`).
 //!
 //! The crate is layered, and data flows down the list only:
 //! - [`model`](crate::RobotParams): parameters, dynamics (eqs 1–10), discretisation, the stage
@@ -11,7 +13,9 @@
 //! - reference: trajectories and the reference robot (eqs 14–16) with its dynamic states;
 //! - problem: the prediction (eq 24), one constraint set (eq 26 and the physical limits) and
 //!   the QP forms built from it;
-//! - solvers: the Riccati fast path and Clarabel, behind one interface;
+//! - solvers: the fast path (the unconstrained optimum), the dual active set and Clarabel,
+//!   behind one interface;
+//! - estimation: the offset-free Kalman filter on the stage models;
 //! - [`Controller`], then [`simulate`].
 //!
 //! ```no_run

@@ -1,7 +1,7 @@
 //! The solvers of the MPC problem behind one interface: the Riccati fast path for steps where
 //! no constraint binds, and a QP solver (the warm-started active set on the condensed form, or
-//! Clarabel on the condensed or the sparse form) for the rest. Every solver reads the same [`ConstraintSet`]; the controller builds only the one its
-//! config asks for.
+//! Clarabel on the condensed or the sparse form) for the rest. Every solver reads the same
+//! [`ConstraintSet`]; the controller builds only the one its config asks for.
 
 pub(crate) mod active_set;
 pub(crate) mod clarabel;
