@@ -45,6 +45,8 @@ cargo test --release -p ddmpc --test offset_free
 # 10⁴ random MPC QPs of the active set against Clarabel: the full count in release only.
 step "cargo test --release active_set_mpc"
 cargo test --release -p ddmpc --test active_set_mpc
+# The core without std on a Cortex-M7 in QEMU, against the host (installs its toolchain).
+step "firmware (scripts/firmware.sh)"; bash scripts/firmware.sh
 step "ruff check";     in_venv python -m ruff check python tests benches docs
 step "ruff format";    in_venv python -m ruff format --check python tests benches docs
 step "mypy";           in_venv python -m mypy

@@ -34,6 +34,8 @@ class StepStatus(enum.StrEnum):
     FALLBACK_SOLVER_ERROR = "fallback:solver_error"
     """The solver refused the step's data; :attr:`StepOutput.error` says why."""
     FALLBACK_UNSOLVED = "fallback:unsolved"
+    FALLBACK_SOLVER_UNAVAILABLE = "fallback:solver_unavailable"
+    """The step needed Clarabel, which a build of the core without ``std`` does not have."""
 
     @property
     def solved(self) -> bool:

@@ -7,6 +7,10 @@
 //! binding, the command line and TOML parsing read one table.
 #![allow(non_snake_case)] // paper symbols: T, N, Qy, Rdu
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use crate::error::{finite, non_negative, positive, within, Error, Result};
 use crate::limits::{MAX_NOISE, MIN_MEASUREMENT_NOISE};
 
@@ -673,6 +677,14 @@ impl MpcSettings {
         }
         if self.N == 0 || self.N > MAX_HORIZON {
             return Err(Error::invalid("N", self.N, HORIZON_RANGE));
+        }
+        #[cfg(not(feature = "std"))]
+        if self.solver == Solver::Clarabel {
+            return Err(Error::invalid(
+                "solver",
+                "clarabel",
+                "this build has no Clarabel (the core without its `std` feature)",
+            ));
         }
         for (i, &q) in self.Qy.iter().enumerate() {
             non_negative(&format!("Qy[{i}]"), q)?;

@@ -2,11 +2,15 @@
 //! reference and stage models to its sample, measures the deviation, fills the prediction and
 //! the QP in place and solves. `set_trajectory` replaces the path between two steps.
 
-use std::sync::Arc;
-use std::time::Instant;
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
+use alloc::sync::Arc;
 
 use nalgebra::Vector4;
 
+use crate::clock::{default_clock, Clock};
 use crate::config::{Measured, ModelKind, MpcConfig};
 use crate::error::{Error, Result};
 use crate::estimation::disturbance::DisturbanceModel;
@@ -77,6 +81,8 @@ pub struct Controller {
     xp0: Vec<f64>,
     last: Option<Memory>,
     before_last: Option<Memory>,
+    /// What the step times and the time limit are read on.
+    clock: Arc<dyn Clock>,
 }
 
 impl Controller {
@@ -133,7 +139,15 @@ impl Controller {
             xp0,
             last: None,
             before_last: None,
+            clock: default_clock(),
         })
+    }
+
+    /// Reads the step times and the active set's `time_limit` on `clock` from now on (without
+    /// `std` a controller has none: its times read 0 and no time limit fires).
+    pub fn set_clock(&mut self, clock: Arc<dyn Clock>) {
+        self.solver.set_clock(Arc::clone(&clock));
+        self.clock = clock;
     }
 
     /// The estimator for the given disturbances on this controller's stage models; fails when
@@ -371,7 +385,7 @@ impl Controller {
     /// One control step at sample `k` from the measured state `[i_L, i_R, ω_L, ω_R, x, y, α]`.
     /// On invalid input the controller is unchanged.
     pub fn step(&mut self, k: usize, y: &[f64]) -> Result<StepOutput> {
-        let start = Instant::now();
+        let start = self.clock.now_s();
         self.check_k(k)?;
         let measured = self.config.measured;
         let idx = measured.plant_indices();
@@ -448,7 +462,7 @@ impl Controller {
         xp[nx + 1] = du_prev[1];
 
         let t_solve;
-        let t_fast = Instant::now();
+        let t_fast = self.clock.now_s();
         let data = StepData {
             model,
             constraints: &self.constraints,
@@ -472,7 +486,7 @@ impl Controller {
             })
         } else {
             self.solver.fill(&data);
-            t_solve = Instant::now();
+            t_solve = self.clock.now_s();
             let sol = self.solver.solve();
             path = if self.config.fast_path && self.solver.found_unconstrained() {
                 SolvePath::Unconstrained
@@ -481,7 +495,7 @@ impl Controller {
             };
             sol
         };
-        let solve_time_us = t_solve.elapsed().as_secs_f64() * 1e6;
+        let solve_time_us = (self.clock.now_s() - t_solve) * 1e6;
         let u_r = reference.u_d(k);
         let prev_u = prev.map(|m| m.u);
         let (status, du0, iterations, error) = match sol {
@@ -503,7 +517,7 @@ impl Controller {
             status,
             iterations,
             solve_time_us,
-            step_time_us: start.elapsed().as_secs_f64() * 1e6,
+            step_time_us: (self.clock.now_s() - start) * 1e6,
             path,
             error,
             estimate: self.estimator.as_ref().map(|e| e.estimate(reference, k)),

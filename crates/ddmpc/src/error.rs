@@ -1,5 +1,9 @@
 //! The one error type of the crate.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 /// Every fallible public function returns `Result<T, Error>`.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Error {

@@ -1,6 +1,10 @@
 //! Vector kernels shared by the layers above (the exact model's quadrature, the active set's
 //! triangular solves and Gram–Schmidt): below every layer, so none depends on another for them.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 /// `aᵀ b` over the shorter of the two, with four accumulators: one running sum would make
 /// every product wait for the previous addition.
 #[inline]

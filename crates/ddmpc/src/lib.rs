@@ -23,6 +23,16 @@
 //! ```
 
 #![warn(missing_docs)]
+#![cfg_attr(not(any(feature = "std", test)), no_std)]
+
+extern crate alloc;
+// Without std, `std::` paths in the modules name `core`'s items (`mem`, `fmt`, `f64::consts`).
+#[cfg(not(any(feature = "std", test)))]
+extern crate core as std;
+
+mod clock;
+#[cfg(not(feature = "std"))]
+mod prelude;
 
 mod config;
 mod controller;
@@ -34,10 +44,15 @@ mod model;
 mod problem;
 mod reference;
 mod ring;
+#[cfg(feature = "std")]
 pub mod robustness;
+#[cfg(feature = "std")]
 mod simulation;
 mod solvers;
 
+#[cfg(feature = "std")]
+pub use clock::MonotonicClock;
+pub use clock::{Clock, Deadline, NoClock};
 pub use config::{
     FieldInfo, FieldKind, FieldValue, Formulation, Measured, ModelKind, MpcConfig, MpcSettings,
     Solver, MAX_HORIZON,
@@ -45,9 +60,9 @@ pub use config::{
 pub use controller::{Controller, StepOutput, STATE_LEN};
 pub use error::{Error, Result};
 pub use estimation::{Estimate, DISTURBANCE_NAMES};
-pub use limits::{
-    INTERRUPT_CHECK_INTERVAL, MAX_NOISE, MAX_SAMPLES, MIN_MEASUREMENT_NOISE, PARAM_RANGE,
-};
+#[cfg(feature = "std")]
+pub use limits::INTERRUPT_CHECK_INTERVAL;
+pub use limits::{MAX_NOISE, MAX_SAMPLES, MIN_MEASUREMENT_NOISE, PARAM_RANGE};
 pub use model::discretize::{zoh, DiscreteModel};
 pub use model::dynamics::{
     chassis_force_matrix, com_coupling_forces, dynamics_matrices, load_torque_matrix, steady_state,
@@ -60,7 +75,9 @@ pub use reference::trajectory::{
     sample_phase, Circle, CloneTrajectory, FigureEight, Lemniscate, PaperSCurve, PathPoint,
     PiecewisePolynomial, Trajectory,
 };
+#[cfg(feature = "std")]
 pub use reference::waypoints::Waypoints;
+#[cfg(feature = "std")]
 pub use simulation::{
     simulate, simulate_with, MeasurementNoise, SimulationOptions, SimulationResult,
 };
@@ -80,8 +97,10 @@ pub mod internals {
     pub use crate::problem::sparse::SparseQp;
     pub use crate::problem::{QpData, StepData};
     pub use crate::reference::robot::zero_dynamics_radius;
+    #[cfg(feature = "std")]
     pub use crate::simulation::median;
     pub use crate::solvers::active_set::*;
+    #[cfg(feature = "std")]
     pub use crate::solvers::clarabel::ClarabelQp;
     pub use crate::solvers::dense::ActiveSetPath;
     pub use crate::solvers::riccati::RiccatiPath;
@@ -146,7 +165,10 @@ pub mod internals {
 
     /// An estimator for `kinds` on the controller's stage models: fails when the rank
     /// condition does.
-    pub fn estimator_for(ctrl: &Controller, kinds: Vec<Disturbance>) -> crate::Result<Estimator> {
+    pub fn estimator_for(
+        ctrl: &Controller,
+        kinds: alloc::vec::Vec<Disturbance>,
+    ) -> crate::Result<Estimator> {
         Controller::estimator(
             ctrl.config(),
             ctrl.params(),

@@ -1,6 +1,7 @@
 //! Limits on what one call may take: the samples it holds and how long it runs before it
 //! looks for an interrupt.
 
+#[cfg(feature = "std")]
 use std::time::{Duration, Instant};
 
 use crate::error::{Error, Result};
@@ -22,27 +23,50 @@ pub const MAX_NOISE: f64 = 1e6;
 pub const MIN_MEASUREMENT_NOISE: f64 = 1e-12;
 
 /// How often a long loop calls its interrupt hook.
+#[cfg(feature = "std")]
 pub const INTERRUPT_CHECK_INTERVAL: Duration = Duration::from_millis(50);
 
-/// Calls `hook` when [`INTERRUPT_CHECK_INTERVAL`] has passed since the last call; a hook that
-/// returns true stops the loop with [`Error::Interrupted`].
+/// Without `std` (no clock), how many checks pass between two calls of the hook.
+#[cfg(not(feature = "std"))]
+pub const INTERRUPT_CHECK_EVERY: u32 = 4096;
+
+/// Calls `hook` when [`INTERRUPT_CHECK_INTERVAL`] has passed since the last call (without
+/// `std`, every [`INTERRUPT_CHECK_EVERY`] checks); a hook that returns true stops the loop
+/// with [`Error::Interrupted`].
 #[derive(Debug)]
 pub(crate) struct InterruptCheck {
+    #[cfg(feature = "std")]
     last: Instant,
+    #[cfg(not(feature = "std"))]
+    count: u32,
 }
 
 impl InterruptCheck {
     pub(crate) fn new() -> Self {
         Self {
+            #[cfg(feature = "std")]
             last: Instant::now(),
+            #[cfg(not(feature = "std"))]
+            count: 0,
         }
     }
 
     pub(crate) fn check(&mut self, step: usize, hook: &mut dyn FnMut() -> bool) -> Result<()> {
-        if self.last.elapsed() < INTERRUPT_CHECK_INTERVAL {
-            return Ok(());
+        #[cfg(feature = "std")]
+        {
+            if self.last.elapsed() < INTERRUPT_CHECK_INTERVAL {
+                return Ok(());
+            }
+            self.last = Instant::now();
         }
-        self.last = Instant::now();
+        #[cfg(not(feature = "std"))]
+        {
+            self.count += 1;
+            if self.count < INTERRUPT_CHECK_EVERY {
+                return Ok(());
+            }
+            self.count = 0;
+        }
         if hook() {
             Err(Error::Interrupted { step })
         } else {

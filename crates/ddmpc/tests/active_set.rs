@@ -9,7 +9,10 @@ mod counting;
 #[path = "active_set/problems.rs"]
 mod problems;
 
+use std::sync::Arc;
+
 use counting::allocs;
+use ddmpc::{Deadline, MonotonicClock};
 
 use clarabel::solver::SolverStatus;
 use ddmpc::internals::{
@@ -689,6 +692,11 @@ fn the_iteration_cap_is_a_status() {
     assert!(s.solution().iter().all(|v| v.is_finite()));
 }
 
+/// A deadline that has passed already.
+fn passed() -> Deadline {
+    Deadline::after(Arc::new(MonotonicClock::new()), 0.0)
+}
+
 #[test]
 fn the_deadline_is_a_status() {
     let mut rng = Rng(0x5eed_0008);
@@ -698,13 +706,16 @@ fn the_deadline_is_a_status() {
     assert!(free.is_solved() && free.iterations > 0);
     let z = s.solution().to_vec();
     // passed before the first iteration
-    s.set_deadline(Some(std::time::Instant::now()));
+    s.set_deadline(Some(passed()));
     let out = solve(&mut s, &qp, None);
     assert_eq!(out.status, ActiveSetStatus::MaxTime);
     assert_eq!(out.iterations, 0);
     assert!(s.solution().iter().all(|v| v.is_finite()));
     // one that never comes changes nothing
-    s.set_deadline(std::time::Instant::now().checked_add(std::time::Duration::from_secs(3600)));
+    s.set_deadline(Some(Deadline::after(
+        Arc::new(MonotonicClock::new()),
+        3600.0,
+    )));
     let again = solve(&mut s, &qp, None);
     assert_eq!(again, free);
     assert_eq!(s.solution(), &z[..]);
@@ -721,7 +732,7 @@ fn the_deadline_stops_the_warm_start() {
     let warm = s.active_set().to_vec();
     assert!(warm.len() > 2, "{} rows", warm.len());
     let z = s.solution().to_vec();
-    s.set_deadline(Some(std::time::Instant::now()));
+    s.set_deadline(Some(passed()));
     let out = solve(&mut s, &qp, Some(&warm));
     assert_eq!(out.status, ActiveSetStatus::MaxTime);
     assert_eq!(out.iterations, 0);

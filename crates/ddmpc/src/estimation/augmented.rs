@@ -4,6 +4,10 @@
 //! quarter of the flops: the disturbance rows of `F` are an identity, and `H` only picks
 //! rows and columns of `P`. Buffers are allocated once; a step does not allocate.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use crate::error::{Error, Result};
 
 /// Dimensions, noise and work buffers; the state and covariance are the caller's.

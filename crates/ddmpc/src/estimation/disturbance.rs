@@ -1,5 +1,9 @@
 //! The integrating disturbances and the rank condition that makes them offset-free.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::{DMatrix, Matrix4x2};
 
 use super::filter_model::FilterModel;

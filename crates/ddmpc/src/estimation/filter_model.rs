@@ -20,6 +20,10 @@
 //! motion both stages move the pose alike, so a constant disturbance estimated here is the
 //! one the prediction needs (the rank condition is checked on this stage).
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use crate::config::ModelKind;
 use crate::model::stage::{LtvModel, NU};
 

@@ -4,6 +4,10 @@
 //! products allocate work space inside nalgebra (4 allocations per estimator step when the
 //! estimator ran on it), so the estimator does not use it.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::linalg::Cholesky;
 use nalgebra::{DMatrix, DVector};
 

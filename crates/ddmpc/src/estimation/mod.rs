@@ -86,6 +86,10 @@
 //! constraint on predicted states and the fast path's check see it. The fallback applies the
 //! feed-forward corrected by the estimated voltage offset.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 pub(crate) mod augmented;
 pub(crate) mod disturbance;
 pub(crate) mod filter_model;

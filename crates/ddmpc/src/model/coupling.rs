@@ -7,6 +7,10 @@
 //! gives the sample map's derivatives for the reference's inversion and the exact model's
 //! stages.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::{DMatrix, Matrix2, Matrix2x4, Matrix4, Matrix4x2, SMatrix, Vector2, Vector4};
 
 use crate::error::Result;

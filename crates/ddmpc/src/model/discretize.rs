@@ -1,6 +1,10 @@
 //! Zero-order-hold discretisation through the matrix exponential (docs/model.md §1: forward Euler is
 //! unstable at T = 0.1 s with electrical poles near −500 and −700 1/s).
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::{DMatrix, Matrix2x4, Matrix4, Matrix4x2};
 
 use crate::error::{Error, Result};
@@ -37,7 +41,10 @@ pub fn zoh(a: &DMatrix<f64>, b: &DMatrix<f64>, t: f64) -> Result<(DMatrix<f64>, 
     let mut aug = DMatrix::<f64>::zeros(n + m, n + m);
     aug.view_mut((0, 0), (n, n)).copy_from(&(a * t));
     aug.view_mut((0, n), (n, m)).copy_from(&(b * t));
+    #[cfg(feature = "std")]
     let e = aug.exp();
+    #[cfg(not(feature = "std"))]
+    let e = expm(&aug)?;
     if e.iter().any(|v| !v.is_finite()) {
         return Err(Error::invalid("A·T", t, "matrix exponential overflowed"));
     }
@@ -45,6 +52,63 @@ pub fn zoh(a: &DMatrix<f64>, b: &DMatrix<f64>, t: f64) -> Result<(DMatrix<f64>, 
         e.view((0, 0), (n, n)).into_owned(),
         e.view((0, n), (n, m)).into_owned(),
     ))
+}
+
+/// `e^M` by scaling and squaring with the degree-13 Padé approximant (Higham 2005): nalgebra
+/// computes it only with `std`.
+#[cfg_attr(feature = "std", allow(dead_code))]
+pub(crate) fn expm(m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    const B: [f64; 14] = [
+        64_764_752_532_480_000.0,
+        32_382_376_266_240_000.0,
+        7_771_770_303_897_600.0,
+        1_187_353_796_428_800.0,
+        129_060_195_264_000.0,
+        10_559_470_521_600.0,
+        670_442_572_800.0,
+        33_522_128_640.0,
+        1_323_241_920.0,
+        40_840_800.0,
+        960_960.0,
+        16_380.0,
+        182.0,
+        1.0,
+    ];
+    // θ₁₃: the largest 1-norm the approximant meets to double precision
+    const THETA_13: f64 = 5.371_920_351_148_152;
+    let n = m.nrows();
+    let norm1 = (0..n)
+        .map(|c| m.column(c).iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let s = if norm1 > THETA_13 {
+        (norm1 / THETA_13).log2().ceil() as i32
+    } else {
+        0
+    };
+    let a = m * 2f64.powi(-s);
+    let eye = DMatrix::<f64>::identity(n, n);
+    let a2 = &a * &a;
+    let a4 = &a2 * &a2;
+    let a6 = &a4 * &a2;
+    let u_inner = &a6 * (&a6 * B[13] + &a4 * B[11] + &a2 * B[9])
+        + &a6 * B[7]
+        + &a4 * B[5]
+        + &a2 * B[3]
+        + &eye * B[1];
+    let u = &a * u_inner;
+    let v = &a6 * (&a6 * B[12] + &a4 * B[10] + &a2 * B[8])
+        + &a6 * B[6]
+        + &a4 * B[4]
+        + &a2 * B[2]
+        + &eye * B[0];
+    let mut r = (&v - &u)
+        .lu()
+        .solve(&(&v + &u))
+        .ok_or_else(|| Error::invalid("A·T", norm1, "matrix exponential is singular"))?;
+    for _ in 0..s {
+        r = &r * &r;
+    }
+    Ok(r)
 }
 
 /// The discrete dynamics `x_D(k+1) = A_d x_D(k) + B_d u(k)`, `y_D = C x_D`.
@@ -78,6 +142,28 @@ impl DiscreteModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_pade_exponential_matches_nalgebras() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for (n, scale) in [(1, 0.1), (4, 1.0), (6, 30.0), (9, 200.0), (10, 0.001)] {
+            let m = DMatrix::from_fn(n, n, |_, _| uniform() * scale);
+            let (ours, theirs) = (expm(&m).unwrap(), m.exp());
+            let err = (&ours - &theirs).abs().max() / theirs.abs().max();
+            assert!(err < 1e-12, "n = {n}, scale {scale}: {err:e}");
+        }
+        // the motor model over one sample, as the controller builds it
+        let c = crate::model::dynamics::dynamics_matrices(&crate::RobotParams::default()).unwrap();
+        let m = DMatrix::from_column_slice(4, 4, c.a.as_slice()) * 0.1;
+        let err = (expm(&m).unwrap() - m.exp()).abs().max();
+        assert!(err < 1e-13, "{err:e}");
+    }
 
     #[test]
     fn scalar_zoh_matches_closed_form() {

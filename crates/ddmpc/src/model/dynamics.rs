@@ -1,5 +1,9 @@
 //! Continuous motor + chassis dynamics, eqs (1)–(10), and the steady state of eq (9).
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 #[cfg(test)]
 use nalgebra::Vector4;
 use nalgebra::{Matrix2x4, Matrix4, Matrix4x2, SMatrix, SVector, Vector2};

@@ -1,5 +1,9 @@
 //! Beyond the paper: the exactly discretised error model and currents bounded inside samples.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::{DMatrix, Matrix4, Matrix4x2, SMatrix, Vector3};
 
 use crate::config::ModelKind;

@@ -1,6 +1,10 @@
 //! Robot parameters, eqs (1)–(8). Field names are the paper's symbols.
 #![allow(non_snake_case)]
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use crate::error::{within, Result};
 use crate::limits::PARAM_RANGE;
 

@@ -5,6 +5,10 @@
 //! With `com_coupling` the motor/chassis part has the centre-of-mass terms and is integrated
 //! by the exponential midpoint rule (`coupling.rs`).
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::{DMatrix, Matrix2x4, Matrix4, Matrix4x2, Vector2, Vector4};
 
 use crate::error::{positive, Error, Result};

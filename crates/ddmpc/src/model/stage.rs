@@ -2,7 +2,16 @@
 //! augmented model, eqs (19)–(20), or the exact error model. Stored flat (column-major) in a
 //! ring that holds the horizon's stages: each step writes one new stage.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
+#[cfg(target_has_atomic = "64")]
+use std::sync::atomic::AtomicU64 as RevisionCounter;
+use std::sync::atomic::Ordering;
+// a 32-bit chip: revisions change on a restart or a truncation, not per step, so 2³² last
+#[cfg(not(target_has_atomic = "64"))]
+use std::sync::atomic::AtomicU32 as RevisionCounter;
 
 use nalgebra::DMatrix;
 
@@ -18,10 +27,11 @@ use crate::ring::RingStart;
 pub const NU: usize = 2;
 
 /// Source of [`LtvModel::revision`]: unique across every model of the process.
-static REVISIONS: AtomicU64 = AtomicU64::new(0);
+static REVISIONS: RevisionCounter = RevisionCounter::new(0);
 
 fn next_revision() -> u64 {
-    REVISIONS.fetch_add(1, Ordering::Relaxed)
+    #[allow(clippy::useless_conversion)]
+    u64::from(REVISIONS.fetch_add(1, Ordering::Relaxed))
 }
 
 /// Stage matrices for consecutive stages `first_stage()..first_stage() + n_stages()`, in a ring

@@ -11,7 +11,11 @@
 //! forward recursion to rounding, and `α_r` is continuous from the restart on (it may differ from
 //! the forward run's by whole turns).
 
-use std::sync::Arc;
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
+use alloc::sync::Arc;
 
 use crate::config::{ModelKind, MpcConfig};
 use crate::error::{Error, Result};

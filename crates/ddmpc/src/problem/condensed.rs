@@ -4,7 +4,11 @@
 //! linear penalty. The rows are those of the [`ConstraintSet`]; the pattern depends only on the
 //! horizon and the constraint set, so each step only overwrites values.
 
-use std::collections::HashMap;
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
+use alloc::collections::BTreeMap;
 
 use crate::config::MpcConfig;
 use crate::model::stage::NU;
@@ -170,7 +174,7 @@ impl CondensedQp {
             })
             .collect();
         // the same quantity and side one stage later, with every column two increments on
-        let later: HashMap<_, usize> = constraints
+        let later: BTreeMap<_, usize> = constraints
             .rows
             .iter()
             .enumerate()

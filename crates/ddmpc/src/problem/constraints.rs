@@ -8,6 +8,10 @@
 //! Soft rows carry one slack per row, shared over the horizon and penalised exactly (linearly,
 //! plus a tiny quadratic term that keeps the QP strictly convex).
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use crate::config::MpcConfig;
 use crate::error::Result;
 use crate::model::dynamics::ContinuousModel;

@@ -1,6 +1,10 @@
 //! The MPC problem at one step: the prediction (eq 24), the constraint set (eq 26 and the
 //! limits beyond the paper) and the two QP forms built from them (condensed and sparse).
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 pub(crate) mod condensed;
 pub(crate) mod constraints;
 pub(crate) mod prediction;

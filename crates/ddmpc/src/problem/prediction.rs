@@ -2,6 +2,10 @@
 //! incremental model (eq 23) forward with the time-varying `M(k+j)`, which forms the products
 //! `M(k+j−1)···M(k+s+1) P` column by column without multiplying matrices.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::{DMatrix, DVector};
 
 use crate::model::stage::{LtvModel, NU};

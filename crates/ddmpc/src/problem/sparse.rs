@@ -3,6 +3,10 @@
 //! instead of the condensed O(N³). Variables `[Δu(0), x_p(1), Δu(1), x_p(2), …, x_p(N); slacks]`.
 //! Its optimum in `Δu` is the condensed one; only `A`'s model entries and `b` change per step.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use crate::config::MpcConfig;
 use crate::model::stage::{LtvModel, NU};
 use crate::problem::constraints::{ConstraintSet, RowSpec, SLACK_QUADRATIC};

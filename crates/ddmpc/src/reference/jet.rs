@@ -1,6 +1,10 @@
 //! Truncated Taylor series ("jets") so that every analytic trajectory is written once and gives
 //! its time derivatives up to order 4 exactly.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// Taylor coefficients `c_k` of `f(t₀ + h) = Σ c_k h^k`, `k = 0..=4`.

@@ -4,6 +4,7 @@
 pub(crate) mod jet;
 pub(crate) mod robot;
 pub(crate) mod trajectory;
+#[cfg(feature = "std")]
 pub(crate) mod waypoints;
 
 pub use robot::Reference;

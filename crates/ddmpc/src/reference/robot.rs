@@ -1,6 +1,10 @@
 //! The reference robot, eqs (14)–(16), and its dynamic states `x_D,r`, `u_D,r` by discrete
 //! inversion of the zero-order-hold model (docs/model.md §3).
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
 use crate::error::{Error, Result};

@@ -1,5 +1,9 @@
 //! Reference paths `(x_r(t), y_r(t))` with time derivatives up to order 4.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use std::f64::consts::PI;
 use std::fmt::Debug;
 

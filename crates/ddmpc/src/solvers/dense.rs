@@ -16,8 +16,14 @@
 //! row costs a short solve and its basis column is short too. In `z`'s own order every row
 //! starts at `Δu(0)` and every solve runs the full length.
 
-use std::collections::HashMap;
-use std::time::{Duration, Instant};
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
+use alloc::collections::BTreeMap;
+use alloc::sync::Arc;
+
+use crate::clock::{default_clock, Clock, Deadline};
 
 use crate::config::MpcConfig;
 use crate::error::Result;
@@ -128,8 +134,9 @@ pub struct ActiveSetPath {
     factored: Option<(usize, u64)>,
     /// The dense rows from here on are the slacks' `s ≥ 0`.
     first_slack_row: usize,
-    /// The config's `time_limit`, from the start of [`Self::solve`].
-    time_limit: Option<Duration>,
+    /// The config's `time_limit` \[s\], from the start of [`Self::solve`] on `clock`.
+    time_limit: Option<f64>,
+    clock: Arc<dyn Clock>,
 }
 
 /// Position in the solver's column-major lower triangle of `P`'s entry `(r, c)` of `z`'s
@@ -199,7 +206,7 @@ impl ActiveSetPath {
             key_of_dense.push(None);
         }
         let md = rows.len();
-        let index: HashMap<_, usize> = key_of_dense
+        let index: BTreeMap<_, usize> = key_of_dense
             .iter()
             .enumerate()
             .filter_map(|(d, k)| k.map(|k| (k, d)))
@@ -281,11 +288,14 @@ impl ActiveSetPath {
             factored: None,
             last_path: SolvePath::ActiveSet,
             first_slack_row,
-            // an unrepresentable limit (beyond `Duration`) is no limit
-            time_limit: config
-                .time_limit
-                .and_then(|t| Duration::try_from_secs_f64(t).ok()),
+            time_limit: config.time_limit,
+            clock: default_clock(),
         })
+    }
+
+    /// The clock the time limit is read on.
+    pub fn set_clock(&mut self, clock: Arc<dyn Clock>) {
+        self.clock = clock;
     }
 
     /// Whether step `k` follows a step this solver solved with rows active: the unconstrained
@@ -478,10 +488,9 @@ impl ActiveSetPath {
         clarabel: &mut ClarabelQp,
         slide: Option<&HessianSlide<'_>>,
     ) -> Result<QpSolution> {
-        let start = self.time_limit.map(|_| Instant::now());
-        let deadline = start
-            .zip(self.time_limit)
-            .and_then(|(s, t)| s.checked_add(t));
+        let deadline = self
+            .time_limit
+            .map(|t| Deadline::after(Arc::clone(&self.clock), t));
         self.solver.set_deadline(deadline);
         let factored = self.factor(data, hessian, slide);
         // A factor that outlasted the limit ends the step before the rows are loaded; the

@@ -3,7 +3,15 @@
 //! Clarabel on the condensed or the sparse form) for the rest. Every solver reads the same [`ConstraintSet`]; the controller builds only the one its
 //! config asks for.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 pub(crate) mod active_set;
+#[cfg(feature = "std")]
+pub(crate) mod clarabel;
+#[cfg(not(feature = "std"))]
+#[path = "clarabel_absent.rs"]
 pub(crate) mod clarabel;
 pub(crate) mod dense;
 pub(crate) mod riccati;
@@ -44,11 +52,13 @@ pub enum StepStatus {
     SolverError,
     /// The solver gave no answer.
     Unsolved,
+    /// The step needed Clarabel behind the active set, and a build without `std` has none.
+    SolverUnavailable,
 }
 
 impl StepStatus {
     /// Every status, in declaration order.
-    pub const ALL: [StepStatus; 10] = [
+    pub const ALL: [StepStatus; 11] = [
         StepStatus::Solved,
         StepStatus::AlmostSolved,
         StepStatus::MaxIterations,
@@ -59,6 +69,7 @@ impl StepStatus {
         StepStatus::NonFiniteSolution,
         StepStatus::SolverError,
         StepStatus::Unsolved,
+        StepStatus::SolverUnavailable,
     ];
 
     /// True when the QP solution was applied, false when the fallback input was.
@@ -79,6 +90,7 @@ impl StepStatus {
             StepStatus::NonFiniteSolution => "fallback:non_finite_solution",
             StepStatus::SolverError => "fallback:solver_error",
             StepStatus::Unsolved => "fallback:unsolved",
+            StepStatus::SolverUnavailable => "fallback:solver_unavailable",
         }
     }
 }
@@ -241,6 +253,13 @@ impl QpSolver {
                 dense.prepare(qp.data(), qp.hessian_for(), qp.slide(prediction).as_ref());
             }
             QpSolver::Sparse { .. } => {}
+        }
+    }
+
+    /// The clock the active set's time limit is read on.
+    pub fn set_clock(&mut self, clock: alloc::sync::Arc<dyn crate::clock::Clock>) {
+        if let QpSolver::ActiveSet { dense, .. } = self {
+            dense.set_clock(clock);
         }
     }
 

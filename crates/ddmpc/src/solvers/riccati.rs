@@ -4,6 +4,10 @@
 //! slacks' `s ≥ 0` rows, which take the slack weight — so the interior-point solve is skipped.
 //! Otherwise the caller solves the full QP with Clarabel.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use crate::config::MpcConfig;
 use crate::model::stage::{LtvModel, NU};
 use crate::problem::constraints::ConstraintSet;

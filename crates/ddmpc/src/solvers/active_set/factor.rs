@@ -19,6 +19,10 @@
 //!
 //! All matrices are dense, column-major, `n × n`.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use crate::kernels::dot;
 
 /// `L`, `Q₁`, `R` and the last projected normal, for one problem size.

@@ -4,11 +4,16 @@
 //! for the lower side and `n_c = −a_row`, `b_c = −upper_row` for the upper side. Stationarity
 //! of the iterate is `H x + q = Σ u_c n_c` over the active constraints.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use super::factor::sparse_dot;
 use super::{
     ActiveRow, ActiveSetOutcome, ActiveSetQp, ActiveSetStatus, Side, AT_LOWER, AT_UPPER, EQUALITY,
     INACTIVE,
 };
+use crate::clock::Deadline;
 
 #[inline]
 fn row_of(c: usize) -> usize {
@@ -50,8 +55,7 @@ impl ActiveSetQp {
     /// Whether the deadline of [`ActiveSetQp::set_deadline`] has passed.
     #[inline]
     pub(crate) fn past_deadline(&self) -> bool {
-        self.deadline
-            .is_some_and(|d| std::time::Instant::now() >= d)
+        self.deadline.as_ref().is_some_and(Deadline::passed)
     }
 
     /// Projects `n_c` for the factor's next direction or addition.

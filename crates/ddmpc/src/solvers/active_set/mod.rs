@@ -42,6 +42,10 @@
 //!
 //! All workspace is allocated by [`ActiveSetQp::new`]; `solve` allocates nothing.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 mod factor;
 mod iterate;
 mod pattern;
@@ -51,6 +55,7 @@ pub use rows::SparseRows;
 #[cfg(test)]
 mod tests;
 
+use crate::clock::Deadline;
 use std::fmt;
 
 use factor::Factor;
@@ -210,7 +215,7 @@ impl fmt::Display for InputError {
     }
 }
 
-impl std::error::Error for InputError {}
+impl core::error::Error for InputError {}
 
 impl From<InputError> for crate::error::Error {
     fn from(e: InputError) -> Self {
@@ -317,7 +322,7 @@ pub struct ActiveSetQp {
     multipliers: Vec<f64>,
     active_rows: Vec<ActiveRow>,
     /// Solves stop with [`ActiveSetStatus::MaxTime`] once this instant has passed.
-    deadline: Option<std::time::Instant>,
+    deadline: Option<Deadline>,
 }
 
 impl ActiveSetQp {
@@ -407,7 +412,7 @@ impl ActiveSetQp {
     /// Solves from now on stop with [`ActiveSetStatus::MaxTime`] once `deadline` has passed,
     /// checked before each warm-start activation and each iteration; `None` (the default)
     /// for no deadline.
-    pub fn set_deadline(&mut self, deadline: Option<std::time::Instant>) {
+    pub fn set_deadline(&mut self, deadline: Option<Deadline>) {
         self.deadline = deadline;
     }
 

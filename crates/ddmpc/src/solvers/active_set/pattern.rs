@@ -1,6 +1,10 @@
 //! A row pattern fixed once, and solves that only bring its values: each value is checked,
 //! scaled and summed into its row's norm in one pass, and the pattern is not looked at again.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use super::rows::{check_bound_pair, check_finite, check_len};
 use super::{ActiveRow, ActiveSetOutcome, ActiveSetQp, InputError, InputProblem};
 

@@ -1,5 +1,9 @@
 //! Input checks and the sparse, scaled copy of the rows.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use super::{ActiveSetQp, InputError, InputProblem, EQUALITY, IGNORED, INACTIVE};
 
 /// Rows given row-compressed: row `i` holds `vals[t]` at column `cols[t]` for `t` in

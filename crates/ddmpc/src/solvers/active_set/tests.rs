@@ -2,6 +2,10 @@
 //! Factorisation updates against dense linear algebra (nalgebra), and the solver's handling
 //! of the cases whose answer is known in closed form.
 
+#[cfg(not(feature = "std"))]
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::{DMatrix, DVector};
 
 use super::factor::Factor;
