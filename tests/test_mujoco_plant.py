@@ -338,3 +338,34 @@ def test_closed_loop_circle_on_the_engine_and_on_a_perturbed_robot() -> None:
     assert r.fallback_steps == 0
     assert last_30_s(r) < 3e-3
     assert r.plant_params == heavy
+
+
+@needs_mujoco
+def test_parameters_identified_from_an_engine_log_beat_the_defaults_on_the_engine() -> None:
+    from ddmpc_rs.identification import DEFAULT_FIT, perturbed
+
+    base = dd.RobotParams(com_coupling=True)
+    truth = perturbed(base, 0.2, 1)
+    T = 0.1
+    # gentle enough that the wheels keep their grip: the default excitation's 4 m/s and sharp
+    # turns make the engine's robot skid, and a skidding log fits nothing
+    u = dd.excitation(T, 30.0, 1, mean=0.15, sum_amplitude=0.1, difference_amplitude=0.04)
+    plant = MujocoPlant(truth, T)
+    x = np.zeros(7)
+    states = [x]
+    for k in range(len(u) - 1):
+        x, _ = plant.advance(x, u[k])
+        states.append(x)
+    log = dd.RunLog(T * np.arange(len(u)), u, np.array(states))
+    # the geometry, mass and supply measured; the rest from the defaults
+    initial = truth.replace(**{n: getattr(base, n) for n in DEFAULT_FIT})
+    fitted = dd.identify(log, initial=initial).params
+    for n in DEFAULT_FIT:
+        assert abs(getattr(fitted, n) / getattr(truth, n) - 1) < 0.03, n
+    cfg = dd.MpcConfig(model="exact")
+    s = dd.trajectory.paper_s_curve()
+    rms = {
+        name: dd.simulate(p, cfg, s, plant=MujocoPlant(truth, T)).rms_position_error
+        for name, p in (("default", initial), ("fitted", fitted))
+    }
+    assert rms["fitted"] < 0.5 * rms["default"], rms
