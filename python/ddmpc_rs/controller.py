@@ -135,6 +135,7 @@ class Controller:
         # costs more than a tenth of a short step. The method below, which calls it, stays for
         # the documentation and `Controller.step(c, ...)`.
         self.__dict__["step"] = self._inner.step_output
+        self.__dict__["step_into"] = self._inner.step_into
         # The native controller serialises calls from several threads itself; this lock
         # keeps `trajectory` in step with the native path under concurrent replacements.
         self._lock = threading.Lock()
@@ -163,6 +164,41 @@ class Controller:
         # The binding checks `k` and `state` and writes the StepOutput itself (its frozen
         # __init__ costs more than a short step); the native controller takes its own lock.
         return self._inner.step_output(k, state)  # type: ignore[no-any-return]
+
+    def step_into(
+        self,
+        k: int,
+        state: ArrayLike,
+        u_out: NDArray[np.float64],
+        stats_out: NDArray[np.float64] | None = None,
+    ) -> StepStatus:
+        """One control step at ``t = k·T``, as :meth:`step`, that writes its input into the
+        caller's array instead of returning a :class:`StepOutput`: the same input bit for bit,
+        with no Python object made per call but the status.
+
+        Parameters
+        ----------
+        k : int
+            Step index, ``0 <= k < n_steps``.
+        state : array_like, shape (7,) or (5,)
+            The measured state, as for :meth:`step`.
+        u_out : ndarray, float64, shape (2,)
+            Receives the applied ``[u_L, u_R]``; C-contiguous and writeable.
+        stats_out : ndarray, float64, shape (3,), optional
+            Receives ``[solve_time_us, step_time_us, iterations]``.
+
+        Returns
+        -------
+        StepStatus
+            How the step ended (:attr:`StepOutput.status`).
+
+        Raises
+        ------
+        InvalidValueError
+            If ``k``, ``state``, ``u_out`` or ``stats_out`` is refused (the message names it);
+            the controller and the arrays are then as they were.
+        """
+        return self._inner.step_into(k, state, u_out, stats_out)  # type: ignore[no-any-return]
 
     @property
     def measurement_len(self) -> int:

@@ -1,7 +1,8 @@
 //! The real-time controller for users' own loops.
 
 use numpy::{
-    PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods,
+    BorrowError, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn,
+    PyReadwriteArrayDyn, PyUntypedArray, PyUntypedArrayMethods,
 };
 use std::sync::{Mutex, MutexGuard, TryLockError};
 
@@ -192,6 +193,70 @@ fn as_float_array<'py>(field: &str, v: &Bound<'py, PyAny>) -> PyResult<Bound<'py
     }
 }
 
+/// The caller's output array `name` for writing: a 1-D float64 array of `len` entries,
+/// C-contiguous and writeable, refused by name otherwise.
+fn output_array<'py>(
+    name: &str,
+    a: &Bound<'py, PyAny>,
+    len: usize,
+) -> PyResult<PyReadwriteArrayDyn<'py, f64>> {
+    let want =
+        || format!("expected a writeable C-contiguous float64 numpy array of shape ({len},)");
+    let Ok(arr) = a.cast::<PyArrayDyn<f64>>() else {
+        let got = match a.cast::<PyUntypedArray>() {
+            Ok(u) => format!("an array of dtype {}", u.dtype()),
+            Err(_) => format!("a {}", a.get_type().name()?),
+        };
+        return Err(invalid(name, got, &want()));
+    };
+    if arr.ndim() != 1 || arr.len() != len {
+        return Err(crate::errors::shape(
+            name,
+            &format!("({len},)"),
+            arr.shape(),
+        ));
+    }
+    if !arr.is_c_contiguous() {
+        return Err(invalid(name, "a strided array", &want()));
+    }
+    arr.try_readwrite().map_err(|e| match e {
+        BorrowError::NotWriteable => invalid(name, "a read-only array", &want()),
+        _ => invalid(
+            name,
+            "an array in use",
+            "shares memory with another array of this call",
+        ),
+    })
+}
+
+/// Copies `v` into the checked output array (its length was checked with the borrow).
+fn write_all(name: &str, out: &mut PyReadwriteArrayDyn<'_, f64>, v: &[f64]) -> PyResult<()> {
+    let dst = out
+        .as_slice_mut()
+        .map_err(|_| invalid(name, "a strided array", "expected a C-contiguous array"))?;
+    dst.copy_from_slice(v);
+    Ok(())
+}
+
+/// The status's string, interned: one object per status, not one per step.
+fn status_str(py: Python<'_>, s: ddmpc::StepStatus) -> &Bound<'_, pyo3::types::PyString> {
+    use ddmpc::StepStatus as S;
+    let out = match s {
+        S::Solved => intern!(py, "solved"),
+        S::AlmostSolved => intern!(py, "almost_solved"),
+        S::MaxIterations => intern!(py, "fallback:max_iterations"),
+        S::MaxTime => intern!(py, "fallback:max_time"),
+        S::NumericalError => intern!(py, "fallback:numerical_error"),
+        S::Infeasible => intern!(py, "fallback:infeasible"),
+        S::InsufficientProgress => intern!(py, "fallback:insufficient_progress"),
+        S::NonFiniteSolution => intern!(py, "fallback:non_finite_solution"),
+        S::SolverError => intern!(py, "fallback:solver_error"),
+        S::Unsolved => intern!(py, "fallback:unsolved"),
+    };
+    debug_assert_eq!(out.to_str().ok(), Some(s.as_str()));
+    out
+}
+
 fn step_index(k: &Bound<'_, PyAny>, n_steps: usize) -> PyResult<usize> {
     let range = || {
         if n_steps == usize::MAX {
@@ -344,6 +409,48 @@ impl PyController {
         let inner = &mut native.inner;
         let out = py.detach(|| inner.step(k, &state)).map_err(CoreError)?;
         Ok(PyStepOutput { inner: out })
+    }
+
+    /// One step at sample `k` from the measurement `y`, as [`Self::step`], that writes the
+    /// input into the caller's `u_out` (float64, shape (2,), C-contiguous, writeable) and, with
+    /// `stats_out` (float64, shape (3,)), `[solve_time_us, step_time_us, iterations]` there;
+    /// no `StepOutput` is made. Returns the status: the `STEP_STATUSES` object given to
+    /// `set_output_type`, else the status string. Refuses a bad `k`, `y`, `u_out` or
+    /// `stats_out` by name before the step, leaving the controller and the arrays as they were.
+    #[pyo3(signature = (k, y, u_out, stats_out=None))]
+    fn step_into<'py>(
+        &self,
+        py: Python<'py>,
+        k: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        u_out: &Bound<'py, PyAny>,
+        stats_out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let mut guard = self.native(py);
+        let native = &mut *guard;
+        let k = step_index(k, native.inner.n_steps())?;
+        let state = measurement("y", y, native.inner.measurement_len())?;
+        let mut u_view = output_array("u_out", u_out, 2)?;
+        let mut stats_view = stats_out
+            .map(|s| output_array("stats_out", s, 3))
+            .transpose()?;
+        let inner = &mut native.inner;
+        let out = py.detach(|| inner.step(k, &state)).map_err(CoreError)?;
+        write_all("u_out", &mut u_view, &out.u)?;
+        if let Some(v) = stats_view.as_mut() {
+            let stats = [
+                out.solve_time_us,
+                out.step_time_us,
+                f64::from(out.iterations),
+            ];
+            write_all("stats_out", v, &stats)?;
+        }
+        if let Some(t) = &native.output {
+            if let Some(i) = ddmpc::StepStatus::ALL.iter().position(|&s| s == out.status) {
+                return Ok(t.statuses[i].bind(py).clone());
+            }
+        }
+        Ok(status_str(py, out.status).clone().into_any())
     }
 
     /// Length of the measurement `step` takes.
