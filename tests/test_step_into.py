@@ -112,11 +112,13 @@ def test_step_into_refuses_bad_stats_and_a_shared_buffer_before_writing_u(
         ctrl.step_into(0, x0, buf[:2], buf[1:])
     assert not buf.any()
     # the state and k are checked as in `step`, by name
-    with pytest.raises(dd.InvalidValueError, match="`y`"):
+    with pytest.raises(dd.InvalidValueError, match="`state`"):
         ctrl.step_into(0, x0[:5], u)
+    with pytest.raises(dd.InvalidValueError, match=r"`state\[6\]`"):
+        ctrl.step_into(0, np.r_[x0[:6], np.nan], u)
     with pytest.raises(dd.InvalidValueError, match="`k`"):
         ctrl.step_into(99, x0, u)
     assert np.isnan(u).all()
-    # and it still steps as a fresh controller does
-    assert ctrl.step_into(0, x0, u) == "solved"
+    # keywords as the wrapper documents them; and it steps as a fresh controller does
+    assert ctrl.step_into(k=0, state=x0, u_out=u) == "solved"
     assert np.array_equal(u, dd.Controller(params, cfg, S).step(0, x0).u)

@@ -411,25 +411,25 @@ impl PyController {
         Ok(PyStepOutput { inner: out })
     }
 
-    /// One step at sample `k` from the measurement `y`, as [`Self::step`], that writes the
+    /// One step at sample `k` from the measured `state`, as [`Self::step_output`], that writes the
     /// input into the caller's `u_out` (float64, shape (2,), C-contiguous, writeable) and, with
     /// `stats_out` (float64, shape (3,)), `[solve_time_us, step_time_us, iterations]` there;
     /// no `StepOutput` is made. Returns the status: the `STEP_STATUSES` object given to
-    /// `set_output_type`, else the status string. Refuses a bad `k`, `y`, `u_out` or
+    /// `set_output_type`, else the status string. Refuses a bad `k`, `state`, `u_out` or
     /// `stats_out` by name before the step, leaving the controller and the arrays as they were.
-    #[pyo3(signature = (k, y, u_out, stats_out=None))]
+    #[pyo3(signature = (k, state, u_out, stats_out=None))]
     fn step_into<'py>(
         &self,
         py: Python<'py>,
         k: &Bound<'py, PyAny>,
-        y: &Bound<'py, PyAny>,
+        state: &Bound<'py, PyAny>,
         u_out: &Bound<'py, PyAny>,
         stats_out: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let mut guard = self.native(py);
         let native = &mut *guard;
         let k = step_index(k, native.inner.n_steps())?;
-        let state = measurement("y", y, native.inner.measurement_len())?;
+        let state = measurement("state", state, native.inner.measurement_len())?;
         let mut u_view = output_array("u_out", u_out, 2)?;
         let mut stats_view = stats_out
             .map(|s| output_array("stats_out", s, 3))

@@ -66,7 +66,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         // printed so neither loop is optimised away
         println!(
             "{}: {:.2} µs per step over {steps} steps ({:.1} ms in all; {acc}, {mixed})",
-            if between { "buffer written between steps" } else { "back to back" },
+            if between {
+                "buffer written between steps"
+            } else {
+                "back to back"
+            },
             total / steps as f64,
             wall.elapsed().as_secs_f64() * 1e3,
         );
