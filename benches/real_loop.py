@@ -21,7 +21,7 @@ unconstrained optimum violates a row), as in `compare.py --scenario constrained`
 Every row replays the plant states of the ddmpc_rs closed loop (so every row solves the same
 QPs) and first reaches ddmpc_rs's inputs to `--match-tol` on one untimed pass. Rows:
   ddmpc_rs Controller.step        the wrapper's step (its StepOutput, then `.u`)
-  ddmpc_rs step_into              `Controller.step_into(k, y, u_out, stats_out)`
+  ddmpc_rs step_into              `Controller.step_into(k, state, u_out, stats_out)`
   ddmpc_rs _core.step             the native class, whose StepOutput makes `u` on access
   ddmpc_rs step + prepare         Controller.step; `prepare(k + 1)` at the start of the work
                                   between steps (untimed, as a real-time iteration does)
