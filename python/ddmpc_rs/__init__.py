@@ -2,7 +2,8 @@
 
 The controller follows Sharma, Dušek, Honc, *Predictive control of differential drive mobile
 robot considering dynamics and kinematics*: a linear time-varying MPC over the motor
-currents, wheel speeds and the pose error, solved as a QP (Clarabel) at every sample.
+currents, wheel speeds and the pose error, solved as a QP at every sample (the unconstrained
+optimum, else a warm-started active set, with Clarabel behind it).
 
 >>> import ddmpc_rs as dd
 >>> res = dd.simulate(dd.RobotParams(), dd.MpcConfig(), dd.trajectory.paper_s_curve())
@@ -10,11 +11,19 @@ currents, wheel speeds and the pose error, solved as a QP (Clarabel) at every sa
 True
 """
 
-from . import plotting, trajectory
+from . import plants, plotting, trajectory
 from ._arrays import InvalidTypeError
 from ._core import MAX_SAMPLES, DdmpcError, InvalidValueError, ReferencePoint, __version__
 from .config import MpcConfig
 from .controller import DISTURBANCE_NAMES, Controller, StepOutput, StepStatus
+from .identification import (
+    IdentificationResult,
+    RunLog,
+    excitation,
+    identify,
+    open_loop,
+    read_log,
+)
 from .model import Plant, discretize, dynamics_matrices, steady_state
 from .params import RobotParams
 from .simulation import CSV_COLUMNS, MeasurementNoise, SimulationResult, simulate
@@ -27,6 +36,7 @@ __all__ = [
     "MAX_SAMPLES",
     "Controller",
     "DdmpcError",
+    "IdentificationResult",
     "InvalidTypeError",
     "InvalidValueError",
     "MeasurementNoise",
@@ -34,6 +44,7 @@ __all__ = [
     "Plant",
     "ReferencePoint",
     "RobotParams",
+    "RunLog",
     "SimulationResult",
     "StepOutput",
     "StepStatus",
@@ -41,7 +52,12 @@ __all__ = [
     "__version__",
     "discretize",
     "dynamics_matrices",
+    "excitation",
+    "identify",
+    "open_loop",
+    "plants",
     "plotting",
+    "read_log",
     "simulate",
     "steady_state",
     "sweep",

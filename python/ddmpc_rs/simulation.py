@@ -6,6 +6,7 @@ import csv
 import dataclasses
 import os
 import threading
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -21,6 +22,7 @@ from .trajectory import check_trajectory
 if TYPE_CHECKING:
     import pandas as pd
 
+    from ._python_loop import PlantLike
     from .trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
@@ -235,6 +237,40 @@ class SimulationResult:
             for k in range(len(self)):
                 w.writerow([_cell(c[k]) for c in cols])
 
+    def to_rosbag(
+        self,
+        path: str | os.PathLike[str],
+        storage: str = "mcap",
+        *,
+        start_time_ns: int = 0,
+    ) -> Path:
+        """Writes the run as a rosbag2 directory at ``path``, which must not exist.
+
+        ``storage`` is ``"mcap"`` or ``"sqlite3"``. Standard messages, one per sample on each
+        topic, stamped ``start_time_ns + t[k]``: ``/odom`` (``nav_msgs/Odometry``, point B in
+        the ``odom`` frame, child ``base_link``), ``/tf``, ``/joint_states`` (the motor shaft
+        speeds of ``left_motor``, ``right_motor``), ``/motor/input`` and ``/motor/current``
+        (``std_msgs/Float64MultiArray``: ``[uL, uR]``, ``[iL, iR]``), ``/reference/pose``, and
+        the reference as one ``nav_msgs/Path`` on ``/reference/path``
+        (:data:`ddmpc_rs.rosbag.TOPICS`). ``dd.identify`` reads it back. Needs ``rosbags``
+        (``pip install 'ddmpc_rs[ros]'``).
+
+        Returns
+        -------
+        Path
+            The bag's directory.
+
+        Raises
+        ------
+        InvalidValueError
+            If ``storage`` is neither.
+        FileExistsError
+            If ``path`` exists.
+        """
+        from .rosbag import write_rosbag
+
+        return write_rosbag(self, path, storage=storage, start_time_ns=start_time_ns)
+
     def to_pandas(self) -> pd.DataFrame:
         """The run as a DataFrame with the :data:`CSV_COLUMNS` (needs pandas)."""
         try:
@@ -265,6 +301,7 @@ def simulate(
     initial_offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
     noise: MeasurementNoise | None = None,
     load_torque: tuple[float, float] = (0.0, 0.0),
+    plant: PlantLike | None = None,
 ) -> SimulationResult:
     """Runs the closed loop from the reference's initial state (plus ``initial_offset``).
 
@@ -293,6 +330,15 @@ def simulate(
     load_torque : (float, float)
         Constant external torque ``(τ_L, τ_R)`` [N·m] on the plant's wheel axles (positive
         drives forward; a slope is negative) that the controller does not know.
+    plant : object with ``advance(state, u)``, optional
+        A plant of one's own in place of the built-in one, e.g. a
+        :class:`~ddmpc_rs.plants.MujocoPlant`: ``advance(state, u)`` returns the state one
+        sample later and the largest ``|i|`` inside it, as :class:`~ddmpc_rs.Plant` does.
+        The loop then runs in Python with the same steps and log; ``plant_params``,
+        ``plant_substep`` and ``load_torque`` belong to the plant object and are refused
+        here, and the noise (same fields) is drawn by numpy from ``noise.seed``. The result's
+        ``plant_params`` is the plant's ``params`` attribute where it has one. The GIL is
+        released only while the controller steps, and Ctrl-C stops the loop at once.
 
     Returns
     -------
@@ -310,6 +356,19 @@ def simulate(
     DdmpcError
         If the controller cannot be set up for this robot and trajectory.
     """
+    if plant is not None:
+        return _simulate_on(
+            plant,
+            params,
+            config,
+            trajectory,
+            t_end,
+            plant_params=plant_params,
+            plant_substep=plant_substep,
+            initial_offset=initial_offset,
+            noise=noise,
+            load_torque=load_torque,
+        )
     return _simulate(
         params,
         config,
@@ -320,6 +379,48 @@ def simulate(
         initial_offset=initial_offset,
         noise=noise,
         load_torque=load_torque,
+    )
+
+
+def _simulate_on(
+    plant: PlantLike,
+    params: RobotParams,
+    config: MpcConfig,
+    trajectory: Trajectory,
+    t_end: float | None,
+    *,
+    plant_params: RobotParams | None,
+    plant_substep: float,
+    initial_offset: tuple[float, float, float],
+    noise: MeasurementNoise | None,
+    load_torque: tuple[float, float],
+) -> SimulationResult:
+    """:func:`simulate` on a plant object, in Python."""
+    from . import _python_loop
+
+    expect_type("params", params, RobotParams, "a RobotParams")
+    expect_type("config", config, MpcConfig, "an MpcConfig")
+    check_trajectory("trajectory", trajectory)
+    if noise is not None:
+        expect_type("noise", noise, MeasurementNoise, "a MeasurementNoise or None")
+    for name, value, default in (
+        ("plant_params", plant_params, None),
+        ("plant_substep", plant_substep, 1e-4),
+        ("load_torque", tuple(numbers("load_torque", load_torque, 2)), (0.0, 0.0)),
+    ):
+        if value != default:
+            raise _core.InvalidValueError(
+                f"invalid `{name}` = {value!r}: set it on the plant object, not with `plant`"
+            )
+    dx, dy, da = numbers("initial_offset", initial_offset, 3)
+    return _python_loop.run(
+        params,
+        config,
+        trajectory,
+        plant,
+        None if t_end is None else number("t_end", t_end),
+        (dx, dy, da),
+        noise,
     )
 
 

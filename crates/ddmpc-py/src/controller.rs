@@ -251,6 +251,7 @@ fn status_str(py: Python<'_>, s: ddmpc::StepStatus) -> &Bound<'_, pyo3::types::P
         S::InsufficientProgress => intern!(py, "fallback:insufficient_progress"),
         S::NonFiniteSolution => intern!(py, "fallback:non_finite_solution"),
         S::SolverError => intern!(py, "fallback:solver_error"),
+        S::SolverUnavailable => intern!(py, "fallback:solver_unavailable"),
         S::Unsolved => intern!(py, "fallback:unsolved"),
     };
     debug_assert_eq!(out.to_str().ok(), Some(s.as_str()));

@@ -3,7 +3,9 @@
 //! Trajectory tracking of a differential-drive robot by constrained linear time-varying MPC
 //! that sets the two motor voltages (Sharma, Dušek, Honc: *Predictive control of differential
 //! drive mobile robot considering dynamics and kinematics*). The model includes the DC motors'
-//! electrical dynamics, the chassis dynamics and the kinematics; the QP is solved by Clarabel.
+//! electrical dynamics, the chassis dynamics and the kinematics. Each step's QP is solved by
+//! the unconstrained optimum when it meets every row, else by the crate's warm-started dual
+//! active set, with Clarabel behind it (`MpcConfig::solver`).
 //!
 //! The crate is layered, and data flows down the list only:
 //! - [`model`](crate::RobotParams): parameters, dynamics (eqs 1–10), discretisation, the stage
@@ -11,7 +13,9 @@
 //! - reference: trajectories and the reference robot (eqs 14–16) with its dynamic states;
 //! - problem: the prediction (eq 24), one constraint set (eq 26 and the physical limits) and
 //!   the QP forms built from it;
-//! - solvers: the Riccati fast path and Clarabel, behind one interface;
+//! - solvers: the fast path (the unconstrained optimum), the dual active set and Clarabel,
+//!   behind one interface;
+//! - estimation: the offset-free Kalman filter on the stage models;
 //! - [`Controller`], then [`simulate`].
 //!
 //! ```no_run
@@ -23,6 +27,16 @@
 //! ```
 
 #![warn(missing_docs)]
+#![cfg_attr(not(any(feature = "std", test)), no_std)]
+
+extern crate alloc;
+// Without std, `std::` paths in the modules name `core`'s items (`mem`, `fmt`, `f64::consts`).
+#[cfg(not(any(feature = "std", test)))]
+extern crate core as std;
+
+mod clock;
+#[cfg(not(feature = "std"))]
+mod prelude;
 
 mod config;
 mod controller;
@@ -34,10 +48,15 @@ mod model;
 mod problem;
 mod reference;
 mod ring;
+#[cfg(feature = "std")]
 pub mod robustness;
+#[cfg(feature = "std")]
 mod simulation;
 mod solvers;
 
+#[cfg(feature = "std")]
+pub use clock::MonotonicClock;
+pub use clock::{Clock, Deadline, NoClock};
 pub use config::{
     FieldInfo, FieldKind, FieldValue, Formulation, Measured, ModelKind, MpcConfig, MpcSettings,
     Solver, MAX_HORIZON,
@@ -45,9 +64,9 @@ pub use config::{
 pub use controller::{Controller, StepOutput, STATE_LEN};
 pub use error::{Error, Result};
 pub use estimation::{Estimate, DISTURBANCE_NAMES};
-pub use limits::{
-    INTERRUPT_CHECK_INTERVAL, MAX_NOISE, MAX_SAMPLES, MIN_MEASUREMENT_NOISE, PARAM_RANGE,
-};
+#[cfg(feature = "std")]
+pub use limits::INTERRUPT_CHECK_INTERVAL;
+pub use limits::{MAX_NOISE, MAX_SAMPLES, MIN_MEASUREMENT_NOISE, PARAM_RANGE};
 pub use model::discretize::{zoh, DiscreteModel};
 pub use model::dynamics::{
     chassis_force_matrix, com_coupling_forces, dynamics_matrices, load_torque_matrix, steady_state,
@@ -60,7 +79,9 @@ pub use reference::trajectory::{
     sample_phase, Circle, CloneTrajectory, FigureEight, Lemniscate, PaperSCurve, PathPoint,
     PiecewisePolynomial, Trajectory,
 };
+#[cfg(feature = "std")]
 pub use reference::waypoints::Waypoints;
+#[cfg(feature = "std")]
 pub use simulation::{
     simulate, simulate_with, MeasurementNoise, SimulationOptions, SimulationResult,
 };
@@ -80,8 +101,10 @@ pub mod internals {
     pub use crate::problem::sparse::SparseQp;
     pub use crate::problem::{QpData, StepData};
     pub use crate::reference::robot::zero_dynamics_radius;
+    #[cfg(feature = "std")]
     pub use crate::simulation::median;
     pub use crate::solvers::active_set::*;
+    #[cfg(feature = "std")]
     pub use crate::solvers::clarabel::ClarabelQp;
     pub use crate::solvers::dense::ActiveSetPath;
     pub use crate::solvers::riccati::RiccatiPath;
@@ -146,7 +169,10 @@ pub mod internals {
 
     /// An estimator for `kinds` on the controller's stage models: fails when the rank
     /// condition does.
-    pub fn estimator_for(ctrl: &Controller, kinds: Vec<Disturbance>) -> crate::Result<Estimator> {
+    pub fn estimator_for(
+        ctrl: &Controller,
+        kinds: alloc::vec::Vec<Disturbance>,
+    ) -> crate::Result<Estimator> {
         Controller::estimator(
             ctrl.config(),
             ctrl.params(),
