@@ -19,14 +19,14 @@ use crate::limits::MAX_SAMPLES;
 use crate::model::discretize::DiscreteModel;
 use crate::model::dynamics::{dynamics_matrices, load_torque_matrix};
 use crate::model::params::RobotParams;
-use crate::model::stage::{LtvModel, NU};
-use crate::model::window::{Parts, Window};
 use crate::problem::constraints::ConstraintSet;
 use crate::problem::StepData;
 use crate::reference::robot::{wrap_angle, Reference};
 use crate::reference::trajectory::Trajectory;
 use crate::solvers::riccati::RiccatiPath;
 use crate::solvers::{QpSolution, QpSolver, SolvePath, StepStatus};
+use crate::stages::ltv::{LtvModel, NU};
+use crate::stages::window::{Parts, Window};
 
 /// Length of the measured state `[i_L, i_R, ω_L, ω_R, x, y, α]`.
 pub const STATE_LEN: usize = 7;

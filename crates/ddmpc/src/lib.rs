@@ -7,16 +7,20 @@
 //! the unconstrained optimum when it meets every row, else by the crate's warm-started dual
 //! active set, with Clarabel behind it (`MpcConfig::solver`).
 //!
-//! The crate is layered, and data flows down the list only:
-//! - [`model`](crate::RobotParams): parameters, dynamics (eqs 1–10), discretisation, the stage
-//!   models along the reference (eqs 19–20 or the exact error model) and the simulated plant;
+//! The crate is layered: each layer uses only the ones before it in this list
+//! (`tests/layers.rs` checks it), and no two files use each other.
+//! - base: `error`, `limits`, `config`, `clock`, `kernels`, `ring`;
+//! - [`model`](crate::RobotParams): the robot — parameters, dynamics (eqs 1–10),
+//!   discretisation, the response inside a sample, the centre-of-mass terms, the plant;
 //! - reference: trajectories and the reference robot (eqs 14–16) with its dynamic states;
+//! - stages: the stage models along the reference (eqs 19–20 or the exact error model), their
+//!   ring and the rolling window a step reads;
 //! - problem: the prediction (eq 24), one constraint set (eq 26 and the physical limits) and
 //!   the QP forms built from it;
 //! - solvers: the fast path (the unconstrained optimum), the dual active set and Clarabel,
 //!   behind one interface;
 //! - estimation: the offset-free Kalman filter on the stage models;
-//! - [`Controller`], then [`simulate`].
+//! - [`Controller`], then (with `std`) `simulate` and `robustness`.
 //!
 //! ```no_run
 //! use ddmpc::{Controller, MpcConfig, PaperSCurve, RobotParams};
@@ -53,6 +57,7 @@ pub mod robustness;
 #[cfg(feature = "std")]
 mod simulation;
 mod solvers;
+mod stages;
 
 #[cfg(feature = "std")]
 pub use clock::MonotonicClock;
@@ -94,7 +99,6 @@ pub mod internals {
     pub use crate::estimation::disturbance::{offset_free_rank, Disturbance, DisturbanceModel};
     pub use crate::estimation::kalman::{run_kalman_filter, KalmanFilter};
     pub use crate::estimation::{default_disturbances, Estimator};
-    pub use crate::model::stage::{LtvModel, NU};
     pub use crate::problem::condensed::CondensedQp;
     pub use crate::problem::constraints::{Bounded, ConstraintSet};
     pub use crate::problem::prediction::Prediction;
@@ -109,6 +113,7 @@ pub mod internals {
     pub use crate::solvers::dense::ActiveSetPath;
     pub use crate::solvers::riccati::RiccatiPath;
     pub use crate::solvers::QpSolution;
+    pub use crate::stages::ltv::{LtvModel, NU};
     use crate::{Controller, MpcConfig, Reference, Result, RobotParams, Trajectory};
 
     /// The reference at samples `0..n_samples` and the stage models `0..n_samples − 1` of a
@@ -119,7 +124,7 @@ pub mod internals {
         trajectory: &dyn Trajectory,
         n_samples: usize,
     ) -> Result<(Reference, LtvModel)> {
-        crate::model::window::precomputed(params, config, trajectory, n_samples)
+        crate::stages::window::precomputed(params, config, trajectory, n_samples)
     }
 
     /// The controller's stage models.

@@ -8,8 +8,8 @@ use nalgebra::{DMatrix, Matrix4x2};
 
 use super::filter_model::FilterModel;
 use crate::error::{Error, Result};
-use crate::model::stage::LtvModel;
 use crate::reference::robot::Reference;
+use crate::stages::ltv::LtvModel;
 
 /// One integrating disturbance `d⁺ = d`, named by where it enters the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -25,7 +25,7 @@
 use crate::prelude::*;
 
 use crate::config::ModelKind;
-use crate::model::stage::{LtvModel, NU};
+use crate::stages::ltv::{LtvModel, NU};
 
 /// Buffers for the filter's `A(k)` and `B(k)` when they differ from the model's.
 #[derive(Debug, Clone)]

@@ -99,8 +99,8 @@ use nalgebra::{DMatrix, DVector, Matrix2x4};
 
 use crate::config::{Measured, MpcConfig};
 use crate::error::Result;
-use crate::model::stage::LtvModel;
 use crate::reference::robot::{wrap_angle, Reference};
+use crate::stages::ltv::LtvModel;
 use augmented::AugmentedFilter;
 use disturbance::{Disturbance, DisturbanceModel, ALL_DISTURBANCES};
 use filter_model::FilterModel;

@@ -11,11 +11,11 @@ use crate::prelude::*;
 use alloc::collections::BTreeMap;
 
 use crate::config::MpcConfig;
-use crate::model::stage::NU;
 use crate::problem::constraints::{ConstraintSet, SLACK_QUADRATIC};
 use crate::problem::prediction::Prediction;
 use crate::problem::{csc_pattern, QpData, Sliding};
 use crate::reference::Reference;
+use crate::stages::ltv::NU;
 
 /// Where a row's values go: `(column, index into A's values)`, `U` columns first, four bytes
 /// each since every step reads them (below 2³² for any horizon up to `MAX_HORIZON`).

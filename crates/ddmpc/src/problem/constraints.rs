@@ -15,9 +15,9 @@ use crate::prelude::*;
 use crate::config::MpcConfig;
 use crate::error::Result;
 use crate::model::dynamics::ContinuousModel;
-use crate::model::exact::intra_sample_response;
-use crate::model::stage::{LtvModel, NU};
+use crate::model::intra_sample::intra_sample_response;
 use crate::reference::robot::Reference;
+use crate::stages::ltv::{LtvModel, NU};
 
 /// Quadratic weight on each slack, so `P` stays positive definite in the slack block.
 pub(crate) const SLACK_QUADRATIC: f64 = 1e-6;

@@ -12,8 +12,8 @@ pub(crate) mod sparse;
 
 use nalgebra::DMatrix;
 
-use crate::model::stage::LtvModel;
 use crate::reference::Reference;
+use crate::stages::ltv::LtvModel;
 use constraints::ConstraintSet;
 
 /// A window of `len` values that moves on by a fixed offset each step (entry `i` becomes what

@@ -8,10 +8,10 @@ use crate::prelude::*;
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::model::stage::{LtvModel, NU};
 use crate::problem::Sliding;
 #[allow(unused_imports)] // for the docs
 use crate::problem::StepData;
+use crate::stages::ltv::{LtvModel, NU};
 
 /// Predicted incremental states as affine functions of `U = [Δu(k); …; Δu(k+N−1)]`.
 #[derive(Debug, Clone)]

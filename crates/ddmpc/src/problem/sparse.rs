@@ -8,9 +8,9 @@
 use crate::prelude::*;
 
 use crate::config::MpcConfig;
-use crate::model::stage::{LtvModel, NU};
 use crate::problem::constraints::{ConstraintSet, RowSpec, SLACK_QUADRATIC};
 use crate::problem::{csc_pattern, QpData, StepData};
+use crate::stages::ltv::{LtvModel, NU};
 
 /// Where a constraint-matrix entry comes from each step.
 #[derive(Debug, Clone, Copy)]

@@ -27,7 +27,6 @@ use crate::clock::{default_clock, Clock, Deadline};
 
 use crate::config::MpcConfig;
 use crate::error::Result;
-use crate::model::stage::NU;
 use crate::problem::condensed::HessianSlide;
 use crate::problem::constraints::ConstraintSet;
 use crate::problem::QpData;
@@ -36,6 +35,7 @@ use crate::solvers::active_set::{
 };
 use crate::solvers::clarabel::ClarabelQp;
 use crate::solvers::{QpSolution, SolvePath, StepStatus};
+use crate::stages::ltv::NU;
 
 /// The shortest horizon whose factor is slid from the last step's rather than computed
 /// afresh: the rank-three update costs O(n_u²) against the Cholesky's O(n³/6), so it wins

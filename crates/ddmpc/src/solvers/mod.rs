@@ -18,13 +18,13 @@ pub(crate) mod riccati;
 
 use crate::config::MpcConfig;
 use crate::error::Result;
-use crate::model::stage::LtvModel;
 use crate::problem::condensed::CondensedQp;
 use crate::problem::constraints::ConstraintSet;
 use crate::problem::prediction::Prediction;
 use crate::problem::sparse::SparseQp;
 use crate::problem::{QpData, StepData};
 use crate::reference::Reference;
+use crate::stages::ltv::LtvModel;
 use clarabel::ClarabelQp;
 use dense::ActiveSetPath;
 

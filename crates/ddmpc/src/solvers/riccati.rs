@@ -9,10 +9,10 @@
 use crate::prelude::*;
 
 use crate::config::MpcConfig;
-use crate::model::stage::{LtvModel, NU};
 use crate::problem::constraints::ConstraintSet;
 use crate::problem::StepData;
 use crate::reference::Reference;
+use crate::stages::ltv::{LtvModel, NU};
 
 /// Slack in the feasibility check: a row violated by less than this counts as satisfied.
 const FEASIBILITY_TOL: f64 = 1e-9;

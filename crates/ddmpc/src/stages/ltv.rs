@@ -16,11 +16,6 @@ use std::sync::atomic::AtomicU32 as RevisionCounter;
 use nalgebra::DMatrix;
 
 use crate::config::ModelKind;
-use crate::error::Result;
-use crate::model::coupling::CoupledMotors;
-use crate::model::discretize::DiscreteModel;
-use crate::model::exact::ExactStages;
-use crate::reference::robot::{Reference, Sample};
 use crate::ring::RingStart;
 
 /// Number of inputs.
@@ -57,114 +52,7 @@ pub struct LtvModel {
     revision: u64,
 }
 
-/// Writes the stage models one stage at a time: the paper's eq (20) or the exact error model.
-#[derive(Debug, Clone)]
-pub(crate) enum StageBuilder {
-    /// With `com_coupling`, the coupled sample map: its derivatives along the reference robot
-    /// are each stage's motor block.
-    Paper(DiscreteModel, Option<CoupledMotors>),
-    Exact(ExactStages),
-}
-
-impl StageBuilder {
-    /// An empty ring of `capacity` stages of this builder's model.
-    pub fn ring(&self, capacity: usize) -> LtvModel {
-        match self {
-            StageBuilder::Paper(disc, _) => {
-                let mut m = LtvModel::zeros(ModelKind::Paper, 9, 6, capacity);
-                // the pattern of a stage at a generic heading and speed
-                let probe = Sample {
-                    pose: [0.0, 0.0, 1.0],
-                    v: 1.0,
-                    ..Default::default()
-                };
-                paper_stage(m.slot_mut(0), 9, &probe, disc);
-                m.a_structure = m.a[..81].iter().map(|&v| v != 0.0).collect();
-                m.b_structure = m.b[..18].iter().map(|&v| v != 0.0).collect();
-                m
-            }
-            StageBuilder::Exact(e) => e.ring(capacity),
-        }
-    }
-
-    /// Writes stage `k` from the reference at `k` and `k + 1` and appends it to the ring.
-    pub fn push(&self, model: &mut LtvModel, reference: &Reference) -> Result<()> {
-        let k = model.first_stage() + model.n_stages;
-        match self {
-            StageBuilder::Paper(disc, coupled) => {
-                let s = *reference.sample(k);
-                match coupled {
-                    Some(c) => {
-                        let (_, d) = c.advance_with_jacobian(&s.x_d, &reference.u_d(k));
-                        let local = DiscreteModel {
-                            a_d: d.fixed_view::<4, 4>(0, 0).into_owned(),
-                            b_d: d.fixed_view::<4, 2>(0, 4).into_owned(),
-                            ..*disc
-                        };
-                        paper_stage(model.slot_mut(k), 9, &s, &local);
-                    }
-                    None => paper_stage(model.slot_mut(k), 9, &s, disc),
-                }
-            }
-            StageBuilder::Exact(e) => e.stage(model, k, reference)?,
-        }
-        model.commit(k);
-        Ok(())
-    }
-}
-
-/// Eq (20) with `x̄ = [x̄_D, ū_K, x̄_K]`: `x̄_D⁺ = A_d x̄_D + B_d ū`, `ū_K⁺ = C_D x̄_D`,
-/// `x̄_K⁺ = B_K(k) ū_K + A_K(k) x̄_K` (eq 19, forward Euler).
-fn paper_stage(
-    (a, b, _): (&mut [f64], &mut [f64], &mut [f64]),
-    nx: usize,
-    s: &Sample,
-    disc: &DiscreteModel,
-) {
-    let t = disc.sample_time_s;
-    let [_, _, alpha] = s.pose;
-    let v = s.v;
-    let (sn, c) = alpha.sin_cos();
-    let mut set = |r: usize, col: usize, v: f64| a[col * nx + r] = v;
-    for r in 0..4 {
-        for col in 0..4 {
-            set(r, col, disc.a_d[(r, col)]);
-        }
-    }
-    for r in 0..2 {
-        for col in 0..4 {
-            set(4 + r, col, disc.c_d[(r, col)]);
-        }
-    }
-    set(6, 4, c * t);
-    set(7, 4, sn * t);
-    set(8, 5, t);
-    set(6, 6, 1.0);
-    set(7, 7, 1.0);
-    set(8, 8, 1.0);
-    set(6, 8, -v * sn * t);
-    set(7, 8, v * c * t);
-    for r in 0..4 {
-        for col in 0..2 {
-            b[col * nx + r] = disc.b_d[(r, col)];
-        }
-    }
-}
-
 impl LtvModel {
-    /// Eq (20) at every stage the reference allows (`reference.len() − 1`, from its first
-    /// sample), in a ring that holds them all.
-    pub fn paper(reference: &Reference, disc: &DiscreteModel) -> Self {
-        let b = StageBuilder::Paper(*disc, None);
-        let mut m = b.ring(reference.len() - 1);
-        m.start = RingStart::at(reference.first(), m.capacity);
-        for _ in 0..reference.len() - 1 {
-            // the paper model cannot fail
-            let _ = b.push(&mut m, reference);
-        }
-        m
-    }
-
     pub(crate) fn zeros(kind: ModelKind, nx: usize, pose_offset: usize, capacity: usize) -> Self {
         let capacity = capacity.max(1);
         Self {
@@ -205,7 +93,7 @@ impl LtvModel {
     }
 
     /// Records stage `k` (just written) as held, dropping the oldest when full.
-    fn commit(&mut self, k: usize) {
+    pub(crate) fn commit(&mut self, k: usize) {
         debug_assert_eq!(k, self.first_stage() + self.n_stages);
         if self.n_stages == self.capacity {
             self.start.advance(self.capacity);

@@ -23,11 +23,12 @@ use crate::limits::InterruptCheck;
 use crate::model::coupling::CoupledMotors;
 use crate::model::discretize::DiscreteModel;
 use crate::model::dynamics::{dynamics_matrices, ContinuousModel};
-use crate::model::exact::ExactStages;
 use crate::model::params::RobotParams;
-use crate::model::stage::{LtvModel, StageBuilder};
 use crate::reference::robot::{point_from_path, Inversion, Reference};
 use crate::reference::trajectory::Trajectory;
+use crate::stages::builder::StageBuilder;
+use crate::stages::exact::ExactStages;
+use crate::stages::ltv::LtvModel;
 
 /// What every window of one robot and config is computed with.
 #[derive(Debug, Clone)]

@@ -12,56 +12,8 @@ use crate::kernels::dot;
 use crate::model::coupling::{CoupledMotors, SampleJacobian};
 use crate::model::discretize::zoh;
 use crate::model::dynamics::ContinuousModel;
-use crate::model::stage::LtvModel;
 use crate::reference::robot::Reference;
-
-/// Instants inside a sample where the current is bounded: geometric over the electrical
-/// transient, from half the fastest time constant to ten of the slower electrical one.
-pub(crate) fn intra_sample_instants(
-    continuous: &ContinuousModel,
-    sample_time_s: f64,
-    count: usize,
-) -> Vec<f64> {
-    let mut mags: Vec<f64> = continuous
-        .a
-        .complex_eigenvalues()
-        .iter()
-        .map(|e| e.norm())
-        .collect();
-    mags.sort_by(|a, b| b.total_cmp(a));
-    let lo = (0.5 / mags[0].max(1e-12)).min(sample_time_s * 0.5);
-    let hi = (10.0 / mags[1].max(1e-12)).min(sample_time_s).max(lo);
-    if count == 1 {
-        return vec![lo];
-    }
-    (0..count)
-        .map(|m| lo * (hi / lo).powf(m as f64 / (count - 1) as f64))
-        .collect()
-}
-
-/// Rows of `e^{A_D τ}` and of `Γ(τ)` for the two currents.
-pub(crate) type CurrentResponse = ([[f64; 4]; 2], [[f64; 2]; 2]);
-
-/// The currents' response at the instants inside a sample: for each instant `τ`, the current
-/// rows `E` (2×4) of `e^{A_D τ}` and `Γ` (2×2) of `∫₀^τ e^{A_D s} ds B_D`, so that
-/// `i(t_k + τ) = E x_D(t_k) + Γ u(k)` under the held input.
-pub(crate) fn intra_sample_response(
-    continuous: &ContinuousModel,
-    sample_time_s: f64,
-    count: usize,
-) -> Result<Vec<CurrentResponse>> {
-    let a = DMatrix::from_column_slice(4, 4, continuous.a.as_slice());
-    let b = DMatrix::from_column_slice(4, 2, continuous.b.as_slice());
-    intra_sample_instants(continuous, sample_time_s, count)
-        .into_iter()
-        .map(|tau| {
-            let (e, g) = zoh(&a, &b, tau)?;
-            let e_rows = [0, 1].map(|i| [0, 1, 2, 3].map(|c| e[(i, c)]));
-            let g_rows = [0, 1].map(|i| [0, 1].map(|c| g[(i, c)]));
-            Ok((e_rows, g_rows))
-        })
-        .collect()
-}
+use crate::stages::ltv::LtvModel;
 
 /// Panels of one sample for the quadrature: graded over the electrical transient, from
 /// `h·|λ_max| = 0.5` growing by half each panel, up to `T/10` and to `0.5/|λ_min|`, so that every
@@ -419,8 +371,8 @@ mod tests {
     use crate::config::{MpcConfig, MpcSettings};
     use crate::model::dynamics::dynamics_matrices;
     use crate::model::params::RobotParams;
-    use crate::model::window::precomputed;
     use crate::reference::trajectory::PaperSCurve;
+    use crate::stages::window::precomputed;
     use crate::ModelKind;
 
     /// The reference robot and the sensitivities `∂[x̄_D, x̄_K](T)/∂[x̄_D0, x̄_K0, ū]` by plain
