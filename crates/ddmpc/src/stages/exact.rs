@@ -150,7 +150,6 @@ impl ExactStages {
         if let Some(c) = &self.coupled {
             return coupled_stage(c, model, k, reference);
         }
-        let (nx, nu) = (7, 2);
         let (x_r, u_r) = (reference.x_d(k), reference.u_d(k));
         let xi = [x_r[0], x_r[1], x_r[2], x_r[3], u_r[0], u_r[1]];
         let p0 = reference.pose(k);
@@ -215,43 +214,21 @@ impl ExactStages {
             p0[2] + r_end.iter().zip(&xi).map(|(a, b)| a * b).sum::<f64>(),
         );
         let p1 = reference.pose(k + 1);
-        let (am, bm, cm) = model.slot_mut(k);
-        for col in 0..nx {
-            for r in 0..4 {
-                am[col * nx + r] = if col < 4 { self.disc_a[(r, col)] } else { 0.0 };
-            }
-            for r in 0..3 {
-                am[col * nx + 4 + r] = z[(r, col)];
-            }
-        }
-        for col in 0..nu {
-            for r in 0..4 {
-                bm[col * nx + r] = self.disc_b[(r, col)];
-            }
-            for r in 0..3 {
-                bm[col * nx + 4 + r] = z[(r, 7 + col)];
-            }
-        }
-        cm[4] = pose[0] - p1[0];
-        cm[5] = pose[1] - p1[1];
-        cm[6] = pose[2] - p1[2];
-        if cm
-            .iter()
-            .chain(am.iter())
-            .chain(bm.iter())
-            .any(|v| !v.is_finite())
-        {
-            return Err(Error::reference(format!(
-                "exact model is not finite at stage {k}"
-            )));
-        }
-        Ok(())
+        let landing = [pose[0] - p1[0], pose[1] - p1[1], pose[2] - p1[2]];
+        write_stage(
+            model,
+            k,
+            (&self.disc_a, &self.disc_b),
+            &z,
+            [0.0; 4],
+            landing,
+        )
     }
 }
 
 /// Beyond the paper (`com_coupling`): stage `k` as the derivatives of the coupled sample map
 /// along the reference robot, `x_D,r(k)` under `u_D,r(k)`, by the plant's own rule: the
-/// motors' exponential midpoint steps and RK4 on the kinematics fed with their velocities at
+/// motors' ETDRK4 steps and RK4 on the kinematics fed with their velocities at
 /// each sub-step's start, middle and end, differentiated step by step. The affine term is
 /// where the reference robot lands minus sample `k + 1`, as without the coupling.
 fn coupled_stage(
@@ -260,7 +237,6 @@ fn coupled_stage(
     k: usize,
     reference: &Reference,
 ) -> Result<()> {
-    const NX: usize = 7;
     // derivatives by [x̄_D0 (4), x̄_K0 (3), ū (2)]; the motors' own are by [x̄_D0, ū]
     type Row = SMatrix<f64, 1, 9>;
     let wide = |s: &SampleJacobian| -> SMatrix<f64, 2, 9> {
@@ -310,29 +286,49 @@ fn coupled_stage(
         (x, s) = (xe, se);
     }
     let (x1, p1) = (reference.x_d(k + 1), reference.pose(k + 1));
+    let motor_a: Matrix4<f64> = s.fixed_view::<4, 4>(0, 0).into_owned();
+    let motor_b: Matrix4x2<f64> = s.fixed_view::<4, 2>(0, 4).into_owned();
+    write_stage(
+        model,
+        k,
+        (&motor_a, &motor_b),
+        &dpose,
+        [x[0] - x1[0], x[1] - x1[1], x[2] - x1[2], x[3] - x1[3]],
+        [pose[0] - p1[0], pose[1] - p1[1], pose[2] - p1[2]],
+    )
+}
+
+/// Writes stage `k`'s slot: the motor block `(A, B)` (its rows do not depend on the pose),
+/// the kinematic rows `kin = ∂x̄_K(T)/∂[x̄_D0, x̄_K0, ū]` (3×9) and the affine term
+/// `[motor; landing]`; an error when an entry is not finite.
+fn write_stage(
+    model: &mut LtvModel,
+    k: usize,
+    (motor_a, motor_b): (&Matrix4<f64>, &Matrix4x2<f64>),
+    kin: &SMatrix<f64, 3, 9>,
+    motor: [f64; 4],
+    landing: [f64; 3],
+) -> Result<()> {
+    const NX: usize = 7;
     let (am, bm, cm) = model.slot_mut(k);
     for col in 0..NX {
         for r in 0..4 {
-            am[col * NX + r] = if col < 4 { s[(r, col)] } else { 0.0 };
+            am[col * NX + r] = if col < 4 { motor_a[(r, col)] } else { 0.0 };
         }
         for r in 0..3 {
-            am[col * NX + 4 + r] = dpose[(r, col)];
+            am[col * NX + 4 + r] = kin[(r, col)];
         }
     }
     for col in 0..2 {
         for r in 0..4 {
-            bm[col * NX + r] = s[(r, 4 + col)];
+            bm[col * NX + r] = motor_b[(r, col)];
         }
         for r in 0..3 {
-            bm[col * NX + 4 + r] = dpose[(r, 7 + col)];
+            bm[col * NX + 4 + r] = kin[(r, 7 + col)];
         }
     }
-    for r in 0..4 {
-        cm[r] = x[r] - x1[r];
-    }
-    for r in 0..3 {
-        cm[4 + r] = pose[r] - p1[r];
-    }
+    cm[..4].copy_from_slice(&motor);
+    cm[4..].copy_from_slice(&landing);
     if cm
         .iter()
         .chain(am.iter())
