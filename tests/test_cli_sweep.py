@@ -104,7 +104,7 @@ def test_scheduler_address_runs_on_that_cluster(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--grid", "horizon=5"], "invalid `grid` = 'horizon': unknown MpcConfig field"),
+        (["--grid", "horizont=5"], "invalid `grid` = 'horizont': unknown MpcConfig field"),
         (["--grid", "N"], "invalid `--grid` = 'N': expected NAME=VALUE"),
         (["--grid", "N=five"], "invalid `N` = 'five'"),
         (["--perturb", "-0.1"], "invalid `perturb` = -0.1: must be >= 0"),

@@ -7,6 +7,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 import pytest
 
 import ddmpc_rs as dd
@@ -61,9 +62,9 @@ def test_fig6_closes_the_circles_lap(params: dd.RobotParams) -> None:
     ref = lines(ax)["reference"]
     np.testing.assert_allclose(ref[0], ref[-1], atol=1e-9)
     np.testing.assert_allclose(np.hypot(ref[:, 0], ref[:, 1]), 1.5, rtol=1e-12)
-    # A perfect start gives an error of 1e-12 m: shown as such, not as "0.0 mm".
+    # A perfect start leaves 1e-12 m of round-off: shown as "< 1 µm", not "0.0 mm" or "1e-12".
     assert res.rms_position_error < 1e-9
-    assert "0.0 mm" not in ax.get_title() and "e-" in ax.get_title()
+    assert "RMS error < 1 µm" in ax.get_title() and "e-" not in ax.get_title()
     plt.close(fig)
 
 
@@ -138,7 +139,9 @@ def test_tracking_error_figure(paper_run: dd.SimulationResult) -> None:
         (0.0123, "12.3 mm"),
         (0.00083, "830 µm"),
         (1.347, "1.35 m"),
-        (4.8e-13, "4.8e-13 m"),
+        (4.2e-6, "4.2 µm"),
+        (4.8e-13, "< 1 µm"),
+        (-3e-9, "< 1 µm"),
         (0.0, "0 m"),
     ],
 )
@@ -265,4 +268,89 @@ def test_offset_free_figure_plots_both_runs_errors() -> None:
     # the estimate removes the standing error the plant's asymmetry leaves
     late = runs[True].t >= 10.0
     assert np.max(got["offset-free"][late, 1]) < 0.1 * np.min(got["without offset-free"][late, 1])
+    plt.close(fig)
+
+
+def test_axes_stay_plain_when_the_error_is_round_off(params: dd.RobotParams) -> None:
+    from matplotlib.figure import Figure
+
+    # the nominal circle: the error, the speeds and the currents are constant to 1e-12
+    res = dd.simulate(params, dd.MpcConfig(), dd.trajectory.circle(radius=1.5))
+    assert res.max_position_error < 1e-9
+    for make, size in zip(plotting.MAKERS, plotting.SIZES, strict=True):
+        fig, axes = make(res, Figure(figsize=size))
+        fig.canvas.draw()
+        for ax in np.atleast_1d(axes):
+            for axis in (ax.xaxis, ax.yaxis):
+                assert axis.get_offset_text().get_text() == "", (make.__name__, ax.get_ylabel())
+            labels = [t.get_text() for t in ax.get_yticklabels() if t.get_text()]
+            assert len(set(labels)) == len(labels) >= 2, (make.__name__, labels)
+    fig, axes = plotting.plot_tracking_error(res, Figure())
+    texts = [t.get_text() for t in axes[0].texts]
+    assert "error < 1 µm throughout" in texts
+    assert "< 1 µm" in axes[0].get_title()
+
+
+def test_animation_is_800_px_and_its_axes_fill_the_frame(
+    paper_run: dd.SimulationResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from PIL import Image
+
+    monkeypatch.setattr(plotting, "MAX_FRAMES", 2)
+    path = plotting.animate(paper_run, tmp_path / "s.gif", progress=False)
+    with Image.open(path) as im:
+        assert max(im.size) >= 800, im.size
+    # the S is five times as tall as wide: its axes still fill the frame's width
+    fig, ax, parts, *_ = plotting.animation_figure(paper_run)
+    fig.canvas.draw()
+    box = ax.get_position()
+    assert box.width > 0.8 and box.height > 0.75
+    # the robot: at least 2 % of the frame's long side
+    plotting._place_robot(parts, *paper_run.state[0, 4:7])
+    body = parts["body"].get_window_extent()
+    assert max(body.width, body.height) > 0.02 * max(fig.bbox.width, fig.bbox.height)
+
+
+def sweep_table() -> pd.DataFrame:
+    return dd.sweep(
+        dd.RobotParams(),
+        dd.MpcConfig(),
+        "circle",
+        samples=3,
+        perturb=0.0,
+        seed=0,
+        t_end=1.0,
+        grid={"N": [5, 8]},
+    )
+
+
+def test_sweep_figures_keep_their_titles_whole(paper_run: dd.SimulationResult) -> None:
+    from ddmpc_rs import sweep_plots
+
+    table = sweep_table()
+    inputs = ["trajectory", "N"]
+    rms_fig, rms_ax = sweep_plots.plot_ecdf(table, "rms_position_error_m", "RMS [m]", inputs)
+    rms_ax.set_title("RMS position error of 6 runs")  # as save_sweep_figures does: after
+    figures = [
+        (rms_fig, rms_ax.title),
+        (lambda f, a: (f, a.title))(*sweep_plots.plot_peak_current(table, inputs)),
+    ]
+    worst, _ = sweep_plots.plot_worst_run(paper_run, "Worst run 0 of 6: RMS error 12 mm")
+    figures.append((worst, worst._suptitle))
+    for fig, title in figures:
+        fig.canvas.draw()
+        box = title.get_window_extent()
+        assert title.get_text()
+        assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1, title.get_text()
+        assert fig.bbox.y0 <= box.y0 and box.y1 <= fig.bbox.y1, title.get_text()
+        plt.close(fig)
+    # errors at round-off (nominal robots on the circle): no offset on the axis
+    assert table["rms_position_error_m"].max() < 1e-9
+    fig, ax = sweep_plots.plot_ecdf(
+        table, "rms_position_error_m", "RMS [m]", inputs, round_off=(1e-6, "1 µm")
+    )
+    fig.canvas.draw()
+    assert ax.xaxis.get_offset_text().get_text() == ""
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["0", "1 µm"]
+    assert "every run < 1 µm" in [t.get_text() for t in ax.texts]
     plt.close(fig)

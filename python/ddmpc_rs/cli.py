@@ -14,7 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from . import _core, identify_cli, sweep_cli, trajectory
-from .config import MpcConfig
+from ._cli_options import Parser, add_config_options, config_from_args, quiet_broken_pipe
+from ._toml import load_table
 from .params import RobotParams
 from .plotting import FORMATS
 from .simulation import SimulationResult, simulate
@@ -32,9 +33,7 @@ PROGRESS_AFTER_S = 1.0
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="ddmpc", description="Model predictive control of a differential-drive robot."
-    )
+    p = Parser(prog="ddmpc", description="Model predictive control of a differential-drive robot.")
     p.add_argument("--version", action="version", version=f"ddmpc {_core.__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser(
@@ -64,14 +63,6 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="end time [s] (default: the trajectory's duration)",
     )
-    s.add_argument(
-        "--config",
-        type=Path,
-        default=None,
-        metavar="FILE.toml",
-        help="controller settings (MpcConfig names as keys, top level or under [mpc]); "
-        "options given here override the file",
-    )
     add_config_options(s)
     s.add_argument(
         "--params",
@@ -79,6 +70,21 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         metavar="FILE.toml",
         help="robot parameters (paper symbols as keys); others keep defaults",
+    )
+    s.add_argument(
+        "--plant-params",
+        type=Path,
+        default=None,
+        metavar="FILE.toml",
+        help="the simulated robot's parameters where they differ from the controller's "
+        "model (--params); others keep the model's",
+    )
+    s.add_argument(
+        "--initial-offset",
+        type=_offset,
+        default=(0.0, 0.0, 0.0),
+        metavar="DX,DY,DALPHA",
+        help="start this far from the reference's initial pose [m, m, rad] (default: 0,0,0)",
     )
     s.add_argument("--no-figures", action="store_true", help="write the CSV only")
     s.add_argument(
@@ -118,61 +124,14 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-#: Short spellings kept for the most used settings.
-ALIASES = {"N": ["-N", "--horizon"], "T": ["-T", "--sample-time"]}
-ALIASES["current_limit_between_samples"] = ["--between-samples"]
+def _offset(text: str) -> tuple[float, float, float]:
+    vals = tuple(float(v) for v in text.split(","))
+    if len(vals) != 3:
+        raise argparse.ArgumentTypeError("expected 3 comma-separated numbers")
+    return vals[0], vals[1], vals[2]
 
 
-def _floats(n: int) -> Callable[[str], tuple[float, ...]]:
-    def parse(text: str) -> tuple[float, ...]:
-        vals = tuple(float(v) for v in text.split(","))
-        if len(vals) != n:
-            raise argparse.ArgumentTypeError(f"expected {n} comma-separated numbers")
-        return vals
-
-    return parse
-
-
-def _optional_float(text: str) -> float | None:
-    return None if text.lower() == "none" else float(text)
-
-
-def add_config_options(p: argparse.ArgumentParser) -> None:
-    """One option per setting of the core's schema (``--max-current`` sets ``max_current``);
-    unset options keep the schema's default."""
-    g = p.add_argument_group("controller settings (MpcConfig)")
-    for name, kind, unit, doc in _core.CONFIG_FIELDS:
-        flags = ["--" + name.replace("_", "-"), *ALIASES.get(name, [])]
-        default = _core.DEFAULT_CONFIG[name]
-        help_text = f"{doc}{f' [{unit}]' if unit else ''} (default: {default})"
-        kw: dict[str, Any] = {"dest": f"cfg_{name}", "default": None, "help": help_text}
-        if kind == "bool":
-            g.add_argument(*flags, action=argparse.BooleanOptionalAction, **kw)
-            continue
-        if kind == "float":
-            kw["type"] = float
-        elif kind == "optional_float":
-            kw["type"] = _optional_float
-            kw["metavar"] = "X|none"
-        elif kind == "int":
-            kw["type"] = int
-        elif kind.startswith("floats"):
-            kw["type"] = _floats(int(kind.removeprefix("floats")))
-            kw["metavar"] = ",".join(["X"] * int(kind.removeprefix("floats")))
-        elif kind.startswith("choice:"):
-            kw["choices"] = kind.removeprefix("choice:").split("|")
-        g.add_argument(*flags, **kw)
-
-
-def config_from_args(args: argparse.Namespace) -> MpcConfig:
-    """The settings of ``--config FILE`` with the options given on the command line."""
-    base = MpcConfig.from_toml(args.config) if getattr(args, "config", None) else MpcConfig()
-    changes = {
-        name: getattr(args, f"cfg_{name}")
-        for name, *_ in _core.CONFIG_FIELDS
-        if getattr(args, f"cfg_{name}") is not None
-    }
-    return base.replace(**changes)
+_offset.__name__ = "DX,DY,DALPHA"
 
 
 def check_out_dir(out: Path) -> None:
@@ -222,6 +181,12 @@ class _Progress:
 
 def _run(args: argparse.Namespace, out: Path) -> SimulationResult:
     params = RobotParams.from_toml(args.params) if args.params else RobotParams()
+    plant = None
+    if args.plant_params:
+        table = load_table(args.plant_params, "robot")
+        plant = RobotParams.from_mapping(
+            {**params.to_dict(), **table}, source=str(args.plant_params)
+        )
     config = config_from_args(args)
     if args.trajectory == "circle" and args.t_end is not None:
         traj = trajectory.circle(duration=args.t_end)  # a circle can run for any time
@@ -237,6 +202,10 @@ def _run(args: argparse.Namespace, out: Path) -> SimulationResult:
     steps = math.floor(t_end / config.T + 1e-9) + 1 if math.isfinite(t_end) else 0
     # the arguments are good: now `out`, so that a bad one fails before the run
     check_out_dir(out)
+    if args.animate is not None:
+        from .plotting import check_animation_path
+
+        check_animation_path(_in_out(Path(args.animate), out))  # no ffmpeg: fails here
     bag = _bag_path(args, out)
     if bag is not None:
         if bag.exists():
@@ -245,14 +214,23 @@ def _run(args: argparse.Namespace, out: Path) -> SimulationResult:
 
         _rosbags()  # fails here, before the run, without rosbags
     with _Progress(steps):
-        return simulate(params, config, traj, t_end)
+        return simulate(
+            params,
+            config,
+            traj,
+            t_end,
+            plant_params=plant,
+            initial_offset=args.initial_offset,
+        )
+
+
+def _in_out(path: Path, out: Path) -> Path:
+    """A bare file name goes into ``out``."""
+    return path if path.parent != Path() else out / path
 
 
 def _bag_path(args: argparse.Namespace, out: Path) -> Path | None:
-    if args.rosbag is None:
-        return None
-    bag: Path = args.rosbag
-    return bag if bag.parent != Path() else out / bag
+    return None if args.rosbag is None else _in_out(args.rosbag, out)
 
 
 def _print_metrics(m: dict[str, Any], files: Sequence[Path]) -> None:
@@ -288,8 +266,7 @@ def simulate_command(args: argparse.Namespace) -> int:
     if args.animate is not None:
         from .plotting import animate
 
-        target = Path(args.animate)
-        files.append(animate(res, target if target.parent != Path() else out / target))
+        files.append(animate(res, _in_out(Path(args.animate), out)))
     bag = _bag_path(args, out)
     if bag is not None:
         files.append(res.to_rosbag(bag, args.rosbag_storage))
@@ -308,23 +285,39 @@ def simulate_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Runs ``ddmpc``. A user error (a bad value or file, an unwritable ``--out``, a missing
-    optional package) is one line on stderr and status 2; Ctrl-C is status 130; neither
-    prints a traceback."""
-    args = _parser().parse_args(argv)
+def _dispatch(argv: Sequence[str] | None) -> int:
     try:
+        args = _parser().parse_args(argv)
         if args.command == "sweep":
             return sweep_cli.sweep_command(args)
         if args.command == "identify":
             return identify_cli.identify_command(args)
         return simulate_command(args)
+    except BrokenPipeError:
+        raise
     except (_core.InvalidValueError, _core.DdmpcError, OSError, MemoryError, ImportError) as e:
         print(f"ddmpc: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("ddmpc: interrupted", file=sys.stderr)
         return 130
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs ``ddmpc``. An argument error is one line and a pointer to ``--help`` on stderr,
+    a user error (a bad value or file, an unwritable ``--out``, a missing optional package)
+    one line; both exit with status 2. Ctrl-C is status 130, a closed stdout
+    (``ddmpc simulate | head``) a quiet 141; none prints a traceback."""
+    try:
+        try:
+            code = _dispatch(argv)
+        except SystemExit as e:  # --help, --version and argument errors
+            code = e.code if isinstance(e.code, int) else int(e.code is not None)
+        # a closed pipe shows here, not in the interpreter's last flush
+        sys.stdout.flush()
+        return code
+    except BrokenPipeError:
+        return quiet_broken_pipe()
 
 
 if __name__ == "__main__":

@@ -56,22 +56,47 @@ def _figure(fig: Figure | None, **kw: Any) -> Figure:
     return plt.figure(**kw)
 
 
-def _finish(ax: Axes, ylabel: str) -> None:
+def _finish(ax: Axes, ylabel: str, floor: float = 1e-6) -> None:
+    _plain_axis(ax, floor)
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")
 
 
+#: Lengths below this are round-off to a figure: shown as "< 1 µm" [m].
+ROUND_OFF_M = 1e-6
+
+
 def format_length(x_m: float) -> str:
     """A length with three significant digits in a unit that fits: ``12.3 mm``, ``830 µm``;
-    below a nanometre, metres in scientific notation (``4.8e-13 m``), never ``0.0 mm``."""
+    below :data:`ROUND_OFF_M` (a perfect start leaves 1e-12 m of round-off) ``< 1 µm``, never
+    ``0.0 mm`` nor ``1.3e-12 m``."""
     a = abs(x_m)
     if a == 0:
         return "0 m"
-    for scale, unit in ((1.0, "m"), (1e-3, "mm"), (1e-6, "µm"), (1e-9, "nm")):
+    if a < ROUND_OFF_M:
+        return "< 1 µm"
+    for scale, unit in ((1.0, "m"), (1e-3, "mm")):
         if a >= scale:
             return f"{x_m / scale:.3g} {unit}"
-    return f"{x_m:.2g} m"
+    return f"{x_m / 1e-6:.3g} µm"
+
+
+def _plain_axis(ax: Axes, floor: float) -> None:
+    """No offset on the y axis ("1e-12+2.25"), and a span of at least ``floor`` (at least
+    1e-3 of the values' size): a constant at round-off reads as a constant."""
+    from matplotlib.ticker import ScalarFormatter
+
+    if ax.get_yscale() != "linear":
+        return
+    lo, hi = ax.get_ylim()
+    least = max(floor, 1e-3 * max(abs(lo), abs(hi)))
+    if hi - lo < least:
+        mid = 0.5 * (lo + hi)
+        ax.set_ylim(mid - 0.5 * least, mid + 0.5 * least)
+    fmt = ScalarFormatter(useOffset=False)
+    fmt.set_powerlimits((-4, 5))
+    ax.yaxis.set_major_formatter(fmt)
 
 
 def _fine_times(res: SimulationResult, *, to_end: bool = False) -> np.ndarray:
@@ -283,6 +308,16 @@ def plot_tracking_error(
         linewidth=0.9,
         label=f"RMS {format_length(res.rms_position_error)}",
     )
+    if res.max_position_error < ROUND_OFF_M:
+        axes[0].set_ylim(0.0, 1.0)  # round-off only: an axis of 0-1 mm
+        axes[0].text(
+            0.5,
+            0.5,
+            "error < 1 µm throughout",
+            transform=axes[0].transAxes,
+            ha="center",
+            va="center",
+        )
     _finish(axes[0], "error [mm]")
     axes[0].set_title(
         f"Tracking error (max {format_length(res.max_position_error)})", fontsize="medium"
@@ -290,7 +325,7 @@ def plot_tracking_error(
     heading = np.angle(np.exp(1j * (res.state[:, 6] - res.reference[:, 2])))
     axes[1].plot(res.t, np.degrees(heading), color="C3", marker=".", label=r"$\alpha-\alpha_r$")
     axes[1].axhline(0.0, color="0.6", linewidth=0.8)
-    _finish(axes[1], "heading error [deg]")
+    _finish(axes[1], "heading error [deg]", floor=0.1)
     axes[1].set_xlabel("t [s]")
     fig.tight_layout()
     return fig, axes
@@ -541,12 +576,94 @@ def _place_robot(parts: dict[str, Any], x: float, y: float, a: float) -> None:
     )
 
 
+def check_animation_path(path: str | os.PathLike[str]) -> str:
+    """The format of an animation written to ``path``, ``"gif"`` or ``"mp4"``, once its
+    writer is known to be there (Pillow, ffmpeg on ``PATH``): the check :func:`animate`
+    makes first, for a caller to make before the run it animates.
+
+    Raises
+    ------
+    InvalidValueError
+        If the suffix is not ``.gif`` or ``.mp4``, or ``.mp4`` is asked for without ffmpeg.
+    """
+    from matplotlib import animation
+
+    out = Path(path)
+    suffix = out.suffix.lower()
+    if suffix == ".gif":
+        try:
+            import PIL  # noqa: F401
+        except ImportError as e:  # pragma: no cover - Pillow is a dependency
+            raise _core.InvalidValueError(
+                f"invalid `path` = {str(out)!r}: GIF needs Pillow (pip install pillow)"
+            ) from e
+        return "gif"
+    if suffix == ".mp4":
+        if not animation.writers.is_available("ffmpeg"):
+            raise _core.InvalidValueError(
+                f"invalid `path` = {str(out)!r}: MP4 needs ffmpeg on PATH; write a .gif instead"
+            )
+        return "mp4"
+    raise _core.InvalidValueError(f"invalid `path` = {str(out)!r}: the suffix must be .gif or .mp4")
+
+
+#: Height of an animation's frame [in]; at the default 100 dpi its long side is at least
+#: 840 px.
+ANIMATION_HEIGHT_IN = 8.4
+
+
+def animation_figure(
+    res: SimulationResult, robot_scale: float | None = None
+) -> tuple[Figure, Axes, dict[str, Any], Any, Any, Any]:
+    """The figure :func:`animate` draws its frames on: the path's axes fill the frame
+    (the limits widen to the frame's shape), the robot drawn large enough to be seen.
+    Returns the figure, the axes, the robot's patches, the trail, the target marker and
+    the text above the axes."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    ref = _reference_points(res, _fine_times(res, to_end=True))
+    ref_xy = res.reference[:, :2] if ref is None else ref[:, :2]
+    xy = np.vstack([ref_xy, res.state[:, 4:6]])
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    extent = float(max(hi - lo))
+    p = res.params if res.plant_params is None else res.plant_params
+    width = 0.8 * (p.lL + p.lR)  # the body's width, see _place_robot
+    scale = robot_scale if robot_scale is not None else max(1.0, 0.08 * extent / width)
+    pad = 0.05 * extent + scale * width
+    lo, hi = lo - pad, hi + pad
+    # A frame shaped like the path, within bounds a title and legend fit in; the axes fill
+    # it, their limits widened to its shape.
+    ratio = float(np.clip((hi[0] - lo[0]) / (hi[1] - lo[1]), 0.75, 1.6))
+    fig = Figure(figsize=(ANIMATION_HEIGHT_IN * ratio * 0.92, ANIMATION_HEIGHT_IN))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.plot(ref_xy[:, 0], ref_xy[:, 1], label="reference", **{**REF, "zorder": 2})
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, alpha=0.3)
+    (trail,) = ax.plot([], [], color="C0", linewidth=1.6, label="robot's trail", zorder=3)
+    (target,) = ax.plot(
+        [], [], "x", color="C3", markersize=6, mew=1.5, label="reference point", zorder=4
+    )
+    parts = _robot_patches(ax, p, scale)
+    fig.legend(loc="lower center", ncol=3, fontsize="small", frameon=False)
+    shown = f", robot drawn {scale:.0f}x larger" if scale > 1.5 else ""
+    fig.suptitle(f"{res.config.model} model, N = {res.config.N}{shown}", fontsize="medium")
+    info = ax.set_title("", fontsize="small", family="monospace")
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.88, bottom=0.11)
+    return fig, ax, parts, trail, target, info
+
+
 def animate(
     res: SimulationResult,
     path: str | os.PathLike[str],
     *,
     fps: float | None = None,
-    dpi: float = 80,
+    dpi: float = 100,
     robot_scale: float | None = None,
     progress: bool | None = None,
 ) -> Path:
@@ -564,7 +681,8 @@ def animate(
         Frames per second (rounded to a whole number); by default the animation plays in
         real time (capped at 30 fps).
     dpi : float
-        Resolution; the frame is 6.4 inches high, its width follows the path's shape.
+        Resolution; the frame is :data:`ANIMATION_HEIGHT_IN` inches high (840 px at the
+        default 100 dpi), its width follows the path's shape.
     robot_scale : float, optional
         How much larger than life the robot is drawn; by default enough to be seen at the
         path's scale (the title gives the factor).
@@ -583,73 +701,25 @@ def animate(
         ``fps``, ``dpi`` or ``robot_scale`` is not a positive number.
     """
     from matplotlib import animation
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
 
     out = Path(path)
-    suffix = out.suffix.lower()
     for name, v in (("fps", fps), ("dpi", dpi), ("robot_scale", robot_scale)):
         if v is not None and (
             isinstance(v, bool) or not isinstance(v, int | float) or not (0 < v < 1e4)
         ):
             raise _core.InvalidValueError(f"invalid `{name}` = {v!r}: must be a positive number")
-    writer: animation.AbstractMovieWriter
     step = max(1, math.ceil(len(res) / MAX_FRAMES))
     frames = list(range(0, len(res), step))
     if frames[-1] != len(res) - 1:
         frames.append(len(res) - 1)
     rate = max(1, round(fps if fps is not None else min(30.0, 1.0 / (res.config.T * step))))
-    if suffix == ".gif":
-        try:
-            import PIL  # noqa: F401
-        except ImportError as e:  # pragma: no cover - Pillow is a dependency
-            raise _core.InvalidValueError(
-                f"invalid `path` = {str(out)!r}: GIF needs Pillow (pip install pillow)"
-            ) from e
+    writer: animation.AbstractMovieWriter
+    if check_animation_path(out) == "gif":
         writer = animation.PillowWriter(fps=rate)
-    elif suffix == ".mp4":
-        if not animation.writers.is_available("ffmpeg"):
-            raise _core.InvalidValueError(
-                f"invalid `path` = {str(out)!r}: MP4 needs ffmpeg on PATH; write a .gif instead"
-            )
-        writer = animation.FFMpegWriter(fps=rate)
     else:
-        raise _core.InvalidValueError(
-            f"invalid `path` = {str(out)!r}: the suffix must be .gif or .mp4"
-        )
+        writer = animation.FFMpegWriter(fps=rate)
 
-    ref = _reference_points(res, _fine_times(res, to_end=True))
-    ref_xy = res.reference[:, :2] if ref is None else ref[:, :2]
-    xy = np.vstack([ref_xy, res.state[:, 4:6]])
-    lo, hi = xy.min(axis=0), xy.max(axis=0)
-    extent = float(max(hi - lo))
-    p = res.params if res.plant_params is None else res.plant_params
-    width = 0.8 * (p.lL + p.lR)  # the body's width, see _place_robot
-    scale = robot_scale if robot_scale is not None else max(1.0, 0.08 * extent / width)
-    pad = 0.05 * extent + scale * width
-    lo, hi = lo - pad, hi + pad
-    # A frame shaped like the path, within sensible bounds.
-    ratio = float(np.clip((hi[0] - lo[0]) / (hi[1] - lo[1]), 0.45, 2.2))
-    fig = Figure(figsize=(max(4.4, 1.2 + 4.6 * ratio), 6.4))
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    ax.plot(ref_xy[:, 0], ref_xy[:, 1], label="reference", **{**REF, "zorder": 2})
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
-    ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.grid(True, alpha=0.3)
-    (trail,) = ax.plot([], [], color="C0", linewidth=1.6, label="robot's trail", zorder=3)
-    (target,) = ax.plot(
-        [], [], "x", color="C3", markersize=6, mew=1.5, label="reference point", zorder=4
-    )
-    parts = _robot_patches(ax, p, scale)
-    fig.legend(loc="lower center", ncol=3, fontsize="small", frameon=False)
-    shown = f", robot drawn {scale:.0f}x larger" if scale > 1.5 else ""
-    fig.suptitle(f"{res.config.model} model, N = {res.config.N}{shown}", fontsize="medium")
-    info = ax.set_title("", fontsize="small", family="monospace")
-    fig.subplots_adjust(left=0.14, right=0.97, top=0.86, bottom=0.16)
+    fig, _, parts, trail, target, info = animation_figure(res, robot_scale)
     bar = _Progress(len(frames), progress)
     err = res.position_error
     out.parent.mkdir(parents=True, exist_ok=True)

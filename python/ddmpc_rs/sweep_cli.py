@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from .config import MpcConfig
+from ._cli_options import add_config_options, config_from_args, field_for
 from .params import RobotParams
 from .simulation import MeasurementNoise
 from .sweep import BACKENDS, CONNECT_TIMEOUT_S, TRAJECTORY_BUILDERS, plan_sweep
@@ -47,9 +47,10 @@ def add_parser(sub: Any) -> None:
         action="append",
         default=[],
         metavar="FIELD=V1,V2,...",
-        help="MpcConfig field and the values to try; repeat for a product grid. Values: "
-        "numbers, none, true/false, words; a tuple as 1:10:10 (e.g. --grid N=5,10,20 "
-        "--grid max_current=none,4 --grid Qy=1:10:10,10:100:100)",
+        help="MpcConfig field (or its option: horizon, max-current) and the values to try; "
+        "repeat for a product grid; it overrides that field's option. Values: numbers, none, "
+        "true/false, words; a tuple as 1:10:10 (e.g. --grid N=5,10,20 "
+        "--grid max-current=none,4 --grid Qy=1:10:10,10:100:100)",
     )
     s.add_argument(
         "--trajectory",
@@ -97,6 +98,7 @@ def add_parser(sub: Any) -> None:
         "--out", type=Path, default=Path("ddmpc-sweep"), help="output directory (./ddmpc-sweep)"
     )
     s.add_argument("--no-figures", action="store_true", help="write the table only")
+    add_config_options(s)
 
 
 def _value(text: str) -> Any:
@@ -123,10 +125,12 @@ def _pairs(option: str, text: str) -> tuple[str, str]:
 
 
 def parse_grid(items: list[str]) -> dict[str, list[Any]]:
-    """``["N=5,10", "max_current=none,4"]`` as ``{"N": [5, 10], "max_current": [None, 4]}``."""
+    """``["N=5,10", "max_current=none,4"]`` as ``{"N": [5, 10], "max_current": [None, 4]}``;
+    a field may be named by its option too (``horizon=5,10``, ``max-current=none,4``)."""
     grid: dict[str, list[Any]] = {}
     for item in items:
-        name, values = _pairs("--grid", item)
+        spelling, values = _pairs("--grid", item)
+        name = field_for(spelling)
         if name in grid:
             raise _core.InvalidValueError(f"invalid `--grid` = {item!r}: {name} given twice")
         grid[name] = [_value(v) for v in values.split(",")]
@@ -191,7 +195,7 @@ def sweep_command(args: argparse.Namespace) -> int:
         )
     plan = plan_sweep(
         params,
-        MpcConfig(),
+        config_from_args(args),
         args.trajectory or ["paper"],
         samples=args.samples,
         perturb=parse_perturb(args.perturb),

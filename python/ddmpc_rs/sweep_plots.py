@@ -22,12 +22,15 @@ if TYPE_CHECKING:
 FILENAMES = ("sweep_rms_error.png", "sweep_peak_current.png", "sweep_worst_run.png")
 #: Input columns that never define a group of runs (they vary from sample to sample).
 _PER_SAMPLE = {"run", "sample", "noise_seed"}
+#: Below this a length is round-off to a figure.
+_ROUND_OFF = (1e-6, "1 µm")
 
 
 def _figure(**kw: Any) -> Figure:
+    """A pyplot figure laid out when drawn (titles set after this function stay whole)."""
     import matplotlib.pyplot as plt
 
-    return plt.figure(**kw)
+    return plt.figure(layout="constrained", **kw)
 
 
 def groups(table: pd.DataFrame, inputs: list[str]) -> dict[str, pd.DataFrame]:
@@ -49,9 +52,16 @@ def _ecdf(ax: Axes, values: np.ndarray, **kw: Any) -> None:
 
 
 def plot_ecdf(
-    table: pd.DataFrame, column: str, xlabel: str, inputs: list[str]
+    table: pd.DataFrame,
+    column: str,
+    xlabel: str,
+    inputs: list[str],
+    *,
+    round_off: tuple[float, str] | None = None,
 ) -> tuple[Figure, Axes]:
-    """Empirical CDF of ``column``, one curve per group of :func:`groups`."""
+    """Empirical CDF of ``column``, one curve per group of :func:`groups`. With
+    ``round_off = (1e-6, "1 µm")``, a column whose every value is below 1e-6 has an axis
+    from 0 to 1 µm that says so, not an axis of round-off."""
     fig = _figure(figsize=(6.5, 4.2))
     ax = fig.add_subplot(1, 1, 1)
     for label, part in groups(table, inputs).items():
@@ -61,7 +71,11 @@ def plot_ecdf(
     ax.set_ylim(0, 1.02)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="lower right", fontsize="small")
-    fig.tight_layout()
+    ax.ticklabel_format(axis="x", useOffset=False)  # no "1e-12+2.25" at round-off
+    if round_off is not None and float(np.nanmax(np.abs(table[column]))) < round_off[0]:
+        ax.set_xlim(0.0, round_off[0])
+        ax.set_xticks([0.0, round_off[0]], labels=["0", round_off[1]])
+        ax.text(0.5, 0.5, f"every run < {round_off[1]}", transform=ax.transAxes, ha="center")
     return fig, ax
 
 
@@ -92,8 +106,8 @@ def plot_worst_run(res: SimulationResult, title: str) -> tuple[Figure, tuple[Axe
     err.set_ylabel("position error [mm]")
     for ax in (path, err):
         ax.grid(True, alpha=0.3)
+    err.ticklabel_format(axis="y", useOffset=False)
     fig.suptitle(title, fontsize="medium")
-    fig.tight_layout()
     return fig, (path, err)
 
 
@@ -109,7 +123,9 @@ def save_sweep_figures(
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    rms_fig, rms_ax = plot_ecdf(table, "rms_position_error_m", "RMS position error [m]", inputs)
+    rms_fig, rms_ax = plot_ecdf(
+        table, "rms_position_error_m", "RMS position error [m]", inputs, round_off=_ROUND_OFF
+    )
     rms_ax.set_title(f"RMS position error of {len(table)} runs")
     figures = [rms_fig, plot_peak_current(table, inputs)[0], plot_worst_run(worst, worst_title)[0]]
     paths = []
