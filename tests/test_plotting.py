@@ -292,7 +292,10 @@ def test_axes_stay_plain_when_the_error_is_round_off(params: dd.RobotParams) -> 
 
 
 def test_animation_is_800_px_and_its_axes_fill_the_frame(
-    paper_run: dd.SimulationResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    paper_run: dd.SimulationResult,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    caplog: pytest.LogCaptureFixture,
 ) -> None:
     from PIL import Image
 
@@ -300,6 +303,7 @@ def test_animation_is_800_px_and_its_axes_fill_the_frame(
     path = plotting.animate(paper_run, tmp_path / "s.gif", progress=False)
     with Image.open(path) as im:
         assert max(im.size) >= 800, im.size
+    assert not caplog.records  # no "Ignoring fixed y limits" from matplotlib
     # the S is five times as tall as wide: its axes still fill the frame's width
     fig, ax, parts, *_ = plotting.animation_figure(paper_run)
     fig.canvas.draw()

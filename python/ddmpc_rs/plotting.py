@@ -635,13 +635,20 @@ def animation_figure(
     # A frame shaped like the path, within bounds a title and legend fit in; the axes fill
     # it, their limits widened to its shape.
     ratio = float(np.clip((hi[0] - lo[0]) / (hi[1] - lo[1]), 0.75, 1.6))
-    fig = Figure(figsize=(ANIMATION_HEIGHT_IN * ratio * 0.92, ANIMATION_HEIGHT_IN))
+    size = (ANIMATION_HEIGHT_IN * ratio * 0.92, ANIMATION_HEIGHT_IN)
+    fig = Figure(figsize=size)
     FigureCanvasAgg(fig)
+    left, right, bottom, top = 0.12, 0.97, 0.11, 0.88
+    fig.subplots_adjust(left=left, right=right, top=top, bottom=bottom)
     ax = fig.add_subplot(1, 1, 1)
     ax.plot(ref_xy[:, 0], ref_xy[:, 1], label="reference", **{**REF, "zorder": 2})
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
-    ax.set_aspect("equal", adjustable="datalim")
+    # the limits widened about the path's centre to the axes' shape, at equal scales
+    box = size[0] * (right - left) / (size[1] * (top - bottom))
+    span = np.maximum(hi - lo, [(hi[1] - lo[1]) * box, (hi[0] - lo[0]) / box])
+    mid = 0.5 * (lo + hi)
+    ax.set_xlim(mid[0] - 0.5 * span[0], mid[0] + 0.5 * span[0])
+    ax.set_ylim(mid[1] - 0.5 * span[1], mid[1] + 0.5 * span[1])
+    ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.3)
@@ -654,7 +661,6 @@ def animation_figure(
     shown = f", robot drawn {scale:.0f}x larger" if scale > 1.5 else ""
     fig.suptitle(f"{res.config.model} model, N = {res.config.N}{shown}", fontsize="medium")
     info = ax.set_title("", fontsize="small", family="monospace")
-    fig.subplots_adjust(left=0.12, right=0.97, top=0.88, bottom=0.11)
     return fig, ax, parts, trail, target, info
 
 
