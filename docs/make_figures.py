@@ -19,7 +19,7 @@ HERE = Path(__file__).resolve().parent
 def alternating(p: dd.RobotParams) -> dd.RobotParams:
     """Every other parameter +20 %, the rest -20 % (the robustness scenarios' order)."""
     return p.replace(
-        **{n: v * (1.2 if i % 2 == 0 else 0.8) for i, (n, v) in enumerate(p.to_dict().items())}
+        **{n: getattr(p, n) * (1.2 if i % 2 == 0 else 0.8) for i, n in enumerate(p.QUANTITIES)}
     )
 
 
@@ -57,7 +57,7 @@ def main() -> None:
         without, offset_free, Figure(figsize=(7.0, 3.8)), rms_from=30.0
     )
     fig.savefig(HERE / f"offset_free_circle.{args.format}", dpi=args.dpi)
-    dd.plotting.animate(paper, HERE / "s_curve.gif", dpi=60)
+    dd.plotting.animate(paper, HERE / "s_curve.gif")  # 840 px high
     for name, r in runs.items():
         print(f"{name}: RMS {r.rms_position_error:.6f} m, max {r.max_position_error:.6f} m")
     print(
