@@ -280,3 +280,34 @@ def test_offset_free_without_currents_from_the_schema_options(tmp_path: Path) ->
     # the wrong choice is named with the choices the schema gives
     bad = ddmpc("simulate", "--measured", "currents", cwd=tmp_path)
     assert bad.returncode == 2 and "no_currents" in bad.stderr
+
+
+def test_the_readmes_circle_example_shows_an_error(tmp_path: Path) -> None:
+    # the README's example: the circle from 0.3 m and 0.3 rad off the reference
+    args = ["simulate", "--trajectory", "circle", "--initial-offset", "0.3,0,0.3"]
+    p = ddmpc(*args, "--json", "--no-figures", "--out", "o", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    m = json.loads(p.stdout)
+    lap = dd.trajectory.circle(duration=math.ceil(2 * math.pi / 1.5 / 0.1 - 1e-9) * 0.1)
+    want = dd.simulate(dd.RobotParams(), dd.MpcConfig(), lap, initial_offset=(0.3, 0.0, 0.3))
+    assert m["rms_position_error_m"] == want.rms_position_error
+    assert m["max_position_error_m"] >= 0.3 - 1e-12  # visible: not round-off
+    assert want.position_error[-1] < 0.15 * want.position_error[0]  # and closes in (31 mm)
+
+
+def test_plant_params_file_perturbs_the_plant_only(tmp_path: Path) -> None:
+    (tmp_path / "plant.toml").write_text("m = 2.4\n")
+    args = ["simulate", "--plant-params", "plant.toml", "--t-end", "1", "--json", "--no-figures"]
+    p = ddmpc(*args, "--out", "o", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    base = dd.RobotParams()
+    want = dd.simulate(
+        base,
+        dd.MpcConfig(),
+        dd.trajectory.paper_s_curve(),
+        t_end=1.0,
+        plant_params=base.replace(m=2.4),
+    )
+    assert json.loads(p.stdout)["rms_position_error_m"] == want.rms_position_error
+    bad = ddmpc("simulate", "--initial-offset", "0.3,0", cwd=tmp_path)
+    assert bad.returncode == 2 and "--initial-offset" in bad.stderr
