@@ -8,7 +8,7 @@ import pickle
 import pytest
 
 import ddmpc_rs as dd
-from ddmpc_rs import _core, cli
+from ddmpc_rs import _cli_options, _core, cli
 
 SCHEMA = [name for name, *_ in _core.CONFIG_FIELDS]
 
@@ -37,7 +37,7 @@ def test_native_copy_is_the_validated_config_and_pickles_by_value() -> None:
 def test_every_schema_field_is_a_command_line_option() -> None:
     parser = cli._parser()
     args = parser.parse_args(
-        ["simulate", "--N", "7", "--max-current", "4.5", "--Qy", "1,2,3", "--no-fast-path"]
+        ["simulate", "-N", "7", "--max-current", "4.5", "--Qy", "1,2,3", "--no-fast-path"]
     )
     cfg = cli.config_from_args(args)
     assert (cfg.N, cfg.max_current, tuple(cfg.Qy), cfg.fast_path) == (7, 4.5, (1, 2, 3), False)
@@ -45,7 +45,7 @@ def test_every_schema_field_is_a_command_line_option() -> None:
     assert _core.DEFAULT_CONFIG["T"] == cfg.T
     helptext = parser._subparsers._group_actions[0].choices["simulate"].format_help()  # type: ignore[union-attr]
     for name in SCHEMA:
-        assert "--" + name.replace("_", "-") in helptext, name
+        assert _cli_options.long_option(name) in helptext, name
 
 
 def test_toml_uses_the_same_names(tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -53,7 +53,7 @@ def test_toml_uses_the_same_names(tmp_path) -> None:  # type: ignore[no-untyped-
     f.write_text("[mpc]\nN = 9\nmax_current = 4.0\nQy = [1.0, 5.0, 5.0]\n")
     cfg = dd.MpcConfig.from_toml(f)
     assert (cfg.N, cfg.max_current, tuple(cfg.Qy)) == (9, 4.0, (1.0, 5.0, 5.0))
-    args = cli._parser().parse_args(["simulate", "--config", str(f), "--N", "6"])
+    args = cli._parser().parse_args(["simulate", "--config", str(f), "--horizon", "6"])
     assert cli.config_from_args(args).N == 6
     f.write_text("[mpc]\nhorizon = 9\n")
     with pytest.raises(dd.InvalidValueError, match=r"horizon.*known: T, N"):
