@@ -51,6 +51,9 @@ def test_each_switch_has_one_spelling_and_its_negation(tmp_path: Path) -> None:
     assert p.returncode == 2 and "unrecognized arguments: --between-samples" in p.stderr
     # N and T: a short and a long option, no `--N`
     assert ddmpc("simulate", "--N", "5", cwd=tmp_path).returncode == 2
+    # no abbreviations either
+    p = ddmpc("simulate", "--max-cur", "4", cwd=tmp_path)
+    assert p.returncode == 2 and "unrecognized arguments: --max-cur" in p.stderr
 
 
 @pytest.mark.parametrize(

@@ -18,7 +18,12 @@ LONG_NAMES = {"N": "horizon", "T": "sample-time"}
 
 
 class Parser(argparse.ArgumentParser):
-    """An argument error is one line and a pointer to ``--help``, not the usage block."""
+    """An argument error is one line and a pointer to ``--help``, not the usage block; an
+    option has its one spelling (no abbreviations such as ``--max-cur``)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
