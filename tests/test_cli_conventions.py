@@ -106,10 +106,12 @@ def test_a_closed_pipe_ends_quietly(args: list[str], unbuffered: bool, tmp_path:
     assert p.returncode in (0, 141)
 
 
-def test_piped_into_head(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("head", "first"), [("head -1", "steps "), ("head -c 0", "")])
+def test_piped_into_head(head: str, first: str, tmp_path: Path) -> None:
+    # `head -c 0` leaves before the run ends, `head -1` after the first line
     exe = " ".join(command())
     p = subprocess.run(
-        ["bash", "-c", f"set -o pipefail; {exe} simulate --no-figures --t-end 1 | head -1"],
+        ["bash", "-c", f"set -o pipefail; {exe} simulate --no-figures --t-end 1 | {head}"],
         cwd=tmp_path,
         capture_output=True,
         text=True,
@@ -117,7 +119,7 @@ def test_piped_into_head(tmp_path: Path) -> None:
     )
     assert p.stderr == ""
     assert p.returncode in (0, 141)
-    assert p.stdout.startswith("steps ")
+    assert p.stdout.startswith(first)
 
 
 def test_an_animation_without_its_writer_fails_before_the_run(
