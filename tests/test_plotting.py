@@ -357,4 +357,10 @@ def test_sweep_figures_keep_their_titles_whole(paper_run: dd.SimulationResult) -
     assert ax.xaxis.get_offset_text().get_text() == ""
     assert [t.get_text() for t in ax.get_xticklabels()] == ["0", "1 µm"]
     assert "every run < 1 µm" in [t.get_text() for t in ax.texts]
+    circle = dd.simulate(dd.RobotParams(), dd.MpcConfig(), dd.trajectory.circle(radius=1.5))
+    fig, (_, err) = sweep_plots.plot_worst_run(circle, "a nominal run")
+    fig.canvas.draw()
+    assert err.yaxis.get_offset_text().get_text() == ""
+    assert "error < 1 µm throughout" in [t.get_text() for t in err.texts]
+    plt.close(fig)
     plt.close(fig)

@@ -107,6 +107,11 @@ def plot_worst_run(res: SimulationResult, title: str) -> tuple[Figure, tuple[Axe
     for ax in (path, err):
         ax.grid(True, alpha=0.3)
     err.ticklabel_format(axis="y", useOffset=False)
+    if res.max_position_error < _ROUND_OFF[0]:
+        err.set_ylim(0.0, 1.0)  # round-off only: an axis of 0-1 mm that says so
+        err.text(
+            0.5, 0.5, f"error < {_ROUND_OFF[1]} throughout", transform=err.transAxes, ha="center"
+        )
     fig.suptitle(title, fontsize="medium")
     return fig, (path, err)
 
