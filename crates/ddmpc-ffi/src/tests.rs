@@ -267,7 +267,7 @@ fn c_example_log_matches_rust() {
         .lines()
         .filter_map(|l| l.strip_prefix("u "))
         .map(|l| {
-            let f: Vec<f64> = l.split_whitespace().map(|v| v.parse().unwrap()).collect();
+            let f: Vec<f64> = l.split_whitespace().take(3).map(|v| v.parse().unwrap()).collect();
             [f[1], f[2]]
         })
         .collect();
