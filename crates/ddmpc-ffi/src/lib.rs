@@ -251,12 +251,14 @@ fn settings_from(s: &DdmpcSettings) -> Result<MpcConfig, DdmpcError> {
     let model = match s.model {
         0 => ModelKind::Paper,
         1 => ModelKind::Exact,
-        m => return Err(fail(
-            DdmpcInvalidValue,
-            format_args!(
+        m => {
+            return Err(fail(
+                DdmpcInvalidValue,
+                format_args!(
                 "invalid `model` = {m}: expected DDMPC_MODEL_PAPER (0) or DDMPC_MODEL_EXACT (1)"
             ),
-        )),
+            ))
+        }
     };
     core_err(MpcConfig::new(MpcSettings {
         T: s.T,

@@ -1,4 +1,5 @@
 //! The C API called as C would, against the core called from Rust.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests: a failure is a panic
 
 use super::*;
 use std::ptr::{null, null_mut};
@@ -267,7 +268,11 @@ fn c_example_log_matches_rust() {
         .lines()
         .filter_map(|l| l.strip_prefix("u "))
         .map(|l| {
-            let f: Vec<f64> = l.split_whitespace().take(3).map(|v| v.parse().unwrap()).collect();
+            let f: Vec<f64> = l
+                .split_whitespace()
+                .take(3)
+                .map(|v| v.parse().unwrap())
+                .collect();
             [f[1], f[2]]
         })
         .collect();

@@ -148,6 +148,7 @@ impl Trajectory for TimedWaypoints {
 }
 
 #[cfg(all(test, feature = "std"))]
+#[allow(clippy::unwrap_used)] // tests: a failure is a panic
 mod tests {
     use super::*;
 

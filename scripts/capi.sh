@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# The C API: checks that include/ddmpc.h is what cbindgen makes of crates/ddmpc-ffi, builds
+# examples/c/fixed_rate_loop.c with gcc against the host's static library and compares its
+# inputs with the same loop on the core's Rust API (to 1e-12), then builds the same C file
+# with arm-none-eabi-gcc (newlib, semihosting) against the thumbv7em-none-eabihf library, runs
+# it in QEMU (mps2-an500) and compares its inputs with the host's (to 1e-9, like firmware.sh).
+# Run after scripts/firmware.sh, which installs the cross toolchain when it is missing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+step() { printf '\n==> capi: %s (at %d s)\n' "$*" "$SECONDS"; }
+OUT=target/capi
+mkdir -p "$OUT"
+CBINDGEN_VERSION=0.29.4
+
+step "include/ddmpc.h is up to date (cbindgen $CBINDGEN_VERSION)"
+CBINDGEN=target/tools/bin/cbindgen
+if ! "$CBINDGEN" --version 2>/dev/null | grep -qx "cbindgen $CBINDGEN_VERSION"; then
+    cargo install cbindgen --locked --version "$CBINDGEN_VERSION" --root target/tools --quiet
+fi
+"$CBINDGEN" --quiet --config crates/ddmpc-ffi/cbindgen.toml --crate ddmpc-ffi \
+    --output "$OUT/ddmpc.h" crates/ddmpc-ffi
+if ! diff -u include/ddmpc.h "$OUT/ddmpc.h"; then
+    echo "include/ddmpc.h is stale: cp $OUT/ddmpc.h include/ddmpc.h" >&2
+    exit 1
+fi
+
+step "the C example on the host, against the Rust loop"
+cargo build --release -p ddmpc-ffi --quiet
+gcc -std=c11 -Wall -Wextra -Werror -O2 -Iinclude examples/c/fixed_rate_loop.c \
+    target/release/libddmpc_ffi.a -lm -lpthread -ldl -o "$OUT/fixed_rate_loop"
+"$OUT/fixed_rate_loop" > "$OUT/host.log"
+grep -v '^u ' "$OUT/host.log"
+DDMPC_CAPI_LOG="$PWD/$OUT/host.log" cargo test -p ddmpc-ffi --lib -- --ignored --nocapture \
+    c_example_log_matches_rust 2>&1 | grep -E 'steps compared|test result|panicked|FAILED'
+
+step "the C example on a Cortex-M7 (thumbv7em-none-eabihf, QEMU mps2-an500)"
+# the toolchain as in firmware.sh: rustup's target when installed, else Debian's Rust
+if rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf; then
+    CARGO=(cargo)
+    BUILD_STD=()
+else
+    CARGO=(env RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1 /usr/bin/cargo)
+    BUILD_STD=(-Z build-std=core,alloc)
+fi
+# a target dir of its own: the host's flags must not change
+CARGO_TARGET_DIR="$PWD/$OUT/thumb" RUSTFLAGS="-C target-cpu=cortex-m7" "${CARGO[@]}" build \
+    --release --quiet -p ddmpc-ffi --no-default-features --features c-runtime \
+    --target thumbv7em-none-eabihf "${BUILD_STD[@]}"
+ARMFLAGS=(-mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard -O2)
+arm-none-eabi-gcc "${ARMFLAGS[@]}" -std=c11 -Wall -Wextra -Werror -Iinclude \
+    --specs=rdimon.specs -T examples/c/thumb/mps2_an500.ld -Wl,--gc-sections \
+    examples/c/fixed_rate_loop.c examples/c/thumb/startup.c \
+    "$OUT/thumb/thumbv7em-none-eabihf/release/libddmpc_ffi.a" -lm -o "$OUT/fixed_rate_loop.elf"
+status=0
+timeout 300 qemu-system-arm -cpu cortex-m7 -machine mps2-an500 -nographic \
+    -semihosting-config enable=on,target=native -kernel "$OUT/fixed_rate_loop.elf" \
+    > "$OUT/qemu.log" || status=$?
+grep -v '^u ' "$OUT/qemu.log"
+[ "$status" = 0 ] || { echo "the C example exited with $status in QEMU" >&2; exit 1; }
+python3 - "$OUT/host.log" "$OUT/qemu.log" <<'PY'
+import sys
+def inputs(path):
+    return [tuple(map(float, l.split()[2:4])) for l in open(path) if l.startswith("u ")]
+host, chip = inputs(sys.argv[1]), inputs(sys.argv[2])
+if len(host) != len(chip) or not host:
+    sys.exit(f"steps: host {len(host)}, QEMU {len(chip)}")
+worst = max(abs(a - b) for h, c in zip(host, chip) for a, b in zip(h, c))
+print(f"QEMU against the host: {len(chip)} steps, largest difference {worst:.3g}")
+sys.exit(0 if worst <= 1e-9 else "the chip's inputs differ from the host's by more than 1e-9")
+PY
+step "done"
