@@ -115,7 +115,7 @@ typedef struct {
   // Soft limit on the motor shaft speeds \[rad/s\]; NaN or `<= 0` for none.
   double max_wheel_speed_rad_s;
   // A [`DdmpcModel`] value.
-  int32_t model;
+  int model;
   // Iteration limit of each QP solve.
   uint32_t max_iterations;
   // Try the unconstrained optimum first.
@@ -165,7 +165,7 @@ typedef struct {
 // A trajectory: `kind` says which fields are read.
 typedef struct {
   // A [`DdmpcTrajectoryKind`] value.
-  int32_t kind;
+  int kind;
   // Circle: radius \[m\].
   double radius_m;
   // Circle: angular rate, positive counter-clockwise \[rad/s\].
@@ -230,7 +230,7 @@ DdmpcError ddmpc_step(DdmpcController *ctrl,
                       const double *y,
                       size_t y_len,
                       double *u_out,
-                      int32_t *status_out);
+                      int *status_out);
 
 // Builds what step `k` needs before its measurement arrives (the core's `prepare`), so the
 // step itself is shorter.
@@ -297,7 +297,7 @@ void ddmpc_plant_destroy(DdmpcPlant *plant);
 
 // The name of a [`DdmpcStepStatus`] value as the core prints it (`"solved"`,
 // `"fallback:max_iterations"`, …), a static NUL-terminated string; `"?"` for other values.
-const char *ddmpc_step_status_name(int32_t status);
+const char *ddmpc_step_status_name(int status);
 
 // Copies the last error's message into `buf` (at most `len − 1` bytes, then a NUL) and returns
 // the message's full length in bytes, as `snprintf` does: a return `>= len` means it was cut.

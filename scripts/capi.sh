@@ -48,9 +48,14 @@ CARGO_TARGET_DIR="$PWD/$OUT/thumb" RUSTFLAGS="-C target-cpu=cortex-m7" "${CARGO[
     --target thumbv7em-none-eabihf "${BUILD_STD[@]}"
 ARMFLAGS=(-mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard -O2)
 arm-none-eabi-gcc "${ARMFLAGS[@]}" -std=c11 -Wall -Wextra -Werror -Iinclude \
-    --specs=rdimon.specs -T examples/c/thumb/mps2_an500.ld -Wl,--gc-sections \
+    --specs=rdimon.specs -T examples/c/thumb/mps2_an500.ld -Wl,--gc-sections,--no-warn-execstack \
     examples/c/fixed_rate_loop.c examples/c/thumb/startup.c \
     "$OUT/thumb/thumbv7em-none-eabihf/release/libddmpc_ffi.a" -lm -o "$OUT/fixed_rate_loop.elf"
+arm-none-eabi-objdump -d "$OUT/fixed_rate_loop.elf" > "$OUT/fixed_rate_loop.dis"
+soft=$(grep -c 'bl.*__aeabi_d\(mul\|add\)' "$OUT/fixed_rate_loop.dis" || true)
+hard=$(grep -c 'vmul\.f64' "$OUT/fixed_rate_loop.dis" || true)
+echo "double-precision FPU: $hard vmul.f64, $soft calls of the soft-float routines"
+[ "$soft" = 0 ] && [ "$hard" -gt 0 ] || { echo "f64 arithmetic does not use the FPU" >&2; exit 1; }
 status=0
 timeout 300 qemu-system-arm -cpu cortex-m7 -machine mps2-an500 -nographic \
     -semihosting-config enable=on,target=native -kernel "$OUT/fixed_rate_loop.elf" \

@@ -47,6 +47,8 @@ step "cargo test --release active_set_mpc"
 cargo test --release -p ddmpc --test active_set_mpc
 # The core without std on a Cortex-M7 in QEMU, against the host (installs its toolchain).
 step "firmware (scripts/firmware.sh)"; bash scripts/firmware.sh
+# The C API: the header against cbindgen, the C example on the host against Rust and in QEMU.
+step "C API (scripts/capi.sh)"; bash scripts/capi.sh
 step "ruff check";     in_venv python -m ruff check python tests benches docs
 step "ruff format";    in_venv python -m ruff format --check python tests benches docs
 step "mypy";           in_venv python -m mypy

@@ -29,7 +29,7 @@ mod runtime;
 mod waypoints;
 
 use alloc::boxed::Box;
-use core::ffi::c_char;
+use core::ffi::{c_char, c_int};
 
 use ddmpc::{
     Circle, Controller, ModelKind, MpcConfig, MpcSettings, PaperSCurve, Plant, RobotParams,
@@ -83,7 +83,7 @@ pub struct DdmpcSettings {
     /// Soft limit on the motor shaft speeds \[rad/s\]; NaN or `<= 0` for none.
     pub max_wheel_speed_rad_s: f64,
     /// A [`DdmpcModel`] value.
-    pub model: i32,
+    pub model: c_int,
     /// Iteration limit of each QP solve.
     pub max_iterations: u32,
     /// Try the unconstrained optimum first.
@@ -150,7 +150,7 @@ pub enum DdmpcTrajectoryKind {
 #[derive(Debug, Clone, Copy)]
 pub struct DdmpcTrajectory {
     /// A [`DdmpcTrajectoryKind`] value.
-    pub kind: i32,
+    pub kind: c_int,
     /// Circle: radius \[m\].
     pub radius_m: f64,
     /// Circle: angular rate, positive counter-clockwise \[rad/s\].
@@ -370,7 +370,7 @@ pub unsafe extern "C" fn ddmpc_settings_default(out: *mut DdmpcSettings) -> Ddmp
             max_current_a: d.max_current.unwrap_or(f64::NAN),
             current_limit_between_samples: d.current_limit_between_samples,
             max_wheel_speed_rad_s: d.max_wheel_speed.unwrap_or(f64::NAN),
-            model: DdmpcModel::DdmpcModelPaper as i32,
+            model: DdmpcModel::DdmpcModelPaper as c_int,
             max_iterations: d.max_iterations,
             fast_path: d.fast_path,
             offset_free: d.offset_free,
@@ -474,7 +474,7 @@ pub unsafe extern "C" fn ddmpc_step(
     y: *const f64,
     y_len: usize,
     u_out: *mut f64,
-    status_out: *mut i32,
+    status_out: *mut c_int,
 ) -> DdmpcError {
     guard(|| {
         // SAFETY: the caller's contract
@@ -490,7 +490,7 @@ pub unsafe extern "C" fn ddmpc_step(
         unsafe { core::ptr::copy_nonoverlapping(out.u.as_ptr(), u_out, 2) };
         if !status_out.is_null() {
             // SAFETY: not NULL, writable by the caller's contract
-            unsafe { *status_out = status_code(out.status) as i32 };
+            unsafe { *status_out = status_code(out.status) as c_int };
         }
         Ok(())
     })
@@ -706,10 +706,10 @@ fn status_code(s: StepStatus) -> DdmpcStepStatus {
 /// The name of a [`DdmpcStepStatus`] value as the core prints it (`"solved"`,
 /// `"fallback:max_iterations"`, …), a static NUL-terminated string; `"?"` for other values.
 #[no_mangle]
-pub extern "C" fn ddmpc_step_status_name(status: i32) -> *const c_char {
+pub extern "C" fn ddmpc_step_status_name(status: c_int) -> *const c_char {
     let name: &'static core::ffi::CStr = StepStatus::ALL
         .iter()
-        .find(|s| status_code(**s) as i32 == status)
+        .find(|s| status_code(**s) as c_int == status)
         .map_or(c"?", |s| match s {
             StepStatus::Solved => c"solved",
             StepStatus::AlmostSolved => c"almost_solved",
