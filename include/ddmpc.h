@@ -308,7 +308,7 @@ const char *ddmpc_step_status_name(int status);
 //
 // # Safety
 // `buf`, when not NULL, points to `len` writable bytes.
-size_t ddmpc_last_error_message(uint8_t *buf, size_t len);
+size_t ddmpc_last_error_message(char *buf, size_t len);
 
 #if (defined(DDMPC_C_RUNTIME) && !defined(DDMPC_STD))
 extern void *malloc(size_t size);

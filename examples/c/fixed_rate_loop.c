@@ -9,7 +9,7 @@
 static int check(DdmpcError e, const char *what) {
     if (e != DDMPC_OK) {
         char msg[DDMPC_MESSAGE_CAPACITY + 1];
-        ddmpc_last_error_message((uint8_t *)msg, sizeof msg);
+        ddmpc_last_error_message(msg, sizeof msg);
         printf("error %d in %s: %s\n", (int)e, what, msg);
     }
     return e != DDMPC_OK;
@@ -46,7 +46,7 @@ int main(void) {
     double u[2];
     DdmpcError e = ddmpc_step(ctrl, 0, x, 3, u, NULL);
     char msg[64];
-    ddmpc_last_error_message((uint8_t *)msg, sizeof msg);
+    ddmpc_last_error_message(msg, sizeof msg);
     printf("short y: error %d: %s\n", (int)e, msg);
     ddmpc_plant_destroy(plant);
     ddmpc_destroy(ctrl);

@@ -1,5 +1,6 @@
 //! Error codes and the last error's message, in a fixed buffer (no heap, no std).
 
+use core::ffi::c_char;
 use core::fmt::{self, Write};
 use core::sync::atomic::{AtomicU8, AtomicUsize, Ordering};
 
@@ -88,7 +89,7 @@ pub(crate) fn from_core(e: &ddmpc::Error) -> DdmpcError {
 /// # Safety
 /// `buf`, when not NULL, points to `len` writable bytes.
 #[no_mangle]
-pub unsafe extern "C" fn ddmpc_last_error_message(buf: *mut u8, len: usize) -> usize {
+pub unsafe extern "C" fn ddmpc_last_error_message(buf: *mut c_char, len: usize) -> usize {
     let n = MESSAGE_LEN.load(Ordering::Acquire);
     if buf.is_null() || len == 0 {
         return n;
@@ -96,7 +97,7 @@ pub unsafe extern "C" fn ddmpc_last_error_message(buf: *mut u8, len: usize) -> u
     let m = n.min(len - 1);
     for i in 0..m {
         // SAFETY: i < len − 1 and the caller gives `len` writable bytes at `buf`
-        unsafe { *buf.add(i) = MESSAGE[i].load(Ordering::Relaxed) };
+        unsafe { *buf.add(i) = MESSAGE[i].load(Ordering::Relaxed) as c_char };
     }
     // SAFETY: m < len
     unsafe { *buf.add(m) = 0 };

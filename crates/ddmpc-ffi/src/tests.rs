@@ -29,7 +29,7 @@ fn s_curve() -> DdmpcTrajectory {
 
 fn message() -> String {
     let mut buf = [0u8; DDMPC_MESSAGE_CAPACITY + 1];
-    let n = unsafe { ddmpc_last_error_message(buf.as_mut_ptr(), buf.len()) };
+    let n = unsafe { ddmpc_last_error_message(buf.as_mut_ptr().cast(), buf.len()) };
     String::from_utf8_lossy(&buf[..n.min(DDMPC_MESSAGE_CAPACITY)]).into_owned()
 }
 
@@ -235,11 +235,14 @@ fn errors_are_codes_with_messages() {
         let long = "é".repeat(200);
         error::fail(DdmpcOther, format_args!("{long}"));
         let mut buf = [0xffu8; 300];
-        assert_eq!(ddmpc_last_error_message(buf.as_mut_ptr(), buf.len()), 256);
+        assert_eq!(
+            ddmpc_last_error_message(buf.as_mut_ptr().cast(), buf.len()),
+            256
+        );
         assert_eq!(buf[256], 0);
         assert!(std::str::from_utf8(&buf[..256]).is_ok());
         let mut short = [0xffu8; 5];
-        assert_eq!(ddmpc_last_error_message(short.as_mut_ptr(), 5), 256);
+        assert_eq!(ddmpc_last_error_message(short.as_mut_ptr().cast(), 5), 256);
         assert_eq!(short[4], 0);
         assert_eq!(ddmpc_last_error_message(null_mut(), 0), 256);
     }
