@@ -289,3 +289,45 @@ fn c_example_log_matches_rust() {
     println!("{} steps compared, largest difference {worst:e}", got.len());
     assert!(worst <= 1e-12, "largest difference {worst:e}");
 }
+
+#[test]
+fn set_trajectory_is_the_core_s() {
+    let (s, p) = defaults();
+    let t = s_curve();
+    let rows = [0.0, 0.0, 5.0, 1.0, 0.9, 4.6, 2.0, 0.7, 2.3, 3.0, -0.4, -4.9];
+    let mut w = s_curve();
+    w.kind = DdmpcTrajectoryKind::DdmpcTrajectoryWaypoints as i32;
+    (w.waypoints, w.n_waypoints) = (rows.as_ptr(), 4);
+    let col = |c: usize| rows.iter().skip(c).step_by(3).copied().collect::<Vec<_>>();
+    let core_w = ddmpc::Waypoints::new(&col(0), &col(1), &col(2)).unwrap();
+    let params = RobotParams::default();
+    let cfg = MpcConfig::new(MpcSettings::default()).unwrap();
+    let mut rust = Controller::new(params, cfg, &PaperSCurve).unwrap();
+    let mut ctrl = null_mut();
+    unsafe {
+        assert_eq!(ddmpc_create(&s, &p, &t, &mut ctrl), DdmpcOk);
+        let mut x = rust.reference_state(0).unwrap();
+        let plant = Plant::new(&params, 0.1, 1e-3).unwrap();
+        for k in 0..20 {
+            if k == 10 {
+                let (a, b) = (
+                    ddmpc_set_trajectory(ctrl, &w, 10),
+                    rust.set_trajectory(&core_w, 10),
+                );
+                assert_eq!(b, Ok(()));
+                assert_eq!(a, DdmpcOk, "{}", message());
+            }
+            let mut u = [0.0; 2];
+            assert_eq!(
+                ddmpc_step(ctrl, k, x.as_ptr(), 7, u.as_mut_ptr(), null_mut()),
+                DdmpcOk
+            );
+            let want = rust.step(k, &x).unwrap().u;
+            for i in 0..2 {
+                assert!((u[i] - want[i]).abs() < 1e-9, "step {k}: {u:?} vs {want:?}");
+            }
+            plant.advance(&mut x, u);
+        }
+        ddmpc_destroy(ctrl);
+    }
+}
