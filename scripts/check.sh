@@ -6,6 +6,18 @@
 # Any failure stops the script with a non-zero exit.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# --soak: the long runs at full length (10⁸ steps of the endless circle, 10⁷ of the closed
+# loop, 20 identification trials) instead of the sizes that keep this near 10 minutes.
+SOAK=0
+for arg in "$@"; do
+    case "$arg" in
+        --soak) SOAK=1 ;;
+        *) echo "check.sh: unknown option $arg (see the comment at the top)" >&2; exit 2 ;;
+    esac
+done
+if [ "$SOAK" = 1 ]; then
+    export DDMPC_ENDLESS_STEPS=100000000 DDMPC_LONG_RUN_STEPS=10000000 DDMPC_IDENTIFY_TRIALS=20
+fi
 PY="${PYTHON:-python3}"
 export PIP_DISABLE_PIP_VERSION_CHECK=1
 WHEELS=target/check-wheels

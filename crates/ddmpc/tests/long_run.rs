@@ -103,7 +103,8 @@ fn a_million_steps_neither_grow_memory_nor_drift() {
         "{qp_steps} of {n} steps solve the QP"
     );
     ctrl.reset();
-    // 10⁶ in release builds (the CI command runs this file with --release); fewer in debug.
+    // 10⁶ in release builds (the CI command runs this file with --release; `check.sh --soak`
+    // sets 10⁷); fewer in debug.
     let default_steps = if cfg!(debug_assertions) {
         20_000
     } else {
@@ -226,7 +227,8 @@ fn ten_million_steps_on_an_endless_circle_keep_the_heap_flat_and_repeat() {
         ..Default::default()
     })
     .unwrap();
-    // 10⁷ in release builds (the CI command runs this file with --release); fewer in debug.
+    // 10⁷ in release builds (the CI command runs this file with --release; `check.sh --soak`
+    // sets 10⁸); fewer in debug.
     let default_steps = if cfg!(debug_assertions) {
         5_000
     } else {
