@@ -26,18 +26,16 @@ extern crate alloc;
 mod error;
 #[cfg(all(feature = "c-runtime", not(feature = "std")))]
 mod runtime;
-mod waypoints;
 
 use alloc::boxed::Box;
 use core::ffi::{c_char, c_int};
 
 use ddmpc::{
     Circle, Controller, ModelKind, MpcConfig, MpcSettings, PaperSCurve, Plant, RobotParams,
-    StepStatus, Trajectory,
+    StepStatus, Trajectory, Waypoints,
 };
 
 pub use error::{ddmpc_last_error_message, DdmpcError, DDMPC_MESSAGE_CAPACITY};
-pub use waypoints::TimedWaypoints;
 
 use error::{fail, from_core};
 use DdmpcError::*;
@@ -333,13 +331,10 @@ unsafe fn trajectory_from(t: &DdmpcTrajectory) -> Result<Box<dyn Trajectory>, Dd
             };
             // SAFETY: the caller's contract on `waypoints`
             let flat = unsafe { slice(t.waypoints, len, len, "waypoints") }?;
-            let rows: alloc::vec::Vec<[f64; 3]> =
-                flat.chunks_exact(3).map(|r| [r[0], r[1], r[2]]).collect();
-            let mut msg = alloc::string::String::new();
-            match TimedWaypoints::new(&rows, &mut msg) {
-                Some(w) => Ok(Box::new(w)),
-                None => Err(fail(DdmpcInvalidValue, format_args!("{msg}"))),
-            }
+            let column =
+                |c: usize| -> alloc::vec::Vec<f64> { flat.chunks_exact(3).map(|r| r[c]).collect() };
+            let w = core_err(Waypoints::new(&column(0), &column(1), &column(2)))?;
+            Ok(Box::new(w))
         }
         k => Err(fail(
             DdmpcInvalidValue,

@@ -177,6 +177,19 @@ fn errors_are_codes_with_messages() {
         assert!(message().contains("`waypoints` is NULL"), "{}", message());
         w.n_waypoints = usize::MAX;
         assert_eq!(ddmpc_create(&s, &p, &w, &mut ctrl), DdmpcInvalidValue);
+        // the core's checks, by the core's names: one row, time going back, a NaN
+        let one = [0.0; 3];
+        (w.waypoints, w.n_waypoints) = (one.as_ptr(), 1);
+        assert_eq!(ddmpc_create(&s, &p, &w, &mut ctrl), DdmpcShortBuffer);
+        assert!(message().contains("`t`"), "{}", message());
+        let back = [0.0, 0.0, 0.0, 0.0, 1.0, 1.0];
+        (w.waypoints, w.n_waypoints) = (back.as_ptr(), 2);
+        assert_eq!(ddmpc_create(&s, &p, &w, &mut ctrl), DdmpcInvalidValue);
+        assert!(message().contains("`t[1]`"), "{}", message());
+        let nan = [0.0, 0.0, 0.0, 1.0, f64::NAN, 1.0];
+        (w.waypoints, w.n_waypoints) = (nan.as_ptr(), 2);
+        assert_eq!(ddmpc_create(&s, &p, &w, &mut ctrl), DdmpcInvalidValue);
+        assert!(message().contains("`x[1]`"), "{}", message());
 
         assert_eq!(ddmpc_create(&s, &p, &t, &mut ctrl), DdmpcOk);
         let y = [0.0; 7];

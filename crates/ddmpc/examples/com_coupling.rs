@@ -1,6 +1,7 @@
 //! The robot with its centre of mass ahead of the axle (`com_coupling` in the plant): each
 //! model without and with offset-free, leaving the terms out of the controller or modelling
-//! them. Prints RMS position errors [m], the feed-forward's input range, and the median step.
+//! them. Prints RMS position errors [m], the feed-forward's input range, the median step, and
+//! the S-curve under a 4 A current limit (RMS and the peak current at the samples).
 //!
 //! `cargo run --release --example com_coupling`
 
@@ -62,6 +63,34 @@ fn main() -> ddmpc::Result<()> {
                 (lo.min(u), hi.max(u))
             });
         println!("| {name}: feed-forward of the coupled robot in [{lo:.4}, {hi:.4}] |");
+    }
+    println!();
+    println!(
+        "| S-curve, 4 A | model | offset-free | terms left out: RMS [m], peak [A] | modelled |"
+    );
+    println!("|---|---|---|---|---|");
+    for model in [ModelKind::Paper, ModelKind::Exact] {
+        for offset_free in [false, true] {
+            let cfg = MpcConfig::new(MpcSettings {
+                model,
+                offset_free,
+                max_current: Some(4.0),
+                ..Default::default()
+            })?;
+            let opts = SimulationOptions {
+                plant_params: Some(plant),
+                ..Default::default()
+            };
+            let without = simulate(RobotParams::default(), cfg.clone(), &PaperSCurve, &opts)?;
+            let with = simulate(plant, cfg, &PaperSCurve, &opts)?;
+            println!(
+                "| | {model:?} | {offset_free} | {:.3}, {:.3} | {:.3}, {:.3} |",
+                without.rms_position_error(),
+                without.peak_current_at_samples_a(),
+                with.rms_position_error(),
+                with.peak_current_at_samples_a(),
+            );
+        }
     }
     Ok(())
 }

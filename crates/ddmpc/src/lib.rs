@@ -84,7 +84,6 @@ pub use reference::trajectory::{
     sample_phase, Circle, CloneTrajectory, FigureEight, Lemniscate, PaperSCurve, PathPoint,
     PiecewisePolynomial, Trajectory,
 };
-#[cfg(feature = "std")]
 pub use reference::waypoints::Waypoints;
 #[cfg(feature = "std")]
 pub use simulation::{

@@ -4,7 +4,6 @@
 pub(crate) mod jet;
 pub(crate) mod robot;
 pub(crate) mod trajectory;
-#[cfg(feature = "std")]
 pub(crate) mod waypoints;
 
 pub use robot::Reference;

@@ -2,9 +2,13 @@
 //! path shares: `append` costs O(1) amortised and a copy (a controller's own) costs O(1), so a
 //! path of any length can be extended while a controller follows it.
 
-use std::fmt;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, OnceLock};
+use alloc::sync::Arc;
+use core::fmt;
+use core::sync::atomic::{AtomicUsize, Ordering};
+
+#[cfg(not(feature = "std"))]
+use crate::prelude::*;
+use spin::Once;
 
 use crate::error::{finite, Error, Result};
 use crate::reference::jet::Jet;
@@ -31,7 +35,7 @@ const CHUNKS: usize = 40;
 /// it, so a read needs no lock. Copies that append different points at one index fork: the
 /// later one moves to a log of its own.
 struct Log {
-    chunks: [OnceLock<Box<[OnceLock<Entry>]>>; CHUNKS],
+    chunks: [Once<Box<[Once<Entry>]>>; CHUNKS],
     /// Entries copied into this log from another one, by forks (see [`Waypoints::copied`]).
     copied: AtomicUsize,
 }
@@ -39,12 +43,12 @@ struct Log {
 impl Log {
     fn new() -> Self {
         Self {
-            chunks: [const { OnceLock::new() }; CHUNKS],
+            chunks: [const { Once::new() }; CHUNKS],
             copied: AtomicUsize::new(0),
         }
     }
 
-    fn slot(&self, i: usize) -> Result<&OnceLock<Entry>> {
+    fn slot(&self, i: usize) -> Result<&Once<Entry>> {
         let j = i + FIRST_CHUNK;
         let c = (j.ilog2() - FIRST_CHUNK.ilog2()) as usize;
         let Some(chunk) = self.chunks.get(c) else {
@@ -54,9 +58,9 @@ impl Log {
                 "more points than a path can hold",
             ));
         };
-        let chunk = chunk.get_or_init(|| {
+        let chunk = chunk.call_once(|| {
             (0..FIRST_CHUNK << c)
-                .map(|_| OnceLock::new())
+                .map(|_| Once::new())
                 .collect::<Vec<_>>()
                 .into_boxed_slice()
         });
@@ -139,7 +143,8 @@ impl Waypoints {
         let before = self.piece_with(n - 2, n + 1, Some((t, p)));
         let e = entry(t, p, before);
         let slot = self.log.slot(n)?;
-        if slot.set(e).is_err() && slot.get() != Some(&e) {
+        // the slot keeps the first value written to it
+        if *slot.call_once(|| e) != e {
             // another copy of this path went on differently: continue in a log of our own
             let own = Arc::new(Log::new());
             for i in 0..n {
@@ -256,7 +261,7 @@ fn entry(t: f64, p: [f64; 2], piece_before: Piece) -> Entry {
 
 fn write(log: &Log, i: usize, e: Entry) -> Result<()> {
     // a fresh log's slot is empty; a shared one's was checked by the caller
-    let _ = log.slot(i)?.set(e);
+    log.slot(i)?.call_once(|| e);
     Ok(())
 }
 
