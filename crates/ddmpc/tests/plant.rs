@@ -2,6 +2,8 @@
 //! plain RK4 on all seven states with a 10 µs step.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use ddmpc::{dynamics_matrices, Plant, RobotParams};
 use nalgebra::{SVector, Vector2, Vector4};
 
@@ -22,19 +24,7 @@ fn reference_rk4(p: &RobotParams, s0: [f64; 7], u: [f64; 2], t: f64) -> [f64; 7]
             vw[1],
         ])
     };
-    let n = (t / 1e-5).round() as usize;
-    let h = t / n as f64;
-    let mut s = SVector::<f64, 7>::from_column_slice(&s0);
-    for _ in 0..n {
-        let k1 = f(&s);
-        let k2 = f(&(s + 0.5 * h * k1));
-        let k3 = f(&(s + 0.5 * h * k2));
-        let k4 = f(&(s + h * k3));
-        s += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-    }
-    let mut out = [0.0; 7];
-    out.copy_from_slice(s.as_slice());
-    out
+    common::rk4_fine(s0, t, f)
 }
 
 #[test]

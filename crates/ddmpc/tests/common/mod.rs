@@ -3,6 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use ddmpc::{internals, MpcConfig, Plant, RobotParams, Trajectory};
+use nalgebra::SVector;
 
 /// Deterministic uniform numbers for the tests (xorshift64*).
 pub struct Rng(pub u64);
@@ -128,4 +129,22 @@ pub fn stages_against_plant(
         }
     }
     worst
+}
+
+/// Classical RK4 on the seven plant states from `s0` over `t` seconds in steps of about 10 µs:
+/// the independent integration the plant tests compare with.
+pub fn rk4_fine(s0: [f64; 7], t: f64, f: impl Fn(&SVector<f64, 7>) -> SVector<f64, 7>) -> [f64; 7] {
+    let n = (t / 1e-5).round() as usize;
+    let h = t / n as f64;
+    let mut s = SVector::<f64, 7>::from_column_slice(&s0);
+    for _ in 0..n {
+        let k1 = f(&s);
+        let k2 = f(&(s + 0.5 * h * k1));
+        let k3 = f(&(s + 0.5 * h * k2));
+        let k4 = f(&(s + h * k3));
+        s += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+    let mut out = [0.0; 7];
+    out.copy_from_slice(s.as_slice());
+    out
 }
