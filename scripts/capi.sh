@@ -12,11 +12,20 @@ OUT=target/capi
 mkdir -p "$OUT"
 CBINDGEN_VERSION=0.29.4
 
-step "include/ddmpc.h is up to date (cbindgen $CBINDGEN_VERSION)"
 CBINDGEN=target/tools/bin/cbindgen
-if ! "$CBINDGEN" --version 2>/dev/null | grep -qx "cbindgen $CBINDGEN_VERSION"; then
-    cargo install cbindgen --locked --version "$CBINDGEN_VERSION" --root target/tools --quiet
+install_cbindgen() {
+    if ! "$CBINDGEN" --version 2>/dev/null | grep -qx "cbindgen $CBINDGEN_VERSION"; then
+        cargo install cbindgen --locked --version "$CBINDGEN_VERSION" --root target/tools --quiet
+    fi
+}
+# --install-tools: only install cbindgen (check.sh does it beside the other steps)
+if [ "${1:-}" = "--install-tools" ]; then
+    install_cbindgen
+    exit 0
 fi
+
+step "include/ddmpc.h is up to date (cbindgen $CBINDGEN_VERSION)"
+install_cbindgen
 "$CBINDGEN" --quiet --config crates/ddmpc-ffi/cbindgen.toml --crate ddmpc-ffi \
     --output "$OUT/ddmpc.h" crates/ddmpc-ffi
 if ! diff -u include/ddmpc.h "$OUT/ddmpc.h"; then

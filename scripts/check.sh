@@ -35,32 +35,60 @@ rm -rf "$WHEELS"
 "$PY" -m maturin build --release --out "$WHEELS"
 wheel=$(ls "$WHEELS"/ddmpc_rs-*-cp311-abi3-*.whl)
 
-step "install the wheel and the test needs into a fresh venv, no Rust on PATH"
-rm -rf "$VENV"
-"$PY" -m venv "$VENV"
-# cargo and rustc that refuse to run come first on PATH: the install and the Python checks
-# cannot compile anything, even with a Rust in /usr/bin.
-assert_no_rust "$VENV"
-in_venv python -m pip install --quiet --only-binary ddmpc_rs "$wheel[test]"
-in_venv python -c 'import ddmpc_rs, sys; sys.exit("not the wheel" if "check-venv" not in ddmpc_rs.__file__ else 0)'
+# Two steps wait mostly on downloads or on one core, so they run beside the Rust checks and
+# are awaited where their result is needed; each one's output is printed then.
+trap 'kill $(jobs -p) 2>/dev/null || true' EXIT
+background() {
+    local name="$1"
+    shift
+    "$@" > "target/check-$name.log" 2>&1 &
+    eval "PID_${name}=\$!"
+}
+await() {
+    local name="$1" pid
+    eval "pid=\$PID_${name}"
+    step "$name (run in the background)"
+    if ! wait "$pid"; then
+        cat "target/check-$name.log"
+        echo "check.sh: $name failed" >&2
+        exit 1
+    fi
+    cat "target/check-$name.log"
+}
+
+install_venv() {
+    set -e
+    rm -rf "$VENV"
+    "$PY" -m venv "$VENV"
+    # cargo and rustc that refuse to run come first on PATH: the install and the Python
+    # checks cannot compile anything, even with a Rust in /usr/bin.
+    assert_no_rust "$VENV"
+    in_venv python -m pip install --quiet --only-binary ddmpc_rs "$wheel[test]"
+    in_venv python -c 'import ddmpc_rs, sys; sys.exit("not the wheel" if "check-venv" not in ddmpc_rs.__file__ else 0)'
+    echo "installed $(basename "$wheel") into $VENV"
+}
+background venv install_venv
+# cbindgen for the C API's header check (a compile of its own)
+background cbindgen bash scripts/capi.sh --install-tools
+# the Cortex-M7 toolchain, where it is missing (Debian's packages)
+background toolchain bash scripts/firmware.sh --install-tools
 
 step "cargo fmt";      cargo fmt --all --check
 step "cargo clippy";   cargo clippy --workspace --all-targets -- -D warnings
 step "cargo doc";      RUSTDOCFLAGS="-D warnings" cargo doc -p ddmpc --no-deps
 step "cargo test";     cargo test --workspace
-# The million-step memory and drift test runs its full length in release only.
-step "cargo test --release long_run"
-cargo test --release -p ddmpc --test long_run
-# The offset-free circles (eight 60 s closed loops) are ignored in debug, run here.
-step "cargo test --release offset_free"
-cargo test --release -p ddmpc --test offset_free
-# 10⁴ random MPC QPs of the active set against Clarabel: the full count in release only.
-step "cargo test --release active_set_mpc"
-cargo test --release -p ddmpc --test active_set_mpc
+# In release, in one build: the million-step memory and drift test at its full length, the
+# offset-free circles (eight 60 s closed loops, ignored in debug) and the 10⁴ random MPC QPs
+# of the active set against Clarabel.
+step "cargo test --release: long_run, offset_free, active_set_mpc"
+cargo test --release -p ddmpc --test long_run --test offset_free --test active_set_mpc
 # The core without std on a Cortex-M7 in QEMU, against the host (installs its toolchain).
+await toolchain
 step "firmware (scripts/firmware.sh)"; bash scripts/firmware.sh
 # The C API: the header against cbindgen, the C example on the host against Rust and in QEMU.
+await cbindgen
 step "C API (scripts/capi.sh)"; bash scripts/capi.sh
+await venv
 step "ruff check";     in_venv python -m ruff check python tests benches docs
 step "ruff format";    in_venv python -m ruff format --check python tests benches docs
 step "mypy";           in_venv python -m mypy

@@ -11,19 +11,11 @@ step() { printf '\n==> firmware: %s (at %d s)\n' "$*" "$SECONDS"; }
 OUT=target/firmware
 mkdir -p "$OUT"
 
-step "the core without std on the host"
-cargo build -p ddmpc --no-default-features
-if cargo tree -p ddmpc --no-default-features -e normal --prefix none | grep -E '^(clarabel|std) '; then
-    echo "the core without std pulls in a crate that needs std" >&2
-    exit 1
-fi
-
 # The ordinary route: rustup with the target and rust-src. Else Debian's Rust builds core
 # and alloc from its library source.
-if rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf; then
-    CARGO=(cargo)
-    BUILD_STD=()
-else
+rustup_route() { rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf; }
+install_toolchain() {
+    rustup_route && return 0
     if ! { [ -x /usr/bin/rustc ] && [ -d /usr/lib/rustlib/src/rust/library ] \
         && command -v arm-none-eabi-ld >/dev/null && command -v qemu-system-arm >/dev/null; }; then
         step "install the cross toolchain (Debian packages)"
@@ -33,6 +25,25 @@ else
             rustc-web cargo-web rust-web-src gcc-arm-none-eabi binutils-arm-none-eabi \
             qemu-system-arm >/dev/null
     fi
+}
+# --install-tools: only install the toolchain (check.sh does it beside the other steps)
+if [ "${1:-}" = "--install-tools" ]; then
+    install_toolchain
+    exit 0
+fi
+
+step "the core without std on the host"
+cargo build -p ddmpc --no-default-features
+if cargo tree -p ddmpc --no-default-features -e normal --prefix none | grep -E '^(clarabel|std) '; then
+    echo "the core without std pulls in a crate that needs std" >&2
+    exit 1
+fi
+
+install_toolchain
+if rustup_route; then
+    CARGO=(cargo)
+    BUILD_STD=()
+else
     CARGO=(env RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1 /usr/bin/cargo)
     BUILD_STD=(-Z build-std=core,alloc)
 fi
