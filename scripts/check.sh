@@ -67,5 +67,7 @@ step "mypy";           in_venv python -m mypy
 step "stubtest";       in_venv python -m mypy.stubtest ddmpc_rs._core
 # pytest exits 5 when it collects nothing, which fails this script too.
 step "pytest (against the installed wheel)"; in_venv python -m pytest
+# The Python API reference from the docstrings (pdoc), failing on any warning.
+step "API reference (scripts/api_docs.sh)"; in_venv bash scripts/api_docs.sh
 assert_no_rust_used "$VENV"
 step "done"

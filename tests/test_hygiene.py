@@ -24,6 +24,9 @@ HASH = re.compile(
     r"(?<![0-9A-Za-z_.])(?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,40}(?![0-9A-Za-z_])"
 )
 FLOAT_LITERAL = re.compile(r"^[0-9]+e[0-9]+f(32|64)$")
+# benches/README.md names the commit each table was measured at, on a line of its own
+# (tests/test_docs.py checks that the commit exists).
+MEASURED_AT = re.compile(r"^Measured at commit `[0-9a-f]{7,40}`")
 SKIP_SUFFIXES = {".png", ".gif", ".svg", ".pdf", ".lock"}
 
 
@@ -53,6 +56,8 @@ def test_tracked_files_are_clean() -> None:
             for what, pattern in FORBIDDEN.items():
                 if pattern.search(line):
                     found.append(f"{rel}:{n}: {what}: {line.strip()[:100]}")
+            if rel == "benches/README.md" and MEASURED_AT.match(line):
+                continue
             for m in HASH.finditer(line):
                 if not FLOAT_LITERAL.match(m.group()):
                     found.append(f"{rel}:{n}: commit hash? {m.group()}: {line.strip()[:100]}")
@@ -72,6 +77,8 @@ def test_the_patterns_catch_what_they_should() -> None:
     assert HASH.search("built at " + "1a08" + "177" + " today")
     assert all(FLOAT_LITERAL.match(m.group()) for m in HASH.finditer("let x = 1e12f64;"))
     assert not HASH.search("RowSpec, deadline 2026, 0x9E37_79B9")
+    assert MEASURED_AT.match("Measured at commit `" + "29a7" + "13b`.")
+    assert not MEASURED_AT.match("see commit `" + "29a7" + "13b`")
 
 
 def test_licence_files_match_the_declared_licence() -> None:
