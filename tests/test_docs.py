@@ -107,7 +107,7 @@ def table_problems(name: str, text: str, need_commit: bool) -> list[str]:
 
 
 def top_level() -> set[str]:
-    return {p.name for p in ROOT.iterdir() if not p.name.startswith(".git")} - {"target"}
+    return {p.name for p in ROOT.iterdir()} - {".git", "target"}
 
 
 BACKTICKED = re.compile(r"`([A-Za-z0-9_.\-/]+)`")

@@ -1,5 +1,6 @@
-"""Every Python snippet of the README runs on its own, in a fresh interpreter, with only the
-packages the README's first command installs (the test needs are hidden from it)."""
+"""Every Python snippet of the README and of docs/python.md runs on its own, in a fresh
+interpreter, with only the packages the README's first command installs (the test needs are
+hidden from it)."""
 
 import re
 import subprocess
@@ -8,8 +9,12 @@ from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parent.parent / "README.md"
-SNIPPETS = re.findall(r"^```python\n(.*?)^```", README.read_text(encoding="utf-8"), re.S | re.M)
+ROOT = Path(__file__).resolve().parent.parent
+SNIPPETS = [
+    snippet
+    for page in (ROOT / "README.md", ROOT / "docs" / "python.md")
+    for snippet in re.findall(r"^```python\n(.*?)^```", page.read_text(encoding="utf-8"), re.S | re.M)
+]
 # Installed by the test extra, not by `pip install .`: importing them must fail in a snippet.
 HIDDEN = ("pytest", "hypothesis")
 PRELUDE = (
