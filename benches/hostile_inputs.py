@@ -1,4 +1,5 @@
-"""The wall-clock figures of issue 32, which tests do not assert:
+"""The wall-clock figures of hostile inputs (huge sizes, Ctrl-C, long ranges), which tests do not
+assert:
 
     python benches/hostile_inputs.py
 

@@ -283,7 +283,7 @@ fn binding_step(c: &mut Criterion) {
     }
 }
 
-/// Paper against exact model, whole step, with and without the fast path (issue 6: the exact
+/// Paper against exact model, whole step, with and without the fast path (the exact
 /// model's step within 1.5× of the paper model's).
 fn model_step(c: &mut Criterion) {
     for (name, model, fast_path) in [

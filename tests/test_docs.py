@@ -115,10 +115,16 @@ CODE_SPAN = re.compile(r"`[^`]*`")
 LINK = re.compile(r"\]\(([^)\s#]+)(?:#[^)]*)?\)")
 EXAMPLE_FLAG = re.compile(r"--example[ =]([A-Za-z0-9_]+)")
 EXAMPLE_FILE = re.compile(r"(?<![\w/])examples/([A-Za-z0-9_]+)\.rs\b")
+# Written by a generator from the settings schema, not kept in the repository.
+GENERATED = {ROOT / "docs" / "config.md"}
 
 
 def examples() -> set[str]:
     return {p.stem for p in ROOT.glob("crates/*/examples/*.rs")}
+
+
+def exists(path: Path) -> bool:
+    return path.exists() or path.resolve() in GENERATED
 
 
 def path_problems(name: str, text: str, doc_dir: Path, tops: set[str]) -> list[str]:
@@ -126,13 +132,17 @@ def path_problems(name: str, text: str, doc_dir: Path, tops: set[str]) -> list[s
     for n, line in enumerate(text.splitlines(), 1):
         for m in BACKTICKED.finditer(line):
             path = m.group(1).rstrip("/")
-            if "/" in path and path.split("/")[0] in tops and not (ROOT / path).exists():
+            if path.startswith("examples/") and path.endswith(".rs"):
+                continue  # an example, checked below
+            if "/" in path and path.split("/")[0] in tops and not exists(ROOT / path):
                 problems.append(f"{name}:{n}: no such path `{path}`")
-        for m in LINK.finditer(CODE_SPAN.sub("", line)):
+        # an indented line is code (`x(k+1)` reads as a link there)
+        links = [] if line.startswith("    ") else LINK.finditer(CODE_SPAN.sub("", line))
+        for m in links:
             target = m.group(1)
             if "://" in target or target.startswith("mailto:"):
                 continue
-            if not (doc_dir / target).exists():
+            if not exists(doc_dir / target):
                 problems.append(f"{name}:{n}: broken link ({target})")
         for m in (*EXAMPLE_FLAG.finditer(line), *EXAMPLE_FILE.finditer(line)):
             if m.group(1) not in examples():
@@ -320,6 +330,7 @@ def test_a_missing_path_or_example_is_caught() -> None:
     text = "See `crates/ddmpc/src/lib.rs`, [model](docs/model.md#1-x), `--example robustness`."
     assert path_problems("x.md", text, ROOT, tops) == []
     assert path_problems("x.md", "writes `figs/fig6.png` and `run.csv`", ROOT, tops) == []
+    assert path_problems("x.md", "    u(k) = x[a](k+1)", ROOT, tops) == []
 
 
 def test_a_setting_that_is_not_a_field_is_caught() -> None:

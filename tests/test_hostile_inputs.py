@@ -1,4 +1,4 @@
-"""Nothing a user passes aborts the process (issue 32): hostile sizes, Ctrl-C, settings files,
+"""Nothing a user passes aborts the process: hostile sizes, Ctrl-C, settings files,
 ranges, tuple lengths and types, streaming waypoints, the CLI's errors, copies, Dask."""
 
 import copy
