@@ -38,7 +38,7 @@ TABLE_ROW = re.compile(r"^\s*\|.*\|\s*$")
 SEPARATOR = re.compile(r"^\s*\|[\s:|-]+\|\s*$")
 NOT_MEASURED = "<!-- not measured -->"
 # A measured number: a decimal, or a number followed by a unit of time, size, ratio or share.
-MEASURED = re.compile(r"\d\.\d|\d\s?(?:µs|ms|ns|s\b|%|×|KiB|MiB|kB|MB|mm\b|runs/s)")
+MEASURED = re.compile(r"\d\.\d|\d\s?(?:µs|ms|ns|s\b|%|\u00d7|KiB|MiB|kB|MB|mm\b|runs/s)")
 COMMIT_LINE = re.compile(r"^Measured at commit `([0-9a-f]{7,40})`")
 
 
@@ -209,7 +209,7 @@ def comment_lines(path: Path) -> Iterator[tuple[int, str]]:
         if path.suffix == ".py" and (in_doc or stripped.startswith(('"""', "r'''", 'r"""'))):
             yield n, line
             quotes = stripped.count('"""') + stripped.count("'''")
-            if in_doc and quotes or not in_doc and quotes == 1:
+            if (in_doc and quotes) or (not in_doc and quotes == 1):
                 in_doc = not in_doc
             continue
         i = line.find(marker)
@@ -236,7 +236,8 @@ def source_files() -> list[Path]:
             check=True,
         ).stdout.decode()
         return [ROOT / f for f in out.split("\0") if f and (ROOT / f).is_file()]
-    return [p for ext in ("rs", "py", "sh") for p in ROOT.rglob(f"*.{ext}") if "target" not in p.parts]
+    found = (p for ext in ("rs", "py", "sh") for p in ROOT.rglob(f"*.{ext}"))
+    return [p for p in found if "target" not in p.parts]
 
 
 # --- the checks on the repository ----------------------------------------------------------

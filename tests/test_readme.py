@@ -10,11 +10,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SNIPPETS = [
-    snippet
-    for page in (ROOT / "README.md", ROOT / "docs" / "python.md")
-    for snippet in re.findall(r"^```python\n(.*?)^```", page.read_text(encoding="utf-8"), re.S | re.M)
-]
+PAGES = (ROOT / "README.md", ROOT / "docs" / "python.md")
+SNIPPET = re.compile(r"^```python\n(.*?)^```", re.S | re.M)
+SNIPPETS = [s for page in PAGES for s in SNIPPET.findall(page.read_text(encoding="utf-8"))]
 # Installed by the test extra, not by `pip install .`: importing them must fail in a snippet.
 HIDDEN = ("pytest", "hypothesis")
 PRELUDE = (
