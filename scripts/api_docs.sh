@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The Python API reference from the docstrings: pdoc writes it into target/api-docs. Runs in
 # the Python on PATH (check.sh calls it inside its venv) and installs pdoc there when it is
-# missing (the test extra has it). Any warning fails the script: pdoc's own on stderr, and Python's, made errors.
+# missing (the test extra has it). Any warning fails the script: pdoc's own on stderr, and
+# Python's, made errors.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=python
