@@ -227,11 +227,11 @@ fn bench_step(
     g.finish();
 }
 
-/// The whole step: fast path first with Clarabel behind it (as recorded before the active
-/// set), and Clarabel at every step in each formulation (`fast_path: false`); the active set
-/// is timed by `constrained_step*`.
+/// The whole step with Clarabel as the QP solver: fast path first with Clarabel behind it, and
+/// Clarabel at every step in each formulation (`fast_path: false`). The default solver (the
+/// active set) is timed by `constrained_step*` and `cold_step`.
 fn whole_step(c: &mut Criterion) {
-    bench_step(c, "step", &HORIZONS, |n| config(n, Formulation::Auto));
+    bench_step(c, "fast_path_then_clarabel", &HORIZONS, |n| config(n, Formulation::Auto));
     for (name, formulation) in [
         ("step_qp", Formulation::Auto),
         ("step_qp_condensed", Formulation::Condensed),

@@ -1,5 +1,5 @@
 //! The closed loop under model error, initial offset, loads and measurement noise: the
-//! scenarios and the table docs/model.md reports (`cargo run --release --example robustness`).
+//! scenarios and the table docs/robustness.md reports (`cargo run --release --example robustness`).
 
 use crate::config::{ModelKind, MpcConfig};
 use crate::error::Result;
