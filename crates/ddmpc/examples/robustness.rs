@@ -1,5 +1,6 @@
-//! Prints the robustness table of docs/model.md:
-//! `cargo run --release --example robustness [-- --qy 1,10,10 --rdu 10,10 --horizon 5]`.
+//! Prints the robustness table of docs/robustness.md:
+//! `cargo run --release --example robustness [-- --qy 1,10,10 --rdu 10,10 --horizon 5
+//! --kf-state-noise a,b,c,d --kf-disturbance-noise a,b,c,d --model paper|exact]`.
 //! Both models, each without and with offset-free tracking, on the S-curve, the circle (RMS
 //! over the last 30 s) and the figure eight (RMS over its last lap); the controller is nominal
 //! and only the plant and the measurements are perturbed. Where a column has two entries they
@@ -7,6 +8,10 @@
 
 use ddmpc::robustness::{run_table, table_scenarios, table_trajectories, TableRow};
 use ddmpc::{ModelKind, MpcConfig, MpcSettings, RobotParams};
+
+const USAGE: &str = "cargo run --release --example robustness -- [--qy 1,10,10] [--rdu 10,10] \
+[--horizon 5] [--kf-state-noise a,b,c,d] [--kf-disturbance-noise a,b,c,d] \
+[--kf-measurement-noise a,b,c,d] [--model paper|exact]";
 
 fn list<const M: usize>(v: Option<String>) -> [f64; M] {
     let vals: Vec<f64> = v
@@ -26,12 +31,30 @@ fn list<const M: usize>(v: Option<String>) -> [f64; M] {
 fn main() -> Result<(), ddmpc::Error> {
     let p = RobotParams::default();
     let mut base = MpcSettings::default();
+    let mut models = vec![ModelKind::Paper, ModelKind::Exact];
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--qy" => base.Qy = list(args.next()),
             "--rdu" => base.Rdu = list(args.next()),
             "--horizon" => base.N = list::<1>(args.next())[0] as usize,
+            "--kf-state-noise" => base.kf_state_noise = list(args.next()),
+            "--kf-disturbance-noise" => base.kf_disturbance_noise = list(args.next()),
+            "--kf-measurement-noise" => base.kf_measurement_noise = list(args.next()),
+            "--model" => {
+                models = match args.next().as_deref() {
+                    Some("paper") => vec![ModelKind::Paper],
+                    Some("exact") => vec![ModelKind::Exact],
+                    other => {
+                        eprintln!("--model takes paper or exact, not {other:?}");
+                        std::process::exit(2);
+                    }
+                }
+            }
+            "--help" | "-h" => {
+                println!("{}", USAGE);
+                return Ok(());
+            }
             _ => {
                 eprintln!("unknown argument {a:?}");
                 std::process::exit(2);
@@ -52,7 +75,7 @@ fn main() -> Result<(), ddmpc::Error> {
          bound | peak current between samples [A] | fallbacks |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
-    for model in [ModelKind::Paper, ModelKind::Exact] {
+    for &model in &models {
         let (plain, of) = (run(model, false)?, run(model, true)?);
         for (a, b) in plain.iter().zip(&of) {
             println!(
