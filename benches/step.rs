@@ -231,7 +231,9 @@ fn bench_step(
 /// Clarabel at every step in each formulation (`fast_path: false`). The default solver (the
 /// active set) is timed by `constrained_step*` and `cold_step`.
 fn whole_step(c: &mut Criterion) {
-    bench_step(c, "fast_path_then_clarabel", &HORIZONS, |n| config(n, Formulation::Auto));
+    bench_step(c, "fast_path_then_clarabel", &HORIZONS, |n| {
+        config(n, Formulation::Auto)
+    });
     for (name, formulation) in [
         ("step_qp", Formulation::Auto),
         ("step_qp_condensed", Formulation::Condensed),
