@@ -31,7 +31,8 @@ FloatArray = NDArray[np.float64]
 LOG_COLUMNS = ("t", "uL", "uR", "iL", "iR", "wL", "wR", "x", "y", "alpha")
 _STATE_COLUMNS = ("iL", "iR", "wL", "wR", "x", "y", "alpha")
 
-#: The noise of the robustness table (docs/robustness.md): 1 cm, 0.01 rad, 2 % on speeds and currents.
+#: The noise of the robustness table (docs/robustness.md): 1 cm, 0.01 rad, 2 % on speeds and
+#: currents.
 DOCUMENTED_NOISE = MeasurementNoise(
     position=0.01, angle=0.01, relative_speed=0.02, relative_current=0.02
 )
