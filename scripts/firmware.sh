@@ -15,16 +15,21 @@ mkdir -p "$OUT"
 # and alloc from its library source.
 rustup_route() { rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf; }
 install_toolchain() {
-    rustup_route && return 0
-    if ! { [ -x /usr/bin/rustc ] && [ -d /usr/lib/rustlib/src/rust/library ] \
-        && command -v arm-none-eabi-ld >/dev/null && command -v qemu-system-arm >/dev/null; }; then
-        step "install the cross toolchain (Debian packages)"
-        SUDO=$([ "$(id -u)" = 0 ] || echo sudo)
-        $SUDO apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends \
-            rustc-web cargo-web rust-web-src gcc-arm-none-eabi binutils-arm-none-eabi \
-            qemu-system-arm >/dev/null
-    fi
+    local need=()
+    rustup_route || { [ -x /usr/bin/rustc ] && [ -d /usr/lib/rustlib/src/rust/library ]; } \
+        || need+=(rustc-web cargo-web rust-web-src)
+    command -v arm-none-eabi-ld >/dev/null || need+=(binutils-arm-none-eabi)
+    # the C API's example links newlib's semihosting runtime (rdimon)
+    { command -v arm-none-eabi-gcc >/dev/null \
+        && [ -f "$(arm-none-eabi-gcc -print-file-name=rdimon.specs)" ]; } \
+        || need+=(gcc-arm-none-eabi libnewlib-arm-none-eabi)
+    command -v qemu-system-arm >/dev/null || need+=(qemu-system-arm)
+    [ "${#need[@]}" = 0 ] && return 0
+    step "install the cross toolchain (Debian packages: ${need[*]})"
+    SUDO=$([ "$(id -u)" = 0 ] || echo sudo)
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends \
+        "${need[@]}" >/dev/null
 }
 # --install-tools: only install the toolchain (check.sh does it beside the other steps)
 if [ "${1:-}" = "--install-tools" ]; then
