@@ -107,9 +107,9 @@ pub mod internals {
     #[cfg(feature = "std")]
     pub use crate::simulation::median;
     pub use crate::solvers::active_set::*;
+    pub use crate::solvers::active_set_path::ActiveSetPath;
     #[cfg(feature = "std")]
     pub use crate::solvers::clarabel::ClarabelQp;
-    pub use crate::solvers::dense::ActiveSetPath;
     pub use crate::solvers::riccati::RiccatiPath;
     pub use crate::solvers::QpSolution;
     pub use crate::stages::ltv::{LtvModel, NU};

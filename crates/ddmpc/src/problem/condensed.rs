@@ -57,7 +57,7 @@ pub struct CondensedQp {
     mirrors_not_on: usize,
     h: Sliding,
     /// The prediction's step and model revision `h` was summed for.
-    h_for: Option<(usize, u64)>,
+    hessian_key: Option<(usize, u64)>,
 }
 
 /// How the Hessian of step `k` follows from that of step `k − 1` of the same model revision
@@ -254,7 +254,7 @@ impl CondensedQp {
             rows,
             data,
             h: Sliding::zeros(n_u * n_u),
-            h_for: None,
+            hessian_key: None,
         }
     }
 
@@ -298,15 +298,15 @@ impl CondensedQp {
 
     /// The `(step, model revision)` of the prediction the Hessian in [`Self::data`] was
     /// written from: equal keys, equal Hessians.
-    pub fn hessian_for(&self) -> Option<(usize, u64)> {
-        self.h_for
+    pub fn hessian_key(&self) -> Option<(usize, u64)> {
+        self.hessian_key
     }
 
     /// How the last fill's Hessian follows from the one of the step before (none at step 0);
     /// `pred` the prediction it was filled from.
     pub fn slide<'a>(&self, pred: &'a Prediction) -> Option<HessianSlide<'a>> {
         let n = self.horizon;
-        let (k, revision) = self.h_for?;
+        let (k, revision) = self.hessian_key?;
         Some(HessianSlide {
             from: (k.checked_sub(1)?, revision),
             head: [2.0 * self.rdu[0], 2.0 * self.rdu[1]],
@@ -327,10 +327,10 @@ impl CondensedQp {
         // H = Σ_j G_jᵀ Qy G_j + Rdu (upper triangle used), g = Σ_j G_jᵀ Qy f_j.
         let key = pred.built_for();
         // how S relates to the one the values were last written from
-        let same = key.is_some() && self.h_for == key;
-        let step_on = matches!((self.h_for, key),
+        let same = key.is_some() && self.hessian_key == key;
+        let step_on = matches!((self.hessian_key, key),
             (Some((kh, rh)), Some((kp, rp))) if rh == rp && kh + 1 == kp);
-        match (self.h_for, key) {
+        match (self.hessian_key, key) {
             (Some(h), Some(p)) if h == p => {}
             // S at k is S at k − 1 one stage on (Prediction::build), so the sum over j is
             // the last one's shifted plus the new block N: the same terms in the same order.
@@ -346,7 +346,7 @@ impl CondensedQp {
                 }
             }
         }
-        self.h_for = key;
+        self.hessian_key = key;
         self.data.q[..n_u].fill(0.0);
         for j in 1..=n {
             let f = pred.f(j);

@@ -8,12 +8,12 @@
 use crate::prelude::*;
 
 pub(crate) mod active_set;
+pub(crate) mod active_set_path;
 #[cfg(feature = "std")]
 pub(crate) mod clarabel;
 #[cfg(not(feature = "std"))]
 #[path = "clarabel_absent.rs"]
 pub(crate) mod clarabel;
-pub(crate) mod dense;
 pub(crate) mod riccati;
 
 use crate::config::MpcConfig;
@@ -25,8 +25,8 @@ use crate::problem::sparse::SparseQp;
 use crate::problem::{QpData, StepData};
 use crate::reference::Reference;
 use crate::stages::ltv::LtvModel;
+use active_set_path::ActiveSetPath;
 use clarabel::ClarabelQp;
-use dense::ActiveSetPath;
 
 /// What a step reports about its solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -148,7 +148,7 @@ pub(crate) enum QpSolver {
         prediction: Prediction,
         qp: CondensedQp,
         clarabel: ClarabelQp,
-        dense: Box<ActiveSetPath>,
+        active_set: Box<ActiveSetPath>,
         /// The step last filled.
         k: usize,
     },
@@ -170,12 +170,12 @@ impl QpSolver {
             let mut qp = CondensedQp::new(config, constraints, model.pose_offset);
             qp.fill(&prediction, constraints, reference, 0);
             let clarabel = ClarabelQp::new(qp.data(), config, "condensed", true)?;
-            let dense = Box::new(ActiveSetPath::new(config, constraints, qp.data())?);
+            let active_set = Box::new(ActiveSetPath::new(config, constraints, qp.data())?);
             QpSolver::ActiveSet {
                 prediction,
                 qp,
                 clarabel,
-                dense,
+                active_set,
                 k: 0,
             }
         } else if config.formulation.is_sparse(config.N) {
@@ -209,7 +209,7 @@ impl QpSolver {
         match self {
             QpSolver::Condensed { .. } => SolvePath::Condensed,
             QpSolver::Sparse { .. } => SolvePath::Sparse,
-            QpSolver::ActiveSet { dense, .. } => dense.path(),
+            QpSolver::ActiveSet { active_set, .. } => active_set.path(),
         }
     }
 
@@ -245,12 +245,12 @@ impl QpSolver {
             QpSolver::ActiveSet {
                 prediction,
                 qp,
-                dense,
+                active_set,
                 ..
             } => {
                 prediction.build(step.model, step.k, step.xp0, step.extra_affine);
                 qp.fill(prediction, step.constraints, step.reference, step.k);
-                dense.prepare(qp.data(), qp.hessian_for(), qp.slide(prediction).as_ref());
+                active_set.prepare(qp.data(), qp.hessian_key(), qp.slide(prediction).as_ref());
             }
             QpSolver::Sparse { .. } => {}
         }
@@ -258,8 +258,8 @@ impl QpSolver {
 
     /// The clock the active set's time limit is read on.
     pub fn set_clock(&mut self, clock: alloc::sync::Arc<dyn crate::clock::Clock>) {
-        if let QpSolver::ActiveSet { dense, .. } = self {
-            dense.set_clock(clock);
+        if let QpSolver::ActiveSet { active_set, .. } = self {
+            active_set.set_clock(clock);
         }
     }
 
@@ -272,12 +272,12 @@ impl QpSolver {
                 prediction,
                 qp,
                 clarabel,
-                dense,
+                active_set,
                 k,
-            } => dense.solve(
+            } => active_set.solve(
                 qp.data(),
                 *k,
-                qp.hessian_for(),
+                qp.hessian_key(),
                 clarabel,
                 qp.slide(prediction).as_ref(),
             ),
@@ -299,9 +299,11 @@ impl QpSolver {
                 clarabel.primal()
             }
             QpSolver::ActiveSet {
-                clarabel, dense, ..
-            } => match dense.path() {
-                SolvePath::ActiveSet => dense.solution(),
+                clarabel,
+                active_set,
+                ..
+            } => match active_set.path() {
+                SolvePath::ActiveSet => active_set.solution(),
                 _ => clarabel.primal(),
             },
         }
@@ -311,7 +313,7 @@ impl QpSolver {
     /// rows active (it finds the unconstrained optimum too, should nothing bind).
     pub fn skips_fast_path(&self, k: usize) -> bool {
         match self {
-            QpSolver::ActiveSet { dense, .. } => dense.binds_before(k),
+            QpSolver::ActiveSet { active_set, .. } => active_set.binds_before(k),
             _ => false,
         }
     }
@@ -320,8 +322,8 @@ impl QpSolver {
     /// slacks' `s ≥ 0`, so its optimum is the unconstrained one.
     pub fn found_unconstrained(&self) -> bool {
         match self {
-            QpSolver::ActiveSet { dense, .. } => {
-                dense.path() == SolvePath::ActiveSet && dense.solved_unconstrained()
+            QpSolver::ActiveSet { active_set, .. } => {
+                active_set.path() == SolvePath::ActiveSet && active_set.solved_unconstrained()
             }
             _ => false,
         }
@@ -330,7 +332,7 @@ impl QpSolver {
     /// The active-set path, when this solver has one.
     pub fn active_set(&self) -> Option<&ActiveSetPath> {
         match self {
-            QpSolver::ActiveSet { dense, .. } => Some(dense),
+            QpSolver::ActiveSet { active_set, .. } => Some(active_set),
             _ => None,
         }
     }
