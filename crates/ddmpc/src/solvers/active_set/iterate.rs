@@ -8,7 +8,7 @@
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-use super::factor::sparse_dot;
+use super::rows::sparse_dot;
 use super::{
     ActiveRow, ActiveSetOutcome, ActiveSetQp, ActiveSetStatus, Side, AT_LOWER, AT_UPPER, EQUALITY,
     INACTIVE,
@@ -39,7 +39,7 @@ impl ActiveSetQp {
     #[inline]
     fn row_dot(&self, row: usize) -> f64 {
         let (s, e) = (self.row_start[row], self.row_start[row + 1]);
-        sparse_dot(&self.cols[s..e], &self.vals[s..e], &self.x)
+        sparse_dot(&self.row_cols[s..e], &self.row_vals[s..e], &self.x)
     }
 
     #[inline]
@@ -63,18 +63,18 @@ impl ActiveSetQp {
         let row = row_of(c);
         let (s, e) = (self.row_start[row], self.row_start[row + 1]);
         self.factor
-            .project(&self.cols[s..e], &self.vals[s..e], sign(c));
+            .project(&self.row_cols[s..e], &self.row_vals[s..e], sign(c));
     }
 
     /// Whether the projected normal lies outside the span of the active normals (never with
     /// `n` active: what is left of it then is rounding, and the factor has no column for it).
     fn independent(&self) -> (bool, f64) {
-        let (outside, whole) = self.factor.split_norms();
+        let (v2_norm_sq, v_norm_sq) = self.factor.projected_norms_sq();
         let tol = self.settings.dependence_tolerance;
         let room = self.factor.nact() < self.n;
         (
-            room && outside > tol * tol * whole && outside > 0.0,
-            outside,
+            room && v2_norm_sq > tol * tol * v_norm_sq && v2_norm_sq > 0.0,
+            v2_norm_sq,
         )
     }
 
@@ -82,10 +82,14 @@ impl ActiveSetQp {
     fn refresh(&mut self) {
         let nact = self.factor.nact();
         for k in 0..nact {
-            self.rdir[k] = self.bound(self.active[k]);
+            self.active_bounds[k] = self.bound(self.active[k]);
         }
-        self.factor
-            .minimiser(&self.qs, &mut self.rdir, &mut self.x, &mut self.u);
+        self.factor.minimiser(
+            &self.q_scaled,
+            &mut self.active_bounds,
+            &mut self.x,
+            &mut self.u,
+        );
     }
 
     /// Makes constraint `c` active if it is independent of the active ones, with row state
@@ -96,10 +100,10 @@ impl ActiveSetQp {
             let nact = self.factor.nact();
             self.factor.add();
             self.active[nact] = c;
-            self.state[row_of(c)] = state;
+            self.row_state[row_of(c)] = state;
             true
         } else {
-            self.state[row_of(c)] = INACTIVE;
+            self.row_state[row_of(c)] = INACTIVE;
             false
         }
     }
@@ -111,7 +115,7 @@ impl ActiveSetQp {
         self.factor.reset();
         for pos in 0..len {
             let c = self.active[pos];
-            let state = self.state[row_of(c)];
+            let state = self.row_state[row_of(c)];
             self.try_activate(c, state);
         }
         self.refresh();
@@ -120,7 +124,7 @@ impl ActiveSetQp {
     /// Removes the active constraint at `pos` from the factorisation and the lists.
     fn remove_at(&mut self, pos: usize) {
         let nact = self.factor.nact();
-        self.state[row_of(self.active[pos])] = INACTIVE;
+        self.row_state[row_of(self.active[pos])] = INACTIVE;
         self.factor.remove(pos);
         self.active.copy_within(pos + 1..nact, pos);
         self.u.copy_within(pos + 1..nact, pos);
@@ -136,7 +140,7 @@ impl ActiveSetQp {
             let mut worst: Option<(usize, f64)> = None;
             for k in 0..nact {
                 largest = largest.max(self.u[k].abs());
-                if self.state[row_of(self.active[k])] == EQUALITY {
+                if self.row_state[row_of(self.active[k])] == EQUALITY {
                     continue;
                 }
                 if worst.is_none_or(|(_, v)| self.u[k] < v) {
@@ -161,20 +165,20 @@ impl ActiveSetQp {
         let mut top = f64::NEG_INFINITY;
         let mut found = None;
         for i in 0..self.m {
-            if self.state[i] != INACTIVE {
+            if self.row_state[i] != INACTIVE {
                 continue;
             }
             let s = self.row_dot(i);
             let (lo, up) = (self.lower[i], self.upper[i]);
             if lo > f64::NEG_INFINITY {
-                let v = (lo - s) * self.inv_lower[i];
+                let v = (lo - s) * self.lower_weight[i];
                 if v > top {
                     top = v;
                     found = Some(2 * i);
                 }
             }
             if up < f64::INFINITY {
-                let v = (s - up) * self.inv_upper[i];
+                let v = (s - up) * self.upper_weight[i];
                 if v > top {
                     top = v;
                     found = Some(2 * i + 1);
@@ -200,28 +204,25 @@ impl ActiveSetQp {
         top + dz2.sqrt() <= 0.5 * self.settings.primal_tolerance
     }
 
-    /// Loads the problem, warm-starts and iterates; the inputs are already checked.
-    pub(super) fn run(
-        &mut self,
-        q: &[f64],
-        warm_start: &[ActiveRow],
-        load: impl FnOnce(&mut Self) -> bool,
-    ) -> ActiveSetOutcome {
-        for ((qs, &qi), &s) in self.qs.iter_mut().zip(q).zip(&self.scale) {
+    /// Scales the gradient, warm-starts and iterates; the parts are already checked and the
+    /// rows loaded.
+    pub(super) fn run(&mut self) -> ActiveSetOutcome {
+        for ((qs, &qi), &s) in self.q_scaled.iter_mut().zip(&self.q).zip(&self.scale) {
             *qs = qi * s;
         }
-        if !load(self) {
+        if !self.rows_feasible {
             return self.finish(ActiveSetStatus::Infeasible, 0);
         }
         // Equalities first (never dropped), then the warm start; each kept only if it is
         // independent of those before it, so any list fits the n columns of the factor.
         self.factor.reset();
         for i in 0..self.m {
-            if self.state[i] == EQUALITY {
+            if self.row_state[i] == EQUALITY {
                 self.try_activate(2 * i, EQUALITY);
             }
         }
-        for wr in warm_start {
+        for w in 0..self.warm_start.len() {
+            let wr = self.warm_start[w];
             // Each activation is an O(n²) update: a long warm start can outlast the deadline
             // before the first iteration.
             if self.past_deadline() {
@@ -229,7 +230,7 @@ impl ActiveSetQp {
                 return self.finish(ActiveSetStatus::MaxTime, 0);
             }
             let (row, upper_side) = (wr.row, wr.side == Side::Upper);
-            if row >= self.m || self.state[row] != INACTIVE {
+            if row >= self.m || self.row_state[row] != INACTIVE {
                 continue;
             }
             let bound = if upper_side {
@@ -272,15 +273,12 @@ impl ActiveSetQp {
                     return self.finish(ActiveSetStatus::Solved, iter);
                 }
                 // Accept only what the factorisation itself gives, not the updated iterate.
-                // The updated one is kept in `z` (free until the next direction): when the
-                // refresh moves it too little to make any row violated, that is certified
-                // without scanning the rows again.
-                let mut before = std::mem::take(&mut self.z);
-                before.copy_from_slice(&self.x);
+                // When the refresh moves the updated one too little to make any row
+                // violated, that is certified without scanning the rows again.
+                self.x_before_refresh.copy_from_slice(&self.x);
                 self.refresh();
                 verified = self.drop_negative() == 0;
-                let within = verified && self.moved_within(&before, top);
-                self.z = before;
+                let within = verified && self.moved_within(&self.x_before_refresh, top);
                 if within {
                     return self.finish(ActiveSetStatus::Solved, iter);
                 }
@@ -298,21 +296,22 @@ impl ActiveSetQp {
                 }
                 iter += 1;
                 self.project(c);
-                self.factor.directions(&mut self.z, &mut self.rdir);
+                self.factor
+                    .directions(&mut self.primal_dir, &mut self.dual_dir);
                 let (independent, z_dot_n) = self.independent();
                 let nact = self.factor.nact();
                 // Largest step the active multipliers allow (ties: lowest position).
-                let r_max = self.rdir[..nact]
+                let r_max = self.dual_dir[..nact]
                     .iter()
                     .fold(0.0_f64, |m, v| m.max(v.abs()));
                 let mut t_dual = f64::INFINITY;
                 let mut blocking = None;
                 for k in 0..nact {
-                    if self.state[row_of(self.active[k])] == EQUALITY {
+                    if self.row_state[row_of(self.active[k])] == EQUALITY {
                         continue;
                     }
-                    if self.rdir[k] > 1e-13 * r_max {
-                        let t = self.u[k].max(0.0) / self.rdir[k];
+                    if self.dual_dir[k] > 1e-13 * r_max {
+                        let t = self.u[k].max(0.0) / self.dual_dir[k];
                         if t < t_dual {
                             t_dual = t;
                             blocking = Some(k);
@@ -331,12 +330,12 @@ impl ActiveSetQp {
                 };
                 let t = t_dual.min(t_primal);
                 if independent {
-                    for (xi, &zi) in self.x.iter_mut().zip(&self.z) {
+                    for (xi, &zi) in self.x.iter_mut().zip(&self.primal_dir) {
                         *xi += t * zi;
                     }
                 }
                 for k in 0..nact {
-                    self.u[k] -= t * self.rdir[k];
+                    self.u[k] -= t * self.dual_dir[k];
                 }
                 u_new += t;
                 match blocking {
@@ -348,7 +347,7 @@ impl ActiveSetQp {
                         self.factor.add();
                         self.active[nact] = c;
                         self.u[nact] = u_new;
-                        self.state[row] = if is_upper(c) { AT_UPPER } else { AT_LOWER };
+                        self.row_state[row] = if is_upper(c) { AT_UPPER } else { AT_LOWER };
                         break;
                     }
                 }
@@ -359,6 +358,7 @@ impl ActiveSetQp {
     /// Writes the outputs of the iterate and builds the outcome.
     fn finish(&mut self, status: ActiveSetStatus, iterations: usize) -> ActiveSetOutcome {
         let m = self.m;
+        self.solved_m = m;
         let finite = self.x.iter().all(|v| v.is_finite())
             && self.u[..self.factor.nact()].iter().all(|v| v.is_finite());
         let status = if finite || status == ActiveSetStatus::Infeasible {
@@ -386,7 +386,7 @@ impl ActiveSetQp {
             for k in 0..self.factor.nact() {
                 let c = self.active[k];
                 let row = row_of(c);
-                let y = match self.state[row] {
+                let y = match self.row_state[row] {
                     EQUALITY => -self.u[k],
                     AT_UPPER => self.u[k].max(0.0),
                     _ => -self.u[k].max(0.0),
@@ -403,7 +403,7 @@ impl ActiveSetQp {
         let mut objective = f64::INFINITY;
         if status != ActiveSetStatus::Infeasible {
             let quad = self.factor.half_quadratic(&self.x);
-            let lin: f64 = self.qs.iter().zip(&self.x).map(|(a, b)| a * b).sum();
+            let lin: f64 = self.q_scaled.iter().zip(&self.x).map(|(a, b)| a * b).sum();
             objective = quad + lin;
         }
         // Finite data whose optimum overflows (|z| ~ 1e300).

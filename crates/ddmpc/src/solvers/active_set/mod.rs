@@ -47,18 +47,22 @@
 use crate::prelude::*;
 
 mod factor;
+mod hessian;
+mod input;
 mod iterate;
 mod pattern;
 mod rows;
+mod whole;
 
+pub use input::{InputError, InputProblem};
 pub use rows::SparseRows;
 #[cfg(test)]
 mod tests;
 
 use crate::clock::Deadline;
-use std::fmt;
 
 use factor::Factor;
+use input::{check_finite, check_len};
 
 /// Which bound of a row is active.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -109,123 +113,6 @@ impl Default for ActiveSetSettings {
     }
 }
 
-/// What is wrong with an input.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum InputProblem {
-    /// The slice has `actual` entries, `expected` were due.
-    Length {
-        /// Entries due.
-        expected: usize,
-        /// Entries given.
-        actual: usize,
-    },
-    /// More rows than the solver was built for.
-    TooManyRows {
-        /// Rows the solver was built for.
-        max: usize,
-        /// Rows given.
-        actual: usize,
-    },
-    /// `field[index]` is NaN or infinite.
-    NotFinite {
-        /// Position in the slice.
-        index: usize,
-        /// The entry.
-        value: f64,
-    },
-    /// `lower[index] = +∞` or `upper[index] = −∞`: no point satisfies the row.
-    InfiniteBound {
-        /// The row.
-        index: usize,
-        /// The bound.
-        value: f64,
-    },
-    /// The Cholesky pivot of `column` is not positive.
-    NotPositiveDefinite {
-        /// The column.
-        column: usize,
-        /// Its pivot.
-        pivot: f64,
-    },
-    /// A setting is outside its domain.
-    Setting {
-        /// The value given.
-        value: f64,
-    },
-    /// [`ActiveSetQp::solve_same_hessian`] before any Hessian was accepted.
-    NoHessian,
-    /// [`ActiveSetQp::solve_same_hessian_pattern`] before any row pattern was accepted.
-    NoPattern,
-    /// `field[index] = value` is out of order or not below `limit`.
-    Index {
-        /// Position in the slice.
-        index: usize,
-        /// The entry.
-        value: usize,
-        /// What it must stay below.
-        limit: usize,
-    },
-}
-
-/// An input refused before solving; names the field and the value.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct InputError {
-    /// The argument or setting.
-    pub field: &'static str,
-    /// What is wrong with it.
-    pub problem: InputProblem,
-}
-
-impl fmt::Display for InputError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let field = self.field;
-        match self.problem {
-            InputProblem::Length { expected, actual } => {
-                write!(f, "`{field}` has {actual} entries, expected {expected}")
-            }
-            InputProblem::TooManyRows { max, actual } => {
-                write!(
-                    f,
-                    "`{field}` has {actual} rows, the solver holds at most {max}"
-                )
-            }
-            InputProblem::NotFinite { index, value } => {
-                write!(f, "`{field}[{index}]` = {value} is not finite")
-            }
-            InputProblem::InfiniteBound { index, value } => {
-                write!(f, "`{field}[{index}]` = {value} cannot be met by any point")
-            }
-            InputProblem::NotPositiveDefinite { column, pivot } => write!(
-                f,
-                "`{field}` is not positive definite (Cholesky pivot {pivot} in column {column})"
-            ),
-            InputProblem::Setting { value } => write!(f, "setting `{field}` = {value} is invalid"),
-            InputProblem::NoHessian | InputProblem::NoPattern => {
-                write!(f, "`{field}` was never set")
-            }
-            InputProblem::Index {
-                index,
-                value,
-                limit,
-            } => write!(
-                f,
-                "`{field}[{index}]` = {value} is out of order or not below {limit}"
-            ),
-        }
-    }
-}
-
-impl core::error::Error for InputError {}
-
-impl From<InputError> for crate::error::Error {
-    fn from(e: InputError) -> Self {
-        crate::error::Error::SolverSetup {
-            problem: "active-set QP".into(),
-            reason: e.to_string(),
-        }
-    }
-}
-
 /// How a solve ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ActiveSetStatus {
@@ -261,7 +148,8 @@ impl ActiveSetOutcome {
         self.status == ActiveSetStatus::Solved
     }
 
-    pub(super) fn refused(e: InputError) -> Self {
+    /// The outcome of a call refused for `e`.
+    pub(crate) fn refused(e: InputError) -> Self {
         Self {
             status: ActiveSetStatus::InvalidInput(e),
             iterations: 0,
@@ -270,7 +158,7 @@ impl ActiveSetOutcome {
     }
 }
 
-/// Row states (`ActiveSetQp::state`).
+/// Row states (`ActiveSetQp::row_state`).
 const INACTIVE: u8 = 0;
 const AT_LOWER: u8 = 1;
 const AT_UPPER: u8 = 2;
@@ -279,50 +167,103 @@ const EQUALITY: u8 = 3;
 const IGNORED: u8 = 4;
 
 /// The solver and all its workspace, for `n` variables and up to `m_max` rows.
+///
+/// The method works on `x = D⁻¹ z`, `D = diag(1/√P_ii)`: the Hessian, the gradient and the
+/// rows are scaled by `D` as they reach it, the solution scaled back.
 #[derive(Debug, Clone)]
 pub struct ActiveSetQp {
+    /// Number of variables.
     n: usize,
+    /// Most rows a problem may have.
     m_max: usize,
+    /// Tolerances and limits, fixed by [`Self::new`].
     settings: ActiveSetSettings,
-    factor: Factor,
-    hessian_set: bool,
-    /// `z = D x`, `D = diag(1/√P_ii)`; the method works on `x`.
-    scale: Vec<f64>,
-    /// The next Hessian's `D P D` until the factorisation accepts it.
-    factor_scratch: Vec<f64>,
-    /// The scaled vectors of [`Self::slide_hessian`].
-    slide_scratch: Vec<f64>,
-    /// `D q`.
-    qs: Vec<f64>,
-    // Rows of the current problem: sparse, columns scaled by D.
-    m: usize,
-    row_start: Vec<usize>,
-    /// Four bytes per entry: the scan at every iteration reads them all.
-    cols: Vec<u32>,
-    vals: Vec<f64>,
-    /// `1 / (‖a_i‖ + |l_i|)` and `1 / (‖a_i‖ + |u_i|)` of the unscaled row: the scan of the
-    /// rows at every iteration multiplies by them instead of dividing.
-    inv_lower: Vec<f64>,
-    inv_upper: Vec<f64>,
-    /// The pattern of [`Self::solve_same_hessian_pattern`] and its scratch.
-    pattern: pattern::RowPattern,
-    lower: Vec<f64>,
-    upper: Vec<f64>,
-    state: Vec<u8>,
-    // The iterate: x, the active constraints (`2·row + side`) and their multipliers.
-    x: Vec<f64>,
-    active: Vec<usize>,
-    u: Vec<f64>,
-    // Scratch of length n.
-    z: Vec<f64>,
-    rdir: Vec<f64>,
-    w: Vec<f64>,
-    // Outputs of the last solve.
-    solution: Vec<f64>,
-    multipliers: Vec<f64>,
-    active_rows: Vec<ActiveRow>,
     /// Solves stop with [`ActiveSetStatus::MaxTime`] once this instant has passed.
     deadline: Option<Deadline>,
+
+    // The problem's parts, kept across steps until updated.
+    /// The Hessian's Cholesky factor and the active rows' basis.
+    factor: Factor,
+    /// Whether a Hessian was accepted.
+    has_hessian: bool,
+    /// Counts the Hessians accepted, so a solve can tell rows scaled by an older one.
+    hessian_revision: u64,
+    /// `n`: the diagonal of `D`.
+    scale: Vec<f64>,
+    /// `n`: the gradient `q` as given (scaled by `D` at each solve).
+    q: Vec<f64>,
+    /// Rows of the loaded problem (at most `m_max`).
+    m: usize,
+    /// `m_max + 1`: row `i`'s entries are `row_start[i]..row_start[i + 1]` of `row_cols`
+    /// and `row_vals`.
+    row_start: Vec<usize>,
+    /// `m_max · n`, the first `row_start[m]` in use: each entry's column, in four bytes
+    /// since the scan at every iteration reads them all.
+    row_cols: Vec<u32>,
+    /// `m_max · n`, as `row_cols`: each entry's value, scaled by `D`.
+    row_vals: Vec<f64>,
+    /// `m_max`: `1 / (‖a_i‖ + |l_i|)` of the unscaled row, so the scan of the rows at every
+    /// iteration multiplies instead of dividing.
+    lower_weight: Vec<f64>,
+    /// `m_max`: `1 / (‖a_i‖ + |u_i|)`, as `lower_weight`.
+    upper_weight: Vec<f64>,
+    /// `m_max`: the rows' lower bounds.
+    lower: Vec<f64>,
+    /// `m_max`: the rows' upper bounds.
+    upper: Vec<f64>,
+    /// The Hessian revision the loaded rows were scaled by; `None` before any rows.
+    rows_revision: Option<u64>,
+    /// Whether each loaded row can hold on its own (bounds not crossed, a zero row's
+    /// bounds holding 0).
+    rows_feasible: bool,
+    /// The pattern of [`Self::set_rows`], and the values it checks before they are loaded.
+    pattern: pattern::RowPattern,
+    /// The rows to start active, any list (see the module docs).
+    warm_start: Vec<ActiveRow>,
+
+    // The iterate, kept across the iterations of one solve.
+    /// `m_max`: each row's state (`INACTIVE`, `AT_LOWER`, …); `INACTIVE`, `EQUALITY` or
+    /// `IGNORED` once loaded.
+    row_state: Vec<u8>,
+    /// `n`: the iterate `x`.
+    x: Vec<f64>,
+    /// `n`, the first `nact` in use: the active constraints, `2·row + side`.
+    active: Vec<usize>,
+    /// `n`, the first `nact` in use: the active constraints' multipliers `u`.
+    u: Vec<f64>,
+    /// `n`: `D q`.
+    q_scaled: Vec<f64>,
+
+    // Scratch for one operation.
+    /// `n`: the primal direction of a step.
+    primal_dir: Vec<f64>,
+    /// `n`, the first `nact` in use: the dual direction of a step.
+    dual_dir: Vec<f64>,
+    /// `n`, the first `nact` in use: the active constraints' bounds, for the minimiser.
+    active_bounds: Vec<f64>,
+    /// `n`: the iterate before the closing refresh, to bound how far it moved.
+    x_before_refresh: Vec<f64>,
+    /// `n`: the next Hessian's `D` until the factor accepts it.
+    next_scale: Vec<f64>,
+    /// `n × n`, column-major, lower triangle: the next Hessian's `D P D` until the factor
+    /// accepts it.
+    scaled_hessian: Vec<f64>,
+    /// `n`: a slide's factor of each moved row, from its old scaling to its new.
+    slide_row_scale: Vec<f64>,
+    /// `n`, the first `head.len()` in use: the roots of a slide's new diagonal, scaled.
+    slide_head: Vec<f64>,
+    /// `3 · n`: a slide's rank-one vectors, scaled.
+    slide_vectors: Vec<f64>,
+
+    // Outputs of the last solve.
+    /// Rows of the last solve.
+    solved_m: usize,
+    /// `n`: the primal solution `z`.
+    solution: Vec<f64>,
+    /// `m_max`, the first `solved_m` in use: one multiplier per row.
+    multipliers: Vec<f64>,
+    /// At most `n`: the active rows.
+    active_rows: Vec<ActiveRow>,
 }
 
 impl ActiveSetQp {
@@ -365,32 +306,42 @@ impl ActiveSetQp {
             n,
             m_max,
             settings,
+            deadline: None,
             factor: Factor::new(n),
-            hessian_set: false,
+            has_hessian: false,
+            hessian_revision: 0,
             scale: vec![1.0; n],
-            factor_scratch: vec![0.0; n * n],
-            slide_scratch: vec![0.0; 3 * n],
-            qs: vec![0.0; n],
+            q: vec![0.0; n],
             m: 0,
             row_start: vec![0; m_max + 1],
-            cols: vec![0; m_max * n],
-            vals: vec![0.0; m_max * n],
-            inv_lower: vec![0.0; m_max],
-            inv_upper: vec![0.0; m_max],
-            pattern: pattern::RowPattern::default(),
+            row_cols: vec![0; m_max * n],
+            row_vals: vec![0.0; m_max * n],
+            lower_weight: vec![0.0; m_max],
+            upper_weight: vec![0.0; m_max],
             lower: vec![0.0; m_max],
             upper: vec![0.0; m_max],
-            state: vec![INACTIVE; m_max],
+            rows_revision: None,
+            rows_feasible: true,
+            pattern: pattern::RowPattern::default(),
+            warm_start: Vec::with_capacity(n),
+            row_state: vec![INACTIVE; m_max],
             x: vec![0.0; n],
             active: vec![0; n],
             u: vec![0.0; n],
-            z: vec![0.0; n],
-            rdir: vec![0.0; n],
-            w: vec![0.0; n],
+            q_scaled: vec![0.0; n],
+            primal_dir: vec![0.0; n],
+            dual_dir: vec![0.0; n],
+            active_bounds: vec![0.0; n],
+            x_before_refresh: vec![0.0; n],
+            next_scale: vec![0.0; n],
+            scaled_hessian: vec![0.0; n * n],
+            slide_row_scale: vec![0.0; n],
+            slide_head: vec![0.0; n],
+            slide_vectors: vec![0.0; 3 * n],
+            solved_m: 0,
             solution: vec![0.0; n],
             multipliers: vec![0.0; m_max],
             active_rows: Vec::with_capacity(n),
-            deadline: None,
         })
     }
 
@@ -416,222 +367,44 @@ impl ActiveSetQp {
         self.deadline = deadline;
     }
 
-    /// Solves with Hessian `p` (dense `n × n`, column-major, symmetric: only the lower
-    /// triangle is read), linear term `q` (`n`), rows `a` (dense `m × n`, row-major) and
-    /// bounds `lower`, `upper` (`m` each, ±∞ allowed). `warm_start` lists rows to start
-    /// active, any list is accepted (see the module docs).
-    pub fn solve(
-        &mut self,
-        p: &[f64],
-        q: &[f64],
-        a: &[f64],
-        lower: &[f64],
-        upper: &[f64],
-        warm_start: Option<&[ActiveRow]>,
-    ) -> ActiveSetOutcome {
-        // Check the rest first so a refused call changes nothing.
-        if let Err(e) = self.check_problem(q, a, lower, upper) {
-            return ActiveSetOutcome::refused(e);
-        }
-        if let Err(e) = self.set_hessian(p) {
-            return ActiveSetOutcome::refused(e);
-        }
-        self.solve_same_hessian(q, a, lower, upper, warm_start)
-    }
-
-    /// Checks and factors the Hessian for the following [`Self::solve_same_hessian`] calls:
-    /// O(n³), so a caller whose `P` is constant pays it once. On an error the previous
-    /// Hessian stays.
-    pub fn set_hessian(&mut self, p: &[f64]) -> Result<(), InputError> {
-        rows::check_len("p", p.len(), self.n * self.n)?;
-        rows::check_finite("p", p)?;
-        let n = self.n;
-        for k in 0..n {
-            let pkk = p[k + k * n];
-            if pkk.is_nan() || pkk <= 0.0 {
-                return Err(InputError {
-                    field: "p",
-                    problem: InputProblem::NotPositiveDefinite {
-                        column: k,
-                        pivot: pkk,
-                    },
-                });
-            }
-            self.w[k] = 1.0 / pkk.sqrt();
-        }
-        // Scaled into `self.w`'s metric in a copy first: the factor keeps the last `L` on a refusal.
-        let h = &mut self.factor_scratch;
-        for c in 0..n {
-            let wc = self.w[c];
-            let col = c * n + c..(c + 1) * n;
-            for ((hv, &pv), &wr) in h[col.clone()].iter_mut().zip(&p[col]).zip(&self.w[c..]) {
-                *hv = pv * wr * wc;
-            }
-        }
-        if let Err((column, pivot)) = self.factor.set_hessian(&self.factor_scratch) {
-            return Err(InputError {
-                field: "p",
-                problem: InputProblem::NotPositiveDefinite { column, pivot },
-            });
-        }
-        self.scale.copy_from_slice(&self.w);
-        self.hessian_set = true;
+    /// Sets the gradient `q` (`n` entries) for the following solves. On an error the
+    /// previous one stays.
+    pub fn set_gradient(&mut self, q: &[f64]) -> Result<(), InputError> {
+        check_len("q", q.len(), self.n)?;
+        check_finite("q", q)?;
+        self.q.copy_from_slice(q);
         Ok(())
     }
 
-    /// Accepts `P′ = Ŝ + Σ_r v_r v_rᵀ` as [`Self::set_hessian`] would, without forming or
-    /// factoring it: `Ŝ` is the last accepted Hessian with its first `n_u` variables moved
-    /// `head.len()` places on (its last `head.len()` of them dropping out) and `head` the
-    /// diagonal of the variables that come in front, coupled with nothing in `Ŝ`; the
-    /// variables from `n_u` on keep their places. Each of the at most three `vectors` has
-    /// `n_u` entries (zero past them). `diag` is `P′`'s diagonal, which scales the problem
-    /// as `set_hessian` does. The last Hessian must not couple its first `n_u` variables
-    /// with the rest (an MPC's inputs and slacks). A receding horizon's condensed Hessian
-    /// moves so at each step: O(n_u²) here against the Cholesky's O(n³). On an error the
-    /// solver is as it was. Allocation-free.
-    pub fn slide_hessian(
-        &mut self,
-        n_u: usize,
-        head: &[f64],
-        vectors: &[&[f64]],
-        diag: &[f64],
-    ) -> Result<(), InputError> {
-        let n = self.n;
-        if !self.hessian_set {
-            return Err(InputError {
-                field: "p",
-                problem: InputProblem::NoHessian,
-            });
-        }
-        if n_u > n {
-            return Err(InputError {
-                field: "n_u",
-                problem: InputProblem::Index {
-                    index: 0,
-                    value: n_u,
-                    limit: n + 1,
-                },
-            });
-        }
-        let b = head.len();
-        if b > n_u {
-            return Err(InputError {
-                field: "head",
-                problem: InputProblem::Length {
-                    expected: n_u,
-                    actual: b,
-                },
-            });
-        }
-        if vectors.len() > 3 {
-            return Err(InputError {
-                field: "vectors",
-                problem: InputProblem::Length {
-                    expected: 3,
-                    actual: vectors.len(),
-                },
-            });
-        }
-        for v in vectors {
-            rows::check_len("vectors", v.len(), n_u)?;
-            rows::check_finite("vectors", v)?;
-        }
-        rows::check_len("diag", diag.len(), n)?;
-        for (field, d) in [("diag", diag), ("head", head)] {
-            rows::check_finite(field, d)?;
-            if let Some(k) = d.iter().position(|&v| v <= 0.0) {
-                return Err(InputError {
-                    field,
-                    problem: InputProblem::NotPositiveDefinite {
-                        column: k,
-                        pivot: d[k],
-                    },
-                });
-            }
-        }
-        for (w, &d) in self.w.iter_mut().zip(diag) {
-            *w = 1.0 / d.sqrt();
-        }
-        // row i of the moved factor: from the scaling of its old place to the new one's
-        let row_scale = &mut self.z;
-        for i in 0..n {
-            let old = if i < n_u { i.checked_sub(b) } else { Some(i) };
-            row_scale[i] = old.map_or(0.0, |o| self.w[i] / self.scale[o]);
-        }
-        for (h, (&d, &w)) in self.rdir.iter_mut().zip(head.iter().zip(&self.w)) {
-            *h = d.sqrt() * w;
-        }
-        let xs = &mut self.slide_scratch[..vectors.len() * n_u];
-        for (x, v) in xs.chunks_exact_mut(n_u.max(1)).zip(vectors) {
-            for ((xi, &vi), &w) in x.iter_mut().zip(*v).zip(&self.w) {
-                *xi = vi * w;
-            }
-        }
-        if let Err((column, pivot)) = self.factor.slide(n_u, b, &self.rdir[..b], &self.z[..n], xs) {
-            return Err(InputError {
-                field: "p",
-                problem: InputProblem::NotPositiveDefinite { column, pivot },
-            });
-        }
-        self.scale.copy_from_slice(&self.w);
-        Ok(())
+    /// Sets the rows to start the following solves from active: any list is accepted (see
+    /// the module docs). Allocates only for a list longer than `n`.
+    pub fn set_warm_start(&mut self, rows: &[ActiveRow]) {
+        self.warm_start.clear();
+        self.warm_start.extend_from_slice(rows);
     }
 
-    /// Solves with the Hessian of the last successful [`Self::set_hessian`] (or `solve`).
-    pub fn solve_same_hessian(
-        &mut self,
-        q: &[f64],
-        a: &[f64],
-        lower: &[f64],
-        upper: &[f64],
-        warm_start: Option<&[ActiveRow]>,
-    ) -> ActiveSetOutcome {
-        self.checked_run(
-            q,
-            warm_start,
-            |s| s.check_problem(q, a, lower, upper),
-            |s| s.load_rows(a, lower, upper),
-        )
-    }
-
-    /// [`Self::solve_same_hessian`] with the rows given row-compressed: the same rows with
-    /// their nonzeros in the same order give the same result bit for bit, without the
-    /// O(m·n) scans of a dense `a`.
-    pub fn solve_same_hessian_sparse(
-        &mut self,
-        q: &[f64],
-        rows: SparseRows<'_>,
-        lower: &[f64],
-        upper: &[f64],
-        warm_start: Option<&[ActiveRow]>,
-    ) -> ActiveSetOutcome {
-        self.checked_run(
-            q,
-            warm_start,
-            |s| s.check_sparse_problem(q, rows, lower, upper),
-            |s| s.load_sparse_rows(rows, lower, upper),
-        )
-    }
-
-    /// Refuses a call before any Hessian or with bad rows (changing nothing the solve reads
-    /// or returns, scratch aside), else loads the rows and solves.
-    pub(super) fn checked_run(
-        &mut self,
-        q: &[f64],
-        warm_start: Option<&[ActiveRow]>,
-        check: impl FnOnce(&mut Self) -> Result<(), InputError>,
-        load: impl FnOnce(&mut Self) -> bool,
-    ) -> ActiveSetOutcome {
-        if !self.hessian_set {
+    /// Solves the problem its parts were last set to: the Hessian ([`Self::set_hessian`] or
+    /// [`Self::slide_hessian`]), the gradient ([`Self::set_gradient`], zero until set), the
+    /// rows and their bounds ([`Self::set_rows`], set after the Hessian, which scales them)
+    /// and the warm start ([`Self::set_warm_start`], none until set). Refused, changing
+    /// nothing, before a Hessian or rows are set, or when the rows were set before the last
+    /// Hessian. Allocation-free.
+    pub fn solve_current(&mut self) -> ActiveSetOutcome {
+        if !self.has_hessian {
             return ActiveSetOutcome::refused(InputError {
                 field: "p",
                 problem: InputProblem::NoHessian,
             });
         }
-        if let Err(e) = check(self) {
-            return ActiveSetOutcome::refused(e);
-        }
-        self.run(q, warm_start.unwrap_or(&[]), load)
+        let problem = match self.rows_revision {
+            None => InputProblem::NoRows,
+            Some(r) if r != self.hessian_revision => InputProblem::RowsBeforeHessian,
+            Some(_) => return self.run(),
+        };
+        ActiveSetOutcome::refused(InputError {
+            field: "rows",
+            problem,
+        })
     }
 
     /// The primal solution `z` of the last solve (the last iterate unless it was solved).
@@ -641,16 +414,16 @@ impl ActiveSetQp {
 
     /// One multiplier per row of the last solve, with `P z + q + Aᵀ y = 0`: `y_i ≤ 0` at a
     /// lower bound, `y_i ≥ 0` at an upper bound, 0 for an inactive row. Written when the
-    /// solve ended `Solved`, `MaxIterations` or `MaxTime` (then those of the last iterate), zero
-    /// otherwise.
+    /// solve ended `Solved`, `MaxIterations` or `MaxTime` (then those of the last iterate),
+    /// zero otherwise.
     pub fn multipliers(&self) -> &[f64] {
-        &self.multipliers[..self.m]
+        &self.multipliers[..self.solved_m]
     }
 
     /// The active rows of the last solve: equalities first, then in the order they entered.
     /// An equality row is listed at the side its multiplier's sign points to. After
-    /// `MaxIterations` or `MaxTime` it is the last iterate's set, a warm start for a retry; empty after
-    /// any other status but `Solved`.
+    /// `MaxIterations` or `MaxTime` it is the last iterate's set, a warm start for a retry;
+    /// empty after any other status but `Solved`.
     pub fn active_set(&self) -> &[ActiveRow] {
         &self.active_rows
     }

@@ -1,40 +1,45 @@
-//! A row pattern fixed once, and solves that only bring its values: each value is checked,
-//! scaled and summed into its row's norm in one pass, and the pattern is not looked at again.
+//! A row pattern fixed once, and rows that then bring only its values: each value is
+//! checked, scaled and summed into its row's norm in one pass, and the pattern is not looked
+//! at again.
 
 #[cfg(not(feature = "std"))]
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-use super::rows::{check_bound_pair, check_finite, check_len};
-use super::{ActiveRow, ActiveSetOutcome, ActiveSetQp, InputError, InputProblem};
+use super::input::{check_bound_pair, check_finite, check_len};
+use super::{ActiveSetQp, InputError, InputProblem};
 
-/// A row pattern fixed by [`ActiveSetQp::set_row_pattern`], and the scratch the values of a
-/// pattern solve are written into until they are checked.
+/// A row pattern fixed by [`ActiveSetQp::set_row_pattern`], and the values of
+/// [`ActiveSetQp::set_rows`] until they are checked.
 #[derive(Debug, Clone, Default)]
 pub(super) struct RowPattern {
+    // Kept across steps: the pattern.
     /// Whether a pattern was accepted.
-    set: bool,
-    /// Whether the solver's `row_start` and `cols` hold this pattern (no other rows were
+    accepted: bool,
+    /// Whether the solver's `row_start` and `row_cols` hold this pattern (no other rows were
     /// loaded since).
-    loaded: bool,
-    start: Vec<usize>,
+    in_solver: bool,
+    /// `m + 1`: row `i`'s entries are `row_start[i]..row_start[i + 1]`.
+    row_start: Vec<usize>,
+    /// `nnz`: each entry's column.
     cols: Vec<u32>,
-    /// The scaled values of the next pattern solve, swapped with the solver's `vals` once
-    /// checked (as long as those).
-    vals: Vec<f64>,
-    /// The squared norm of each unscaled row of the next pattern solve.
-    row_sq: Vec<f64>,
+    // Scratch for one `set_rows`.
+    /// `m_max · n`, the first `nnz` in use: the values being set, scaled; swapped with the
+    /// solver's `row_vals` once checked, so as long as those.
+    scaled_vals: Vec<f64>,
+    /// `m`: the squared norm of each unscaled row being set.
+    row_norm_sq: Vec<f64>,
 }
 
 impl RowPattern {
     /// Other rows were loaded over the pattern.
     pub(super) fn forget_loaded(&mut self) {
-        self.loaded = false;
+        self.in_solver = false;
     }
 
     /// Whether a pattern was accepted.
     pub(super) fn is_set(&self) -> bool {
-        self.set
+        self.accepted
     }
 
     /// Entries of the pattern (0 when none is set).
@@ -44,12 +49,11 @@ impl RowPattern {
 }
 
 impl ActiveSetQp {
-    /// Fixes the rows' pattern for the following [`Self::solve_same_hessian_pattern`] calls:
-    /// row `i` has entries `row_start[i]..row_start[i + 1]` at columns `cols[t]`, as in
-    /// [`SparseRows`] and checked as [`Self::solve_same_hessian_sparse`] checks them
-    /// (`row_start` has `m + 1 ≥ 1` entries, `m ≤ m_max`). Entries whose value turns out 0
-    /// may stay in the pattern. On an error the previous pattern stays. Allocates; the
-    /// solves that use it do not.
+    /// Fixes the rows' pattern for the following [`Self::set_rows`] calls: row `i` has
+    /// entries `row_start[i]..row_start[i + 1]` at columns `cols[t]`, as in
+    /// [`super::SparseRows`] (`row_start` has `m + 1 ≥ 1` entries, `m ≤ m_max`, from 0, never
+    /// decreasing, each column below `n`). Entries whose value turns out 0 may stay in the
+    /// pattern. On an error the previous pattern stays. Allocates; `set_rows` does not.
     pub fn set_row_pattern(
         &mut self,
         row_start: &[usize],
@@ -75,90 +79,68 @@ impl ActiveSetQp {
         }
         self.check_row_pattern(row_start, cols)?;
         let p = &mut self.pattern;
-        p.start.clear();
-        p.start.extend_from_slice(row_start);
+        p.row_start.clear();
+        p.row_start.extend_from_slice(row_start);
         p.cols.clear();
         // checked below `n`, which fits four bytes (`ActiveSetQp::new`)
         p.cols.extend(cols.iter().map(|&c| c as u32));
-        p.vals.resize(self.vals.len(), 0.0);
-        p.row_sq.resize(m, 0.0);
-        p.set = true;
-        p.loaded = false;
+        p.scaled_vals.resize(self.row_vals.len(), 0.0);
+        p.row_norm_sq.resize(m, 0.0);
+        p.accepted = true;
+        p.in_solver = false;
         Ok(())
     }
 
-    /// [`Self::solve_same_hessian_sparse`] on the pattern of the last successful
-    /// [`Self::set_row_pattern`], with `vals` (one per entry of the pattern) its values:
-    /// the entries are checked and scaled in one pass, the pattern not at all. The result
-    /// is that of `solve_same_hessian_sparse` on the same rows, to rounding where the pattern
-    /// holds zeros (a row is zero, so ignored or infeasible, when its squared norm is 0).
-    pub fn solve_same_hessian_pattern(
+    /// Sets the rows for the following solves: the pattern of the last successful
+    /// [`Self::set_row_pattern`] with `value(t)` the value of its entry `t`, and the bounds
+    /// `lower`, `upper` (`m` each, ±∞ allowed). The values are checked and scaled by the
+    /// current Hessian in one pass, the pattern not at all; a row is zero (so ignored, or
+    /// infeasible when its bounds exclude 0) when its squared norm is 0. `value` is called
+    /// once per entry in order, so a caller can gather the values from its own storage
+    /// straight into the solver's rows, and again to name a non-finite one: it must give the
+    /// same value each time. On an error the previous rows stay. Allocation-free.
+    pub fn set_rows(
         &mut self,
-        q: &[f64],
-        vals: &[f64],
-        lower: &[f64],
-        upper: &[f64],
-        warm_start: Option<&[ActiveRow]>,
-    ) -> ActiveSetOutcome {
-        if self.hessian_set && self.pattern.is_set() {
-            if let Err(e) = check_len("vals", vals.len(), self.pattern.nnz()) {
-                return ActiveSetOutcome::refused(e);
-            }
-        }
-        // Read only once the Hessian and the pattern are there, so `vals` has `nnz` entries.
-        self.solve_same_hessian_pattern_with(q, |t| vals[t], lower, upper, warm_start)
-    }
-
-    /// [`Self::solve_same_hessian_pattern`] with the values given by `value(t)` for entry
-    /// `t` of the pattern, so a caller can gather them from its own storage straight into
-    /// the solver's scaled rows. `value` is called once per entry in order, and again for
-    /// entries of a call refused for a non-finite value (to name it), so it must give the
-    /// same value each time.
-    pub fn solve_same_hessian_pattern_with(
-        &mut self,
-        q: &[f64],
-        value: impl Fn(usize) -> f64,
-        lower: &[f64],
-        upper: &[f64],
-        warm_start: Option<&[ActiveRow]>,
-    ) -> ActiveSetOutcome {
-        self.checked_run(
-            q,
-            warm_start,
-            |s| s.check_pattern_problem(q, value, lower, upper),
-            |s| s.load_pattern_rows(lower, upper),
-        )
-    }
-
-    /// Checks a pattern solve and writes its scaled values and row norms into the pattern's
-    /// scratch in one pass over `value(0..nnz)` (called once per entry in order, and again to
-    /// name a non-finite one). Changes nothing the solver reads until
-    /// [`Self::load_pattern_rows`].
-    pub(super) fn check_pattern_problem(
-        &mut self,
-        q: &[f64],
         value: impl Fn(usize) -> f64,
         lower: &[f64],
         upper: &[f64],
     ) -> Result<(), InputError> {
-        if !self.pattern.set {
+        self.check_pattern_problem(None, value, lower, upper)?;
+        self.load_pattern_rows(lower, upper);
+        Ok(())
+    }
+
+    /// Checks the pattern's values (and `q`, when given) and writes the scaled values and row
+    /// norms into the pattern's scratch in one pass over `value(0..nnz)` (called once per
+    /// entry in order, and again to name a non-finite one). Changes nothing the solver reads
+    /// until [`Self::load_pattern_rows`].
+    pub(super) fn check_pattern_problem(
+        &mut self,
+        q: Option<&[f64]>,
+        value: impl Fn(usize) -> f64,
+        lower: &[f64],
+        upper: &[f64],
+    ) -> Result<(), InputError> {
+        if !self.pattern.accepted {
             return Err(InputError {
                 field: "row_start",
                 problem: InputProblem::NoPattern,
             });
         }
         let m = self.check_sizes(q, lower, upper)?;
-        check_len("lower", m, self.pattern.start.len() - 1)?;
-        check_finite("q", q)?;
+        check_len("lower", m, self.pattern.row_start.len() - 1)?;
+        if let Some(q) = q {
+            check_finite("q", q)?;
+        }
         let p = &mut self.pattern;
         let scale = &self.scale;
         // A non-finite value makes its row's square sum, and so the total, non-finite; a
         // total that overflowed from finite values is found finite on the second look.
         let mut total = 0.0;
-        for (w, sq_out) in p.start.windows(2).zip(&mut p.row_sq) {
+        for (w, sq_out) in p.row_start.windows(2).zip(&mut p.row_norm_sq) {
             let span = w[0]..w[1];
             let mut sq = 0.0;
-            for ((out, &c), t) in p.vals[span.clone()]
+            for ((out, &c), t) in p.scaled_vals[span.clone()]
                 .iter_mut()
                 .zip(&p.cols[span.clone()])
                 .zip(span)
@@ -188,23 +170,23 @@ impl ActiveSetQp {
     /// copied in only if other rows were loaded since) and sets each row's state as
     /// [`Self::load_rows`] does; a row is zero when its squared norm is, since the pattern
     /// may hold zeros.
-    pub(super) fn load_pattern_rows(&mut self, lower: &[f64], upper: &[f64]) -> bool {
+    pub(super) fn load_pattern_rows(&mut self, lower: &[f64], upper: &[f64]) {
         let m = lower.len();
-        if !self.pattern.loaded {
+        if !self.pattern.in_solver {
             let nnz = self.pattern.nnz();
-            self.row_start[..=m].copy_from_slice(&self.pattern.start);
-            self.cols[..nnz].copy_from_slice(&self.pattern.cols);
-            self.pattern.loaded = true;
+            self.row_start[..=m].copy_from_slice(&self.pattern.row_start);
+            self.row_cols[..nnz].copy_from_slice(&self.pattern.cols);
+            self.pattern.in_solver = true;
         }
-        std::mem::swap(&mut self.vals, &mut self.pattern.vals);
+        std::mem::swap(&mut self.row_vals, &mut self.pattern.scaled_vals);
         self.m = m;
         self.lower[..m].copy_from_slice(lower);
         self.upper[..m].copy_from_slice(upper);
         let mut feasible = true;
         for i in 0..m {
-            let sq = self.pattern.row_sq[i];
+            let sq = self.pattern.row_norm_sq[i];
             feasible &= self.close_row(i, sq == 0.0, sq, lower[i], upper[i]);
         }
-        feasible
+        self.rows_loaded(feasible);
     }
 }

@@ -1,10 +1,34 @@
-//! Input checks and the sparse, scaled copy of the rows.
+//! The sparse, scaled copy of the rows, from dense or row-compressed rows, and the checks
+//! of their shape.
 
 #[cfg(not(feature = "std"))]
 #[allow(unused_imports)]
 use crate::prelude::*;
 
+use super::input::{check_bound_pair, check_finite, check_len};
 use super::{ActiveSetQp, InputError, InputProblem, EQUALITY, IGNORED, INACTIVE};
+
+/// `Σ vals[t] · x[cols[t]]`, four accumulators.
+#[inline]
+pub(super) fn sparse_dot(cols: &[u32], vals: &[f64], x: &[f64]) -> f64 {
+    let len = cols.len().min(vals.len());
+    let (cols, vals) = (&cols[..len], &vals[..len]);
+    let (cc, cv) = (cols.chunks_exact(4), vals.chunks_exact(4));
+    let mut s = cc
+        .remainder()
+        .iter()
+        .zip(cv.remainder())
+        .map(|(&c, v)| v * x[c as usize])
+        .sum::<f64>();
+    let mut acc = [0.0; 4];
+    for (c, v) in cc.zip(cv) {
+        for l in 0..4 {
+            acc[l] += v[l] * x[c[l] as usize];
+        }
+    }
+    s += (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    s
+}
 
 /// Rows given row-compressed: row `i` holds `vals[t]` at column `cols[t]` for `t` in
 /// `row_start[i]..row_start[i + 1]`.
@@ -18,81 +42,12 @@ pub struct SparseRows<'a> {
     pub vals: &'a [f64],
 }
 
-pub(super) fn check_len(
-    field: &'static str,
-    actual: usize,
-    expected: usize,
-) -> Result<(), InputError> {
-    if actual == expected {
-        Ok(())
-    } else {
-        Err(InputError {
-            field,
-            problem: InputProblem::Length { expected, actual },
-        })
-    }
-}
-
-/// Whether every entry is finite: `0 · x` is 0 for a finite `x` and NaN otherwise, and a sum
-/// in four lanes runs without a branch per entry.
-fn all_finite(v: &[f64]) -> bool {
-    let chunks = v.chunks_exact(4);
-    let mut acc = [0.0; 4];
-    for x in chunks.clone() {
-        for l in 0..4 {
-            acc[l] += x[l] * 0.0;
-        }
-    }
-    let tail: f64 = chunks.remainder().iter().map(|x| x * 0.0).sum();
-    (acc[0] + acc[1] + acc[2] + acc[3] + tail) == 0.0
-}
-
-pub(super) fn check_finite(field: &'static str, v: &[f64]) -> Result<(), InputError> {
-    if all_finite(v) {
-        return Ok(());
-    }
-    match v.iter().position(|x| !x.is_finite()) {
-        None => Ok(()),
-        Some(index) => Err(InputError {
-            field,
-            problem: InputProblem::NotFinite {
-                index,
-                value: v[index],
-            },
-        }),
-    }
-}
-
-/// Bounds may be infinite only on their own side, and never NaN.
-fn check_bounds(field: &'static str, v: &[f64], forbidden: f64) -> Result<(), InputError> {
-    for (index, &value) in v.iter().enumerate() {
-        if value.is_nan() {
-            return Err(InputError {
-                field,
-                problem: InputProblem::NotFinite { index, value },
-            });
-        }
-        if value == forbidden {
-            return Err(InputError {
-                field,
-                problem: InputProblem::InfiniteBound { index, value },
-            });
-        }
-    }
-    Ok(())
-}
-
-/// Bounds may be infinite only on their own side.
-pub(super) fn check_bound_pair(lower: &[f64], upper: &[f64]) -> Result<(), InputError> {
-    check_bounds("lower", lower, f64::INFINITY)?;
-    check_bounds("upper", upper, f64::NEG_INFINITY)
-}
-
 impl ActiveSetQp {
-    /// The lengths every form of the rows shares; returns the number of rows.
+    /// The lengths every form of the rows shares (and `q`'s, when given); returns the
+    /// number of rows.
     pub(super) fn check_sizes(
         &self,
-        q: &[f64],
+        q: Option<&[f64]>,
         lower: &[f64],
         upper: &[f64],
     ) -> Result<usize, InputError> {
@@ -106,7 +61,9 @@ impl ActiveSetQp {
                 },
             });
         }
-        check_len("q", q.len(), self.n)?;
+        if let Some(q) = q {
+            check_len("q", q.len(), self.n)?;
+        }
         check_len("upper", upper.len(), m)?;
         Ok(m)
     }
@@ -119,7 +76,7 @@ impl ActiveSetQp {
         lower: &[f64],
         upper: &[f64],
     ) -> Result<(), InputError> {
-        let m = self.check_sizes(q, lower, upper)?;
+        let m = self.check_sizes(Some(q), lower, upper)?;
         check_len("a", a.len(), m * self.n)?;
         check_finite("q", q)?;
         check_finite("a", a)?;
@@ -135,7 +92,7 @@ impl ActiveSetQp {
         lower: &[f64],
         upper: &[f64],
     ) -> Result<(), InputError> {
-        let m = self.check_sizes(q, lower, upper)?;
+        let m = self.check_sizes(Some(q), lower, upper)?;
         check_len("row_start", rows.row_start.len(), m + 1)?;
         check_len("vals", rows.vals.len(), rows.cols.len())?;
         self.check_row_pattern(rows.row_start, rows.cols)?;
@@ -184,10 +141,10 @@ impl ActiveSetQp {
     /// nonzero entry); `false` when the row alone is infeasible.
     pub(super) fn close_row(&mut self, i: usize, zero: bool, sq: f64, lo: f64, up: f64) -> bool {
         let norm = sq.sqrt();
-        self.inv_lower[i] = 1.0 / (norm + lo.abs());
-        self.inv_upper[i] = 1.0 / (norm + up.abs());
+        self.lower_weight[i] = 1.0 / (norm + lo.abs());
+        self.upper_weight[i] = 1.0 / (norm + up.abs());
         let mut feasible = true;
-        self.state[i] = if lo > up {
+        self.row_state[i] = if lo > up {
             feasible = false;
             INACTIVE
         } else if zero {
@@ -206,10 +163,10 @@ impl ActiveSetQp {
         feasible
     }
 
-    /// Copies the checked rows into the sparse scaled form and sets each row's state.
-    /// Returns `false` when a row alone is infeasible (crossed bounds, or a zero row whose
-    /// bounds exclude 0).
-    pub(super) fn load_rows(&mut self, a: &[f64], lower: &[f64], upper: &[f64]) -> bool {
+    /// Copies the checked rows into the sparse scaled form and sets each row's state, and
+    /// whether every row alone is feasible (no crossed bounds, no zero row whose bounds
+    /// exclude 0).
+    pub(super) fn load_rows(&mut self, a: &[f64], lower: &[f64], upper: &[f64]) {
         let n = self.n;
         self.load_entries(lower, upper, |i| {
             a[i * n..(i + 1) * n].iter().copied().enumerate()
@@ -217,12 +174,7 @@ impl ActiveSetQp {
     }
 
     /// [`Self::load_rows`] from checked row-compressed rows.
-    pub(super) fn load_sparse_rows(
-        &mut self,
-        rows: SparseRows<'_>,
-        lower: &[f64],
-        upper: &[f64],
-    ) -> bool {
+    pub(super) fn load_sparse_rows(&mut self, rows: SparseRows<'_>, lower: &[f64], upper: &[f64]) {
         self.load_entries(lower, upper, |i| {
             let span = rows.row_start[i]..rows.row_start[i + 1];
             rows.cols[span.clone()]
@@ -238,7 +190,7 @@ impl ActiveSetQp {
         lower: &[f64],
         upper: &[f64],
         entries: impl Fn(usize) -> I,
-    ) -> bool {
+    ) {
         let m = lower.len();
         self.m = m;
         self.lower[..m].copy_from_slice(lower);
@@ -251,8 +203,8 @@ impl ActiveSetQp {
             for (c, v) in entries(i) {
                 if v != 0.0 {
                     // `c < n`, and `n` fits four bytes (`new`)
-                    self.cols[nnz] = c as u32;
-                    self.vals[nnz] = v * self.scale[c];
+                    self.row_cols[nnz] = c as u32;
+                    self.row_vals[nnz] = v * self.scale[c];
                     nnz += 1;
                     sq += v * v;
                 }
@@ -262,6 +214,12 @@ impl ActiveSetQp {
         }
         self.row_start[m] = nnz;
         self.pattern.forget_loaded();
-        feasible
+        self.rows_loaded(feasible);
+    }
+
+    /// The rows just loaded, scaled by the current Hessian's `D`, are the problem's.
+    pub(super) fn rows_loaded(&mut self, feasible: bool) {
+        self.rows_feasible = feasible;
+        self.rows_revision = Some(self.hessian_revision);
     }
 }

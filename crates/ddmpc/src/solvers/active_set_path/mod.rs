@@ -27,7 +27,7 @@ use crate::clock::{Clock, Deadline};
 use crate::error::Result;
 use crate::problem::condensed::HessianSlide;
 use crate::problem::QpData;
-use crate::solvers::active_set::{ActiveRow, ActiveSetQp, ActiveSetStatus, Side};
+use crate::solvers::active_set::{ActiveRow, ActiveSetOutcome, ActiveSetQp, ActiveSetStatus, Side};
 use crate::solvers::clarabel::ClarabelQp;
 use crate::solvers::{QpSolution, SolvePath, StepStatus};
 use crate::stages::ltv::NU;
@@ -283,13 +283,16 @@ impl ActiveSetPath {
         self.shift_warm_start(k);
         let (a_src, a_nz) = (&self.a_src, &data.a_nz);
         let out = factored.then(|| {
-            self.solver.solve_same_hessian_pattern_with(
-                &self.q,
-                |t| a_src[t].value(a_nz),
-                &self.lower,
-                &self.upper,
-                Some(&self.warm),
-            )
+            let solver = &mut self.solver;
+            // A refused part (a non-finite entry) leaves the step to Clarabel.
+            let set = solver
+                .set_gradient(&self.q)
+                .and_then(|()| solver.set_rows(|t| a_src[t].value(a_nz), &self.lower, &self.upper));
+            if let Err(e) = set {
+                return ActiveSetOutcome::refused(e);
+            }
+            solver.set_warm_start(&self.warm);
+            solver.solve_current()
         });
         let zs = self.solver.solution();
         for (z, &i) in self.z.iter_mut().zip(&self.perm) {

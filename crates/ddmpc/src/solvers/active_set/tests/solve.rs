@@ -1,0 +1,93 @@
+//! Solves whose answer is known in closed form, and refused inputs.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::super::*;
+use super::{random_pd, Rng};
+
+/// Equality-constrained QPs against the dense KKT system.
+#[test]
+fn equality_constrained_minimiser_matches_the_kkt_system() {
+    let mut rng = Rng(11);
+    for trial in 0..50 {
+        let n = 3 + trial % 6;
+        let me = 1 + trial % (n - 1);
+        let h = random_pd(&mut rng, n);
+        let q = DVector::from_fn(n, |_, _| rng.range(-1.0, 1.0));
+        let a = DMatrix::from_fn(me, n, |_, _| rng.range(-1.0, 1.0));
+        let b = DVector::from_fn(me, |_, _| rng.range(-1.0, 1.0));
+        let mut kkt = DMatrix::zeros(n + me, n + me);
+        kkt.view_mut((0, 0), (n, n)).copy_from(&h);
+        kkt.view_mut((0, n), (n, me)).copy_from(&a.transpose());
+        kkt.view_mut((n, 0), (me, n)).copy_from(&a);
+        let mut rhs = DVector::zeros(n + me);
+        rhs.rows_mut(0, n).copy_from(&(-&q));
+        rhs.rows_mut(n, me).copy_from(&b);
+        let sol = kkt.lu().solve(&rhs).unwrap();
+        let a_rows: Vec<f64> = a.transpose().as_slice().to_vec();
+        let mut qp = ActiveSetQp::new(n, me, ActiveSetSettings::default()).unwrap();
+        let out = qp.solve(
+            h.as_slice(),
+            q.as_slice(),
+            &a_rows,
+            b.as_slice(),
+            b.as_slice(),
+            None,
+        );
+        assert_eq!(out.status, ActiveSetStatus::Solved, "trial {trial}");
+        for i in 0..n {
+            assert!((qp.solution()[i] - sol[i]).abs() < 1e-9, "trial {trial}");
+        }
+        // KKT: H z + q + Aᵀ y = 0 with y the multipliers.
+        for i in 0..me {
+            assert!(
+                (qp.multipliers()[i] - sol[n + i]).abs() < 1e-8,
+                "trial {trial}"
+            );
+        }
+        assert_eq!(qp.active_set().len(), me);
+    }
+}
+
+/// One variable: min ½ z² − 3 z on 0 ≤ z ≤ 1 is z = 1 with multiplier 2 at the upper bound.
+#[test]
+fn a_clipped_scalar_sits_at_its_bound() {
+    let mut qp = ActiveSetQp::new(1, 1, ActiveSetSettings::default()).unwrap();
+    let out = qp.solve(&[1.0], &[-3.0], &[1.0], &[0.0], &[1.0], None);
+    assert!(out.is_solved());
+    assert_eq!(qp.solution(), &[1.0]);
+    assert!((qp.multipliers()[0] - 2.0).abs() < 1e-15);
+    assert_eq!(
+        qp.active_set(),
+        &[ActiveRow {
+            row: 0,
+            side: Side::Upper
+        }]
+    );
+    assert!((out.objective - (0.5 - 3.0)).abs() < 1e-15);
+}
+
+#[test]
+fn errors_name_the_field_and_the_value() {
+    let mut qp = ActiveSetQp::new(2, 1, ActiveSetSettings::default()).unwrap();
+    let p = [1.0, 0.0, 0.0, 1.0];
+    let out = qp.solve(&p, &[0.0, f64::NAN], &[1.0, 0.0], &[0.0], &[1.0], None);
+    let ActiveSetStatus::InvalidInput(e) = out.status else {
+        panic!("{out:?}")
+    };
+    assert_eq!(e.to_string(), "`q[1]` = NaN is not finite");
+    let out = qp.solve(&p, &[0.0, 0.0], &[1.0], &[0.0], &[1.0], None);
+    let ActiveSetStatus::InvalidInput(e) = out.status else {
+        panic!("{out:?}")
+    };
+    assert_eq!(e.to_string(), "`a` has 1 entries, expected 2");
+    let bad = ActiveSetSettings {
+        primal_tolerance: -1.0,
+        ..Default::default()
+    };
+    let e = ActiveSetQp::new(2, 1, bad).unwrap_err();
+    assert_eq!(e.to_string(), "setting `primal_tolerance` = -1 is invalid");
+    let e = ActiveSetQp::new(0, 1, ActiveSetSettings::default()).unwrap_err();
+    assert_eq!(e.to_string(), "setting `n` = 0 is invalid");
+    assert!(ActiveSetQp::new(1 << 40, 1, ActiveSetSettings::default()).is_err());
+}
