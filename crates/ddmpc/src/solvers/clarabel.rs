@@ -13,6 +13,7 @@ use crate::solvers::{QpSolution, StepStatus};
 
 /// A resident Clarabel solver for one QP form.
 pub struct ClarabelQp {
+    /// Kept across steps: the solver, its pattern fixed by the first step's data.
     solver: DefaultSolver<f64>,
     /// Whether `P` and `q` change per step (the condensed form) or stay (the sparse form).
     update_cost: bool,

@@ -20,22 +20,44 @@ const FEASIBILITY_TOL: f64 = 1e-9;
 /// Buffers for the recursion and the rollout; allocation-free after construction.
 #[derive(Debug, Clone)]
 pub struct RiccatiPath {
+    // Fixed by the config and the stage models.
+    /// The horizon `N`.
     n: usize,
+    /// `n_p`: the incremental state's length, `x_p` and the last input.
     np: usize,
+    /// The robot state's length.
     nx: usize,
+    /// Index of the pose `(x, y, θ)` in the state.
     pose_offset: usize,
+    /// The output weights `Q_y` of the pose.
     qy: [f64; 3],
+    /// The increment weights `R_Δu`.
     rdu: [f64; 2],
+
+    // Scratch for one stage of the backward recursion.
+    /// `n_p × n_p`, column-major: `M(k)` of eq (23).
     m: Vec<f64>,
+    /// `n_p × 2`, column-major: `P(k)` of eq (23).
     p: Vec<f64>,
+    /// `n_p × n_p`, column-major: the cost-to-go's Hessian `S`.
     s_mat: Vec<f64>,
+    /// `n_p`: the cost-to-go's linear term `s`.
     s_vec: Vec<f64>,
+    /// `n_p × n_p`, column-major: `S M`.
     sm: Vec<f64>,
+    /// `n_p × n_p`, column-major: `Mᵀ S M`.
     mt_sm: Vec<f64>,
+    /// `n_p`: `S c̃ + s`.
     sc: Vec<f64>,
+
+    // The last solve's recursion and rollout.
+    /// `N × (2 × n_p)`: each stage's gain `K_j`, column-major.
     gain: Vec<f64>,
+    /// `N × 2`: each stage's offset `κ_j`.
     kappa: Vec<f64>,
+    /// `(N + 1) × n_p`: the rolled-out states `z_j`.
     z: Vec<f64>,
+    /// `N × 2`: the increments `Δu_j`.
     du: Vec<f64>,
 }
 

@@ -206,7 +206,7 @@ impl ActiveSetQp {
 
     /// Scales the gradient, warm-starts and iterates; the parts are already checked and the
     /// rows loaded.
-    pub(super) fn run(&mut self) -> ActiveSetOutcome {
+    pub(super) fn run(&mut self, warm_start: &[ActiveRow]) -> ActiveSetOutcome {
         for ((qs, &qi), &s) in self.q_scaled.iter_mut().zip(&self.q).zip(&self.scale) {
             *qs = qi * s;
         }
@@ -221,8 +221,7 @@ impl ActiveSetQp {
                 self.try_activate(2 * i, EQUALITY);
             }
         }
-        for w in 0..self.warm_start.len() {
-            let wr = self.warm_start[w];
+        for wr in warm_start {
             // Each activation is an O(n²) update: a long warm start can outlast the deadline
             // before the first iteration.
             if self.past_deadline() {

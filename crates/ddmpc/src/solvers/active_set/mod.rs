@@ -21,9 +21,9 @@
 //!   (soft-constraint slacks with weight 1e-6 next to entries ~1e3) costs no accuracy.
 //! - **Rows.** Two-sided rows are two one-sided constraints of which at most one is active;
 //!   rows with `lower = upper` are equalities, added first and never dropped; rows are held
-//!   sparse, so a simple bound (a unit row) costs O(1) to check and O(n) to project. A
-//!   caller whose rows keep their pattern fixes it once ([`ActiveSetQp::set_row_pattern`])
-//!   and then brings only the values, checked and scaled in one pass (see [`pattern`]).
+//!   sparse, so a simple bound (a unit row) costs O(1) to check and O(n) to project. The
+//!   pattern is fixed once ([`ActiveSetQp::set_row_pattern`]); each step brings only the
+//!   values, checked and scaled in one pass (see [`pattern`]).
 //! - **Warm start.** The given rows are made active together (those independent of the ones
 //!   before them), the minimiser on that set is computed directly, and rows with a negative
 //!   multiplier are dropped one by one until the set is dual feasible. From there the method
@@ -33,14 +33,19 @@
 //!   the factorisation is rebuilt every `refactor_every` iterations, and the answer is
 //!   accepted only after `x` and the multipliers are recomputed from the factorisation and
 //!   checked (the rows are scanned again only when the recomputation moved `x` by more than
-//!   the rows' margin can take). A violated constraint that is dependent on the active set with no multiplier to
-//!   decrease proves the problem infeasible.
+//!   the rows' margin can take). A violated constraint that is dependent on the active set
+//!   with no multiplier to decrease proves the problem infeasible.
 //! - **Sliding Hessians.** A receding horizon's condensed Hessian at the next step is the
 //!   last one with its first stage dropped, a new stage in front and a low-rank term of the
 //!   new last stage. [`ActiveSetQp::slide_hessian`] takes it in that form: the last factor's
 //!   leading block, rescaled, plus rank-one updates (O(n²), no Cholesky).
 //!
-//! All workspace is allocated by [`ActiveSetQp::new`]; `solve` allocates nothing.
+//! One way in: each part of the problem has its update ([`ActiveSetQp::set_hessian`] or
+//! [`ActiveSetQp::slide_hessian`], [`ActiveSetQp::set_gradient`], [`ActiveSetQp::set_rows`],
+//! [`ActiveSetQp::set_warm_start`]), each checked as it is set, and
+//! [`ActiveSetQp::solve_current`] solves what they hold. The whole-problem calls of [`whole`]
+//! go the same way. All workspace is allocated by [`ActiveSetQp::new`] and
+//! [`ActiveSetQp::set_row_pattern`]; the updates and the solve allocate nothing.
 
 #[cfg(not(feature = "std"))]
 #[allow(unused_imports)]
@@ -390,6 +395,15 @@ impl ActiveSetQp {
     /// nothing, before a Hessian or rows are set, or when the rows were set before the last
     /// Hessian. Allocation-free.
     pub fn solve_current(&mut self) -> ActiveSetOutcome {
+        let warm_start = std::mem::take(&mut self.warm_start);
+        let out = self.solve_checked(&warm_start);
+        self.warm_start = warm_start;
+        out
+    }
+
+    /// Solves from `warm_start` unless a Hessian or the rows are missing, or the rows were
+    /// scaled by an older Hessian.
+    fn solve_checked(&mut self, warm_start: &[ActiveRow]) -> ActiveSetOutcome {
         if !self.has_hessian {
             return ActiveSetOutcome::refused(InputError {
                 field: "p",
@@ -399,7 +413,7 @@ impl ActiveSetQp {
         let problem = match self.rows_revision {
             None => InputProblem::NoRows,
             Some(r) if r != self.hessian_revision => InputProblem::RowsBeforeHessian,
-            Some(_) => return self.run(),
+            Some(_) => return self.run(warm_start),
         };
         ActiveSetOutcome::refused(InputError {
             field: "rows",

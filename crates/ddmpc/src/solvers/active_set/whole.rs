@@ -1,7 +1,6 @@
 //! Whole-problem calls: each hands the solver a complete problem (or all of it but the
-//! Hessian) and solves it, by the same update methods and [`ActiveSetQp::solve_current`] as
-//! the controller. The crate's tests and benchmarks pose their problems so; the controller
-//! uses the update methods. A refused call changes nothing (every part is checked before any
+//! Hessian) and solves it, by the same updates and checks as [`ActiveSetQp::solve_current`].
+//! The crate's tests and benchmarks pose their problems so; the controller uses the updates. A refused call changes nothing (every part is checked before any
 //! is set).
 
 #[cfg(not(feature = "std"))]
@@ -135,7 +134,7 @@ impl ActiveSetQp {
         }
         self.q.copy_from_slice(q);
         load(self);
-        self.set_warm_start(warm_start.unwrap_or(&[]));
-        self.solve_current()
+        // the list as given, not copied: it may be longer than the solver's own
+        self.solve_checked(warm_start.unwrap_or(&[]))
     }
 }

@@ -41,52 +41,70 @@ mod layout;
 
 use layout::{DenseRow, Source, NONE};
 
-/// The dense copy of the condensed data, the active-set solver and its warm start.
+/// The dense copy of the condensed data, the active-set solver and its warm start, for `n`
+/// variables (`n_u` increments, then the slacks) and `m_d` dense rows.
 #[derive(Debug)]
 pub struct ActiveSetPath {
+    /// The solver, with the Hessian's factor kept across steps.
     solver: ActiveSetQp,
-    /// Dense `P` in the solver's order, column-major, lower triangle written.
-    p: Vec<f64>,
-    /// The solver's index of each variable of `z` (its own inverse).
+
+    // Fixed by the layout.
+    /// `n`: the solver's index of each variable of `z` (its own inverse).
     perm: Vec<usize>,
-    /// `q` in the solver's order.
-    q: Vec<f64>,
-    /// The last solution in `z`'s order.
-    z: Vec<f64>,
-    /// The rows' pattern in the solver's order, row-compressed (columns ascending), fixed in
-    /// the solver once; `a_src[t]` is entry `t`'s source in `A`'s values, one side of each
-    /// two-sided row, read straight into the solver's rows at each solve.
-    a_start: Vec<usize>,
-    a_cols: Vec<usize>,
-    a_src: Vec<Source>,
-    lower: Vec<f64>,
-    upper: Vec<f64>,
-    rows: Vec<DenseRow>,
-    /// `(index into P's values, dense position)`, four bytes each.
-    p_scatter: Vec<(u32, u32)>,
-    /// Index into `P`'s values of each variable's diagonal, in the solver's order.
-    p_diag: Vec<u32>,
-    /// A slide's diagonal and vectors in the solver's order.
-    slide_diag: Vec<f64>,
-    slide_vectors: Vec<f64>,
-    /// Whether the last factor was slid from the one before ([`ActiveSetQp::slide_hessian`]).
-    slid: bool,
+    /// Increments in `z`: `N · 2`.
     n_u: usize,
-    /// The dense row of the same quantity and side one stage earlier, or [`NONE`].
-    shift: Vec<usize>,
-    /// The warm start of the next solve, and the step it was found at.
-    warm: Vec<ActiveRow>,
-    warm_k: Option<usize>,
-    /// Which solver produced the last solution.
-    last_path: SolvePath,
-    /// The condensed Hessian's `(step, model revision)` the solver's factor is of (set by
-    /// [`Self::prepare`] or a solve), so a solve of the same Hessian skips the O(n³) factor.
-    factored: Option<(usize, u64)>,
+    /// `m_d`: the condensed rows each dense row is made of.
+    dense_rows: Vec<DenseRow>,
     /// The dense rows from here on are the slacks' `s ≥ 0`.
     first_slack_row: usize,
+    /// `m_d`: the dense row of the same quantity and side one stage earlier, or [`NONE`].
+    shift: Vec<usize>,
+    /// `m_d + 1`: the rows' pattern in the solver's order, row-compressed (columns
+    /// ascending), fixed in the solver once.
+    a_start: Vec<usize>,
+    /// One per entry of the pattern: its column in the solver's order.
+    a_cols: Vec<usize>,
+    /// One per entry of the pattern: its value's source in `A`'s values (one side of each
+    /// two-sided row), read straight into the solver's rows at each solve.
+    a_src: Vec<Source>,
+    /// One per entry of `P`'s values: `(index into them, position in the dense P)`, four
+    /// bytes each.
+    p_scatter: Vec<(u32, u32)>,
+    /// `n`: index into `P`'s values of each variable's diagonal, in the solver's order.
+    p_diag: Vec<u32>,
     /// The config's `time_limit` \[s\], from the start of [`Self::solve`] on `clock`.
     time_limit: Option<f64>,
+    /// The clock the time limit is read on.
     clock: Arc<dyn Clock>,
+
+    // Kept across steps.
+    /// The condensed Hessian's `(step, model revision)` the solver's factor is of (set by
+    /// [`Self::prepare`] or a solve), so a solve of the same Hessian skips the O(n³) factor.
+    factored_hessian: Option<(usize, u64)>,
+    /// Whether the last factor was slid from the one before ([`ActiveSetQp::slide_hessian`]).
+    slid: bool,
+    /// At most `n` rows: the warm start of the next solve.
+    warm_start: Vec<ActiveRow>,
+    /// The step `warm_start` was found at.
+    warm_start_step: Option<usize>,
+    /// Which solver produced the last solution.
+    last_path: SolvePath,
+    /// `n`: the last solution by the active set, in `z`'s order.
+    solution: Vec<f64>,
+
+    // Scratch for one step, in the solver's order.
+    /// `n × n`, column-major, lower triangle written: the dense `P`.
+    p_dense: Vec<f64>,
+    /// `n`: `q`.
+    q: Vec<f64>,
+    /// `m_d`: the dense rows' lower bounds.
+    lower: Vec<f64>,
+    /// `m_d`: the dense rows' upper bounds.
+    upper: Vec<f64>,
+    /// `n`: a slide's diagonal.
+    slide_diag: Vec<f64>,
+    /// `3 · n_u`: a slide's three rank-one vectors, one after the other.
+    slide_vectors: Vec<f64>,
 }
 
 impl ActiveSetPath {
@@ -98,19 +116,19 @@ impl ActiveSetPath {
     /// Whether step `k` follows a step this solver solved with rows active: the unconstrained
     /// optimum would then most likely violate a row, and the warm start is the better guess.
     pub fn binds_before(&self, k: usize) -> bool {
-        self.warm_k.is_some_and(|w| w + 1 == k) && self.warm_binds()
+        self.warm_start_step.is_some_and(|w| w + 1 == k) && self.warm_binds()
     }
 
     /// Whether the last optimum has a row active other than the slacks' `s ≥ 0` (which are
     /// active whenever nothing binds).
     fn warm_binds(&self) -> bool {
-        self.warm.iter().any(|r| r.row < self.first_slack_row)
+        self.warm_start.iter().any(|r| r.row < self.first_slack_row)
     }
 
     /// Whether the last solve by the active set certified an optimum with no row active but
     /// the slacks' `s ≥ 0`: the unconstrained optimum.
     pub fn solved_unconstrained(&self) -> bool {
-        self.warm_k.is_some() && !self.warm_binds()
+        self.warm_start_step.is_some() && !self.warm_binds()
     }
 
     /// Which solver produced the last solution: the active set, or Clarabel after it.
@@ -120,7 +138,7 @@ impl ActiveSetPath {
 
     /// The primal solution of the last solve by the active set, in `z`'s order.
     pub fn solution(&self) -> &[f64] {
-        &self.z
+        &self.solution
     }
 
     /// The solver with its multipliers and active set of the last solve.
@@ -155,25 +173,25 @@ impl ActiveSetPath {
         hessian: Option<(usize, u64)>,
         slide: Option<&HessianSlide<'_>>,
     ) -> bool {
-        if hessian.is_some() && self.factored == hessian {
+        if hessian.is_some() && self.factored_hessian == hessian {
             return true;
         }
         self.slid = false;
         let long = self.n_u >= NU * SLIDE_FROM_HORIZON;
         if let Some(s) =
-            slide.filter(|s| long && hessian.is_some() && self.factored == Some(s.from))
+            slide.filter(|s| long && hessian.is_some() && self.factored_hessian == Some(s.from))
         {
             if self.slide_factor(data, s) {
                 self.slid = true;
-                self.factored = hessian;
+                self.factored_hessian = hessian;
                 return true;
             }
         }
         for &(nz, pos) in &self.p_scatter {
-            self.p[pos as usize] = data.p_nz[nz as usize];
+            self.p_dense[pos as usize] = data.p_nz[nz as usize];
         }
-        let ok = self.solver.set_hessian(&self.p).is_ok();
-        self.factored = hessian.filter(|_| ok);
+        let ok = self.solver.set_hessian(&self.p_dense).is_ok();
+        self.factored_hessian = hessian.filter(|_| ok);
         ok
     }
 
@@ -212,7 +230,7 @@ impl ActiveSetPath {
         for (&i, &qi) in self.perm.iter().zip(&data.q) {
             self.q[i] = qi;
         }
-        for (d, dr) in self.rows.iter().enumerate() {
+        for (d, dr) in self.dense_rows.iter().enumerate() {
             if dr.upper != NONE {
                 self.upper[d] = data.b[dr.upper];
             }
@@ -225,11 +243,11 @@ impl ActiveSetPath {
     /// Moves the last active set one stage on for step `k` (or keeps it for a repeated `k`);
     /// rows without a counterpart are dropped, any other step starts cold (from the slacks).
     fn shift_warm_start(&mut self, k: usize) {
-        match self.warm_k {
+        match self.warm_start_step {
             Some(w) if w == k => {}
             Some(w) if w + 1 == k => {
                 let shift = &self.shift;
-                self.warm.retain_mut(|r| {
+                self.warm_start.retain_mut(|r| {
                     r.row = shift[r.row];
                     r.row != NONE
                 });
@@ -237,13 +255,14 @@ impl ActiveSetPath {
             _ => {
                 // Cold: the slacks' `s ≥ 0`, active whenever a soft row does not bind; each
                 // would otherwise take an iteration (a scan of every row) to enter.
-                self.warm.clear();
-                self.warm.extend(
-                    (self.first_slack_row..self.rows.len()).map(|row| ActiveRow {
-                        row,
-                        side: Side::Upper,
-                    }),
-                );
+                self.warm_start.clear();
+                self.warm_start
+                    .extend(
+                        (self.first_slack_row..self.dense_rows.len()).map(|row| ActiveRow {
+                            row,
+                            side: Side::Upper,
+                        }),
+                    );
             }
         }
     }
@@ -271,7 +290,7 @@ impl ActiveSetPath {
         // last active set, moved to this step, stays the next step's warm start.
         if factored && self.solver.past_deadline() {
             self.shift_warm_start(k);
-            self.warm_k = Some(k);
+            self.warm_start_step = Some(k);
             self.last_path = SolvePath::ActiveSet;
             return Ok(QpSolution {
                 status: StepStatus::MaxTime,
@@ -291,11 +310,11 @@ impl ActiveSetPath {
             if let Err(e) = set {
                 return ActiveSetOutcome::refused(e);
             }
-            solver.set_warm_start(&self.warm);
+            solver.set_warm_start(&self.warm_start);
             solver.solve_current()
         });
         let zs = self.solver.solution();
-        for (z, &i) in self.z.iter_mut().zip(&self.perm) {
+        for (z, &i) in self.solution.iter_mut().zip(&self.perm) {
             *z = zs[i];
         }
         // A certified infeasibility (a violated row dependent on the active ones with no
@@ -314,14 +333,14 @@ impl ActiveSetPath {
             // warm start itself, from this step's whole warm start: a loop whose steps keep
             // hitting a limit still moves towards the optimum and loses no rows.
             if status == StepStatus::Infeasible {
-                self.warm.clear();
-                self.warm_k = None;
+                self.warm_start.clear();
+                self.warm_start_step = None;
             } else {
                 if iterated {
-                    self.warm.clear();
-                    self.warm.extend_from_slice(self.solver.active_set());
+                    self.warm_start.clear();
+                    self.warm_start.extend_from_slice(self.solver.active_set());
                 }
-                self.warm_k = Some(k);
+                self.warm_start_step = Some(k);
             }
             self.last_path = SolvePath::ActiveSet;
             return Ok(QpSolution {
@@ -330,13 +349,13 @@ impl ActiveSetPath {
                 du0: [f64::NAN; 2],
             });
         }
-        self.warm.clear();
-        self.warm_k = None;
+        self.warm_start.clear();
+        self.warm_start_step = None;
         if let Some(out) = out.filter(|o| o.status == ActiveSetStatus::Solved) {
-            self.warm.extend_from_slice(self.solver.active_set());
-            self.warm_k = Some(k);
+            self.warm_start.extend_from_slice(self.solver.active_set());
+            self.warm_start_step = Some(k);
             self.last_path = SolvePath::ActiveSet;
-            let z = &self.z;
+            let z = &self.solution;
             return Ok(QpSolution {
                 status: StepStatus::Solved,
                 iterations: u32::try_from(out.iterations).unwrap_or(u32::MAX),
