@@ -354,8 +354,21 @@ impl ActiveSetQp {
         }
     }
 
-    /// Writes the outputs of the iterate and builds the outcome.
+    /// Writes the outputs of the iterate and builds the outcome, and leaves the loaded rows'
+    /// states as loading set them, so the next solve may reuse the rows.
     fn finish(&mut self, status: ActiveSetStatus, iterations: usize) -> ActiveSetOutcome {
+        let out = self.write_outputs(status, iterations);
+        for &c in &self.active[..self.factor.nact()] {
+            let state = &mut self.row_state[row_of(c)];
+            if matches!(*state, AT_LOWER | AT_UPPER) {
+                *state = INACTIVE;
+            }
+        }
+        out
+    }
+
+    /// Writes the outputs of the iterate and builds the outcome.
+    fn write_outputs(&mut self, status: ActiveSetStatus, iterations: usize) -> ActiveSetOutcome {
         let m = self.m;
         self.solved_m = m;
         let finite = self.x.iter().all(|v| v.is_finite())

@@ -267,6 +267,22 @@ impl ActiveSetPath {
         }
     }
 
+    /// Hands the loaded step to the solver and solves it; a refused part (a non-finite
+    /// entry) is an `InvalidInput` outcome, which leaves the step to Clarabel.
+    fn solve_loaded(&mut self, data: &QpData) -> ActiveSetOutcome {
+        let solver = &mut self.solver;
+        if let Err(e) = solver.set_gradient(&self.q) {
+            return ActiveSetOutcome::refused(e);
+        }
+        // slices captured by value: each entry's read needs no reload of them
+        let (a_src, a_nz): (&[Source], &[f64]) = (&self.a_src, &data.a_nz);
+        if let Err(e) = solver.set_rows(move |t| a_src[t].value(a_nz), &self.lower, &self.upper) {
+            return ActiveSetOutcome::refused(e);
+        }
+        solver.set_warm_start(&self.warm_start);
+        solver.solve_current()
+    }
+
     /// Solves the data of step `k` by the active set; when it neither certifies the optimum
     /// nor infeasibility nor hits a limit, by `clarabel` on the same data. A limit (the
     /// config's `max_iterations` or `time_limit`, counted from this call) ends the step with
@@ -300,19 +316,7 @@ impl ActiveSetPath {
         }
         self.load(data);
         self.shift_warm_start(k);
-        let (a_src, a_nz) = (&self.a_src, &data.a_nz);
-        let out = factored.then(|| {
-            let solver = &mut self.solver;
-            // A refused part (a non-finite entry) leaves the step to Clarabel.
-            let set = solver
-                .set_gradient(&self.q)
-                .and_then(|()| solver.set_rows(|t| a_src[t].value(a_nz), &self.lower, &self.upper));
-            if let Err(e) = set {
-                return ActiveSetOutcome::refused(e);
-            }
-            solver.set_warm_start(&self.warm_start);
-            solver.solve_current()
-        });
+        let out = factored.then(|| self.solve_loaded(data));
         let zs = self.solver.solution();
         for (z, &i) in self.solution.iter_mut().zip(&self.perm) {
             *z = zs[i];

@@ -91,3 +91,54 @@ fn errors_name_the_field_and_the_value() {
     assert_eq!(e.to_string(), "setting `n` = 0 is invalid");
     assert!(ActiveSetQp::new(1 << 40, 1, ActiveSetSettings::default()).is_err());
 }
+
+/// The updates and one solve give the whole-problem call's answer bit for bit; a solve is
+/// refused before rows are set, and when they were set before the last Hessian (they are
+/// scaled by it).
+#[test]
+fn the_updates_solve_as_the_whole_problem_call() {
+    let mut rng = Rng(41);
+    let (n, m) = (5, 4);
+    let h = random_pd(&mut rng, n);
+    let q: Vec<f64> = (0..n).map(|_| rng.range(-2.0, 2.0)).collect();
+    let a: Vec<f64> = (0..m * n).map(|_| rng.range(-1.0, 1.0)).collect();
+    let (lower, upper) = (vec![-0.2; m], vec![0.2; m]);
+    let row_start: Vec<usize> = (0..=m).map(|i| i * n).collect();
+    let cols: Vec<usize> = (0..m * n).map(|t| t % n).collect();
+    let mut whole = ActiveSetQp::new(n, m, ActiveSetSettings::default()).unwrap();
+    let reference = whole.solve(h.as_slice(), &q, &a, &lower, &upper, None);
+    assert!(reference.is_solved(), "{reference:?}");
+    let mut parts = ActiveSetQp::new(n, m, ActiveSetSettings::default()).unwrap();
+    parts.set_row_pattern(&row_start, &cols).unwrap();
+    parts.set_rows(|t| a[t], &lower, &upper).unwrap();
+    let problem = |out: ActiveSetOutcome| match out.status {
+        ActiveSetStatus::InvalidInput(e) => e.problem,
+        other => panic!("{other:?}"),
+    };
+    assert_eq!(problem(parts.solve_current()), InputProblem::NoHessian);
+    parts.set_hessian(h.as_slice()).unwrap();
+    parts.set_gradient(&q).unwrap();
+    assert_eq!(
+        problem(parts.solve_current()),
+        InputProblem::RowsBeforeHessian
+    );
+    parts.set_rows(|t| a[t], &lower, &upper).unwrap();
+    let out = parts.solve_current();
+    assert_eq!(out, reference);
+    let bits = |s: &ActiveSetQp| {
+        let z = s.solution().iter().chain(s.multipliers());
+        z.map(|x| x.to_bits()).collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&parts), bits(&whole));
+    assert_eq!(parts.active_set(), whole.active_set());
+    // warm from the optimal set: the same optimum, the warm start kept for the next solve
+    let optimal = whole.active_set().to_vec();
+    parts.set_warm_start(&optimal);
+    for _ in 0..2 {
+        assert!(parts.solve_current().is_solved());
+        assert_eq!(parts.active_set(), &optimal[..]);
+    }
+    let mut fresh = ActiveSetQp::new(n, m, ActiveSetSettings::default()).unwrap();
+    fresh.set_hessian(h.as_slice()).unwrap();
+    assert_eq!(problem(fresh.solve_current()), InputProblem::NoRows);
+}
