@@ -40,7 +40,7 @@
 //!   new last stage. [`ActiveSetQp::slide_hessian`] takes it in that form: the last factor's
 //!   leading block, rescaled, plus rank-one updates (O(n²), no Cholesky).
 //!
-//! One way in: each part of the problem has its update ([`ActiveSetQp::set_hessian`] or
+//! Each part of the problem has its own update ([`ActiveSetQp::set_hessian`] or
 //! [`ActiveSetQp::slide_hessian`], [`ActiveSetQp::set_gradient`], [`ActiveSetQp::set_rows`],
 //! [`ActiveSetQp::set_warm_start`]), each checked as it is set, and
 //! [`ActiveSetQp::solve_current`] solves what they hold. The whole-problem calls of [`whole`]
@@ -136,7 +136,7 @@ pub enum ActiveSetStatus {
     InvalidInput(InputError),
 }
 
-/// Result of [`ActiveSetQp::solve`].
+/// Result of a solve ([`ActiveSetQp::solve_current`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActiveSetOutcome {
     /// How the solve ended.
