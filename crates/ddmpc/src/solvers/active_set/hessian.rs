@@ -8,6 +8,14 @@ use super::factor::PivotError;
 use super::input::{check_finite, check_len};
 use super::{ActiveSetQp, InputError, InputProblem};
 
+/// A failed pivot of the factor, as the refusal of `p`.
+fn not_positive_definite(PivotError { column, pivot }: PivotError) -> InputError {
+    InputError {
+        field: "p",
+        problem: InputProblem::NotPositiveDefinite { column, pivot },
+    }
+}
+
 impl ActiveSetQp {
     /// Checks and factors the Hessian `p` (dense `n × n`, column-major, symmetric: only the
     /// lower triangle is read) for the following solves: O(n³), so a caller whose `P` is
@@ -42,12 +50,9 @@ impl ActiveSetQp {
                 *hv = pv * wr * wc;
             }
         }
-        if let Err(PivotError { column, pivot }) = self.factor.set_hessian(&self.scaled_hessian) {
-            return Err(InputError {
-                field: "p",
-                problem: InputProblem::NotPositiveDefinite { column, pivot },
-            });
-        }
+        self.factor
+            .set_hessian(&self.scaled_hessian)
+            .map_err(not_positive_definite)?;
         self.accept_scale();
         self.has_hessian = true;
         Ok(())
@@ -142,15 +147,9 @@ impl ActiveSetQp {
                 *xi = vi * w;
             }
         }
-        let slid = self
-            .factor
-            .slide(n_u, b, &self.slide_head[..b], &self.slide_row_scale, xs);
-        if let Err(PivotError { column, pivot }) = slid {
-            return Err(InputError {
-                field: "p",
-                problem: InputProblem::NotPositiveDefinite { column, pivot },
-            });
-        }
+        self.factor
+            .slide(n_u, b, &self.slide_head[..b], &self.slide_row_scale, xs)
+            .map_err(not_positive_definite)?;
         self.accept_scale();
         Ok(())
     }
