@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import pickle
+from pathlib import Path
 
 import pytest
 
 import ddmpc_rs as dd
-from ddmpc_rs import _cli_options, _core, cli
+from ddmpc_rs import _cli_options, _config_doc, _core, cli
 
 SCHEMA = [name for name, *_ in _core.CONFIG_FIELDS]
 
@@ -72,3 +73,24 @@ def test_limit_and_measured_peak_have_different_names() -> None:
 
 def test_step_status_enum_is_the_cores_list() -> None:
     assert [s.value for s in dd.StepStatus] == list(_core.STEP_STATUSES)
+
+
+def test_help_describes_every_field_from_the_core_doc_comment() -> None:
+    doc = dd.MpcConfig.__doc__ or ""
+    flat = " ".join(doc.split())
+    for f in _config_doc.fields():
+        assert f.details.strip(), f.name
+        assert f"\n    {f.name} : " in doc, f.name
+        # the entry's text is the core's doc comment, without rustdoc's link syntax
+        assert " ".join(_config_doc.prose(f.details).split()) in flat, f.name
+    assert "](" not in doc and "\\[" not in doc and "Self::" not in doc
+    assert "accepts 1..=500" in flat and "read by the estimator" in flat
+
+
+def test_docs_config_md_is_the_schema_as_the_core_declares_it() -> None:
+    path = Path(__file__).resolve().parents[1] / "docs" / "config.md"
+    assert path.read_text() == _config_doc.markdown(), (
+        "docs/config.md is stale: python docs/make_config.py"
+    )
+    for f in _config_doc.fields():
+        assert f"## `{f.name}`" in path.read_text(), f.name

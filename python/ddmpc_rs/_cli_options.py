@@ -77,7 +77,7 @@ def add_config_options(p: argparse.ArgumentParser) -> None:
         help="controller settings (MpcConfig names as keys, top level or under [mpc]); "
         "options given here override the file",
     )
-    for name, kind, unit, doc in _core.CONFIG_FIELDS:
+    for name, kind, unit, doc, *_ in _core.CONFIG_FIELDS:
         flags = [long_option(name)]
         if name in LONG_NAMES:
             flags.insert(0, "-" + name)

@@ -40,7 +40,7 @@ PARAM_FIELDS: tuple[str, ...]
 DEFAULT_PARAMS: dict[str, float]
 DISTURBANCE_NAMES: tuple[str, ...]
 DEFAULT_CONFIG: dict[str, Any]
-CONFIG_FIELDS: tuple[tuple[str, str, str, str], ...]
+CONFIG_FIELDS: tuple[tuple[str, str, str, str, str, str, str], ...]
 STEP_STATUSES: tuple[str, ...]
 MAX_SAMPLES: int
 MAX_NOISE: float

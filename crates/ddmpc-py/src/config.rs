@@ -79,9 +79,10 @@ impl PyRobotParams {
     }
 }
 
-/// The settings' schema: `(name, kind, unit, doc)` per setting, in order.
+/// The settings' schema: `(name, kind, unit, doc, range, honoured_by, details)` per setting, in
+/// order.
 pub fn config_fields(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
-    let rows: Vec<(&str, String, &str, &str)> = ddmpc::MpcSettings::FIELDS
+    let rows: Vec<(&str, String, &str, &str, String, &str, &str)> = ddmpc::MpcSettings::FIELDS
         .iter()
         .map(|f| {
             let kind = match f.kind {
@@ -92,7 +93,8 @@ pub fn config_fields(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
                 ddmpc::FieldKind::Floats(n) => format!("floats{n}"),
                 ddmpc::FieldKind::Choice(names) => format!("choice:{}", names.join("|")),
             };
-            (f.name, kind, f.unit, f.doc)
+            let by = f.honoured_by.as_str();
+            (f.name, kind, f.unit, f.doc, f.range_text(), by, f.details)
         })
         .collect();
     PyTuple::new(py, rows)

@@ -63,8 +63,9 @@ mod stages;
 pub use clock::MonotonicClock;
 pub use clock::{Clock, Deadline, NoClock};
 pub use config::{
-    FieldInfo, FieldKind, FieldValue, Formulation, Measured, ModelKind, MpcConfig, MpcSettings,
-    Solver, MAX_HORIZON,
+    Bounds, FieldInfo, FieldKind, FieldValue, Formulation, HonouredBy, Measured, ModelKind,
+    MpcConfig, MpcSettings, Solver, MAX_HORIZON, MAX_INTRA_SAMPLE_POINTS, MAX_SAMPLE_TIME_S,
+    MIN_SAMPLE_TIME_S,
 };
 pub use controller::{Controller, StepOutput, STATE_LEN};
 pub use error::{Error, Result};

@@ -110,6 +110,8 @@ pub struct FieldInfo {
     pub unit: &'static str,
     /// One line on what it sets.
     pub doc: &'static str,
+    /// The field's doc comment, one line per line of it, as `rustdoc` shows it.
+    pub details: &'static str,
     /// For a count, the reason the core gives for a value outside its range (so a reader that
     /// meets a negative number says the same); empty otherwise.
     pub range: &'static str,
@@ -230,7 +232,7 @@ macro_rules! settings {
         $(#[$struct_attr:meta])*
         pub struct $settings:ident {
             $(
-                $(#[$attr:meta])*
+                $(#[doc = $fdoc:literal])*
                 $name:ident: $ty:ty = $default:expr,
                     unit $unit:literal, $bounds:expr, $by:ident,
                     $(reason $reason:expr,)?
@@ -241,7 +243,7 @@ macro_rules! settings {
         $(#[$struct_attr])*
         #[derive(Debug, Clone, PartialEq)]
         pub struct $settings {
-            $($(#[$attr])* pub $name: $ty,)+
+            $($(#[doc = $fdoc])* pub $name: $ty,)+
         }
 
         impl Default for $settings {
@@ -257,6 +259,7 @@ macro_rules! settings {
                 kind: <$ty as Setting>::KIND,
                 unit: $unit,
                 doc: $doc,
+                details: concat!($($fdoc, "\n"),*),
                 range: or_empty!($($reason)?),
                 bounds: $bounds,
                 honoured_by: HonouredBy::$by,
