@@ -103,7 +103,7 @@ pub mod internals {
     pub use crate::problem::prediction::Prediction;
     pub use crate::problem::sparse::SparseQp;
     pub use crate::problem::{QpData, StepData};
-    pub use crate::reference::robot::zero_dynamics_radius;
+    pub use crate::reference::inversion::zero_dynamics_radius;
     #[cfg(feature = "std")]
     pub use crate::simulation::median;
     pub use crate::solvers::active_set::*;
