@@ -11,10 +11,10 @@ mod common;
 mod problems;
 
 use clarabel::solver::SolverStatus;
-use common::Rng;
+use common::{ClosedLoop, Rng};
 use ddmpc::internals::{self, ActiveSetQp, ActiveSetSettings, ActiveSetStatus};
 use ddmpc::{
-    simulate, Controller, FigureEight, Formulation, MpcConfig, MpcSettings, PaperSCurve, Plant,
+    simulate, Controller, FigureEight, Formulation, MpcConfig, MpcSettings, PaperSCurve,
     RobotParams, SimulationOptions, SimulationResult, SolvePath, Solver, StepStatus,
 };
 use problems::{kkt, Qp};
@@ -394,24 +394,20 @@ fn a_factor_slid_for_twenty_thousand_steps_keeps_the_optimum_of_a_fresh_one() {
         angular_rate_rad_s: 1.0,
         duration_s: f64::INFINITY,
     };
-    let params = RobotParams::default();
-    let plant = Plant::new(&params, cfg.T, 1e-3).unwrap();
-    let mut ctrl = Controller::new(params, cfg, &eight).unwrap();
-    let mut state = ctrl.reference_state(0).unwrap();
+    let mut lp = ClosedLoop::nominal(RobotParams::default(), &cfg, &eight, 1e-3);
     let (mut slid, mut binding, mut checked, mut worst) = (0, 0, 0, 0.0f64);
     for k in 0..steps {
-        let out = ctrl.step(k, &state).unwrap();
+        let out = lp.step(k);
         assert!(out.status.is_solved(), "k = {k}: {:?}", out.status);
-        let path = internals::active_set(&ctrl).unwrap();
+        let path = internals::active_set(&lp.ctrl).unwrap();
         slid += usize::from(path.slid());
         let binds = out.path == SolvePath::ActiveSet && out.iterations > 0;
         binding += usize::from(binds);
         // every binding step in the last lap, and every 500th step before it
         if k % 500 == 0 || (binds && k + 630 >= steps) {
-            worst = worst.max(fresh_factor_gap(&ctrl, &format!("k = {k}")));
+            worst = worst.max(fresh_factor_gap(&lp.ctrl, &format!("k = {k}")));
             checked += 1;
         }
-        plant.advance(&mut state, out.u);
     }
     eprintln!(
         "{steps} steps: {slid} slid, {binding} binding, {checked} checked afresh, \

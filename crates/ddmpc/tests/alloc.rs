@@ -8,15 +8,17 @@
 //! start of `solve` and re-insert into it (`SubTimersMap::start_subtimer`). No setting turns
 //! the timers off.
 
+mod common;
 #[path = "common/counting.rs"]
 mod counting;
 
+use common::ClosedLoop;
 use counting::allocs;
 use ddmpc::internals;
 use ddmpc::internals::{ClarabelQp, CondensedQp, Prediction};
 use ddmpc::{
-    Controller, Formulation, Measured, ModelKind, MpcConfig, MpcSettings, PaperSCurve, Plant,
-    RobotParams, SolvePath, Solver, StepStatus,
+    Controller, Formulation, Measured, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams,
+    SolvePath, Solver, StepStatus,
 };
 
 /// Allocations made by `f`.
@@ -28,23 +30,19 @@ fn count<R>(f: impl FnOnce() -> R) -> (usize, R) {
 
 /// Allocations of each `step` in the closed loop on the plant, with the path it took.
 fn closed_loop_counts(cfg: MpcConfig) -> Vec<(usize, SolvePath)> {
-    let params = RobotParams::default();
-    let mut ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
-    let plant = Plant::new(&params, cfg.T, 1e-3).unwrap();
-    let mut state = ctrl.reference_state(0).unwrap();
-    let mut per_step = Vec::new();
-    let measured = cfg.measured.plant_indices();
-    let mut y = Vec::with_capacity(measured.len());
-    for k in 0..ctrl.n_steps() {
-        y.clear();
-        y.extend(measured.iter().map(|&i| state[i]));
-        let (n, out) = count(|| ctrl.step(k, &y));
-        let out = out.unwrap();
-        assert!(out.status.is_solved(), "k = {k}: {:?}", out.status);
-        per_step.push((n, out.path));
-        plant.advance(&mut state, out.u);
-    }
-    per_step
+    let mut lp = ClosedLoop::nominal(RobotParams::default(), &cfg, &PaperSCurve, 1e-3);
+    (0..lp.ctrl.n_steps())
+        .map(|k| {
+            let mut n = 0;
+            let out = lp.step_by(|ctrl, y| {
+                let (c, out) = count(|| ctrl.step(k, y));
+                n = c;
+                out
+            });
+            assert!(out.status.is_solved(), "k = {k}: {:?}", out.status);
+            (n, out.path)
+        })
+        .collect()
 }
 
 /// Allocations of each stage of the step, run by hand on the controller's model:
@@ -303,22 +301,18 @@ fn prepare_and_reset_allocate_nothing() {
             ..Default::default()
         })
         .unwrap();
-        let params = RobotParams::default();
-        let mut ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
-        let plant = Plant::new(&params, cfg.T, 1e-3).unwrap();
-        let mut state = ctrl.reference_state(0).unwrap();
-        let n = ctrl.n_steps();
+        let mut lp = ClosedLoop::nominal(RobotParams::default(), &cfg, &PaperSCurve, 1e-3);
+        let n = lp.ctrl.n_steps();
         for k in 0..n {
-            let out = ctrl.step(k, &state).unwrap();
-            plant.advance(&mut state, out.u);
+            lp.step(k);
             if k + 1 < n {
-                let (c, r) = count(|| ctrl.prepare(k + 1));
+                let (c, r) = count(|| lp.ctrl.prepare(k + 1));
                 r.unwrap();
                 assert_eq!(c, 0, "{solver:?}, prepare({}): {c} allocations", k + 1);
             }
         }
         // a reset jumps back to k = 0: the window and the prediction are rebuilt in place
-        let (c, ()) = count(|| ctrl.reset());
+        let (c, ()) = count(|| lp.ctrl.reset());
         assert_eq!(c, 0, "{solver:?}: reset made {c} allocations");
     }
 }

@@ -3,11 +3,14 @@
 //! `DDMPC_FIRMWARE_LOG`; `scripts/firmware.sh` runs this test with `--ignored` after QEMU.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
 #[path = "../../../firmware/src/scenario.rs"]
 #[allow(dead_code)]
 mod scenario;
 
 use std::collections::BTreeMap;
+
+use common::ClosedLoop;
 
 #[test]
 #[ignore = "needs the firmware's log: scripts/firmware.sh runs it"]
@@ -27,9 +30,10 @@ fn the_firmware_steps_as_the_host_does() {
     let mut compared = 0;
     let mut worst: f64 = 0.0;
     for run in &scenario::RUNS {
-        let (mut ctrl, plant, mut x) = scenario::build(run).unwrap();
-        for k in 0..ctrl.n_steps() {
-            let u = ctrl.step(k, &x).unwrap().u;
+        let (ctrl, plant, state) = scenario::build(run).unwrap();
+        let mut lp = ClosedLoop { ctrl, plant, state };
+        for k in 0..lp.ctrl.n_steps() {
+            let u = lp.step(k).u;
             let c = chip
                 .get(&(run.name.to_string(), k))
                 .unwrap_or_else(|| panic!("{} step {k} missing from {path}", run.name));
@@ -39,7 +43,6 @@ fn the_firmware_steps_as_the_host_does() {
                 assert!(d <= 1e-9, "{} step {k}: host {u:?}, chip {c:?}", run.name);
             }
             compared += 1;
-            plant.advance(&mut x, u);
         }
     }
     assert_eq!(

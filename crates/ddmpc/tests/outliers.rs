@@ -2,6 +2,9 @@
 //! gate, the controller keeps tracking, and gating changes nothing when nothing is wrong.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
+use common::{position_error, ClosedLoop};
 use ddmpc::robustness::{scaled_params, table_trajectories};
 use ddmpc::{
     Circle, Controller, Measured, ModelKind, MpcConfig, MpcSettings, Plant, RobotParams, StepOutput,
@@ -27,21 +30,20 @@ fn run(cfg: &MpcConfig, at: usize, which: usize, bad: fn(f64) -> f64) -> Vec<(St
         .with_duration(30.0)
         .unwrap();
     let plant = Plant::new(&scaled_params(&p, 1.2), cfg.T, 1e-3).unwrap();
-    let mut ctrl = Controller::new(p, cfg.clone(), &circle).unwrap();
-    let mut x = ctrl.reference_state(0).unwrap();
+    let mut lp = ClosedLoop::new(Controller::new(p, cfg.clone(), &circle).unwrap(), plant);
     let idx = cfg.measured.plant_indices();
-    (0..ctrl.n_steps())
+    (0..lp.ctrl.n_steps())
         .map(|k| {
-            let mut y: Vec<f64> = idx.iter().map(|&i| x[i]).collect();
-            if k == at {
-                let row = idx.iter().position(|&i| i == which).unwrap();
-                y[row] = bad(y[row]);
-            }
-            let out = ctrl.step(k, &y).unwrap();
-            let r = ctrl.reference_state(k).unwrap();
-            let err = (x[4] - r[4]).hypot(x[5] - r[5]);
-            plant.advance(&mut x, out.u);
-            (out, err)
+            let x = lp.state;
+            let out = lp.step_by(|ctrl, y| {
+                let mut y = y.to_vec();
+                if k == at {
+                    let row = idx.iter().position(|&i| i == which).unwrap();
+                    y[row] = bad(y[row]);
+                }
+                ctrl.step(k, &y)
+            });
+            (out, position_error(&lp.ctrl, &x, k))
         })
         .collect()
 }
@@ -152,18 +154,15 @@ fn a_start_far_off_the_path_is_taken_in() {
         .unwrap();
     let run = |gate| {
         let cfg = config(ModelKind::Exact, true, Measured::Full, gate);
-        let plant = Plant::new(&p, cfg.T, 1e-3).unwrap();
-        let mut ctrl = Controller::new(p, cfg, &circle).unwrap();
-        let mut x = ctrl.reference_state(0).unwrap();
-        x[4] += DX;
-        x[6] += DA;
-        (0..ctrl.n_steps())
+        let mut lp = ClosedLoop::nominal(p, &cfg, &circle, 1e-3);
+        lp.state[4] += DX;
+        lp.state[6] += DA;
+        (0..lp.ctrl.n_steps())
             .map(|k| {
-                let out = ctrl.step(k, &x).unwrap();
+                let x = lp.state;
+                let out = lp.step(k);
                 assert!(out.status.is_solved(), "k = {k}");
-                let r = ctrl.reference_state(k).unwrap();
-                let err = (x[4] - r[4]).hypot(x[5] - r[5]);
-                plant.advance(&mut x, out.u);
+                let err = position_error(&lp.ctrl, &x, k);
                 (out.estimate.unwrap().rejected, err)
             })
             .collect::<Vec<_>>()
@@ -203,19 +202,16 @@ fn moved(gate: Option<f64>) -> Vec<(bool, f64)> {
         .with_duration(30.0)
         .unwrap();
     let cfg = config(ModelKind::Paper, true, Measured::Full, gate);
-    let plant = Plant::new(&p, cfg.T, 1e-3).unwrap();
-    let mut ctrl = Controller::new(p, cfg.clone(), &circle).unwrap();
-    let mut x = ctrl.reference_state(0).unwrap();
-    (0..ctrl.n_steps())
+    let mut lp = ClosedLoop::nominal(p, &cfg, &circle, 1e-3);
+    (0..lp.ctrl.n_steps())
         .map(|k| {
             if k == 100 {
-                x[4] += 0.5;
+                lp.state[4] += 0.5;
             }
-            let out = ctrl.step(k, &x).unwrap();
+            let x = lp.state;
+            let out = lp.step(k);
             assert!(out.status.is_solved(), "k = {k}");
-            let r = ctrl.reference_state(k).unwrap();
-            let err = (x[4] - r[4]).hypot(x[5] - r[5]);
-            plant.advance(&mut x, out.u);
+            let err = position_error(&lp.ctrl, &x, k);
             (out.estimate.unwrap().rejected[4], err)
         })
         .collect()

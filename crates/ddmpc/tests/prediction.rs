@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::Rng;
+use common::{ClosedLoop, Rng};
 use ddmpc::internals;
 use ddmpc::{Controller, MpcConfig, MpcSettings, PaperSCurve, RobotParams};
 use nalgebra::{DMatrix, DVector};
@@ -110,7 +110,7 @@ fn g_blocks_are_products_of_the_time_varying_m() {
 /// through consecutive steps, a repeated step, a jump and a path replaced mid-run.
 #[test]
 fn one_stage_on_equals_a_build_from_scratch_bit_for_bit() {
-    use ddmpc::{Circle, ModelKind, Plant};
+    use ddmpc::{Circle, ModelKind};
     let circle = Circle::new(1.5, 0.4, [0.0, 0.0], 0.0).unwrap();
     for (model, n, every_family) in [
         (ModelKind::Paper, 1, false),
@@ -144,26 +144,23 @@ fn one_stage_on_equals_a_build_from_scratch_bit_for_bit() {
             ..Default::default()
         })
         .unwrap();
-        let params = RobotParams::default();
-        let mut ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
-        let plant = Plant::new(&params, cfg.T, 1e-4).unwrap();
-        let mut state = ctrl.reference_state(0).unwrap();
-        state[4] += 0.03;
+        let mut lp = ClosedLoop::nominal(RobotParams::default(), &cfg, &PaperSCurve, 1e-4);
+        lp.state[4] += 0.03;
         let steps: Vec<usize> = (0..12).chain([12, 12, 15]).chain(16..50).collect();
         let mut reused = 0;
         for (i, &k) in steps.iter().enumerate() {
             if k == 20 && steps[i - 1] != 20 {
-                ctrl.set_trajectory(&circle, 20).unwrap();
+                lp.ctrl.set_trajectory(&circle, 20).unwrap();
             }
-            let before = internals::prediction(&ctrl).and_then(|p| p.built_for());
-            let out = ctrl.step(k, &state).unwrap();
-            let model_k = internals::model(&ctrl);
-            let pred = internals::prediction(&ctrl).unwrap();
+            let before = internals::prediction(&lp.ctrl).and_then(|p| p.built_for());
+            lp.step(k);
+            let model_k = internals::model(&lp.ctrl);
+            let pred = internals::prediction(&lp.ctrl).unwrap();
             if before.is_some_and(|(kb, rev)| kb + 1 == k && rev == model_k.revision()) {
                 reused += 1;
             }
             let mut fresh = internals::Prediction::new(model_k.np(), n);
-            fresh.build(model_k, k, internals::measured_xp(&ctrl), &[]);
+            fresh.build(model_k, k, internals::measured_xp(&lp.ctrl), &[]);
             let at = format!("{model:?} N = {n}, k = {k}");
             for j in 0..=n {
                 let bits = |p: &internals::Prediction| -> Vec<u64> {
@@ -175,16 +172,15 @@ fn one_stage_on_equals_a_build_from_scratch_bit_for_bit() {
                 };
                 assert_eq!(bits(pred), bits(&fresh), "{at}: block {j}");
             }
-            let constraints = internals::constraints(&ctrl);
+            let constraints = internals::constraints(&lp.ctrl);
             let mut qp = internals::CondensedQp::new(&cfg, constraints, model_k.pose_offset);
-            qp.fill(&fresh, constraints, ctrl.reference(), k);
-            let (want, got) = (qp.data().dense(), internals::qp_data(&ctrl).dense());
+            qp.fill(&fresh, constraints, lp.ctrl.reference(), k);
+            let (want, got) = (qp.data().dense(), internals::qp_data(&lp.ctrl).dense());
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(got.0.as_slice()), bits(want.0.as_slice()), "{at}: P");
             assert_eq!(bits(&got.1), bits(&want.1), "{at}: q");
             assert_eq!(bits(got.2.as_slice()), bits(want.2.as_slice()), "{at}: A");
             assert_eq!(bits(&got.3), bits(&want.3), "{at}: b");
-            plant.advance(&mut state, out.u);
         }
         // every step but the first, the repeat, the jump and the replacement went one stage on
         assert!(reused >= steps.len() - 5, "{model:?} N = {n}: {reused}");

@@ -2,11 +2,15 @@
 //! while the loop runs, and streamed waypoints.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use std::f64::consts::PI;
+
+use common::ClosedLoop;
 
 use ddmpc::{
     reference_point, wrap_angle, Circle, Controller, Error, ModelKind, MpcConfig, MpcSettings,
-    PaperSCurve, PiecewisePolynomial, Plant, RobotParams, Trajectory, Waypoints,
+    PaperSCurve, PiecewisePolynomial, RobotParams, Trajectory, Waypoints,
 };
 
 fn config(model: ModelKind, max_du: Option<f64>) -> MpcConfig {
@@ -48,9 +52,7 @@ fn switching_paths_mid_run_respects_the_rate_limit_and_follows_the_new_path() {
         let cfg = config(model, Some(max_du));
         let mut binds = false;
         let params = RobotParams::default();
-        let mut ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
-        let plant = Plant::new(&params, cfg.T, 1e-4).unwrap();
-        let mut state = ctrl.reference_state(0).unwrap();
+        let mut lp = ClosedLoop::nominal(params, &cfg, &PaperSCurve, 1e-4);
         let new_path = Moved { dy: 0.3 };
         let k_switch = 10;
         // a controller built on the new path, stepped at the same states from the switch on
@@ -58,16 +60,17 @@ fn switching_paths_mid_run_respects_the_rate_limit_and_follows_the_new_path() {
         let mut prev_u: Option<[f64; 2]> = None;
         let mut at_switch = 0.0;
         let mut closest = f64::INFINITY;
-        for k in 0..ctrl.n_steps() {
+        for k in 0..lp.ctrl.n_steps() {
             if k == k_switch {
-                ctrl.set_trajectory(&new_path, k).unwrap();
-                at_switch = distance(&state, &new_path, k as f64 * cfg.T);
+                lp.ctrl.set_trajectory(&new_path, k).unwrap();
+                at_switch = distance(&lp.state, &new_path, k as f64 * cfg.T);
                 // the window now reads the new path from k on
-                let q = ctrl.reference().pose(k);
+                let q = lp.ctrl.reference().pose(k);
                 let direct = reference_point(&new_path, k as f64 * cfg.T).unwrap();
                 assert!((q[1] - direct.y).abs() < 1e-12, "{model:?}");
             }
-            let out = ctrl.step(k, &state).unwrap();
+            let state = lp.state;
+            let out = lp.step(k);
             assert!(
                 out.status.is_solved(),
                 "{model:?} k = {k}: {:?}",
@@ -92,7 +95,6 @@ fn switching_paths_mid_run_respects_the_rate_limit_and_follows_the_new_path() {
                 }
             }
             prev_u = Some(out.u);
-            plant.advance(&mut state, out.u);
         }
         assert!(at_switch > 0.25, "{model:?}: {at_switch}");
         assert!(
@@ -126,15 +128,13 @@ fn the_window_holds_the_precomputed_reference_and_stages_bit_for_bit() {
         })
         .unwrap();
         let params = RobotParams::default();
-        let mut ctrl = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
-        let steps = ctrl.n_steps();
+        let mut lp = ClosedLoop::nominal(params, &cfg, &PaperSCurve, 1e-4);
+        let steps = lp.ctrl.n_steps();
         let (r_all, m_all) =
             ddmpc::internals::precomputed(&params, &cfg, &PaperSCurve, steps + n + 1).unwrap();
-        let plant = Plant::new(&params, cfg.T, 1e-4).unwrap();
-        let mut state = ctrl.reference_state(0).unwrap();
         for k in 0..steps {
-            let out = ctrl.step(k, &state).unwrap();
-            let (r, m) = (ctrl.reference(), ddmpc::internals::model(&ctrl));
+            lp.step(k);
+            let (r, m) = (lp.ctrl.reference(), ddmpc::internals::model(&lp.ctrl));
             for s in k..k + n {
                 assert_eq!(
                     r.sample(s),
@@ -154,7 +154,6 @@ fn the_window_holds_the_precomputed_reference_and_stages_bit_for_bit() {
                     "{model:?} N = {n}, k = {k}: stage {s}"
                 );
             }
-            plant.advance(&mut state, out.u);
         }
     }
 }
@@ -164,22 +163,20 @@ fn replacing_the_path_by_itself_changes_no_bit() {
     for model in [ModelKind::Paper, ModelKind::Exact] {
         let cfg = config(model, Some(0.05));
         let params = RobotParams::default();
-        let mut a = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
+        let mut a = ClosedLoop::nominal(params, &cfg, &PaperSCurve, 1e-4);
         let mut b = Controller::new(params, cfg.clone(), &PaperSCurve).unwrap();
-        let plant = Plant::new(&params, cfg.T, 1e-4).unwrap();
-        let mut state = a.reference_state(0).unwrap();
-        state[4] += 0.05;
-        for k in 0..a.n_steps() {
+        a.state[4] += 0.05;
+        for k in 0..a.ctrl.n_steps() {
             if k % 7 == 3 {
                 b.set_trajectory(&PaperSCurve, k).unwrap();
             }
-            let (ua, ub) = (a.step(k, &state).unwrap().u, b.step(k, &state).unwrap().u);
+            let ub = b.step(k, &a.state).unwrap().u;
+            let ua = a.step(k).u;
             assert_eq!(
                 ua.map(f64::to_bits),
                 ub.map(f64::to_bits),
                 "{model:?} k = {k}"
             );
-            plant.advance(&mut state, ua);
         }
     }
 }
@@ -332,9 +329,7 @@ fn streamed_waypoints_are_followed_without_rebuilding_the_controller() {
     let ((x0, y0), (x1, y1), (x2, y2)) = (point(t0), point(t1), point(t2));
     let mut path = Waypoints::new(&[t0, t1, t2], &[x0, x1, x2], &[y0, y1, y2]).unwrap();
     let mut next_t = 3.0;
-    let mut ctrl = Controller::new(params, cfg.clone(), &path).unwrap();
-    let plant = Plant::new(&params, cfg.T, 1e-4).unwrap();
-    let mut state = ctrl.reference_state(0).unwrap();
+    let mut lp = ClosedLoop::nominal(params, &cfg, &path, 1e-4);
     let mut prev_u: Option<[f64; 2]> = None;
     let mut worst: f64 = 0.0;
     for k in 0..200 {
@@ -342,18 +337,17 @@ fn streamed_waypoints_are_followed_without_rebuilding_the_controller() {
         if t + 2.0 >= next_t {
             let (x, y) = point(next_t);
             path.append(next_t, x, y).unwrap();
-            ctrl.set_trajectory(&path, k).unwrap();
+            lp.ctrl.set_trajectory(&path, k).unwrap();
             next_t += 1.0;
         }
-        let out = ctrl.step(k, &state).unwrap();
+        let out = lp.step(k);
         assert!(out.status.is_solved(), "k = {k}: {:?}", out.status);
         if let Some(p) = prev_u {
             assert!((out.u[0] - p[0]).abs() <= max_du + 1e-9);
             assert!((out.u[1] - p[1]).abs() <= max_du + 1e-9);
         }
         prev_u = Some(out.u);
-        plant.advance(&mut state, out.u);
-        worst = worst.max(distance(&state, &path, t + cfg.T));
+        worst = worst.max(distance(&lp.state, &path, t + cfg.T));
     }
     assert_eq!(path.times().len(), 22);
     assert!(

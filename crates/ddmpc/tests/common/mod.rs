@@ -2,8 +2,59 @@
 //! Helpers shared by the integration tests.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use ddmpc::{internals, MpcConfig, Plant, RobotParams, Trajectory};
+use ddmpc::{internals, Controller, MpcConfig, Plant, RobotParams, StepOutput, Trajectory};
 use nalgebra::SVector;
+
+/// A controller in closed loop with a plant: each step measures the plant's state, steps the
+/// controller and advances the plant one sample under the input.
+pub struct ClosedLoop {
+    pub ctrl: Controller,
+    pub plant: Plant,
+    /// The plant's `[i_L, i_R, ω_L, ω_R, x, y, α]`.
+    pub state: [f64; 7],
+}
+
+impl ClosedLoop {
+    /// `ctrl` on `plant`, started at the reference state of step 0.
+    pub fn new(ctrl: Controller, plant: Plant) -> Self {
+        let state = ctrl.reference_state(0).unwrap();
+        Self { ctrl, plant, state }
+    }
+
+    /// The controller of `params` and `cfg` on `traj`, on the plant of the same robot
+    /// (sub-steps of `dt_s`).
+    pub fn nominal(params: RobotParams, cfg: &MpcConfig, traj: &dyn Trajectory, dt_s: f64) -> Self {
+        let plant = Plant::new(&params, cfg.T, dt_s).unwrap();
+        Self::new(Controller::new(params, cfg.clone(), traj).unwrap(), plant)
+    }
+
+    /// Step `k` on the values of the state the controller measures, then the plant's sample.
+    pub fn step(&mut self, k: usize) -> StepOutput {
+        self.step_by(|ctrl, y| ctrl.step(k, y))
+    }
+
+    /// [`Self::step`] with the controller's step made by `control` from the measured values
+    /// (to count its allocations or to corrupt a measurement).
+    pub fn step_by(
+        &mut self,
+        control: impl FnOnce(&mut Controller, &[f64]) -> ddmpc::Result<StepOutput>,
+    ) -> StepOutput {
+        let idx = self.ctrl.config().measured.plant_indices();
+        let mut y = [0.0; 7];
+        for (o, &i) in y.iter_mut().zip(idx) {
+            *o = self.state[i];
+        }
+        let out = control(&mut self.ctrl, &y[..idx.len()]).unwrap();
+        self.plant.advance(&mut self.state, out.u);
+        out
+    }
+}
+
+/// The distance \[m\] of the position in `state` from the controller's reference at step `k`.
+pub fn position_error(ctrl: &Controller, state: &[f64; 7], k: usize) -> f64 {
+    let r = ctrl.reference_state(k).unwrap();
+    (state[4] - r[4]).hypot(state[5] - r[5])
+}
 
 /// Deterministic uniform numbers for the tests (xorshift64*).
 pub struct Rng(pub u64);
