@@ -119,8 +119,15 @@ EXAMPLE_FILE = re.compile(r"(?<![\w/])examples/([A-Za-z0-9_]+)\.rs\b")
 GENERATED = {ROOT / "docs" / "config.md"}
 
 
+EXAMPLE_DECLARED = re.compile(r'^\[\[example\]\]\s*\nname\s*=\s*"([A-Za-z0-9_]+)"', re.MULTILINE)
+
+
 def examples() -> set[str]:
-    return {p.stem for p in ROOT.glob("crates/*/examples/*.rs")}
+    """The examples cargo finds: the files of `examples/` and the `[[example]]` tables."""
+    found = {p.stem for p in ROOT.glob("crates/*/examples/*.rs")}
+    for manifest in ROOT.glob("crates/*/Cargo.toml"):
+        found.update(EXAMPLE_DECLARED.findall(manifest.read_text()))
+    return found
 
 
 def exists(path: Path) -> bool:
