@@ -10,6 +10,9 @@
 //! target/release/examples/cold_cache_step 20 2`; dump 65 is the first cold step (`N = 20`:
 //! 32 steps of the simulation, 32 of the pass, then `k = 0`).
 
+#[path = "../../crates/ddmpc/examples/cli/mod.rs"]
+mod cli;
+
 use ddmpc::{
     simulate, Controller, MpcConfig, MpcSettings, PaperSCurve, RobotParams, SimulationOptions,
 };
@@ -25,8 +28,11 @@ fn evict(buf: &mut [u64]) -> u64 {
     s
 }
 
+const USAGE: &str = "cargo run --release --example cold_cache_step -- [N [REPS]]
+Steps of the paper scenario with the caches evicted before each (defaults 20 200).";
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut args = std::env::args().skip(1);
+    let mut args = cli::args(USAGE, &[], &[], 2).into_iter();
     let n: usize = args.next().unwrap_or_else(|| "20".into()).parse()?;
     let reps: usize = args.next().unwrap_or_else(|| "200".into()).parse()?;
     let cfg = MpcConfig::new(MpcSettings {

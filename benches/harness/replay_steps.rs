@@ -7,18 +7,29 @@
 //! the limit between the samples too). Subtracting the count of
 //! `REPS = 1` from a larger `REPS` leaves the steps alone.
 
+#[path = "../../crates/ddmpc/examples/cli/mod.rs"]
+mod cli;
+
 use ddmpc::{
     simulate, Controller, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams,
     SimulationOptions,
 };
 
+const USAGE: &str = "cargo run --release --example replay_steps -- [CONFIG [N [REPS [reset]]]]
+Replays the paper scenario's closed-loop states through Controller::step REPS times, CONFIG one \
+of fast, qp, binding, exact, current, limit, between (defaults fast 5 1).";
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut args = std::env::args().skip(1);
+    let mut args = cli::args(USAGE, &[], &[], 4).into_iter();
     let which = args.next().unwrap_or_else(|| "fast".into());
     let n: usize = args.next().unwrap_or_else(|| "5".into()).parse()?;
     let reps: usize = args.next().unwrap_or_else(|| "1".into()).parse()?;
     // `reset`: each pass starts from a reset, as `benches/compare.py` does
-    let reset = args.next().is_some_and(|a| a == "reset");
+    let reset = match args.next() {
+        None => false,
+        Some(a) if a == "reset" => true,
+        Some(a) => cli::fail(&format!("the fourth argument is reset, not {a:?}")),
+    };
     let d = MpcSettings {
         N: n,
         ..Default::default()

@@ -15,12 +15,25 @@
 //! pass at the same step, so these figures are the steps' own costs without the host's
 //! interruptions. The first pass alone gives the wall-clock figures.
 
+#[path = "../../crates/ddmpc/examples/cli/mod.rs"]
+mod cli;
+
 use ddmpc::{
     Controller, FigureEight, MpcConfig, MpcSettings, Plant, RobotParams, SolvePath, Solver,
 };
 
+const USAGE: &str = "cargo run --release --example tail_latency -- \
+[--solver active_set|clarabel|auto] [--horizon 20] [--between] [--passes R] [--duration S]
+Step-time quantiles on the figure eight with a 4 A limit.";
+
 fn arg(name: &str) -> Option<String> {
-    std::env::args().skip_while(|a| a != name).nth(1)
+    let args = cli::args(
+        USAGE,
+        &["--solver", "--horizon", "--passes", "--duration"],
+        &["--between"],
+        0,
+    );
+    args.into_iter().skip_while(|a| a != name).nth(1)
 }
 
 /// The `q`-quantile of sorted values (nearest rank).

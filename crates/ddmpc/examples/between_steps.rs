@@ -10,6 +10,8 @@
 //! --toggle-collect='ddmpc::controller::Controller::step'
 //! target/release/examples/between_steps 5 4 1024 2 between`.
 
+mod cli;
+
 use ddmpc::{
     simulate, Controller, MpcConfig, MpcSettings, PaperSCurve, RobotParams, SimulationOptions,
 };
@@ -26,14 +28,22 @@ fn evict(buf: &mut [u64], k: usize) -> u64 {
     s
 }
 
+const USAGE: &str = "cargo run --release --example between_steps -- [N [MAX_CURRENT_A \
+[BUFFER_KB [PASSES [between|back]]]]]
+Mean step time of the paper scenario's replayed states, back to back and with a buffer written \
+before each step (MAX_CURRENT_A 0 for no limit; defaults 5 4 1024 200).";
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut args = std::env::args().skip(1);
+    let mut args = cli::args(USAGE, &[], &[], 5).into_iter();
     let n: usize = args.next().unwrap_or_else(|| "5".into()).parse()?;
     let limit: f64 = args.next().unwrap_or_else(|| "4".into()).parse()?;
     let kb: usize = args.next().unwrap_or_else(|| "1024".into()).parse()?;
     let passes: usize = args.next().unwrap_or_else(|| "200".into()).parse()?;
     // `between` or `back` runs only that loop (for callgrind); both by default
     let only = args.next();
+    if let Some(o) = only.as_deref().filter(|o| *o != "between" && *o != "back") {
+        cli::fail(&format!("the fifth argument is between or back, not {o:?}"));
+    }
     let cfg = MpcConfig::new(MpcSettings {
         N: n,
         max_current: (limit > 0.0).then_some(limit),

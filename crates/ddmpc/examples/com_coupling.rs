@@ -5,13 +5,19 @@
 //!
 //! `cargo run --release --example com_coupling`
 
+mod cli;
+
 use ddmpc::internals::median;
 use ddmpc::{
     internals, simulate, Circle, FigureEight, ModelKind, MpcConfig, MpcSettings, PaperSCurve,
     RobotParams, SimulationOptions, Trajectory,
 };
 
+const USAGE: &str = "cargo run --release --example com_coupling
+The robot with its centre of mass ahead of the axle: tracking errors without and with the terms.";
+
 fn main() -> ddmpc::Result<()> {
+    cli::args(USAGE, &[], &[], 0);
     let plant = RobotParams {
         com_coupling: true,
         ..Default::default()

@@ -9,11 +9,17 @@
 
 use std::time::{Duration, Instant};
 
+mod cli;
+
 use ddmpc::{Controller, MpcConfig, PaperSCurve, Plant, RobotParams};
+
+const USAGE: &str = "cargo run --release --example fixed_rate_loop -- [--speedup 10]
+A firmware-style fixed-rate loop on a simulated plant, faster than real time by the speedup.";
 
 fn main() -> Result<(), ddmpc::Error> {
     // Run faster than real time by this factor (1 = real time).
-    let speedup = std::env::args()
+    let speedup = cli::args(USAGE, &["--speedup"], &[], 0)
+        .into_iter()
         .skip_while(|a| a != "--speedup")
         .nth(1)
         .and_then(|v| v.parse::<f64>().ok())

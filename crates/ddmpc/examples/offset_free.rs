@@ -9,6 +9,10 @@ use ddmpc::{
     RobotParams, Trajectory,
 };
 
+const USAGE: &str = "cargo run --release --example offset_free -- [--kf-state a,b,c,d] \
+[--kf-disturbance a,b,c,d] [--kf-measurement a,b,c,d] [--only circle|s-curve|eight|eight-laps]
+Prints offset-free tracking against the paper's controller under plant errors, loads and noise.";
+
 fn main() -> Result<(), ddmpc::Error> {
     let p = RobotParams::default();
     let mut base = MpcSettings {
@@ -35,8 +39,12 @@ fn main() -> Result<(), ddmpc::Error> {
             "--kf-disturbance" => base.kf_disturbance_noise = four(),
             "--kf-measurement" => base.kf_measurement_noise = four(),
             "--only" => only = args.next().unwrap_or_default(),
+            "--help" | "-h" => {
+                println!("{USAGE}");
+                return Ok(());
+            }
             _ => {
-                eprintln!("unknown argument {a:?}");
+                eprintln!("unknown argument {a:?} (--help for the usage)");
                 std::process::exit(2);
             }
         }

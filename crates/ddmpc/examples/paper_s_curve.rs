@@ -7,6 +7,11 @@ use ddmpc::{
     SimulationOptions,
 };
 
+const USAGE: &str = "cargo run --release --example paper_s_curve -- [--horizon N] \
+[--max-current A] [--model paper|exact] [--between-samples] [--intra-points P] [--max-du D] \
+[--max-wheel-speed W] [--formulation condensed|sparse] [--no-fast-path]
+Runs the paper scenario and prints its metrics as one JSON line.";
+
 fn parse<T: std::str::FromStr>(flag: &str, v: Option<String>) -> Result<T, String> {
     let v = v.ok_or(format!("{flag} needs a value"))?;
     v.parse().map_err(|_| format!("{flag}: cannot parse {v:?}"))
@@ -33,7 +38,11 @@ fn run() -> Result<(), String> {
                 cfg.model = ModelKind::parse(&args.next().ok_or("--model needs a value")?)
                     .map_err(|e| e.to_string())?
             }
-            _ => return Err(format!("unknown argument {a:?}")),
+            "--help" | "-h" => {
+                println!("{USAGE}");
+                return Ok(());
+            }
+            _ => return Err(format!("unknown argument {a:?} (--help for the usage)")),
         }
     }
     let cfg = MpcConfig::new(cfg).map_err(|e| e.to_string())?;

@@ -56,7 +56,7 @@ fn main() -> Result<(), ddmpc::Error> {
                 return Ok(());
             }
             _ => {
-                eprintln!("unknown argument {a:?}");
+                eprintln!("unknown argument {a:?} (--help for the usage)");
                 std::process::exit(2);
             }
         }

@@ -9,13 +9,20 @@
 //!
 //! `cargo run --release --example time_limit -- [--fraction 0.5] [--duration 63] [--horizon 20]`
 
+mod cli;
+
 use ddmpc::{
     Controller, FigureEight, MpcConfig, MpcSettings, Plant, RobotParams, Solver, StepOutput,
     StepStatus,
 };
 
+const USAGE: &str = "cargo run --release --example time_limit -- [--fraction 0.5] \
+[--duration 63] [--horizon 20]
+How well the active set keeps time_limit on the figure eight with a 4 A limit.";
+
 fn arg(name: &str) -> Option<String> {
-    std::env::args().skip_while(|a| a != name).nth(1)
+    let args = cli::args(USAGE, &["--fraction", "--duration", "--horizon"], &[], 0);
+    args.into_iter().skip_while(|a| a != name).nth(1)
 }
 
 /// The `q`-quantile of sorted values (nearest rank).

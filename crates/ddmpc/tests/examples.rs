@@ -1,0 +1,64 @@
+//! Every example answers `--help` with its usage and exit 0, and refuses an argument it does
+//! not take with one line on stderr and a non-zero exit. `cargo test` builds the examples
+//! beside the test binaries (`target/<profile>/examples/`), so nothing is compiled here.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The examples of the crate: the files of `examples/` and the `[[example]]` tables.
+fn example_names() -> Vec<String> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut names: Vec<String> = std::fs::read_dir(root.join("examples"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "rs"))
+        .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    let manifest = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
+    let mut lines = manifest.lines();
+    while let Some(line) = lines.next() {
+        if line.trim() == "[[example]]" {
+            let name = lines.next().and_then(|l| l.trim().strip_prefix("name = "));
+            names.push(name.unwrap().trim_matches('"').to_string());
+        }
+    }
+    names.sort();
+    names
+}
+
+/// Where `cargo test` put the example `name`: `target/<profile>/examples/`, beside `deps/`.
+fn binary(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().unwrap().parent().unwrap().join("examples");
+    let path = dir.join(format!("{name}{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        path.is_file(),
+        "{} is missing: `cargo test -p ddmpc` builds the examples, `--test examples` alone does not",
+        path.display()
+    );
+    path
+}
+
+#[test]
+fn every_example_answers_help_and_refuses_an_unknown_argument() {
+    let names = example_names();
+    assert!(names.len() >= 10, "{names:?}");
+    for name in &names {
+        let bin = binary(name);
+        for flag in ["--help", "-h"] {
+            let out = Command::new(&bin).arg(flag).output().unwrap();
+            let stdout = String::from_utf8_lossy(&out.stdout);
+            assert!(out.status.success(), "{name} {flag}: {:?}", out.status);
+            assert!(
+                stdout.contains(&format!("--example {name}")),
+                "{name} {flag} prints no usage: {stdout:?}"
+            );
+        }
+        let out = Command::new(&bin).arg("--no-such-flag").output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{name} took --no-such-flag");
+        assert_eq!(stderr.trim().lines().count(), 1, "{name}: {stderr:?}");
+        assert!(stderr.contains("--no-such-flag"), "{name}: {stderr:?}");
+    }
+}
