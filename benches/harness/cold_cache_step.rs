@@ -5,8 +5,8 @@
 //!
 //! Its cache misses, for a 32 KB first level and a 512 KB last level (one core's L1d and L2
 //! here): `valgrind --tool=callgrind --cache-sim=yes --D1=32768,8,64 --LL=524288,8,64
-//! --toggle-collect='ddmpc::controller::Controller::step'
-//! --dump-after='ddmpc::controller::Controller::step'
+//! --toggle-collect='ddmpc::controller::step::<impl ddmpc::controller::Controller>::step'
+//! --dump-after='ddmpc::controller::step::<impl ddmpc::controller::Controller>::step'
 //! target/release/examples/cold_cache_step 20 2`; dump 65 is the first cold step (`N = 20`:
 //! 32 steps of the simulation, 32 of the pass, then `k = 0`).
 

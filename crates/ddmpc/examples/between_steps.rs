@@ -7,7 +7,7 @@
 //! (`MAX_CURRENT_A` 0 for none). Its cache misses per step, for a 32 KB first level and a
 //! 512 KB last level (one core's L1d and L2 here): `valgrind --tool=callgrind --cache-sim=yes
 //! --D1=32768,8,64 --I1=32768,8,64 --LL=524288,8,64
-//! --toggle-collect='ddmpc::controller::Controller::step'
+//! --toggle-collect='ddmpc::controller::step::<impl ddmpc::controller::Controller>::step'
 //! target/release/examples/between_steps 5 4 1024 2 between`.
 
 mod cli;
