@@ -63,8 +63,9 @@ mod stages;
 pub use clock::MonotonicClock;
 pub use clock::{Clock, Deadline, NoClock};
 pub use config::{
-    FieldInfo, FieldKind, FieldValue, Formulation, Measured, ModelKind, MpcConfig, MpcSettings,
-    Solver, MAX_HORIZON,
+    Bounds, FieldInfo, FieldKind, FieldValue, Formulation, HonouredBy, Measured, ModelKind,
+    MpcConfig, MpcSettings, Solver, MAX_HORIZON, MAX_INTRA_SAMPLE_POINTS, MAX_SAMPLE_TIME_S,
+    MIN_SAMPLE_TIME_S,
 };
 pub use controller::{Controller, StepOutput, STATE_LEN};
 pub use error::{Error, Result};
@@ -103,13 +104,13 @@ pub mod internals {
     pub use crate::problem::prediction::Prediction;
     pub use crate::problem::sparse::SparseQp;
     pub use crate::problem::{QpData, StepData};
-    pub use crate::reference::robot::zero_dynamics_radius;
+    pub use crate::reference::inversion::zero_dynamics_radius;
     #[cfg(feature = "std")]
     pub use crate::simulation::median;
     pub use crate::solvers::active_set::*;
+    pub use crate::solvers::active_set_path::ActiveSetPath;
     #[cfg(feature = "std")]
     pub use crate::solvers::clarabel::ClarabelQp;
-    pub use crate::solvers::dense::ActiveSetPath;
     pub use crate::solvers::riccati::RiccatiPath;
     pub use crate::solvers::QpSolution;
     pub use crate::stages::ltv::{LtvModel, NU};
