@@ -94,7 +94,7 @@ step "ruff format";    in_venv python -m ruff format --check python tests benche
 step "mypy";           in_venv python -m mypy
 step "stubtest";       in_venv python -m mypy.stubtest ddmpc_rs._core
 # pytest exits 5 when it collects nothing, which fails this script too.
-step "pytest (against the installed wheel)"; in_venv python -m pytest
+step "pytest (against the installed wheel, two workers)"; in_venv python -m pytest -n 2
 # The Python API reference from the docstrings (pdoc), failing on any warning.
 step "API reference (scripts/api_docs.sh)"; in_venv bash scripts/api_docs.sh
 assert_no_rust_used "$VENV"
