@@ -6,7 +6,9 @@
 //!
 //! A closed loop of 64 steps is recorded once; each iteration solves the next step's QP,
 //! cold or warm from the previous step's active set shifted one stage, with the constant
-//! Hessian factored once (`solve_same_hessian`). `factor/N` times that factorisation.
+//! Hessian factored and the rows' pattern set once: each solve sets the step's gradient,
+//! row values and bounds, and warm start, as the controller does. `factor/N` times that
+//! factorisation.
 //! Before the groups run, the per-step minimum over 50 solves is printed for each N.
 //!
 //! `cargo bench -p ddmpc --bench active_set`
@@ -15,6 +17,10 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ddmpc::internals::{ActiveRow, ActiveSetQp, ActiveSetSettings};
+
+#[path = "../crates/ddmpc/tests/common/whole_problem.rs"]
+mod whole_problem;
+use whole_problem::{nonzeros, WholeProblem};
 
 const HORIZONS: [usize; 3] = [5, 20, 50];
 const STEPS: usize = 64;
@@ -39,12 +45,29 @@ fn system() -> ([[f64; NX]; NX], [[f64; NU]; NX]) {
 /// one stage.
 type Step = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<ActiveRow>);
 
-/// The closed loop's QPs: the fixed Hessian and rows, and the steps.
+/// The closed loop's QPs: the fixed Hessian and rows (the nonzeros of each row), and the
+/// steps.
 struct Loop {
     n: usize,
+    m: usize,
     p: Vec<f64>,
-    a: Vec<f64>,
+    row_start: Vec<usize>,
+    cols: Vec<usize>,
+    vals: Vec<f64>,
     steps: Vec<Step>,
+}
+
+impl Loop {
+    /// A solver of the loop's size with its Hessian and row pattern set.
+    fn solver(&self) -> ActiveSetQp {
+        let mut solver =
+            ActiveSetQp::new(self.n, self.m, ActiveSetSettings::default()).expect("sizes");
+        solver.set_hessian(&self.p).expect("positive definite");
+        solver
+            .set_row_pattern(&self.row_start, &self.cols)
+            .expect("pattern");
+        solver
+    }
 }
 
 fn record(horizon: usize) -> Loop {
@@ -131,8 +154,17 @@ fn record(horizon: usize) -> Loop {
         row += 1;
     }
     let (u_max, du_max, i_max) = (1.0, 0.25, 0.5);
-    let mut solver = ActiveSetQp::new(n, m, ActiveSetSettings::default()).expect("sizes");
-    solver.set_hessian(&p).expect("positive definite");
+    let (row_start, cols, vals) = nonzeros(&a, n);
+    let lp = Loop {
+        n,
+        m,
+        p,
+        row_start,
+        cols,
+        vals,
+        steps: Vec::new(),
+    };
+    let mut solver = lp.solver();
     let mut x = [0.0; NX];
     let mut u_prev = [0.0; NU];
     let mut previous: Vec<ActiveRow> = Vec::new();
@@ -200,7 +232,7 @@ fn record(horizon: usize) -> Loop {
                 }
             })
             .collect();
-        let out = solver.solve_same_hessian(&q, &a, &lower, &upper, None);
+        let out = solver.solve_pattern(&q, |t| lp.vals[t], &lower, &upper, None);
         assert!(out.is_solved(), "step {k}: {out:?}");
         active_total += solver.active_set().len();
         iter_total += out.iterations;
@@ -220,24 +252,22 @@ fn record(horizon: usize) -> Loop {
         active_total as f64 / STEPS as f64,
         iter_total as f64 / STEPS as f64
     );
-    Loop { n, p, a, steps }
+    Loop { steps, ..lp }
 }
 
 /// Prints, for cold and warm solves, the mean over the loop's steps of each step's fastest of
 /// `reps` solves, and the slowest such step: on a shared machine the minimum is the figure
 /// least disturbed by other processes (criterion's means are not).
 fn print_minimum_times(horizon: usize, lp: &Loop, reps: usize) {
-    let m = lp.a.len() / lp.n;
-    let mut solver = ActiveSetQp::new(lp.n, m, ActiveSetSettings::default()).expect("sizes");
-    solver.set_hessian(&lp.p).expect("positive definite");
+    let mut solver = lp.solver();
     for warm in [false, true] {
         let mut best = [f64::INFINITY; STEPS];
         for _ in 0..reps {
             for (k, (q, lo, up, shifted)) in lp.steps.iter().enumerate() {
                 let start = std::time::Instant::now();
-                let out = solver.solve_same_hessian(
+                let out = solver.solve_pattern(
                     black_box(q),
-                    &lp.a,
+                    |t| lp.vals[t],
                     lo,
                     up,
                     warm.then_some(&shifted[..]),
@@ -261,10 +291,7 @@ fn solves(c: &mut Criterion) {
     for (warm, name) in [(false, "active_set_cold"), (true, "active_set_warm")] {
         let mut group = c.benchmark_group(name);
         for (horizon, lp) in &loops {
-            let m = lp.a.len() / lp.n;
-            let mut solver =
-                ActiveSetQp::new(lp.n, m, ActiveSetSettings::default()).expect("sizes");
-            solver.set_hessian(&lp.p).expect("positive definite");
+            let mut solver = lp.solver();
             let mut k = 0;
             let mut warm_iterations = 0;
             group.bench_function(BenchmarkId::from_parameter(horizon), |b| {
@@ -272,9 +299,10 @@ fn solves(c: &mut Criterion) {
                     let (q, lo, up, shifted) = &lp.steps[k % STEPS];
                     k += 1;
                     let ws = warm.then_some(&shifted[..]);
-                    let out = solver.solve_same_hessian(
+                    let vals = black_box(&lp.vals);
+                    let out = solver.solve_pattern(
                         black_box(q),
-                        black_box(&lp.a),
+                        |t| vals[t],
                         black_box(lo),
                         black_box(up),
                         ws,
@@ -294,8 +322,7 @@ fn solves(c: &mut Criterion) {
     }
     let mut group = c.benchmark_group("factor");
     for (horizon, lp) in &loops {
-        let m = lp.a.len() / lp.n;
-        let mut solver = ActiveSetQp::new(lp.n, m, ActiveSetSettings::default()).expect("sizes");
+        let mut solver = ActiveSetQp::new(lp.n, lp.m, ActiveSetSettings::default()).expect("sizes");
         group.bench_function(BenchmarkId::from_parameter(horizon), |b| {
             b.iter(|| solver.set_hessian(black_box(&lp.p)))
         });

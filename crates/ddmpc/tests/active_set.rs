@@ -8,6 +8,8 @@ mod common;
 mod counting;
 #[path = "active_set/problems.rs"]
 mod problems;
+#[path = "common/whole_problem.rs"]
+mod whole_problem;
 
 use std::sync::Arc;
 
@@ -16,17 +18,18 @@ use ddmpc::{Deadline, MonotonicClock};
 
 use clarabel::solver::SolverStatus;
 use ddmpc::internals::{
-    ActiveRow, ActiveSetOutcome, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, Side, SparseRows,
+    ActiveRow, ActiveSetOutcome, ActiveSetQp, ActiveSetSettings, ActiveSetStatus, Side,
 };
 use problems::{clarabel, kkt, make_infeasible, random_feasible, random_slack_mpc, Qp, Rng};
 use proptest::prelude::*;
+use whole_problem::{nonzeros, SparseRows, WholeProblem};
 
 fn solver_for(qp: &Qp) -> ActiveSetQp {
     ActiveSetQp::new(qp.n, qp.m() + 2, ActiveSetSettings::default()).unwrap()
 }
 
 fn solve(s: &mut ActiveSetQp, qp: &Qp, warm: Option<&[ActiveRow]>) -> ActiveSetOutcome {
-    s.solve(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, warm)
+    s.solve_whole(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, warm)
 }
 
 /// Largest errors seen over a suite, printed with `--nocapture`.
@@ -271,7 +274,7 @@ fn duplicated_rows_and_zero_width_bounds() {
     let lower = [-inf, -inf, -inf, 0.0, 0.0];
     let upper = [1.0, 1.0, 2.0, 0.0, 0.0];
     let mut s = ActiveSetQp::new(2, 5, ActiveSetSettings::default()).unwrap();
-    let out = s.solve(&p, &q, &a, &lower, &upper, None);
+    let out = s.solve_whole(&p, &q, &a, &lower, &upper, None);
     assert!(out.is_solved(), "{out:?}");
     assert!((s.solution()[0] - 0.5).abs() < 1e-14 && (s.solution()[1] - 0.5).abs() < 1e-14);
     // The multipliers of the copies add up to the one multiplier of the row: 1.5.
@@ -332,8 +335,9 @@ fn mixed_problem(rng: &mut Rng, i: usize) -> Qp {
     qp
 }
 
-/// The same rows given row-compressed give the dense path's result bit for bit, on
-/// feasible, slack-structured and infeasible problems, cold and warm.
+/// The same rows, dense or row-compressed with explicit zeros, pose the same problem: the
+/// same result bit for bit, on feasible, slack-structured and infeasible problems, cold and
+/// warm, so either form can be the other's reference.
 #[test]
 fn row_compressed_rows_give_the_dense_result_bit_for_bit() {
     let mut rng = Rng(0x5eed_0011);
@@ -417,7 +421,12 @@ fn bad_row_compressed_rows_are_refused_by_name() {
         refuse(&mut s, &start, &cols, &nan),
         "`vals[1]` = NaN is not finite"
     );
-    assert!(refuse(&mut s, &start[..6], &cols, &vals).starts_with("`row_start` has 6 entries"));
+    // five rows against six bounds
+    let five = start[5];
+    assert_eq!(
+        refuse(&mut s, &start[..6], &cols[..five], &vals[..five]),
+        "`lower` has 6 entries, expected 5"
+    );
     assert_eq!(s.solution(), &z[..]);
 }
 
@@ -452,7 +461,7 @@ fn assert_same_answer(
 /// A fixed row pattern holding explicit zeros (every entry of the dense rows, or every
 /// `k`-th zero), solved with its values, gives the result of the row-compressed rows: cold,
 /// warm, on new values in the same pattern (some entries turned 0, some rows all 0 with
-/// bounds that hold or exclude 0), and after row-compressed solves in between.
+/// bounds that hold or exclude 0), and when set again after another pattern.
 #[test]
 fn a_fixed_row_pattern_gives_the_row_compressed_result() {
     let mut rng = Rng(0x5eed_0013);
@@ -475,13 +484,14 @@ fn a_fixed_row_pattern_gives_the_row_compressed_result() {
             };
             let w = warm.as_deref();
             let reference = sparse.solve_same_hessian_sparse(&qp.q, rows, &qp.lower, &qp.upper, w);
-            let out = fixed.solve_same_hessian_pattern(&qp.q, &vals, &qp.lower, &qp.upper, w);
+            let with = |t: usize| vals[t];
+            let out = fixed.solve_pattern(&qp.q, with, &qp.lower, &qp.upper, w);
             assert_same_answer(&qp.q, (out, &fixed), (reference, &sparse), &what);
-            // Rows loaded another way in between do not disturb the pattern.
+            // Another pattern in between (the dense rows' nonzeros) leaves nothing behind.
             let dense = fixed.solve_same_hessian(&qp.q, &qp.a, &qp.lower, &qp.upper, w);
             assert_same_answer(&qp.q, (dense, &fixed), (reference, &sparse), &what);
-            let with = |t: usize| vals[t];
-            let again = fixed.solve_same_hessian_pattern_with(&qp.q, with, &qp.lower, &qp.upper, w);
+            fixed.set_row_pattern(&start, &cols).unwrap();
+            let again = fixed.solve_pattern(&qp.q, with, &qp.lower, &qp.upper, w);
             assert_same_answer(&qp.q, (again, &fixed), (reference, &sparse), &what);
             warm = Some(sparse.active_set().to_vec());
             // New values in the same pattern: some entries 0, sometimes a whole row.
@@ -538,7 +548,7 @@ fn an_all_zero_pattern_row_is_ignored_or_infeasible() {
         let (mut lower, mut upper) = (qp.lower.clone(), qp.upper.clone());
         lower.push(lo);
         upper.push(up);
-        let out = s.solve_same_hessian_pattern(&qp.q, &vals, &lower, &upper, None);
+        let out = s.solve_pattern(&qp.q, |t| vals[t], &lower, &upper, None);
         if feasible {
             assert!(out.is_solved(), "[{lo}, {up}]: {out:?}");
             assert_eq!(s.solution(), &z[..], "[{lo}, {up}]");
@@ -552,8 +562,8 @@ fn an_all_zero_pattern_row_is_ignored_or_infeasible() {
     }
 }
 
-/// Bad patterns and non-finite values are refused by name; a refused call changes neither
-/// the last answer nor the pattern, so the next solve gives the same bits.
+/// Bad patterns and non-finite values are refused by name; a refused update changes neither
+/// the last answer nor the pattern and rows, so the next solve gives the same bits.
 #[test]
 fn bad_row_patterns_and_values_are_refused_by_name() {
     let mut rng = Rng(0x5eed_0015);
@@ -566,11 +576,11 @@ fn bad_row_patterns_and_values_are_refused_by_name() {
         other => panic!("{other:?}"),
     };
     assert_eq!(
-        message(s.solve_same_hessian_pattern(&qp.q, &vals, &qp.lower, &qp.upper, None)),
+        message(s.solve_pattern(&qp.q, |t| vals[t], &qp.lower, &qp.upper, None)),
         "`row_start` was never set"
     );
     s.set_row_pattern(&start, &cols).unwrap();
-    let first = s.solve_same_hessian_pattern(&qp.q, &vals, &qp.lower, &qp.upper, None);
+    let first = s.solve_pattern(&qp.q, |t| vals[t], &qp.lower, &qp.upper, None);
     assert!(first.is_solved(), "{first:?}");
     let bits = |s: &ActiveSetQp| {
         let z = s.solution().iter().chain(s.multipliers());
@@ -606,74 +616,89 @@ fn bad_row_patterns_and_values_are_refused_by_name() {
         pattern_error(&mut s, &[0; 10], &[]),
         "`row_start` has 9 rows, the solver holds at most 8"
     );
-    let mut solve_error = |vals: &[f64], lower: &[f64], upper: &[f64]| {
-        message(s.solve_same_hessian_pattern(&qp.q, vals, lower, upper, None))
+    // a missing value reads as NaN, so a short list is refused at its first missing entry
+    let mut rows_error = |vals: &[f64], lower: &[f64], upper: &[f64]| {
+        let value = |t: usize| vals.get(t).copied().unwrap_or(f64::NAN);
+        s.set_rows(value, lower, upper).unwrap_err().to_string()
     };
     let last = vals.len() - 1;
     for (index, bad) in [(1, f64::NAN), (last, f64::INFINITY), (0, f64::NEG_INFINITY)] {
         let mut v = vals.clone();
         v[index] = bad;
         assert_eq!(
-            solve_error(&v, &qp.lower, &qp.upper),
+            rows_error(&v, &qp.lower, &qp.upper),
             format!("`vals[{index}]` = {bad} is not finite")
         );
     }
     assert_eq!(
-        solve_error(&vals[1..], &qp.lower, &qp.upper),
-        format!("`vals` has {last} entries, expected {}", vals.len())
+        rows_error(&vals[1..], &qp.lower, &qp.upper),
+        format!("`vals[{last}]` = NaN is not finite")
     );
     assert_eq!(
-        solve_error(&vals, &qp.lower[1..], &qp.upper[1..]),
+        rows_error(&vals, &qp.lower[1..], &qp.upper[1..]),
         "`lower` has 5 entries, expected 6"
     );
     let mut crossed = qp.upper.clone();
     crossed[2] = f64::NEG_INFINITY;
     assert_eq!(
-        solve_error(&vals, &qp.lower, &crossed),
+        rows_error(&vals, &qp.lower, &crossed),
         "`upper[2]` = -inf cannot be met by any point"
     );
     assert_eq!(bits(&s), answer);
-    let again = s.solve_same_hessian_pattern(&qp.q, &vals, &qp.lower, &qp.upper, None);
+    assert_eq!(s.solve_current(), first);
+    assert_eq!(bits(&s), answer);
+    let again = s.solve_pattern(&qp.q, |t| vals[t], &qp.lower, &qp.upper, None);
     assert_eq!(again, first);
     assert_eq!(bits(&s), answer);
     // Finite values whose squares overflow are no refusal.
     let mut huge = vals.clone();
     huge[0] = 1e200;
-    let out = s.solve_same_hessian_pattern(&qp.q, &huge, &qp.lower, &qp.upper, None);
+    let out = s.solve_pattern(&qp.q, |t| huge[t], &qp.lower, &qp.upper, None);
     assert!(
         !matches!(out.status, ActiveSetStatus::InvalidInput(_)),
         "{out:?}"
     );
 }
 
-/// A refused call leaves the previous answer in place.
+/// Each update refuses bad input by name and leaves the solver as it was: the answer stays,
+/// and the next solve gives it again bit for bit.
 #[test]
 fn bad_input_changes_nothing() {
     let mut rng = Rng(0x5eed_0007);
     let qp = random_feasible(&mut rng, 5, 10);
     let mut s = solver_for(&qp);
-    assert!(solve(&mut s, &qp, None).is_solved());
-    let z = s.solution().to_vec();
-    let y = s.multipliers().to_vec();
-    let mut bad = qp.clone();
-    bad.a[7] = f64::NAN;
-    let out = solve(&mut s, &bad, None);
-    let ActiveSetStatus::InvalidInput(e) = out.status else {
-        panic!("{out:?}")
+    let first = solve(&mut s, &qp, None);
+    assert!(first.is_solved());
+    let bits = |s: &ActiveSetQp| {
+        let z = s.solution().iter().chain(s.multipliers());
+        z.map(|x| x.to_bits()).collect::<Vec<_>>()
     };
-    assert_eq!(e.to_string(), "`a[7]` = NaN is not finite");
-    let mut not_pd = qp.clone();
-    not_pd.p[0] = -1.0;
-    assert!(matches!(
-        solve(&mut s, &not_pd, None).status,
-        ActiveSetStatus::InvalidInput(_)
-    ));
-    assert_eq!(s.solution(), &z[..]);
-    assert_eq!(s.multipliers(), &y[..]);
-    // The old Hessian still serves.
-    let again = s.solve_same_hessian(&qp.q, &qp.a, &qp.lower, &qp.upper, None);
-    assert!(again.is_solved());
-    assert_eq!(s.solution(), &z[..]);
+    let answer = bits(&s);
+    let (_, _, vals) = nonzeros(&qp.a, qp.n);
+    let mut not_pd = qp.p.clone();
+    not_pd[0] = -1.0;
+    let mut nan_q = qp.q.clone();
+    nan_q[3] = f64::NAN;
+    let refusals: [(&str, Result<(), _>); 4] = [
+        (
+            "`vals[7]` = NaN is not finite",
+            s.set_rows(
+                |t| if t == 7 { f64::NAN } else { vals[t] },
+                &qp.lower,
+                &qp.upper,
+            ),
+        ),
+        ("`p` is not positive definite", s.set_hessian(&not_pd)),
+        ("`q[3]` = NaN is not finite", s.set_gradient(&nan_q)),
+        ("`q` has 4 entries", s.set_gradient(&qp.q[1..])),
+    ];
+    for (message, refused) in refusals {
+        let e = refused.unwrap_err().to_string();
+        assert!(e.starts_with(message), "{e}");
+    }
+    assert_eq!(bits(&s), answer);
+    assert_eq!(s.solve_current(), first);
+    assert_eq!(bits(&s), answer);
 }
 
 #[test]
@@ -781,20 +806,22 @@ fn solving_allocates_nothing() {
     for (s, qp) in solvers.iter_mut().zip(&qps) {
         let (start, cols, vals) = compressed(qp, 3);
         s.set_row_pattern(&start, &cols).unwrap();
+        // the longest list once, so that setting it again allocates nothing
+        s.set_warm_start(&warm);
         let mut nan = vals.clone();
         nan[0] = f64::NAN;
         for w in [None, Some(&warm[..])] {
             let before = allocs();
-            let out = solve(s, qp, w);
+            s.set_hessian(&qp.p).unwrap();
+            let out = s.solve_pattern(&qp.q, |t| vals[t], &qp.lower, &qp.upper, w);
             let own = s.active_set().len();
-            let warm_own = s.solve_same_hessian(&qp.q, &qp.a, &qp.lower, &qp.upper, w);
-            let bad = s.solve(&qp.p, &qp.q[1..], &qp.a, &qp.lower, &qp.upper, w);
-            let fixed = s.solve_same_hessian_pattern(&qp.q, &vals, &qp.lower, &qp.upper, w);
-            let bad_fixed = s.solve_same_hessian_pattern(&qp.q, &nan, &qp.lower, &qp.upper, w);
+            let again = s.solve_current();
+            let bad = s.solve_pattern(&qp.q[1..], |t| vals[t], &qp.lower, &qp.upper, w);
+            let bad_rows = s.solve_pattern(&qp.q, |t| nan[t], &qp.lower, &qp.upper, w);
             assert_eq!(
                 allocs() - before,
                 0,
-                "{out:?}, {own}, {warm_own:?}, {bad:?}, {fixed:?}, {bad_fixed:?}"
+                "{out:?}, {own}, {again:?}, {bad:?}, {bad_rows:?}"
             );
             solved += usize::from(out.is_solved());
         }
@@ -848,7 +875,7 @@ proptest! {
         let upper = take(61, m);
         let warm: Vec<ActiveRow> = warm_rows.iter().map(|&(row, up)| ActiveRow { row, side: if up { Side::Upper } else { Side::Lower } }).collect();
         let mut s = ActiveSetQp::new(n, 6, ActiveSetSettings::default()).unwrap();
-        let out = s.solve(&p, &q, &a, &lower, &upper, Some(&warm));
+        let out = s.solve_whole(&p, &q, &a, &lower, &upper, Some(&warm));
         prop_assert!(!out.objective.is_nan());
         prop_assert!(s.solution().iter().all(|v| v.is_finite()));
         prop_assert!(s.multipliers().iter().all(|v| v.is_finite()));
@@ -902,24 +929,19 @@ fn refactoring_does_not_change_the_optimum() {
 #[test]
 fn more_rows_than_the_solver_holds_are_refused() {
     let mut s = ActiveSetQp::new(1, 1, ActiveSetSettings::default()).unwrap();
-    let out = s.solve(&[1.0], &[0.0], &[1.0, 1.0], &[0.0, 0.0], &[1.0, 1.0], None);
-    let ActiveSetStatus::InvalidInput(e) = out.status else {
-        panic!("{out:?}")
-    };
+    let e = s.set_row_pattern(&[0, 1, 2], &[0, 0]).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "`row_start` has 2 rows, the solver holds at most 1"
+    );
+    s.set_row_pattern(&[0, 1], &[0]).unwrap();
+    let e = s.set_rows(|_| 1.0, &[0.0, 0.0], &[1.0, 1.0]).unwrap_err();
     assert_eq!(
         e.to_string(),
         "`lower` has 2 rows, the solver holds at most 1"
     );
-    let out = s.solve(
-        &[1.0],
-        &[0.0],
-        &[1.0],
-        &[f64::INFINITY],
-        &[f64::INFINITY],
-        None,
-    );
-    let ActiveSetStatus::InvalidInput(e) = out.status else {
-        panic!("{out:?}")
-    };
+    let e = s
+        .set_rows(|_| 1.0, &[f64::INFINITY], &[f64::INFINITY])
+        .unwrap_err();
     assert_eq!(e.to_string(), "`lower[0]` = inf cannot be met by any point");
 }

@@ -9,6 +9,8 @@
 mod common;
 #[path = "active_set/problems.rs"]
 mod problems;
+#[path = "common/whole_problem.rs"]
+mod whole_problem;
 
 use clarabel::solver::SolverStatus;
 use common::{ClosedLoop, Rng};
@@ -18,6 +20,7 @@ use ddmpc::{
     RobotParams, SimulationOptions, SimulationResult, SolvePath, Solver, StepStatus,
 };
 use problems::{kkt, Qp};
+use whole_problem::WholeProblem;
 
 /// QPs of the full run; a debug build runs a twentieth.
 const QPS: usize = 10_000;
@@ -140,7 +143,7 @@ fn check_duplicated_rows(rng: &mut Rng, ctrl: &Controller, objective: f64, what:
     let path = internals::active_set(ctrl).unwrap();
     let mut s = ActiveSetQp::new(qp.n, qp.m(), ActiveSetSettings::default()).unwrap();
     let warm = path.solver().active_set().to_vec();
-    let out = s.solve(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, Some(&warm));
+    let out = s.solve_whole(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, Some(&warm));
     assert_eq!(
         out.status,
         ActiveSetStatus::Solved,
@@ -329,7 +332,7 @@ fn fresh_factor_gap(ctrl: &Controller, what: &str) -> f64 {
     let path = internals::active_set(ctrl).unwrap();
     let qp = dense_qp(ctrl);
     let mut fresh = ActiveSetQp::new(qp.n, qp.lower.len(), ActiveSetSettings::default()).unwrap();
-    let o = fresh.solve(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, None);
+    let o = fresh.solve_whole(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, None);
     assert!(o.is_solved(), "{what}: {o:?}");
     let mut worst = 0.0f64;
     for (i, (a, b)) in path.solution().iter().zip(fresh.solution()).enumerate() {
@@ -439,7 +442,7 @@ fn a_cold_step_starts_from_the_slacks() {
             assert_eq!(out.path, SolvePath::ActiveSet, "N = {n}, k = {k}");
             let qp = dense_qp(&ctrl);
             let mut s = ActiveSetQp::new(qp.n, qp.m(), ActiveSetSettings::default()).unwrap();
-            let bare = s.solve(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, None);
+            let bare = s.solve_whole(&qp.p, &qp.q, &qp.a, &qp.lower, &qp.upper, None);
             assert_eq!(bare.status, ActiveSetStatus::Solved, "N = {n}, k = {k}");
             assert!(
                 (out.iterations as usize) < bare.iterations,

@@ -43,8 +43,7 @@
 //! Each part of the problem has its own update ([`ActiveSetQp::set_hessian`] or
 //! [`ActiveSetQp::slide_hessian`], [`ActiveSetQp::set_gradient`], [`ActiveSetQp::set_rows`],
 //! [`ActiveSetQp::set_warm_start`]), each checked as it is set, and
-//! [`ActiveSetQp::solve_current`] solves what they hold. The whole-problem calls of [`whole`]
-//! go the same way. All workspace is allocated by [`ActiveSetQp::new`] and
+//! [`ActiveSetQp::solve_current`] solves what they hold. All workspace is allocated by [`ActiveSetQp::new`] and
 //! [`ActiveSetQp::set_row_pattern`]; the updates and the solve allocate nothing.
 
 #[cfg(not(feature = "std"))]
@@ -57,10 +56,8 @@ mod input;
 mod iterate;
 mod pattern;
 mod rows;
-mod whole;
 
 pub use input::{InputError, InputProblem};
-pub use rows::SparseRows;
 #[cfg(test)]
 mod tests;
 

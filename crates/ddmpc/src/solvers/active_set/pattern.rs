@@ -6,7 +6,7 @@
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-use super::input::{check_bound_pair, check_finite, check_len};
+use super::input::{check_bound_pair, check_len};
 use super::{ActiveSetQp, InputError, InputProblem};
 
 /// A row pattern fixed by [`ActiveSetQp::set_row_pattern`], and the values of
@@ -16,8 +16,8 @@ pub(super) struct RowPattern {
     // Kept across steps: the pattern.
     /// Whether a pattern was accepted.
     accepted: bool,
-    /// Whether the solver's `row_start` and `row_cols` hold this pattern (no other rows were
-    /// loaded since).
+    /// Whether the solver's `row_start` and `row_cols` hold this pattern (copied in by the
+    /// first `set_rows` after it was fixed).
     in_solver: bool,
     /// `m + 1`: row `i`'s entries are `row_start[i]..row_start[i + 1]`.
     row_start: Vec<usize>,
@@ -32,16 +32,6 @@ pub(super) struct RowPattern {
 }
 
 impl RowPattern {
-    /// Other rows were loaded over the pattern.
-    pub(super) fn forget_loaded(&mut self) {
-        self.in_solver = false;
-    }
-
-    /// Whether a pattern was accepted.
-    pub(super) fn is_set(&self) -> bool {
-        self.accepted
-    }
-
     /// Entries of the pattern (0 when none is set).
     pub(super) fn nnz(&self) -> usize {
         self.cols.len()
@@ -51,7 +41,7 @@ impl RowPattern {
 impl ActiveSetQp {
     /// Fixes the rows' pattern for the following [`Self::set_rows`] calls: row `i` has
     /// entries `row_start[i]..row_start[i + 1]` at columns `cols[t]`, as in
-    /// [`super::SparseRows`] (`row_start` has `m + 1 ≥ 1` entries, `m ≤ m_max`, from 0, never
+    /// row-compressed rows (`row_start` has `m + 1 ≥ 1` entries, `m ≤ m_max`, from 0, never
     /// decreasing, each column below `n`). Entries whose value turns out 0 may stay in the
     /// pattern. On an error the previous pattern stays. Allocates; `set_rows` does not.
     pub fn set_row_pattern(
@@ -105,18 +95,17 @@ impl ActiveSetQp {
         lower: &[f64],
         upper: &[f64],
     ) -> Result<(), InputError> {
-        self.check_pattern_problem(None, value, lower, upper)?;
+        self.check_pattern_problem(value, lower, upper)?;
         self.load_pattern_rows(lower, upper);
         Ok(())
     }
 
-    /// Checks the pattern's values (and `q`, when given) and writes the scaled values and row
+    /// Checks the pattern's values and bounds and writes the scaled values and row
     /// norms into the pattern's scratch in one pass over `value(0..nnz)` (called once per
     /// entry in order, and again to name a non-finite one). Changes nothing the solver reads
     /// until [`Self::load_pattern_rows`].
     pub(super) fn check_pattern_problem(
         &mut self,
-        q: Option<&[f64]>,
         value: impl Fn(usize) -> f64,
         lower: &[f64],
         upper: &[f64],
@@ -127,11 +116,8 @@ impl ActiveSetQp {
                 problem: InputProblem::NoPattern,
             });
         }
-        let m = self.check_sizes(q, lower, upper)?;
+        let m = self.check_sizes(lower, upper)?;
         check_len("lower", m, self.pattern.row_start.len() - 1)?;
-        if let Some(q) = q {
-            check_finite("q", q)?;
-        }
         let p = &mut self.pattern;
         let scale = &self.scale;
         // A non-finite value makes its row's square sum, and so the total, non-finite; a
@@ -167,9 +153,8 @@ impl ActiveSetQp {
     }
 
     /// Makes the values checked by [`Self::check_pattern_problem`] the rows (the pattern is
-    /// copied in only if other rows were loaded since) and sets each row's state as
-    /// [`Self::load_rows`] does; a row is zero when its squared norm is, since the pattern
-    /// may hold zeros.
+    /// copied in only once per pattern) and sets each row's state; a row is zero when its
+    /// squared norm is, since the pattern may hold zeros.
     pub(super) fn load_pattern_rows(&mut self, lower: &[f64], upper: &[f64]) {
         let m = lower.len();
         if !self.pattern.in_solver {

@@ -3,7 +3,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::super::*;
-use super::{random_pd, Rng};
+use super::{random_pd, set_dense, Rng};
 
 /// The closing check's shortcut (`moved_within`) is sound: a move of the iterate it accepts
 /// leaves every inactive row within half the tolerance, the move that changes a row the most
@@ -33,7 +33,9 @@ fn a_refresh_is_accepted_without_a_scan_only_when_no_row_can_become_violated() {
         let upper = vec![f64::INFINITY; m];
         let a_rows: Vec<f64> = a.transpose().as_slice().to_vec();
         let mut qp = ActiveSetQp::new(n, m, ActiveSetSettings::default()).unwrap();
-        let out = qp.solve(h.as_slice(), q.as_slice(), &a_rows, &lower, &upper, None);
+        qp.set_hessian(h.as_slice()).unwrap();
+        set_dense(&mut qp, q.as_slice(), &a_rows, &lower, &upper);
+        let out = qp.solve_current();
         assert_eq!(out.status, ActiveSetStatus::Solved, "trial {trial}");
         assert!(qp.active_set().is_empty(), "trial {trial}");
         let (found, top) = qp.most_violated();

@@ -9,11 +9,23 @@ use crate::prelude::*;
 use nalgebra::{DMatrix, DVector};
 
 use super::factor::Factor;
+use super::ActiveSetQp;
 
 mod certificate;
 mod factor;
 mod slide;
 mod solve;
+
+/// Sets the gradient `q` and the rows `a` (dense `m × n`, row-major, every entry in the
+/// pattern) with their bounds.
+pub(super) fn set_dense(qp: &mut ActiveSetQp, q: &[f64], a: &[f64], lower: &[f64], upper: &[f64]) {
+    let n = qp.n();
+    let row_start: Vec<usize> = (0..=lower.len()).map(|i| i * n).collect();
+    let cols: Vec<usize> = (0..a.len()).map(|t| t % n).collect();
+    qp.set_row_pattern(&row_start, &cols).unwrap();
+    qp.set_rows(|t| a[t], lower, upper).unwrap();
+    qp.set_gradient(q).unwrap();
+}
 
 /// Deterministic uniform numbers (xorshift64*).
 pub(super) struct Rng(pub(super) u64);

@@ -3,7 +3,7 @@
 use nalgebra::DMatrix;
 
 use super::super::*;
-use super::{random_pd, Rng};
+use super::{random_pd, set_dense, Rng};
 
 /// A slid Hessian (the first `n_u` variables `b` places on, a new diagonal block in front, up
 /// to three rank-one terms, the rest unchanged) gives the factor and the solutions of the same
@@ -63,8 +63,9 @@ fn a_slid_hessian_factors_and_solves_as_the_same_hessian_afresh() {
         let q: Vec<f64> = (0..n).map(|_| rng.range(-3.0, 3.0)).collect();
         let a: Vec<f64> = (0..m * n).map(|_| rng.range(-1.0, 1.0)).collect();
         let (lower, upper) = (vec![-0.3; m], vec![0.3; m]);
-        let x = slid.solve_same_hessian(&q, &a, &lower, &upper, None);
-        let y = fresh.solve_same_hessian(&q, &a, &lower, &upper, None);
+        set_dense(&mut slid, &q, &a, &lower, &upper);
+        set_dense(&mut fresh, &q, &a, &lower, &upper);
+        let (x, y) = (slid.solve_current(), fresh.solve_current());
         assert!(x.is_solved() && y.is_solved(), "trial {trial}: {x:?} {y:?}");
         assert!((x.objective - y.objective).abs() <= 1e-10 * (1.0 + y.objective.abs()));
         for (i, (u, v)) in slid.solution().iter().zip(fresh.solution()).enumerate() {

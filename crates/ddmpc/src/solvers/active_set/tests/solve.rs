@@ -3,7 +3,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::super::*;
-use super::{random_pd, Rng};
+use super::{random_pd, set_dense, Rng};
 
 /// Equality-constrained QPs against the dense KKT system.
 #[test]
@@ -26,14 +26,9 @@ fn equality_constrained_minimiser_matches_the_kkt_system() {
         let sol = kkt.lu().solve(&rhs).unwrap();
         let a_rows: Vec<f64> = a.transpose().as_slice().to_vec();
         let mut qp = ActiveSetQp::new(n, me, ActiveSetSettings::default()).unwrap();
-        let out = qp.solve(
-            h.as_slice(),
-            q.as_slice(),
-            &a_rows,
-            b.as_slice(),
-            b.as_slice(),
-            None,
-        );
+        qp.set_hessian(h.as_slice()).unwrap();
+        set_dense(&mut qp, q.as_slice(), &a_rows, b.as_slice(), b.as_slice());
+        let out = qp.solve_current();
         assert_eq!(out.status, ActiveSetStatus::Solved, "trial {trial}");
         for i in 0..n {
             assert!((qp.solution()[i] - sol[i]).abs() < 1e-9, "trial {trial}");
@@ -53,7 +48,9 @@ fn equality_constrained_minimiser_matches_the_kkt_system() {
 #[test]
 fn a_clipped_scalar_sits_at_its_bound() {
     let mut qp = ActiveSetQp::new(1, 1, ActiveSetSettings::default()).unwrap();
-    let out = qp.solve(&[1.0], &[-3.0], &[1.0], &[0.0], &[1.0], None);
+    qp.set_hessian(&[1.0]).unwrap();
+    set_dense(&mut qp, &[-3.0], &[1.0], &[0.0], &[1.0]);
+    let out = qp.solve_current();
     assert!(out.is_solved());
     assert_eq!(qp.solution(), &[1.0]);
     assert!((qp.multipliers()[0] - 2.0).abs() < 1e-15);
@@ -71,16 +68,12 @@ fn a_clipped_scalar_sits_at_its_bound() {
 fn errors_name_the_field_and_the_value() {
     let mut qp = ActiveSetQp::new(2, 1, ActiveSetSettings::default()).unwrap();
     let p = [1.0, 0.0, 0.0, 1.0];
-    let out = qp.solve(&p, &[0.0, f64::NAN], &[1.0, 0.0], &[0.0], &[1.0], None);
-    let ActiveSetStatus::InvalidInput(e) = out.status else {
-        panic!("{out:?}")
-    };
+    let e = qp.set_hessian(&p[..3]).unwrap_err();
+    assert_eq!(e.to_string(), "`p` has 3 entries, expected 4");
+    let e = qp.set_gradient(&[0.0, f64::NAN]).unwrap_err();
     assert_eq!(e.to_string(), "`q[1]` = NaN is not finite");
-    let out = qp.solve(&p, &[0.0, 0.0], &[1.0], &[0.0], &[1.0], None);
-    let ActiveSetStatus::InvalidInput(e) = out.status else {
-        panic!("{out:?}")
-    };
-    assert_eq!(e.to_string(), "`a` has 1 entries, expected 2");
+    let e = qp.set_gradient(&[0.0]).unwrap_err();
+    assert_eq!(e.to_string(), "`q` has 1 entries, expected 2");
     let bad = ActiveSetSettings {
         primal_tolerance: -1.0,
         ..Default::default()
@@ -92,9 +85,9 @@ fn errors_name_the_field_and_the_value() {
     assert!(ActiveSetQp::new(1 << 40, 1, ActiveSetSettings::default()).is_err());
 }
 
-/// The updates and one solve give the whole-problem call's answer bit for bit; a solve is
-/// refused before rows are set, and when they were set before the last Hessian (they are
-/// scaled by it).
+/// The updates in any order give the same answer bit for bit, refused solves in between
+/// changing nothing; a solve is refused before a Hessian or rows are set, and when the rows
+/// were set before the last Hessian (they are scaled by it).
 #[test]
 fn the_updates_solve_as_the_whole_problem_call() {
     let mut rng = Rng(41);
@@ -106,7 +99,11 @@ fn the_updates_solve_as_the_whole_problem_call() {
     let row_start: Vec<usize> = (0..=m).map(|i| i * n).collect();
     let cols: Vec<usize> = (0..m * n).map(|t| t % n).collect();
     let mut whole = ActiveSetQp::new(n, m, ActiveSetSettings::default()).unwrap();
-    let reference = whole.solve(h.as_slice(), &q, &a, &lower, &upper, None);
+    whole.set_hessian(h.as_slice()).unwrap();
+    whole.set_gradient(&q).unwrap();
+    whole.set_row_pattern(&row_start, &cols).unwrap();
+    whole.set_rows(|t| a[t], &lower, &upper).unwrap();
+    let reference = whole.solve_current();
     assert!(reference.is_solved(), "{reference:?}");
     let mut parts = ActiveSetQp::new(n, m, ActiveSetSettings::default()).unwrap();
     parts.set_row_pattern(&row_start, &cols).unwrap();
