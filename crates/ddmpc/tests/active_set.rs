@@ -645,7 +645,7 @@ fn bad_row_patterns_and_values_are_refused_by_name() {
         "`upper[2]` = -inf cannot be met by any point"
     );
     assert_eq!(bits(&s), answer);
-    assert_eq!(s.solve_current(), first);
+    assert_eq!(s.solve(), first);
     assert_eq!(bits(&s), answer);
     let again = s.solve_pattern(&qp.q, |t| vals[t], &qp.lower, &qp.upper, None);
     assert_eq!(again, first);
@@ -697,7 +697,7 @@ fn bad_input_changes_nothing() {
         assert!(e.starts_with(message), "{e}");
     }
     assert_eq!(bits(&s), answer);
-    assert_eq!(s.solve_current(), first);
+    assert_eq!(s.solve(), first);
     assert_eq!(bits(&s), answer);
 }
 
@@ -815,7 +815,7 @@ fn solving_allocates_nothing() {
             s.set_hessian(&qp.p).unwrap();
             let out = s.solve_pattern(&qp.q, |t| vals[t], &qp.lower, &qp.upper, w);
             let own = s.active_set().len();
-            let again = s.solve_current();
+            let again = s.solve();
             let bad = s.solve_pattern(&qp.q[1..], |t| vals[t], &qp.lower, &qp.upper, w);
             let bad_rows = s.solve_pattern(&qp.q, |t| nan[t], &qp.lower, &qp.upper, w);
             assert_eq!(

@@ -172,6 +172,6 @@ impl WholeProblem for ActiveSetQp {
             return refused(e);
         }
         self.set_warm_start(warm.unwrap_or(&[]));
-        self.solve_current()
+        self.solve()
     }
 }

@@ -43,7 +43,7 @@
 //! Each part of the problem has its own update ([`ActiveSetQp::set_hessian`] or
 //! [`ActiveSetQp::slide_hessian`], [`ActiveSetQp::set_gradient`], [`ActiveSetQp::set_rows`],
 //! [`ActiveSetQp::set_warm_start`]), each checked as it is set, and
-//! [`ActiveSetQp::solve_current`] solves what they hold. All workspace is allocated by [`ActiveSetQp::new`] and
+//! [`ActiveSetQp::solve`] solves what they hold. All workspace is allocated by [`ActiveSetQp::new`] and
 //! [`ActiveSetQp::set_row_pattern`]; the updates and the solve allocate nothing.
 
 #[cfg(not(feature = "std"))]
@@ -133,7 +133,7 @@ pub enum ActiveSetStatus {
     InvalidInput(InputError),
 }
 
-/// Result of a solve ([`ActiveSetQp::solve_current`]).
+/// Result of a solve ([`ActiveSetQp::solve`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActiveSetOutcome {
     /// How the solve ended.
@@ -391,7 +391,7 @@ impl ActiveSetQp {
     /// and the warm start ([`Self::set_warm_start`], none until set). Refused, changing
     /// nothing, before a Hessian or rows are set, or when the rows were set before the last
     /// Hessian. Allocation-free.
-    pub fn solve_current(&mut self) -> ActiveSetOutcome {
+    pub fn solve(&mut self) -> ActiveSetOutcome {
         let warm_start = std::mem::take(&mut self.warm_start);
         let out = self.solve_checked(&warm_start);
         self.warm_start = warm_start;

@@ -280,7 +280,7 @@ impl ActiveSetPath {
             return ActiveSetOutcome::refused(e);
         }
         solver.set_warm_start(&self.warm_start);
-        solver.solve_current()
+        solver.solve()
     }
 
     /// Solves the data of step `k` by the active set; when it neither certifies the optimum

@@ -35,7 +35,7 @@ fn a_refresh_is_accepted_without_a_scan_only_when_no_row_can_become_violated() {
         let mut qp = ActiveSetQp::new(n, m, ActiveSetSettings::default()).unwrap();
         qp.set_hessian(h.as_slice()).unwrap();
         set_dense(&mut qp, q.as_slice(), &a_rows, &lower, &upper);
-        let out = qp.solve_current();
+        let out = qp.solve();
         assert_eq!(out.status, ActiveSetStatus::Solved, "trial {trial}");
         assert!(qp.active_set().is_empty(), "trial {trial}");
         let (found, top) = qp.most_violated();

@@ -65,7 +65,7 @@ fn a_slid_hessian_factors_and_solves_as_the_same_hessian_afresh() {
         let (lower, upper) = (vec![-0.3; m], vec![0.3; m]);
         set_dense(&mut slid, &q, &a, &lower, &upper);
         set_dense(&mut fresh, &q, &a, &lower, &upper);
-        let (x, y) = (slid.solve_current(), fresh.solve_current());
+        let (x, y) = (slid.solve(), fresh.solve());
         assert!(x.is_solved() && y.is_solved(), "trial {trial}: {x:?} {y:?}");
         assert!((x.objective - y.objective).abs() <= 1e-10 * (1.0 + y.objective.abs()));
         for (i, (u, v)) in slid.solution().iter().zip(fresh.solution()).enumerate() {

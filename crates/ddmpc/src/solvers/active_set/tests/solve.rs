@@ -28,7 +28,7 @@ fn equality_constrained_minimiser_matches_the_kkt_system() {
         let mut qp = ActiveSetQp::new(n, me, ActiveSetSettings::default()).unwrap();
         qp.set_hessian(h.as_slice()).unwrap();
         set_dense(&mut qp, q.as_slice(), &a_rows, b.as_slice(), b.as_slice());
-        let out = qp.solve_current();
+        let out = qp.solve();
         assert_eq!(out.status, ActiveSetStatus::Solved, "trial {trial}");
         for i in 0..n {
             assert!((qp.solution()[i] - sol[i]).abs() < 1e-9, "trial {trial}");
@@ -50,7 +50,7 @@ fn a_clipped_scalar_sits_at_its_bound() {
     let mut qp = ActiveSetQp::new(1, 1, ActiveSetSettings::default()).unwrap();
     qp.set_hessian(&[1.0]).unwrap();
     set_dense(&mut qp, &[-3.0], &[1.0], &[0.0], &[1.0]);
-    let out = qp.solve_current();
+    let out = qp.solve();
     assert!(out.is_solved());
     assert_eq!(qp.solution(), &[1.0]);
     assert!((qp.multipliers()[0] - 2.0).abs() < 1e-15);
@@ -103,7 +103,7 @@ fn the_updates_solve_as_the_whole_problem_call() {
     whole.set_gradient(&q).unwrap();
     whole.set_row_pattern(&row_start, &cols).unwrap();
     whole.set_rows(|t| a[t], &lower, &upper).unwrap();
-    let reference = whole.solve_current();
+    let reference = whole.solve();
     assert!(reference.is_solved(), "{reference:?}");
     let mut parts = ActiveSetQp::new(n, m, ActiveSetSettings::default()).unwrap();
     parts.set_row_pattern(&row_start, &cols).unwrap();
@@ -112,15 +112,12 @@ fn the_updates_solve_as_the_whole_problem_call() {
         ActiveSetStatus::InvalidInput(e) => e.problem,
         other => panic!("{other:?}"),
     };
-    assert_eq!(problem(parts.solve_current()), InputProblem::NoHessian);
+    assert_eq!(problem(parts.solve()), InputProblem::NoHessian);
     parts.set_hessian(h.as_slice()).unwrap();
     parts.set_gradient(&q).unwrap();
-    assert_eq!(
-        problem(parts.solve_current()),
-        InputProblem::RowsBeforeHessian
-    );
+    assert_eq!(problem(parts.solve()), InputProblem::RowsBeforeHessian);
     parts.set_rows(|t| a[t], &lower, &upper).unwrap();
-    let out = parts.solve_current();
+    let out = parts.solve();
     assert_eq!(out, reference);
     let bits = |s: &ActiveSetQp| {
         let z = s.solution().iter().chain(s.multipliers());
@@ -132,10 +129,10 @@ fn the_updates_solve_as_the_whole_problem_call() {
     let optimal = whole.active_set().to_vec();
     parts.set_warm_start(&optimal);
     for _ in 0..2 {
-        assert!(parts.solve_current().is_solved());
+        assert!(parts.solve().is_solved());
         assert_eq!(parts.active_set(), &optimal[..]);
     }
     let mut fresh = ActiveSetQp::new(n, m, ActiveSetSettings::default()).unwrap();
     fresh.set_hessian(h.as_slice()).unwrap();
-    assert_eq!(problem(fresh.solve_current()), InputProblem::NoRows);
+    assert_eq!(problem(fresh.solve()), InputProblem::NoRows);
 }
