@@ -13,6 +13,10 @@ from . import _core
 _LINK = re.compile(r"\[(`[^`]+`)\](\([^)]*\))?")
 
 
+# the Python type of each scalar kind of the schema
+_SCALARS = {"float": "float", "optional_float": "float | None", "int": "int", "bool": "bool"}
+
+
 class Field(NamedTuple):
     """One setting as the core declares it."""
 
@@ -43,9 +47,7 @@ def type_name(kind: str) -> str:
         return f"sequence of {kind.removeprefix('floats')} floats"
     if kind.startswith("choice:"):
         return " | ".join(f'"{c}"' for c in kind.removeprefix("choice:").split("|"))
-    return {"float": "float", "optional_float": "float | None", "int": "int", "bool": "bool"}[
-        kind
-    ]
+    return _SCALARS[kind]
 
 
 def shown(value: Any) -> str:
