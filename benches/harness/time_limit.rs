@@ -9,6 +9,7 @@
 //!
 //! `cargo run --release --example time_limit -- [--fraction 0.5] [--duration 63] [--horizon 20]`
 
+#[path = "../../crates/ddmpc/examples/cli/mod.rs"]
 mod cli;
 
 use ddmpc::{

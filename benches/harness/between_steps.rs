@@ -10,6 +10,7 @@
 //! --toggle-collect='ddmpc::controller::step::<impl ddmpc::controller::Controller>::step'
 //! target/release/examples/between_steps 5 4 1024 2 between`.
 
+#[path = "../../crates/ddmpc/examples/cli/mod.rs"]
 mod cli;
 
 use ddmpc::{
