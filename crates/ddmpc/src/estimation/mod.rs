@@ -54,14 +54,19 @@
 //! config declares none): absolute on the pose, relative to the reference's currents and
 //! speeds at `k` (the gain must not depend on the noisy measurement itself). A Kalman gain
 //! depends only on the ratios of `Q`, `P0` and `R`, so the defaults are one tuning scaled
-//! down as a whole (10× in standard deviation) until the floor is a tenth of a typical
-//! sensor's noise: without declared noise the filter is as fast as that tuning, with it the
-//! declared noise dominates `R` and the gain drops where the measurement deserves less
-//! trust. The ratios keep the exact model's offset-free targets: its S-curve error under
-//! ±20 % parameter errors halves only with kinematic walks this fast (a fifth of the yaw
-//! walk gives 0.67 of the error without offset-free). The scale was chosen on the
-//! robustness table (`robustness::table_scenarios`): it takes the exact model's noisy circle
-//! and figure eight from 1.44× and 1.47× the error without offset-free to 1.03× and 1.04×.
+//! down as a whole until the floor is a tenth of a typical sensor's noise: without declared
+//! noise the filter is as fast as that tuning.
+//!
+//! Declared noise on the pose also slows the disturbances' walks, by the floor's share of
+//! the pose noise (`floor / √(floor² + declared²)`, the smaller of position and heading;
+//! 0.1 for 1 cm and 0.01 rad). A random walk's steady-state estimation error grows about as
+//! `√(σ_walk σ_meas)`, so this keeps it at the noise-free value: the disturbances are not fed
+//! by the noise, while the prior `P0` (what a disturbance may be before any data) stays as
+//! it is and a real offset is still learnt at the start. The walks were chosen by a grid over
+//! the robustness table (`robustness::table_scenarios`), on the worst ratio to the run
+//! without offset-free: the kinematic walks slow enough that the paper model's nominal figure
+//! eight no longer follows its own discretisation error (the speed gain at 0.002 took it to
+//! 1.75×), fast enough that the exact model's noisy S-curve under ±20 % still gains 1.5×.
 //!
 //! # Sensor faults
 //! Before each update the filter gates every measured value on its normalised innovation
@@ -254,14 +259,19 @@ impl Estimator {
                 (10.0 * state_sigma(i)).powi(2)
             };
         }
+        // declared pose noise slows the walks by the floor's share of it, so the disturbance
+        // estimate's steady-state error (about √(σ_walk σ_meas)) stays the noise-free one; the
+        // prior, what a disturbance may be before any data, does not depend on the sensors
+        let [n_pos, n_head, n_speed, n_cur] = config.measurement_noise;
+        let share = |floor: f64, declared: f64| floor / floor.hypot(declared);
+        let walk_scale = share(m_pos, n_pos).min(share(m_head, n_head));
         for (j, d) in disturbances.kinds.iter().enumerate() {
             let s = config.kf_disturbance_noise[d.noise_group()];
-            q[(nx + j, nx + j)] = s * s;
-            // 100 samples' walk: with the defaults 1 U0, 1 N·m, 20 %, 1 rad/s
+            q[(nx + j, nx + j)] = (walk_scale * s).powi(2);
+            // 100 samples' walk: with the defaults 1.5 U0, 1.5 N·m, 5 %, 0.6 rad/s
             p0[(nx + j, nx + j)] = (100.0 * s).powi(2);
         }
         // the declared sensor noise: absolute on the pose, relative on speeds and currents
-        let [n_pos, n_head, n_speed, n_cur] = config.measurement_noise;
         let declared = |i: usize| match i {
             0 | 1 => (0.0, n_cur),
             2 | 3 => (0.0, n_speed),
