@@ -165,8 +165,12 @@ settings! {
             "Kalman filter process noise per sample on [current, wheel speed, position, heading]";
         /// Kalman filter: per-sample random walk (standard deviations) of the disturbances
         /// `[voltage (fraction of U0), wheel torque N·m, speed gain and side slip (relative),
-        /// yaw rate rad/s]`.
-        kf_disturbance_noise: [f64; 4] = [0.01, 0.01, 0.002, 0.01],
+        /// yaw rate rad/s]`, without declared noise; declared pose noise slows them by the
+        /// floor's share of it (`kf_measurement_noise` over the total, 0.1 for 1 cm). Chosen by
+        /// a grid over the robustness table on the worst ratio to the run without offset-free:
+        /// kinematic walks slower let the paper model's nominal figure eight follow its own
+        /// discretisation error no more, faster keep the noisy ±20 % S-curves 1.5× better.
+        kf_disturbance_noise: [f64; 4] = [0.015, 0.015, 0.0005, 0.006],
             unit "fraction of U0, N m, 1, rad/s", Within(0.0, MAX_NOISE), Estimator,
             "Kalman filter random walk per sample of [voltage, wheel torque, speed gain and side \
              slip, yaw rate]";
