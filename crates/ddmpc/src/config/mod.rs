@@ -170,7 +170,7 @@ settings! {
         /// a grid over the robustness table on the worst ratio to the run without offset-free:
         /// kinematic walks slower let the paper model's nominal figure eight follow its own
         /// discretisation error no more, faster keep the noisy ±20 % S-curves 1.5× better.
-        kf_disturbance_noise: [f64; 4] = [0.015, 0.015, 0.0005, 0.006],
+        kf_disturbance_noise: [f64; 4] = [0.015, 0.015, 0.0005, 0.0065],
             unit "fraction of U0, N m, 1, rad/s", Within(0.0, MAX_NOISE), Estimator,
             "Kalman filter random walk per sample of [voltage, wheel torque, speed gain and side \
              slip, yaw rate]";

@@ -268,7 +268,7 @@ impl Estimator {
         for (j, d) in disturbances.kinds.iter().enumerate() {
             let s = config.kf_disturbance_noise[d.noise_group()];
             q[(nx + j, nx + j)] = (walk_scale * s).powi(2);
-            // 100 samples' walk: with the defaults 1.5 U0, 1.5 N·m, 5 %, 0.6 rad/s
+            // 100 samples' walk: with the defaults 1.5 U0, 1.5 N·m, 5 %, 0.65 rad/s
             p0[(nx + j, nx + j)] = (100.0 * s).powi(2);
         }
         // the declared sensor noise: absolute on the pose, relative on speeds and currents
