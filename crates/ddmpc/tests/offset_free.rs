@@ -273,8 +273,8 @@ fn the_s_curve_error_halves_and_estimation_without_currents_keeps_up() {
     assert_eq!(blind.fallback_steps(), 0);
     // measurement noise, declared to the filter by `simulate`. On 3.2 s one draw decides
     // much (without offset-free 0.028-0.094 m over seeds 1-8), so the RMS is pooled over
-    // eight seeds: 0.59 of the paper controller's (asserted at 0.7; the tuning before the
-    // noise was declared gave 0.65), and no seed worse than 1.41× (asserted at 1.5×)
+    // eight seeds: 0.56 of the paper controller's (asserted at 0.7), and no seed worse than
+    // 1.5× (seed 4, at the limit)
     let noise = &offset_free_scenarios(&p)[5];
     assert_eq!(noise.name, "measurement noise");
     let (mut sum_off, mut sum_on) = (0.0, 0.0);
@@ -295,40 +295,21 @@ fn the_s_curve_error_halves_and_estimation_without_currents_keeps_up() {
 
 /// The robustness table's rows where a target is not met today, with the figure asserted
 /// instead (measured plus about 10 %, so a regression shows): `(model, trajectory,
-/// scenario, what)`.
-const OPEN: [(ModelKind, &str, &str, Limit); 5] = [
-    (ModelKind::Paper, "eight", "nominal", Limit::Rms(1.95)),
-    (
-        ModelKind::Paper,
-        "circle",
-        "measurement noise",
-        Limit::Rms(1.5),
-    ),
-    (
-        ModelKind::Exact,
-        "eight",
-        "noise, plant -20 %",
-        Limit::Rms(1.17),
-    ),
-    (
-        ModelKind::Paper,
-        "S-curve",
-        "plant params alternating ±20 %",
-        Limit::Peak(1.42),
-    ),
-    (
-        ModelKind::Paper,
-        "S-curve",
-        "all together",
-        Limit::Peak(1.42),
-    ),
-];
+/// scenario, what)`. The paper model's noisy circle: its motor disturbances, fed by the
+/// noise, reach the pose a sample late in eq (20) (1.47×; 0.95× without them).
+const OPEN: [(ModelKind, &str, &str, Limit); 1] = [(
+    ModelKind::Paper,
+    "circle",
+    "measurement noise",
+    Limit::Rms(1.6),
+)];
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Limit {
     /// Offset-free RMS over the RMS without it.
     Rms(f64),
     /// Peak current between samples over the peak without offset-free.
+    #[allow(dead_code)]
     Peak(f64),
 }
 
@@ -411,4 +392,65 @@ fn offset_free_never_hurts_across_the_robustness_table() {
             }
         }
     }
+}
+
+#[test]
+fn declared_pose_noise_slows_the_disturbance_walks_and_keeps_their_prior() {
+    // by hand: floor 1 mm and 1 mrad, declared 1 cm and 0.01 rad, so the walks' standard
+    // deviations scale by 0.001 / √(0.001² + 0.01²) and their variances by its square
+    let p = RobotParams::default();
+    let with_noise = |declared: [f64; 4]| {
+        let cfg = MpcConfig::new(MpcSettings {
+            model: ModelKind::Exact,
+            offset_free: true,
+            measurement_noise: declared,
+            ..Default::default()
+        })
+        .unwrap();
+        let mut ctrl = Controller::new(p, cfg, &PaperSCurve).unwrap();
+        let nx = internals::model(&ctrl).nx;
+        let (_, _, q, _, _, p0) = internals::estimator_matrices(&mut ctrl, 0, [0.0; 2]).unwrap();
+        (nx, q, p0)
+    };
+    let (nx, q_free, p0_free) = with_noise([0.0; 4]);
+    let (_, q_noisy, p0_noisy) = with_noise([0.01, 0.01, 0.02, 0.02]);
+    let share2 = 1e-6 / (1e-6 + 1e-4);
+    assert_eq!(q_free.nrows(), nx + 7);
+    for j in nx..nx + 7 {
+        let want = share2 * q_free[(j, j)];
+        assert!(
+            (q_noisy[(j, j)] - want).abs() <= 1e-12 * want,
+            "walk {j}: {} vs {want}",
+            q_noisy[(j, j)]
+        );
+        assert_eq!(p0_noisy[(j, j)], p0_free[(j, j)], "prior {j}");
+    }
+    // the states' own noise does not change
+    for i in 0..nx {
+        assert_eq!(q_noisy[(i, i)], q_free[(i, i)], "state {i}");
+    }
+}
+
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "two 60 s closed loops: scripts/check.sh runs this file in release"
+)]
+fn the_circle_ends_without_error_under_a_weaker_plant_and_a_load_together() {
+    // asymptotic offset-free: target 0.2 mm over the last 10 s, asserted at 0.1 mm
+    let p = RobotParams::default();
+    let circle = Circle::new(1.0, 0.5, [0.0, 0.0], 0.0)
+        .unwrap()
+        .with_duration(60.0)
+        .unwrap();
+    let o = SimulationOptions {
+        plant_params: Some(scaled_params(&p, 0.8)),
+        load_torque: [-0.04, -0.04],
+        ..Default::default()
+    };
+    let off = simulate(p, cfg(false, Measured::Full), &circle, &o).unwrap();
+    let on = simulate(p, cfg(true, Measured::Full), &circle, &o).unwrap();
+    let (e_off, e_on) = (rms_after(&off, 50.0), rms_after(&on, 50.0));
+    assert!(e_on <= 1e-4, "{e_on} m (without offset-free {e_off} m)");
+    assert!(e_off > 0.05, "{e_off} m");
 }
