@@ -17,6 +17,8 @@
 
 #[path = "../../crates/ddmpc/examples/cli/mod.rs"]
 mod cli;
+mod stats;
+use stats::quantile;
 
 use ddmpc::{
     Controller, FigureEight, MpcConfig, MpcSettings, Plant, RobotParams, SolvePath, Solver,
@@ -34,15 +36,6 @@ fn arg(name: &str) -> Option<String> {
         0,
     );
     args.into_iter().skip_while(|a| a != name).nth(1)
-}
-
-/// The `q`-quantile of sorted values (nearest rank).
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let i = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1;
-    sorted[i]
 }
 
 fn report(what: &str, times: &mut [f64]) {

@@ -11,6 +11,8 @@
 
 #[path = "../../crates/ddmpc/examples/cli/mod.rs"]
 mod cli;
+mod stats;
+use stats::quantile;
 
 use ddmpc::{
     Controller, FigureEight, MpcConfig, MpcSettings, Plant, RobotParams, Solver, StepOutput,
@@ -24,15 +26,6 @@ How well the active set keeps time_limit on the figure eight with a 4 A limit.";
 fn arg(name: &str) -> Option<String> {
     let args = cli::args(USAGE, &["--fraction", "--duration", "--horizon"], &[], 0);
     args.into_iter().skip_while(|a| a != name).nth(1)
-}
-
-/// The `q`-quantile of sorted values (nearest rank).
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let i = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1;
-    sorted[i]
 }
 
 fn run(config: &MpcConfig, duration_s: f64) -> Result<Vec<StepOutput>, ddmpc::Error> {
