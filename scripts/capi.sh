@@ -15,7 +15,9 @@ CBINDGEN_VERSION=0.29.4
 CBINDGEN=target/tools/bin/cbindgen
 install_cbindgen() {
     if ! "$CBINDGEN" --version 2>/dev/null | grep -qx "cbindgen $CBINDGEN_VERSION"; then
-        cargo install cbindgen --locked --version "$CBINDGEN_VERSION" --root target/tools --quiet
+        # a debug build: it compiles in about half the time and runs once
+        cargo install cbindgen --locked --debug --version "$CBINDGEN_VERSION" --root target/tools \
+            --quiet
     fi
 }
 # --install-tools: only install cbindgen (check.sh does it beside the other steps)

@@ -18,6 +18,10 @@ done
 if [ "$SOAK" = 1 ]; then
     export DDMPC_ENDLESS_STEPS=100000000 DDMPC_LONG_RUN_STEPS=10000000 DDMPC_IDENTIFY_TRIALS=20
 fi
+# A fresh clone builds everything once: incremental caches only cost time there.
+if [ -n "${CI:-}" ]; then
+    export CARGO_INCREMENTAL=0
+fi
 PY="${PYTHON:-python3}"
 export PIP_DISABLE_PIP_VERSION_CHECK=1
 WHEELS=target/check-wheels
@@ -79,7 +83,7 @@ step "cargo doc";      RUSTDOCFLAGS="-D warnings" cargo doc -p ddmpc --no-deps
 step "cargo test";     cargo test --workspace
 # In release, in one build: the million-step memory and drift test at its full length, the
 # offset-free circles (eight 60 s closed loops, ignored in debug) and the 10⁴ random MPC QPs
-# of the active set against Clarabel.
+# of the active set against Clarabel (the two long ones each on two threads).
 step "cargo test --release: long_run, offset_free, active_set_mpc"
 cargo test --release -p ddmpc --test long_run --test offset_free --test active_set_mpc
 # The core without std on a Cortex-M7 in QEMU, against the host (installs its toolchain).

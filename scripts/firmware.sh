@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The core without std on a Cortex-M7: installs the cross toolchain when it is missing (Debian's
-# packages: a Rust with its library source, the ARM linker, QEMU), builds `ddmpc` for the
+# packages: a Rust with its library source, the ARM linker, QEMU), lints `ddmpc` for the
 # host without its `std` feature and checks it links no std crate, builds `firmware/` for
 # thumbv7em-none-eabihf, runs it in QEMU (mps2-an500) and compares its inputs with the host's
 # (`crates/ddmpc/tests/firmware_parity.rs`). Prints the costs on the chip; fails when a run
@@ -37,8 +37,8 @@ if [ "${1:-}" = "--install-tools" ]; then
     exit 0
 fi
 
-step "the core without std on the host"
-cargo build -p ddmpc --no-default-features
+step "the core without std on the host (clippy, warnings are errors)"
+cargo clippy -p ddmpc --no-default-features -- -D warnings
 if cargo tree -p ddmpc --no-default-features -e normal --prefix none | grep -E '^(clarabel|std) '; then
     echo "the core without std pulls in a crate that needs std" >&2
     exit 1

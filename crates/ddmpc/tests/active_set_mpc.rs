@@ -159,6 +159,19 @@ fn check_duplicated_rows(rng: &mut Rng, ctrl: &Controller, objective: f64, what:
     gap
 }
 
+impl Tally {
+    fn add(&mut self, o: &Tally) {
+        self.qps += o.qps;
+        self.solved += o.solved;
+        self.infeasible += o.infeasible;
+        self.fallbacks += o.fallbacks;
+        self.duplicated += o.duplicated;
+        self.reference_failed += o.reference_failed;
+        self.worst_objective = self.worst_objective.max(o.worst_objective);
+        self.worst_kkt = self.worst_kkt.max(o.worst_kkt);
+    }
+}
+
 #[test]
 fn random_mpc_qps_agree_with_clarabel() {
     let target = if cfg!(debug_assertions) {
@@ -166,7 +179,28 @@ fn random_mpc_qps_agree_with_clarabel() {
     } else {
         QPS
     };
-    let mut rng = Rng(0xa5e7_0010);
+    // two independent streams on two threads: the run is one of the longest in the check
+    let seeds = [0xa5e7_0010, 0x5eed_0c0d_e2a7_11f3];
+    let mut t = Tally::default();
+    std::thread::scope(|s| {
+        let runs: Vec<_> = seeds
+            .iter()
+            .map(|&seed| s.spawn(move || random_qps(seed, target / seeds.len())))
+            .collect();
+        for run in runs {
+            t.add(&run.join().unwrap());
+        }
+    });
+    eprintln!("{t:?}");
+    assert!(t.solved > target / 2, "{t:?}");
+    assert!(t.infeasible > 0 && t.duplicated > 0, "{t:?}");
+    assert!(t.fallbacks * 100 <= t.qps, "{t:?}");
+    assert!(t.reference_failed * 20 <= t.solved, "{t:?}");
+}
+
+/// `target` random MPC QPs from one random stream, each checked against Clarabel.
+fn random_qps(seed: u64, target: usize) -> Tally {
+    let mut rng = Rng(seed);
     let mut t = Tally::default();
     while t.qps < target {
         let params = rng.params();
@@ -252,11 +286,7 @@ fn random_mpc_qps_agree_with_clarabel() {
             }
         }
     }
-    eprintln!("{t:?}");
-    assert!(t.solved > target / 2, "{t:?}");
-    assert!(t.infeasible > 0 && t.duplicated > 0, "{t:?}");
-    assert!(t.fallbacks * 100 <= t.qps, "{t:?}");
-    assert!(t.reference_failed * 20 <= t.solved, "{t:?}");
+    t
 }
 
 /// The closed loop of `cfg(solver)` on the plant, and the largest input difference of a

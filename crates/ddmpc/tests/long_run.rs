@@ -240,7 +240,12 @@ fn ten_million_steps_on_an_endless_circle_keep_the_heap_flat_and_repeat() {
         .unwrap_or(default_steps);
     let mut heap = (0, 0, 0);
     let t0 = std::time::Instant::now();
-    let (h1, u1) = endless_run(&cfg, steps, Some(&mut heap));
+    // the repeat runs beside the counted run, on a thread of its own (not counted)
+    let (h1, u1, (h2, u2)) = std::thread::scope(|s| {
+        let repeat = s.spawn(|| endless_run(&cfg, steps, None));
+        let (h1, u1) = endless_run(&cfg, steps, Some(&mut heap));
+        (h1, u1, repeat.join().unwrap())
+    });
     let first_s = t0.elapsed().as_secs_f64();
     let (live_before, live_after, peak) = heap;
     println!(
@@ -257,7 +262,6 @@ fn ten_million_steps_on_an_endless_circle_keep_the_heap_flat_and_repeat() {
         "a step allocated {} B",
         peak - live_before
     );
-    let (h2, u2) = endless_run(&cfg, steps, None);
     assert_eq!(h1, h2, "the repeat differs");
     assert_eq!(u1.map(f64::to_bits), u2.map(f64::to_bits));
 }
