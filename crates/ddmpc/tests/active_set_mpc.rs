@@ -120,6 +120,8 @@ struct Tally {
     duplicated: usize,
     /// Clarabel stopped short of its tight tolerances (`AlmostSolved` or worse).
     reference_failed: usize,
+    /// The active set reached the default `max_iterations` (and a higher limit solved it).
+    iteration_limit: usize,
     worst_objective: f64,
     worst_kkt: f64,
 }
@@ -167,6 +169,7 @@ impl Tally {
         self.fallbacks += o.fallbacks;
         self.duplicated += o.duplicated;
         self.reference_failed += o.reference_failed;
+        self.iteration_limit += o.iteration_limit;
         self.worst_objective = self.worst_objective.max(o.worst_objective);
         self.worst_kkt = self.worst_kkt.max(o.worst_kkt);
     }
@@ -195,6 +198,7 @@ fn random_mpc_qps_agree_with_clarabel() {
     assert!(t.solved > target / 2, "{t:?}");
     assert!(t.infeasible > 0 && t.duplicated > 0, "{t:?}");
     assert!(t.fallbacks * 100 <= t.qps, "{t:?}");
+    assert!(t.iteration_limit * 1000 <= t.qps, "{t:?}");
     assert!(t.reference_failed * 20 <= t.solved, "{t:?}");
 }
 
@@ -216,6 +220,7 @@ fn random_qps(seed: u64, target: usize) -> Tally {
         let k0 = (rng.uniform() * last as f64) as usize;
         // binding or not: an offset from the reference of random size
         let size = 10f64.powf(rng.range(-3.0, 0.0));
+        let mut states = Vec::with_capacity(STEPS_PER_CONTROLLER);
         for k in k0..(k0 + STEPS_PER_CONTROLLER).min(last + 1) {
             let r = ctrl.reference_state(k).unwrap();
             let (x, pose) = ([r[0], r[1], r[2], r[3]], [r[4], r[5], r[6]]);
@@ -229,6 +234,7 @@ fn random_qps(seed: u64, target: usize) -> Tally {
                 pose[2] + size * rng.range(-0.5, 0.5),
             ];
             let out = ctrl.step(k, &state).unwrap();
+            states.push(state);
             let what = format!("N = {}, k = {k}, {settings:?}", settings.N);
             let reference_qp = condensed_qp(&ctrl);
             let (status, objective, z_ref) = problems::clarabel(&reference_qp);
@@ -246,6 +252,27 @@ fn random_qps(seed: u64, target: usize) -> Tally {
                         "{what}: infeasible, but Clarabel {status:?} violates by {violation:e}"
                     );
                     t.infeasible += 1;
+                }
+                SolvePath::ActiveSet if out.status == StepStatus::MaxIterations => {
+                    // the default limit (a documented fallback), on a few far-off states: with
+                    // a hundred times the limit the same steps reach Clarabel's optimum
+                    let mut more = settings.clone();
+                    more.max_iterations *= 100;
+                    let mut again =
+                        Controller::new(params, MpcConfig::new(more).unwrap(), &PaperSCurve)
+                            .unwrap();
+                    let mut last_out = None;
+                    for (j, s) in states.iter().enumerate() {
+                        last_out = Some(again.step(k0 + j, s).unwrap());
+                    }
+                    let status_again = last_out.map(|o| o.status);
+                    assert_eq!(status_again, Some(StepStatus::Solved), "{what}");
+                    if status == SolverStatus::Solved {
+                        let ours = reference_qp.objective(internals::qp_solution(&again));
+                        let gap = objective_gap(ours, objective);
+                        assert!(gap <= 1e-9, "{what}: objective {ours} vs {objective}");
+                    }
+                    t.iteration_limit += 1;
                 }
                 SolvePath::ActiveSet => {
                     assert!(out.status.is_solved(), "{what}: {:?}", out.status);
