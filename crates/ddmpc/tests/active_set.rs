@@ -773,6 +773,71 @@ fn the_deadline_stops_the_warm_start() {
     }
 }
 
+/// A clock that moves one second per reading, so a deadline passes at a known check.
+#[derive(Debug, Default)]
+struct Ticks(std::sync::atomic::AtomicU64);
+
+impl ddmpc::Clock for Ticks {
+    fn now_s(&self) -> f64 {
+        self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed) as f64
+    }
+}
+
+/// A deadline that passes while the warm start's wrong rows are dropped stops the drops
+/// there: each drop is an O(n²) update, and a warm start far from the optimum has many.
+#[test]
+fn the_deadline_stops_the_drops() {
+    // min ½‖z‖² with −1 ≤ z_i ≤ 1: the optimum 0 has no active row, so a warm start with
+    // every row at its upper bound has six multipliers of the wrong sign to drop
+    let n = 6;
+    let mut qp = Qp {
+        n,
+        p: (0..n * n)
+            .map(|t| if t % (n + 1) == 0 { 1.0 } else { 0.0 })
+            .collect(),
+        q: vec![0.0; n],
+        a: Vec::new(),
+        lower: Vec::new(),
+        upper: Vec::new(),
+    };
+    for i in 0..n {
+        let row: Vec<f64> = (0..n).map(|j| if i == j { 1.0 } else { 0.0 }).collect();
+        qp.push_row(&row, -1.0, 1.0);
+    }
+    let warm: Vec<ActiveRow> = (0..n)
+        .map(|row| ActiveRow {
+            row,
+            side: Side::Upper,
+        })
+        .collect();
+    let mut s = solver_for(&qp);
+    let free = solve(&mut s, &qp, Some(&warm));
+    assert!(free.is_solved() && free.iterations == 0, "{free:?}");
+    assert!(s.active_set().is_empty(), "{:?}", s.active_set());
+    assert!(s.solution().iter().all(|v| v.abs() < 1e-12));
+    // The clock is read once for the deadline, once before each of the six activations,
+    // then after each drop: a deadline `n + d` seconds on passes after the d-th drop.
+    for d in 1..=3 {
+        let clock = Arc::new(Ticks::default());
+        s.set_deadline(Some(Deadline::after(clock, (n + d) as f64)));
+        let out = solve(&mut s, &qp, Some(&warm));
+        assert_eq!(out.status, ActiveSetStatus::MaxTime, "d = {d}");
+        assert_eq!(out.iterations, 0);
+        assert!(s.warm_start_tried());
+        assert_eq!(s.active_set().len(), n - d, "d = {d}: {:?}", s.active_set());
+    }
+    // cut before the warm start ended: not tried
+    s.set_deadline(Some(Deadline::after(Arc::new(Ticks::default()), 2.0)));
+    assert_eq!(
+        solve(&mut s, &qp, Some(&warm)).status,
+        ActiveSetStatus::MaxTime
+    );
+    assert!(!s.warm_start_tried());
+    s.set_deadline(None);
+    assert_eq!(solve(&mut s, &qp, Some(&warm)), free);
+    assert!(s.warm_start_tried());
+}
+
 /// 0 heap allocations per solve after construction: cold, warm, infeasible, refused.
 #[test]
 fn solving_allocates_nothing() {

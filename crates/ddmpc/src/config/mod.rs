@@ -127,8 +127,9 @@ settings! {
             unit "", Count(1, Some(u32::MAX as usize)), BothSolvers, reason ITERATIONS_RANGE,
             "iteration limit of each QP solve (active-set changes or interior-point iterations)";
         /// Wall-time limit of one QP solve \[s\], counted from the solve's start (the Hessian's
-        /// factor included) and checked after the factor, before each warm-start activation and
-        /// before each iteration; `None` for none. A solve that hits it falls back
+        /// factor included) and checked after the factor, before each warm-start activation,
+        /// after each drop of a warm-start row and before each iteration; `None` for none. A
+        /// solve that hits it falls back
         /// ([`StepStatus::MaxTime`](crate::StepStatus::MaxTime)).
         time_limit: Option<f64> = None,
             unit "s", Positive, BothSolvers,

@@ -152,6 +152,12 @@ impl ActiveSetQp {
                     self.remove_at(k);
                     self.refresh();
                     dropped += 1;
+                    // Each drop is an O(n²) update: a warm start far from this step's set
+                    // can drop many. Stopping after a drop leaves a count above 0, so no
+                    // caller takes the iterate as verified; each checks the deadline next.
+                    if self.past_deadline() {
+                        return dropped;
+                    }
                 }
                 _ => return dropped,
             }
@@ -210,6 +216,7 @@ impl ActiveSetQp {
         for ((qs, &qi), &s) in self.q_scaled.iter_mut().zip(&self.q).zip(&self.scale) {
             *qs = qi * s;
         }
+        self.warm_start_tried = false;
         if !self.rows_feasible {
             return self.finish(ActiveSetStatus::Infeasible, 0);
         }
@@ -242,8 +249,14 @@ impl ActiveSetQp {
                 self.try_activate(2 * row + usize::from(upper_side), state);
             }
         }
+        self.warm_start_tried = true;
         self.refresh();
-        self.drop_negative();
+        // Past the deadline after a drop, the drops may be unfinished (a multiplier still
+        // negative): the iterate is not verified. Without a drop the one scan for a violated
+        // row is left, and it certifies the optimum or meets the deadline's check.
+        if self.drop_negative() > 0 && self.past_deadline() {
+            return self.finish(ActiveSetStatus::MaxTime, 0);
+        }
         self.iterate()
     }
 
@@ -259,7 +272,9 @@ impl ActiveSetQp {
         loop {
             if refactor_every > 0 && iter >= next_refactor {
                 self.rebuild();
-                self.drop_negative();
+                if self.drop_negative() > 0 && self.past_deadline() {
+                    return self.finish(ActiveSetStatus::MaxTime, iter);
+                }
                 verified = true;
                 next_refactor = iter + refactor_every;
             }

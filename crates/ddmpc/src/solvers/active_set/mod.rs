@@ -182,6 +182,8 @@ pub struct ActiveSetQp {
     settings: ActiveSetSettings,
     /// Solves stop with [`ActiveSetStatus::MaxTime`] once this instant has passed.
     deadline: Option<Deadline>,
+    /// Whether the last solve tried every row of its warm start ([`Self::warm_start_tried`]).
+    warm_start_tried: bool,
 
     // The problem's parts, kept across steps until updated.
     /// The Hessian's Cholesky factor and the active rows' basis.
@@ -309,6 +311,7 @@ impl ActiveSetQp {
             m_max,
             settings,
             deadline: None,
+            warm_start_tried: false,
             factor: Factor::new(n),
             has_hessian: false,
             hessian_revision: 0,
@@ -363,8 +366,8 @@ impl ActiveSetQp {
     }
 
     /// Solves from now on stop with [`ActiveSetStatus::MaxTime`] once `deadline` has passed,
-    /// checked before each warm-start activation and each iteration; `None` (the default)
-    /// for no deadline.
+    /// checked before each warm-start activation, after each drop of a warm-start row with a
+    /// negative multiplier and before each iteration; `None` (the default) for no deadline.
     pub fn set_deadline(&mut self, deadline: Option<Deadline>) {
         self.deadline = deadline;
     }
@@ -437,5 +440,12 @@ impl ActiveSetQp {
     /// empty after any other status but `Solved`.
     pub fn active_set(&self) -> &[ActiveRow] {
         &self.active_rows
+    }
+
+    /// Whether the last solve tried every row of its warm start before it ended: after a
+    /// limit, [`Self::active_set`] is then nearer this problem's optimum than the warm start
+    /// was (the rows it dropped had negative multipliers), and the better start for a retry.
+    pub fn warm_start_tried(&self) -> bool {
+        self.warm_start_tried
     }
 }

@@ -340,7 +340,7 @@ impl ActiveSetPath {
                 self.warm_start.clear();
                 self.warm_start_step = None;
             } else {
-                if iterated {
+                if iterated || self.solver.warm_start_tried() {
                     self.warm_start.clear();
                     self.warm_start.extend_from_slice(self.solver.active_set());
                 }
