@@ -18,9 +18,10 @@ done
 if [ "$SOAK" = 1 ]; then
     export DDMPC_ENDLESS_STEPS=100000000 DDMPC_LONG_RUN_STEPS=10000000 DDMPC_IDENTIFY_TRIALS=20
 fi
-# A fresh clone builds everything once: incremental caches only cost time there.
+# A fresh clone builds everything once: incremental caches and the release profile's line
+# tables (for profilers) only cost time there.
 if [ -n "${CI:-}" ]; then
-    export CARGO_INCREMENTAL=0
+    export CARGO_INCREMENTAL=0 CARGO_PROFILE_RELEASE_DEBUG=0
 fi
 PY="${PYTHON:-python3}"
 export PIP_DISABLE_PIP_VERSION_CHECK=1
@@ -39,8 +40,8 @@ rm -rf "$WHEELS"
 "$PY" -m maturin build --release --out "$WHEELS"
 wheel=$(ls "$WHEELS"/ddmpc_rs-*-cp311-abi3-*.whl)
 
-# Two steps wait mostly on downloads or on one core, so they run beside the Rust checks and
-# are awaited where their result is needed; each one's output is printed then.
+# Steps that wait mostly on downloads or on one core run beside the others and are awaited
+# where their result is needed; each one's output is printed then.
 trap 'kill $(jobs -p) 2>/dev/null || true' EXIT
 background() {
     local name="$1"
@@ -86,12 +87,15 @@ step "cargo test";     cargo test --workspace
 # of the active set against Clarabel (the two long ones each on two threads).
 step "cargo test --release: long_run, offset_free, active_set_mpc"
 cargo test --release -p ddmpc --test long_run --test offset_free --test active_set_mpc
-# The core without std on a Cortex-M7 in QEMU, against the host (installs its toolchain).
+# Side by side, once the cross toolchain and cbindgen are in: the core without std on a
+# Cortex-M7 in QEMU against the host (its link-time optimisation runs on one core), and the
+# C API (the header against cbindgen, the C example on the host against Rust and in QEMU).
 await toolchain
-step "firmware (scripts/firmware.sh)"; bash scripts/firmware.sh
-# The C API: the header against cbindgen, the C example on the host against Rust and in QEMU.
 await cbindgen
-step "C API (scripts/capi.sh)"; bash scripts/capi.sh
+background firmware bash scripts/firmware.sh
+background capi bash scripts/capi.sh
+await firmware
+await capi
 await venv
 step "ruff check";     in_venv python -m ruff check python tests benches docs
 step "ruff format";    in_venv python -m ruff format --check python tests benches docs
