@@ -34,15 +34,10 @@ step() { printf '\n==> %s (at %d s)\n' "$*" "$SECONDS"; }
 source scripts/no_rust.sh
 in_venv() { no_rust "$VENV" "$@"; }
 
-step "build the wheel (maturin build --release)"
-"$PY" -m pip install --root-user-action=ignore --quiet "maturin>=1.9.4,<2"
-rm -rf "$WHEELS"
-"$PY" -m maturin build --release --out "$WHEELS"
-wheel=$(ls "$WHEELS"/ddmpc_rs-*-cp311-abi3-*.whl)
-
 # Steps that wait mostly on downloads or on one core run beside the others and are awaited
 # where their result is needed; each one's output is printed then.
 trap 'kill $(jobs -p) 2>/dev/null || true' EXIT
+mkdir -p target
 background() {
     local name="$1"
     shift
@@ -72,11 +67,18 @@ install_venv() {
     in_venv python -c 'import ddmpc_rs, sys; sys.exit("not the wheel" if "check-venv" not in ddmpc_rs.__file__ else 0)'
     echo "installed $(basename "$wheel") into $VENV"
 }
-background venv install_venv
 # cbindgen for the C API's header check (a compile of its own)
 background cbindgen bash scripts/capi.sh --install-tools
 # the Cortex-M7 toolchain, where it is missing (Debian's packages)
 background toolchain bash scripts/firmware.sh --install-tools
+
+step "build the wheel (maturin build --release)"
+"$PY" -m pip install --root-user-action=ignore --quiet "maturin>=1.9.4,<2"
+rm -rf "$WHEELS"
+"$PY" -m maturin build --release --out "$WHEELS"
+wheel=$(ls "$WHEELS"/ddmpc_rs-*-cp311-abi3-*.whl)
+
+background venv install_venv
 
 step "cargo fmt";      cargo fmt --all --check
 step "cargo clippy";   cargo clippy --workspace --all-targets -- -D warnings
