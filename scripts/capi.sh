@@ -53,15 +53,15 @@ else
     CARGO=(env RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1 /usr/bin/cargo)
     BUILD_STD=(-Z build-std=core,alloc)
 fi
-# a target dir of its own: the host's flags must not change
-CARGO_TARGET_DIR="$PWD/$OUT/thumb" RUSTFLAGS="-C target-cpu=cortex-m7" "${CARGO[@]}" build \
-    --release --quiet -p ddmpc-ffi --no-default-features --features c-runtime \
-    --target thumbv7em-none-eabihf "${BUILD_STD[@]}"
+# the library as firmware.sh builds it (firmware/capi, the firmware's profile and flags, the
+# whole firmware workspace so that the features are the same): nothing to do when that has run
+(cd firmware && CARGO_TARGET_DIR="$PWD/../target/firmware/target" "${CARGO[@]}" build \
+    --release --quiet --workspace "${BUILD_STD[@]}")
 ARMFLAGS=(-mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard -O2)
 arm-none-eabi-gcc "${ARMFLAGS[@]}" -std=c11 -Wall -Wextra -Werror -Iinclude \
     --specs=rdimon.specs -T examples/c/thumb/mps2_an500.ld -Wl,--gc-sections,--no-warn-execstack \
     examples/c/fixed_rate_loop.c examples/c/thumb/startup.c \
-    "$OUT/thumb/thumbv7em-none-eabihf/release/libddmpc_ffi.a" -lm -o "$OUT/fixed_rate_loop.elf"
+    target/firmware/target/thumbv7em-none-eabihf/release/libddmpc_c.a -lm -o "$OUT/fixed_rate_loop.elf"
 arm-none-eabi-objdump -d "$OUT/fixed_rate_loop.elf" > "$OUT/fixed_rate_loop.dis"
 soft=$(grep -c 'bl.*__aeabi_d\(mul\|add\)' "$OUT/fixed_rate_loop.dis" || true)
 hard=$(grep -c 'vmul\.f64' "$OUT/fixed_rate_loop.dis" || true)

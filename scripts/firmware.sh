@@ -57,7 +57,9 @@ for tool in arm-none-eabi-ld arm-none-eabi-size arm-none-eabi-objdump qemu-syste
 done
 
 step "build firmware/ for thumbv7em-none-eabihf"
-(cd firmware && CARGO_TARGET_DIR="$PWD/../$OUT/target" "${CARGO[@]}" build --release "${BUILD_STD[@]}")
+# the firmware and the C API's library for the chip (scripts/capi.sh links it) in one build
+(cd firmware && CARGO_TARGET_DIR="$PWD/../$OUT/target" "${CARGO[@]}" build --release --workspace \
+    "${BUILD_STD[@]}")
 ELF="$OUT/target/thumbv7em-none-eabihf/release/ddmpc-firmware"
 arm-none-eabi-objdump -d "$ELF" > "$OUT/firmware.dis"
 soft=$(grep -c '__aeabi_dmul\|__aeabi_dadd' "$OUT/firmware.dis" || true)
