@@ -31,7 +31,7 @@ pub const INTERRUPT_CHECK_INTERVAL: Duration = Duration::from_millis(50);
 pub const INTERRUPT_CHECK_EVERY: u32 = 4096;
 
 /// Calls `hook` when [`INTERRUPT_CHECK_INTERVAL`] has passed since the last call (without
-/// `std`, every [`INTERRUPT_CHECK_EVERY`] checks); a hook that returns true stops the loop
+/// `std`, every `INTERRUPT_CHECK_EVERY` checks); a hook that returns true stops the loop
 /// with [`Error::Interrupted`].
 #[derive(Debug)]
 pub(crate) struct InterruptCheck {

@@ -1,4 +1,4 @@
-//! The settings with a fixed set of names: each name declared once, in its [`choices!`] table.
+//! The settings with a fixed set of names: each name declared once, in its `choices!` table.
 
 #[cfg(not(feature = "std"))]
 #[allow(unused_imports)]

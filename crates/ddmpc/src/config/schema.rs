@@ -1,5 +1,5 @@
 //! The schema's types: what a setting is (its kind, unit, range and who honours it), how it is
-//! read and written by name, and the [`settings!`] macro that declares every setting once.
+//! read and written by name, and the `settings!` macro that declares every setting once.
 
 #[cfg(not(feature = "std"))]
 #[allow(unused_imports)]

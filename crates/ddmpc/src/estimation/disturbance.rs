@@ -46,7 +46,7 @@ pub const ALL_DISTURBANCES: [Disturbance; 7] = [
 pub const MIN_GAIN_SPEED: f64 = 0.1;
 
 impl Disturbance {
-    /// Position in [`ALL_DISTURBANCES`].
+    /// Position in `ALL_DISTURBANCES`.
     pub fn index(self) -> usize {
         match self {
             Disturbance::Voltage(i) => i.min(1),
@@ -105,7 +105,7 @@ impl DisturbanceModel {
     /// chassis as a torque does), so a load does not show as a speed error. The kinematic
     /// columns rotate with the reference heading (a body-frame error is a constant `d` along
     /// any path); the speed gain and the side slip scale with the reference speed `v_r`
-    /// (at least [`MIN_GAIN_SPEED`]) and the gain with the yaw rate `ω_r` too, so a wheel-radius
+    /// (at least `MIN_GAIN_SPEED`) and the gain with the yaw rate `ω_r` too, so a wheel-radius
     /// error is one constant while `v_r` and `ω_r` change. A yaw rate also moves the position by
     /// half a sample's turn. They need not be exact: the estimate absorbs the difference, and
     /// the same `B_d` serves the filter and the prediction.

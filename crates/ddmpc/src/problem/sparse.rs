@@ -57,7 +57,7 @@ pub struct SparseQp {
 
 impl SparseQp {
     /// Lays out the rows; the model entries' pattern is the stage models' structure (every
-    /// entry any stage may fill), so it is fixed for the whole run. Call [`Self::fill`] then [`Self::init_solver`].
+    /// entry any stage may fill), so it is fixed for the whole run. Call [`Self::fill`], then build the solver on [`Self::data`].
     pub fn new(config: &MpcConfig, model: &LtvModel, constraints: &ConstraintSet) -> Self {
         let (n, nx, np) = (config.N, model.nx, model.np());
         let stride = NU + np;

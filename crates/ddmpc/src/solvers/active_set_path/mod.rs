@@ -2,7 +2,7 @@
 //! from the previous step's active set shifted one stage, with Clarabel on the same data when
 //! the active set cannot certify the optimum.
 //!
-//! The dense rows are those of the condensed form (so of the [`ConstraintSet`]) read in `z`
+//! The dense rows are those of the condensed form (so of the `ConstraintSet`) read in `z`
 //! orientation: row `sign · z ≤ b` becomes `z ≤ b` or `z ≥ −b`. The two sides of a hard
 //! quantity at one stage are one two-sided row; a soft side keeps its own row, since its
 //! slack enters the two sides with opposite signs. The slacks' `s ≥ 0` are rows too, so the
