@@ -69,8 +69,9 @@ install_venv() {
 }
 # cbindgen for the C API's header check (a compile of its own)
 background cbindgen bash scripts/capi.sh --install-tools
-# the Cortex-M7 toolchain, where it is missing (Debian's packages)
-background toolchain bash scripts/firmware.sh --install-tools
+# the Cortex-M7 toolchain, where it is missing (Debian's packages), and the chip's build (a
+# target dir of its own; its link-time optimisation fills a core the host's steps leave idle)
+background chip bash scripts/firmware.sh --build
 
 step "build the wheel (maturin build --release)"
 "$PY" -m pip install --root-user-action=ignore --quiet "maturin>=1.9.4,<2"
@@ -89,10 +90,10 @@ step "cargo test";     cargo test --workspace
 # of the active set against Clarabel (the two long ones each on two threads).
 step "cargo test --release: long_run, offset_free, active_set_mpc"
 cargo test --release -p ddmpc --test long_run --test offset_free --test active_set_mpc
-# Side by side, once the cross toolchain and cbindgen are in: the core without std on a
-# Cortex-M7 in QEMU against the host (its link-time optimisation runs on one core), and the
-# C API (the header against cbindgen, the C example on the host against Rust and in QEMU).
-await toolchain
+# Side by side, once the chip's build and cbindgen are in: the core without std on a
+# Cortex-M7 in QEMU against the host, and the C API (the header against cbindgen, the C
+# example on the host against Rust and in QEMU).
+await chip
 await cbindgen
 background firmware bash scripts/firmware.sh
 background capi bash scripts/capi.sh

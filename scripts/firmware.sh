@@ -31,11 +31,42 @@ install_toolchain() {
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends \
         "${need[@]}" >/dev/null
 }
-# --install-tools: only install the toolchain (check.sh does it beside the other steps)
-if [ "${1:-}" = "--install-tools" ]; then
+toolchain() {
     install_toolchain
+    if rustup_route; then
+        CARGO=(cargo)
+        BUILD_STD=()
+    else
+        CARGO=(env RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1 /usr/bin/cargo)
+        BUILD_STD=(-Z build-std=core,alloc)
+    fi
+    for tool in arm-none-eabi-ld arm-none-eabi-size arm-none-eabi-objdump qemu-system-arm; do
+        command -v "$tool" >/dev/null || { echo "missing $tool" >&2; exit 1; }
+    done
+}
+# The firmware and the C API's library for the chip (scripts/capi.sh links it) in one build,
+# in a target dir of its own.
+build_chip() {
+    step "build firmware/ for thumbv7em-none-eabihf"
+    (cd firmware && CARGO_TARGET_DIR="$PWD/../$OUT/target" "${CARGO[@]}" build --release \
+        --workspace "${BUILD_STD[@]}")
+}
+# --build: only install the toolchain and build for the chip (check.sh does it beside the
+# host's checks; the full run then finds it built)
+if [ "${1:-}" = "--build" ]; then
+    toolchain
+    build_chip
     exit 0
 fi
+
+toolchain
+build_chip
+ELF="$OUT/target/thumbv7em-none-eabihf/release/ddmpc-firmware"
+arm-none-eabi-objdump -d "$ELF" > "$OUT/firmware.dis"
+soft=$(grep -c '__aeabi_dmul\|__aeabi_dadd' "$OUT/firmware.dis" || true)
+hard=$(grep -c 'vmul\.f64' "$OUT/firmware.dis" || true)
+echo "double-precision FPU: $hard vmul.f64, $soft calls of the soft-float routines"
+[ "$soft" = 0 ] && [ "$hard" -gt 0 ] || { echo "f64 arithmetic does not use the FPU" >&2; exit 1; }
 
 step "the core without std on the host (clippy, warnings are errors)"
 cargo clippy -p ddmpc --no-default-features -- -D warnings
@@ -43,29 +74,6 @@ if cargo tree -p ddmpc --no-default-features -e normal --prefix none | grep -E '
     echo "the core without std pulls in a crate that needs std" >&2
     exit 1
 fi
-
-install_toolchain
-if rustup_route; then
-    CARGO=(cargo)
-    BUILD_STD=()
-else
-    CARGO=(env RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1 /usr/bin/cargo)
-    BUILD_STD=(-Z build-std=core,alloc)
-fi
-for tool in arm-none-eabi-ld arm-none-eabi-size arm-none-eabi-objdump qemu-system-arm; do
-    command -v "$tool" >/dev/null || { echo "missing $tool" >&2; exit 1; }
-done
-
-step "build firmware/ for thumbv7em-none-eabihf"
-# the firmware and the C API's library for the chip (scripts/capi.sh links it) in one build
-(cd firmware && CARGO_TARGET_DIR="$PWD/../$OUT/target" "${CARGO[@]}" build --release --workspace \
-    "${BUILD_STD[@]}")
-ELF="$OUT/target/thumbv7em-none-eabihf/release/ddmpc-firmware"
-arm-none-eabi-objdump -d "$ELF" > "$OUT/firmware.dis"
-soft=$(grep -c '__aeabi_dmul\|__aeabi_dadd' "$OUT/firmware.dis" || true)
-hard=$(grep -c 'vmul\.f64' "$OUT/firmware.dis" || true)
-echo "double-precision FPU: $hard vmul.f64, $soft calls of the soft-float routines"
-[ "$soft" = 0 ] && [ "$hard" -gt 0 ] || { echo "f64 arithmetic does not use the FPU" >&2; exit 1; }
 
 step "run it in QEMU (mps2-an500, -icount shift=0)"
 status=0
