@@ -17,12 +17,11 @@
 
 #[path = "../../crates/ddmpc/examples/cli/mod.rs"]
 mod cli;
+mod eight;
 mod stats;
 use stats::quantile;
 
-use ddmpc::{
-    Controller, FigureEight, MpcConfig, MpcSettings, Plant, RobotParams, SolvePath, Solver,
-};
+use ddmpc::{Controller, MpcConfig, MpcSettings, Plant, RobotParams, SolvePath, Solver};
 
 const USAGE: &str = "cargo run --release --example tail_latency -- \
 [--solver active_set|clarabel|auto] [--horizon 20] [--between] [--passes R] [--duration S]
@@ -75,12 +74,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         solver,
         ..Default::default()
     })?;
-    // 3 m wide, one lap in 6.3 s: the bends need more than 4 A
-    let path = FigureEight {
-        amplitude_m: 1.5,
-        angular_rate_rad_s: 1.0,
-        duration_s,
-    };
+    let path = eight::figure_eight(duration_s);
     let params = RobotParams::default();
     let plant = Plant::new(&params, config.T, 1e-3)?;
     let mut all: Vec<f64> = Vec::new();

@@ -11,12 +11,12 @@
 
 #[path = "../../crates/ddmpc/examples/cli/mod.rs"]
 mod cli;
+mod eight;
 mod stats;
 use stats::quantile;
 
 use ddmpc::{
-    Controller, FigureEight, MpcConfig, MpcSettings, Plant, RobotParams, Solver, StepOutput,
-    StepStatus,
+    Controller, MpcConfig, MpcSettings, Plant, RobotParams, Solver, StepOutput, StepStatus,
 };
 
 const USAGE: &str = "cargo run --release --example time_limit -- [--fraction 0.5] \
@@ -29,11 +29,7 @@ fn arg(name: &str) -> Option<String> {
 }
 
 fn run(config: &MpcConfig, duration_s: f64) -> Result<Vec<StepOutput>, ddmpc::Error> {
-    let path = FigureEight {
-        amplitude_m: 1.5,
-        angular_rate_rad_s: 1.0,
-        duration_s,
-    };
+    let path = eight::figure_eight(duration_s);
     let params = RobotParams::default();
     let plant = Plant::new(&params, config.T, 1e-3)?;
     let mut ctrl = Controller::new(params, config.clone(), &path)?;
