@@ -131,8 +131,9 @@ impl ActiveSetQp {
     }
 
     /// Drops the most negative inequality multiplier until none is below the tolerance;
-    /// returns how many were dropped.
-    fn drop_negative(&mut self) -> usize {
+    /// returns how many were dropped, or, as the error, how many when the deadline stopped
+    /// the drops with a negative multiplier left (the iterate is then not verified).
+    fn drop_negative(&mut self) -> Result<usize, usize> {
         let mut dropped = 0;
         loop {
             let nact = self.factor.nact();
@@ -149,17 +150,16 @@ impl ActiveSetQp {
             }
             match worst {
                 Some((k, v)) if v < -self.settings.dual_tolerance * largest => {
+                    // Each drop is an O(n²) update and a warm start far from this step's
+                    // set can drop many: from the second on, each waits for the deadline.
+                    if dropped > 0 && self.past_deadline() {
+                        return Err(dropped);
+                    }
                     self.remove_at(k);
                     self.refresh();
                     dropped += 1;
-                    // Each drop is an O(n²) update: a warm start far from this step's set
-                    // can drop many. Stopping after a drop leaves a count above 0, so no
-                    // caller takes the iterate as verified; each checks the deadline next.
-                    if self.past_deadline() {
-                        return dropped;
-                    }
                 }
-                _ => return dropped,
+                _ => return Ok(dropped),
             }
         }
     }
@@ -251,10 +251,9 @@ impl ActiveSetQp {
         }
         self.warm_start_tried = true;
         self.refresh();
-        // Past the deadline after a drop, the drops may be unfinished (a multiplier still
-        // negative): the iterate is not verified. Without a drop the one scan for a violated
-        // row is left, and it certifies the optimum or meets the deadline's check.
-        if self.drop_negative() > 0 && self.past_deadline() {
+        // Drops the deadline stopped leave the iterate unverified. Finished drops leave the
+        // one scan for a violated row, which certifies the optimum or meets the deadline.
+        if self.drop_negative().is_err() {
             return self.finish(ActiveSetStatus::MaxTime, 0);
         }
         self.iterate()
@@ -272,7 +271,7 @@ impl ActiveSetQp {
         loop {
             if refactor_every > 0 && iter >= next_refactor {
                 self.rebuild();
-                if self.drop_negative() > 0 && self.past_deadline() {
+                if self.drop_negative().is_err() {
                     return self.finish(ActiveSetStatus::MaxTime, iter);
                 }
                 verified = true;
@@ -291,7 +290,7 @@ impl ActiveSetQp {
                 // violated, that is certified without scanning the rows again.
                 self.x_before_refresh.copy_from_slice(&self.x);
                 self.refresh();
-                verified = self.drop_negative() == 0;
+                verified = self.drop_negative() == Ok(0);
                 let within = verified && self.moved_within(&self.x_before_refresh, top);
                 if within {
                     return self.finish(ActiveSetStatus::Solved, iter);

@@ -331,7 +331,6 @@ impl ActiveSetPath {
             ActiveSetStatus::MaxTime => Some(StepStatus::MaxTime),
             _ => None,
         });
-        let iterated = out.is_some_and(|o| o.iterations > 0);
         if let Some(status) = limit {
             // The next step starts from the last iterate's set, or, when the limit cut the
             // warm start itself, from this step's whole warm start: a loop whose steps keep
@@ -340,7 +339,8 @@ impl ActiveSetPath {
                 self.warm_start.clear();
                 self.warm_start_step = None;
             } else {
-                if iterated || self.solver.warm_start_tried() {
+                // an iteration comes only after the whole warm start was tried
+                if self.solver.warm_start_tried() {
                     self.warm_start.clear();
                     self.warm_start.extend_from_slice(self.solver.active_set());
                 }
