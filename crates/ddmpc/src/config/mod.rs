@@ -128,7 +128,7 @@ settings! {
             "iteration limit of each QP solve (active-set changes or interior-point iterations)";
         /// Wall-time limit of one QP solve \[s\], counted from the solve's start (the Hessian's
         /// factor included) and checked after the factor, before each warm-start activation,
-        /// after each drop of a warm-start row and before each iteration; `None` for none. A
+        /// between the drops of warm-start rows and before each iteration; `None` for none. A
         /// solve that hits it falls back
         /// ([`StepStatus::MaxTime`](crate::StepStatus::MaxTime)).
         time_limit: Option<f64> = None,

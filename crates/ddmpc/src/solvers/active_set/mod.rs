@@ -366,7 +366,7 @@ impl ActiveSetQp {
     }
 
     /// Solves from now on stop with [`ActiveSetStatus::MaxTime`] once `deadline` has passed,
-    /// checked before each warm-start activation, after each drop of a warm-start row with a
+    /// checked before each warm-start activation, between the drops of warm-start rows with a
     /// negative multiplier and before each iteration; `None` (the default) for no deadline.
     pub fn set_deadline(&mut self, deadline: Option<Deadline>) {
         self.deadline = deadline;
