@@ -3,8 +3,9 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use ddmpc::{
-    simulate, Circle, Controller, Error, MpcConfig, MpcSettings, PaperSCurve, PiecewisePolynomial,
-    RobotParams, SimulationOptions, SolvePath, Solver, StepOutput, StepStatus,
+    robustness::scaled_params, simulate, Circle, Controller, Error, FigureEight, MeasurementNoise,
+    ModelKind, MpcConfig, MpcSettings, PaperSCurve, PiecewisePolynomial, RobotParams,
+    SimulationOptions, SolvePath, Solver, StepOutput, StepStatus, Trajectory,
 };
 
 fn on_reference(ctrl: &Controller, k: usize) -> [f64; 7] {
@@ -265,6 +266,82 @@ fn the_active_set_honours_the_iteration_limit() {
         }
     }
     assert!(hit > 0);
+}
+
+/// The option matrix of `time_limit`: both models, offset-free on and off, no limit and the
+/// 4 A limit at and between the samples, the S-curve, a circle and a figure eight, the
+/// nominal plant and a +20 % plant with noise. A limit that never fires changes no input, bit
+/// for bit; one that fires before any iteration leaves every step solved or cut (`MaxTime`,
+/// no other fallback) with its input in `[0, 1]`.
+#[test]
+fn time_limits_across_the_option_matrix() {
+    let circle = Circle::new(1.0, 0.5, [0.0, 0.0], 0.0)
+        .unwrap()
+        .with_duration(4.0)
+        .unwrap();
+    let eight = FigureEight {
+        amplitude_m: 2.0,
+        angular_rate_rad_s: 0.8,
+        duration_s: 4.0,
+    };
+    let trajectories: [&dyn Trajectory; 3] = [&PaperSCurve, &circle, &eight];
+    let nominal = SimulationOptions::default();
+    let perturbed = SimulationOptions {
+        plant_params: Some(scaled_params(&RobotParams::default(), 1.2)),
+        noise: Some(MeasurementNoise {
+            position_m: 0.01,
+            angle_rad: 0.01,
+            relative_speed: 0.02,
+            relative_current: 0.02,
+            seed: 1,
+        }),
+        ..Default::default()
+    };
+    let mut runs = 0;
+    let mut cut = 0;
+    for model in [ModelKind::Paper, ModelKind::Exact] {
+        for offset_free in [false, true] {
+            for (max_current, between) in [(None, false), (Some(4.0), false), (Some(4.0), true)] {
+                for traj in trajectories {
+                    for opts in [&nominal, &perturbed] {
+                        let run = |time_limit| {
+                            let cfg = MpcConfig::new(MpcSettings {
+                                model,
+                                offset_free,
+                                max_current,
+                                current_limit_between_samples: between,
+                                time_limit,
+                                ..Default::default()
+                            })
+                            .unwrap();
+                            simulate(RobotParams::default(), cfg, traj, opts).unwrap()
+                        };
+                        let what = format!("{model:?}, offset-free {offset_free}, {max_current:?} (between {between})");
+                        let free = run(None);
+                        let loose = run(Some(1e3));
+                        assert_eq!(loose.u, free.u, "{what}");
+                        assert_eq!(loose.status, free.status, "{what}");
+                        let tight = run(Some(1e-12));
+                        for (k, (u, status)) in tight.u.iter().zip(&tight.status).enumerate() {
+                            assert!(
+                                matches!(status, StepStatus::Solved | StepStatus::MaxTime),
+                                "{what}, k = {k}: {status:?}"
+                            );
+                            assert!(u.iter().all(|v| (0.0..=1.0).contains(v)), "{what}: {u:?}");
+                        }
+                        cut += tight
+                            .status
+                            .iter()
+                            .filter(|s| **s == StepStatus::MaxTime)
+                            .count();
+                        runs += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(runs, 72);
+    assert!(cut > 0);
 }
 
 #[test]
