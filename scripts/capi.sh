@@ -36,13 +36,23 @@ if ! diff -u include/ddmpc.h "$OUT/ddmpc.h"; then
 fi
 
 step "the C example on the host, against the Rust loop"
-cargo build --release -p ddmpc-ffi --quiet
+# The host's library as `cargo test --workspace` builds it (check.sh has built it by now): the
+# whole workspace, so that the features are those of that build and nothing compiles again.
+lib=$(cargo test --workspace --no-run --quiet --message-format=json | python3 -c '
+import json, sys
+for line in sys.stdin:
+    m = json.loads(line)
+    if m.get("reason") == "compiler-artifact" and m["target"]["name"] == "ddmpc_ffi" \
+            and not m["profile"]["test"]:
+        print(*[f for f in m["filenames"] if f.endswith(".a")])
+')
+[ -f "$lib" ] || { echo "no static library of ddmpc-ffi in the workspace's test build" >&2; exit 1; }
 gcc -std=c11 -Wall -Wextra -Werror -O2 -Iinclude examples/c/fixed_rate_loop.c \
-    target/release/libddmpc_ffi.a -lm -lpthread -ldl -o "$OUT/fixed_rate_loop"
+    "$lib" -lm -lpthread -ldl -o "$OUT/fixed_rate_loop"
 "$OUT/fixed_rate_loop" > "$OUT/host.log"
 grep -v '^u ' "$OUT/host.log"
-DDMPC_CAPI_LOG="$PWD/$OUT/host.log" cargo test -p ddmpc-ffi --lib -- --ignored --nocapture \
-    c_example_log_matches_rust 2>&1 | grep -E 'steps compared|test result|panicked|FAILED'
+DDMPC_CAPI_LOG="$PWD/$OUT/host.log" cargo test --workspace --lib -- --ignored --nocapture \
+    c_example_log_matches_rust 2>&1 | grep -E 'steps compared|test result: ok. [1-9]|panicked|FAILED'
 
 step "the C example on a Cortex-M7 (thumbv7em-none-eabihf, QEMU mps2-an500)"
 # the toolchain as in firmware.sh: rustup's target when installed, else Debian's Rust

@@ -18,10 +18,10 @@ done
 if [ "$SOAK" = 1 ]; then
     export DDMPC_ENDLESS_STEPS=100000000 DDMPC_LONG_RUN_STEPS=10000000 DDMPC_IDENTIFY_TRIALS=20
 fi
-# A fresh clone builds everything once: incremental caches and the release profile's line
-# tables (for profilers) only cost time there.
+# A fresh clone builds everything once: incremental caches, the release profile's line tables
+# (for profilers) and the dev profile's (for backtraces) only cost time there.
 if [ -n "${CI:-}" ]; then
-    export CARGO_INCREMENTAL=0 CARGO_PROFILE_RELEASE_DEBUG=0
+    export CARGO_INCREMENTAL=0 CARGO_PROFILE_RELEASE_DEBUG=0 CARGO_PROFILE_DEV_DEBUG=0
 fi
 PY="${PYTHON:-python3}"
 export PIP_DISABLE_PIP_VERSION_CHECK=1
@@ -67,6 +67,15 @@ install_venv() {
     in_venv python -c 'import ddmpc_rs, sys; sys.exit("not the wheel" if "check-venv" not in ddmpc_rs.__file__ else 0)'
     echo "installed $(basename "$wheel") into $VENV"
 }
+python_lints() {
+    set -e
+    step "ruff check";     in_venv python -m ruff check python tests benches docs
+    step "ruff format";    in_venv python -m ruff format --check python tests benches docs
+    step "mypy";           in_venv python -m mypy
+    step "stubtest";       in_venv python -m mypy.stubtest ddmpc_rs._core
+    # The Python API reference from the docstrings (pdoc), failing on any warning.
+    step "API reference (scripts/api_docs.sh)"; in_venv bash scripts/api_docs.sh
+}
 # cbindgen for the C API's header check (a compile of its own)
 background cbindgen bash scripts/capi.sh --install-tools
 # the Cortex-M7 toolchain, where it is missing (Debian's packages), and the chip's build (a
@@ -84,6 +93,10 @@ background venv install_venv
 step "cargo fmt";      cargo fmt --all --check
 step "cargo clippy";   cargo clippy --workspace --all-targets -- -D warnings
 step "cargo doc";      RUSTDOCFLAGS="-D warnings" cargo doc -p ddmpc --no-deps
+step "cargo test (build)"; cargo test --workspace --no-run
+# The Python lints and the API reference beside the Rust tests, which leave a core idle
+await venv
+background python_lints python_lints
 step "cargo test";     cargo test --workspace
 # In release, in one build: the million-step memory and drift test at its full length, the
 # offset-free circles (eight 60 s closed loops, ignored in debug) and the 10⁴ random MPC QPs
@@ -99,14 +112,8 @@ background firmware bash scripts/firmware.sh
 background capi bash scripts/capi.sh
 await firmware
 await capi
-await venv
-step "ruff check";     in_venv python -m ruff check python tests benches docs
-step "ruff format";    in_venv python -m ruff format --check python tests benches docs
-step "mypy";           in_venv python -m mypy
-step "stubtest";       in_venv python -m mypy.stubtest ddmpc_rs._core
+await python_lints
 # pytest exits 5 when it collects nothing, which fails this script too.
 step "pytest (against the installed wheel, two workers)"; in_venv python -m pytest -n 2
-# The Python API reference from the docstrings (pdoc), failing on any warning.
-step "API reference (scripts/api_docs.sh)"; in_venv bash scripts/api_docs.sh
 assert_no_rust_used "$VENV"
 step "done"

@@ -1,5 +1,6 @@
 """`RobotParams.com_coupling`: the chassis terms of a centre of mass ahead of the axle, against
-scipy's stiff integrator of the Newton–Euler equations, and in closed loop."""
+scipy's LSODA (it switches to BDF where the motors' currents are stiff) on the Newton–Euler
+equations, and in closed loop."""
 
 from __future__ import annotations
 
@@ -59,7 +60,7 @@ def test_the_coupled_plant_matches_a_stiff_integration_of_the_balances() -> None
         s, _ = plant.advance(s, np.array(u))
         s_plain, _ = plain.advance(s_plain, np.array(u))
         sol = solve_ivp(
-            newton_euler(p, np.array(u)), (0.0, 0.1), s_ref, method="Radau", rtol=1e-11, atol=1e-12
+            newton_euler(p, np.array(u)), (0.0, 0.1), s_ref, method="LSODA", rtol=1e-11, atol=1e-12
         )
         s_ref = sol.y[:, -1]
         scale = np.r_[1 + np.abs(s_ref[:4]), np.ones(3)]
