@@ -11,7 +11,7 @@
 //! factorisation.
 //! Before the groups run, the per-step minimum over 50 solves is printed for each N.
 //!
-//! `cargo bench -p ddmpc --bench active_set`
+//! `cargo bench -p ddmpc-bench --bench active_set`
 
 use std::hint::black_box;
 

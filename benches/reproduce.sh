@@ -26,16 +26,16 @@ cargo build --release -p ddmpc --examples
 # 1. Allocations per step
 run alloc cargo test -p ddmpc --test alloc -- --nocapture
 # 2. The step, by Criterion (also the README's speed table)
-run criterion_step "${PIN[@]}" cargo bench -p ddmpc --bench step -- "^(first_try|constrained_step)" \
+run criterion_step "${PIN[@]}" cargo bench -p ddmpc-bench --bench step -- "^(first_try|constrained_step)" \
     --warm-up-time 1 --measurement-time 3
-run criterion_prepared "${PIN[@]}" cargo bench -p ddmpc --bench step -- \
+run criterion_prepared "${PIN[@]}" cargo bench -p ddmpc-bench --bench step -- \
     "^(cold_step/|prepared_step/|constrained_step(_between)?/active_set/(5|20)$)" \
     --warm-up-time 1 --measurement-time 3
 # 3. The active-set solver alone
-run active_set cargo bench -p ddmpc --bench active_set -- --warm-up-time 2 --measurement-time 5
+run active_set cargo bench -p ddmpc-bench --bench active_set -- --warm-up-time 2 --measurement-time 5
 # 4. Construction and set_trajectory; 5. the estimator
-run construction cargo bench -p ddmpc --bench step -- "^(construction|set_trajectory)/"
-run estimator cargo bench -p ddmpc --bench step -- step_estimator
+run construction cargo bench -p ddmpc-bench --bench step -- "^(construction|set_trajectory)/"
+run estimator cargo bench -p ddmpc-bench --bench step -- step_estimator
 # 6. Sweeps
 run sweeps python benches/sweep_scaling.py --runs 1000 --repeats 3
 # 7. Tail latency
@@ -54,7 +54,7 @@ for f in 0.5 1.0; do
     run time_limit "${PIN[@]}" target/release/examples/time_limit --fraction "$f" --duration 63
 done
 # 10. Where auto switches
-run first_try_long cargo bench -p ddmpc --bench step -- "^first_try.*/(40|50|60|70)$" \
+run first_try_long cargo bench -p ddmpc-bench --bench step -- "^first_try.*/(40|50|60|70)$" \
     --warm-up-time 1 --measurement-time 3
 for n in 200 300 400 500; do
     for s in active_set clarabel; do
@@ -66,7 +66,7 @@ for s in active_set clarabel; do
     run long_horizons "${PIN[@]}" target/release/examples/tail_latency --solver "$s" \
         --horizon 400 --duration 3 --between
 done
-run clarabel_forms cargo bench -p ddmpc --bench step -- "^step_qp_(condensed|sparse)/"
+run clarabel_forms cargo bench -p ddmpc-bench --bench step -- "^step_qp_(condensed|sparse)/"
 # 11. Identification (the tables of docs/real-robot.md)
 run identification python benches/identification.py
 run identification python benches/identification.py --fit all

@@ -5,7 +5,7 @@
 //!
 //! `step*` groups print the share of the loop's steps that took each solver path.
 //!
-//! `cargo bench -p ddmpc --bench step`; one group: `cargo bench -p ddmpc --bench step -- step/`.
+//! `cargo bench -p ddmpc-bench --bench step`; one group: `cargo bench -p ddmpc-bench --bench step -- step/`.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};

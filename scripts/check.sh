@@ -101,8 +101,10 @@ step "cargo test";     cargo test --workspace
 # In release, in one build: the million-step memory and drift test at its full length, the
 # offset-free circles (eight 60 s closed loops, ignored in debug) and the 10⁴ random MPC QPs
 # of the active set against Clarabel (the two long ones each on two threads).
+# With `-p ddmpc-py` the features are the wheel's, so the core and its dependencies are the
+# wheel's build: only the test files compile.
 step "cargo test --release: long_run, offset_free, active_set_mpc"
-cargo test --release -p ddmpc --test long_run --test offset_free --test active_set_mpc
+cargo test --release -p ddmpc -p ddmpc-py --test long_run --test offset_free --test active_set_mpc
 # Side by side, once the chip's build and cbindgen are in: the core without std on a
 # Cortex-M7 in QEMU against the host, and the C API (the header against cbindgen, the C
 # example on the host against Rust and in QEMU).

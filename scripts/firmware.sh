@@ -84,7 +84,9 @@ grep -v '^u ' "$OUT/qemu.log"
 [ "$status" = 0 ] || { echo "the firmware exited with $status" >&2; exit 1; }
 
 step "the host's loops against the chip's"
-DDMPC_FIRMWARE_LOG="$PWD/$OUT/qemu.log" cargo test --release -p ddmpc --test firmware_parity \
+# -p ddmpc-py: the wheel's features, as check.sh's release tests have them (nothing recompiles)
+DDMPC_FIRMWARE_LOG="$PWD/$OUT/qemu.log" cargo test --release -p ddmpc -p ddmpc-py \
+    --test firmware_parity \
     -- --ignored --nocapture 2>&1 | grep -E 'steps compared|test result|panicked|FAILED'
 
 step "costs on the chip"
