@@ -78,8 +78,9 @@ python_lints() {
 }
 # cbindgen for the C API's header check (a compile of its own)
 background cbindgen bash scripts/capi.sh --install-tools
-# the Cortex-M7 toolchain, where it is missing (Debian's packages), and the chip's build (a
-# target dir of its own; its link-time optimisation fills a core the host's steps leave idle)
+# the Cortex-M7 toolchain, where it is missing (Debian's packages), the chip's build and the
+# core's lints without std (target dirs of their own; the link-time optimisation fills a core
+# the host's steps leave idle)
 background chip bash scripts/firmware.sh --build
 
 step "build the wheel (maturin build --release)"

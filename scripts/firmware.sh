@@ -51,11 +51,24 @@ build_chip() {
     (cd firmware && CARGO_TARGET_DIR="$PWD/../$OUT/target" "${CARGO[@]}" build --release \
         --workspace "${BUILD_STD[@]}")
 }
-# --build: only install the toolchain and build for the chip (check.sh does it beside the
-# host's checks; the full run then finds it built)
+# The core without std for the host: its lints, and no crate that needs std. A target dir of
+# its own (nothing else builds this configuration), so it waits for no other build.
+nostd_check() {
+    step "the core without std on the host (clippy, warnings are errors)"
+    CARGO_TARGET_DIR="$PWD/$OUT/host-nostd" cargo clippy -p ddmpc --no-default-features \
+        -- -D warnings
+    if cargo tree -p ddmpc --no-default-features -e normal --prefix none \
+        | grep -E '^(clarabel|std) '; then
+        echo "the core without std pulls in a crate that needs std" >&2
+        exit 1
+    fi
+}
+# --build: only install the toolchain, build for the chip and check the core without std
+# (check.sh does it beside the host's checks; the full run then finds it done)
 if [ "${1:-}" = "--build" ]; then
     toolchain
     build_chip
+    nostd_check
     exit 0
 fi
 
@@ -68,12 +81,7 @@ hard=$(grep -c 'vmul\.f64' "$OUT/firmware.dis" || true)
 echo "double-precision FPU: $hard vmul.f64, $soft calls of the soft-float routines"
 [ "$soft" = 0 ] && [ "$hard" -gt 0 ] || { echo "f64 arithmetic does not use the FPU" >&2; exit 1; }
 
-step "the core without std on the host (clippy, warnings are errors)"
-cargo clippy -p ddmpc --no-default-features -- -D warnings
-if cargo tree -p ddmpc --no-default-features -e normal --prefix none | grep -E '^(clarabel|std) '; then
-    echo "the core without std pulls in a crate that needs std" >&2
-    exit 1
-fi
+nostd_check
 
 step "run it in QEMU (mps2-an500, -icount shift=0)"
 status=0
