@@ -36,23 +36,28 @@ if ! diff -u include/ddmpc.h "$OUT/ddmpc.h"; then
 fi
 
 step "the C example on the host, against the Rust loop"
-# The host's library as `cargo test --workspace` builds it (check.sh has built it by now): the
-# whole workspace, so that the features are those of that build and nothing compiles again.
-lib=$(cargo test --workspace --no-run --quiet --message-format=json | python3 -c '
+# The host's library and this crate's test binary as `cargo test --workspace` builds them
+# (check.sh has built them by now): the whole workspace, so that the features are those of
+# that build and nothing compiles again.
+read -r lib tests < <(cargo test --workspace --no-run --quiet --message-format=json | python3 -c '
 import json, sys
+lib = tests = ""
 for line in sys.stdin:
     m = json.loads(line)
-    if m.get("reason") == "compiler-artifact" and m["target"]["name"] == "ddmpc_ffi" \
-            and not m["profile"]["test"]:
-        print(*[f for f in m["filenames"] if f.endswith(".a")])
+    if m.get("reason") == "compiler-artifact" and m["target"]["name"] == "ddmpc_ffi":
+        if m["profile"]["test"]:
+            tests = m["executable"]
+        else:
+            lib = next(f for f in m["filenames"] if f.endswith(".a"))
+print(lib, tests)
 ')
-[ -f "$lib" ] || { echo "no static library of ddmpc-ffi in the workspace's test build" >&2; exit 1; }
+[ -f "$lib" ] && [ -x "$tests" ] || { echo "no ddmpc-ffi library or tests in the test build" >&2; exit 1; }
 gcc -std=c11 -Wall -Wextra -Werror -O2 -Iinclude examples/c/fixed_rate_loop.c \
     "$lib" -lm -lpthread -ldl -o "$OUT/fixed_rate_loop"
 "$OUT/fixed_rate_loop" > "$OUT/host.log"
 grep -v '^u ' "$OUT/host.log"
-DDMPC_CAPI_LOG="$PWD/$OUT/host.log" cargo test --workspace --lib -- --ignored --nocapture \
-    c_example_log_matches_rust 2>&1 | grep -E 'steps compared|test result: ok. [1-9]|panicked|FAILED'
+DDMPC_CAPI_LOG="$PWD/$OUT/host.log" "$tests" --ignored --nocapture c_example_log_matches_rust \
+    2>&1 | grep -E 'steps compared|test result|panicked|FAILED'
 
 step "the C example on a Cortex-M7 (thumbv7em-none-eabihf, QEMU mps2-an500)"
 # the toolchain as in firmware.sh: rustup's target when installed, else Debian's Rust

@@ -12,6 +12,8 @@
 
 #[path = "../../crates/ddmpc/examples/cli/mod.rs"]
 mod cli;
+#[path = "../../crates/ddmpc/examples/out/mod.rs"]
+mod out;
 
 use ddmpc::{
     simulate, Controller, MpcConfig, MpcSettings, PaperSCurve, RobotParams, SimulationOptions,
@@ -75,7 +77,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         // printed so neither loop is optimised away
-        println!(
+        out::say!(
             "{}: {:.2} µs per step over {steps} steps ({:.1} ms in all; {acc}, {mixed})",
             if between {
                 "buffer written between steps"

@@ -12,6 +12,8 @@
 
 #[path = "../../crates/ddmpc/examples/cli/mod.rs"]
 mod cli;
+#[path = "../../crates/ddmpc/examples/out/mod.rs"]
+mod out;
 
 use ddmpc::{
     simulate, Controller, MpcConfig, MpcSettings, PaperSCurve, RobotParams, SimulationOptions,
@@ -57,7 +59,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ctrl.reset();
     }
     // printed so neither loop is optimised away
-    println!(
+    out::say!(
         "k = 0 after the caches were filled: {:.2} µs per step ({acc}, {mixed})",
         total / reps.max(1) as f64
     );

@@ -7,6 +7,8 @@
 
 #[path = "../../crates/ddmpc/examples/cli/mod.rs"]
 mod cli;
+#[path = "../../crates/ddmpc/examples/out/mod.rs"]
+mod out;
 
 use ddmpc::{
     simulate, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams, SimulationOptions,
@@ -57,7 +59,7 @@ fn main() -> Result<(), ddmpc::Error> {
             )?;
             let digest = fnv1a(run.u.iter().flat_map(|u| [u[0].to_bits(), u[1].to_bits()]));
             let paths: Vec<&str> = run.path.iter().map(|p| p.as_str()).collect();
-            println!(
+            out::say!(
                 "N={n} {model:?} offset_free={offset_free} between={between} fast_path={fast_path} \
                  max_current={max_current:?} inputs={digest:016x} iterations={:?} paths={paths:?}",
                 run.iterations

@@ -9,6 +9,8 @@
 
 #[path = "../../crates/ddmpc/examples/cli/mod.rs"]
 mod cli;
+#[path = "../../crates/ddmpc/examples/out/mod.rs"]
+mod out;
 
 use ddmpc::{
     simulate, Controller, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams,
@@ -75,6 +77,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     // printed so the loop is not optimised away
-    println!("{acc}");
+    out::say!("{acc}");
     Ok(())
 }

@@ -18,6 +18,8 @@
 #[path = "../../crates/ddmpc/examples/cli/mod.rs"]
 mod cli;
 mod eight;
+#[path = "../../crates/ddmpc/examples/out/mod.rs"]
+mod out;
 mod stats;
 use stats::quantile;
 
@@ -42,7 +44,7 @@ fn report(what: &str, times: &mut [f64]) {
     let p50 = quantile(times, 0.5);
     let p999 = quantile(times, 0.999);
     let max = times.last().copied().unwrap_or(f64::NAN);
-    println!(
+    out::say!(
         "{what}: {} steps, p50 {p50:.1} µs, p99 {:.1} µs, p99.9 {p999:.1} µs, max {max:.1} µs \
          (p99.9/p50 {:.2}, max/p50 {:.2})",
         times.len(),
@@ -120,14 +122,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .zip(&constrained_at)
         .filter_map(|(&t, &c)| c.then_some(t))
         .collect();
-    println!(
+    out::say!(
         "solver {}, N = {horizon}, limit {} samples, T = {} s: {n} steps, {unsolved} not solved, \
          peak current at the samples {peak_a:.2} A",
         solver.as_str(),
         if between { "at and between" } else { "at" },
         config.T
     );
-    println!("paths: {paths:?}");
+    out::say!("paths: {paths:?}");
     report("all steps", &mut all);
     report("constrained steps", &mut constrained);
     if passes > 1 {
@@ -145,6 +147,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &mut own,
         );
     }
-    println!("iterations per constrained step (iterations: steps): {histogram:?}");
+    out::say!("iterations per constrained step (iterations: steps): {histogram:?}");
     Ok(())
 }

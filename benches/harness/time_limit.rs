@@ -12,6 +12,8 @@
 #[path = "../../crates/ddmpc/examples/cli/mod.rs"]
 mod cli;
 mod eight;
+#[path = "../../crates/ddmpc/examples/out/mod.rs"]
+mod out;
 mod stats;
 use stats::quantile;
 
@@ -45,7 +47,7 @@ fn run(config: &MpcConfig, duration_s: f64) -> Result<Vec<StepOutput>, ddmpc::Er
 
 fn line(what: &str, mut v: Vec<f64>) {
     v.sort_by(f64::total_cmp);
-    println!(
+    out::say!(
         "{what}: {} steps, p50 {:.2}, p99 {:.2}, max {:.2}",
         v.len(),
         quantile(&v, 0.5),
@@ -74,7 +76,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     iterated.sort_by(f64::total_cmp);
     let median_us = quantile(&iterated, 0.5);
     let limit_us = fraction * median_us;
-    println!(
+    out::say!(
         "N = {horizon}, {} steps, {} iterated; their median solve {median_us:.2} µs; \
          time_limit {limit_us:.2} µs ({fraction} of it)",
         free.len(),
@@ -95,7 +97,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .iter()
         .filter(|o| !o.status.is_solved() && o.status != StepStatus::MaxTime)
         .count();
-    println!(
+    out::say!(
         "with the limit: {} steps hit it (status {}), {other} other fallbacks",
         hit.len(),
         StepStatus::MaxTime.as_str()
@@ -137,7 +139,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect();
     floor_us.sort_by(f64::total_cmp);
     let floor_p50 = quantile(&floor_us, 0.5);
-    println!(
+    out::say!(
         "the factor alone (time_limit 1 ns): {} steps, p50 {floor_p50:.2} µs, p99 {:.2} µs",
         floor_us.len(),
         quantile(&floor_us, 0.99)

@@ -6,6 +6,7 @@
 //! `cargo run --release --example com_coupling`
 
 mod cli;
+mod out;
 
 use ddmpc::internals::median;
 use ddmpc::{
@@ -29,10 +30,10 @@ fn main() -> ddmpc::Result<()> {
         ("circle, 20 s", &circle),
         ("figure eight", &eight),
     ];
-    println!(
+    out::say!(
         "| trajectory | N | model | offset-free | terms left out | modelled | step p50 [µs] |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    out::say!("|---|---|---|---|---|---|---|");
     for (name, traj) in trajs {
         for n in [5, 20] {
             for model in [ModelKind::Paper, ModelKind::Exact] {
@@ -49,7 +50,7 @@ fn main() -> ddmpc::Result<()> {
                     };
                     let without = simulate(RobotParams::default(), cfg.clone(), traj, &opts)?;
                     let with = simulate(plant, cfg, traj, &opts)?;
-                    println!(
+                    out::say!(
                         "| {name} | {n} | {model:?} | {offset_free} | {:.4} | {:.4} | {:.1} ({:.1}) |",
                         without.rms_position_error(),
                         with.rms_position_error(),
@@ -68,13 +69,13 @@ fn main() -> ddmpc::Result<()> {
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), u| {
                 (lo.min(u), hi.max(u))
             });
-        println!("| {name}: feed-forward of the coupled robot in [{lo:.4}, {hi:.4}] |");
+        out::say!("| {name}: feed-forward of the coupled robot in [{lo:.4}, {hi:.4}] |");
     }
-    println!();
-    println!(
+    out::say!("");
+    out::say!(
         "| S-curve, 4 A | model | offset-free | terms left out: RMS [m], peak [A] | modelled |"
     );
-    println!("|---|---|---|---|---|");
+    out::say!("|---|---|---|---|---|");
     for model in [ModelKind::Paper, ModelKind::Exact] {
         for offset_free in [false, true] {
             let cfg = MpcConfig::new(MpcSettings {
@@ -89,7 +90,7 @@ fn main() -> ddmpc::Result<()> {
             };
             let without = simulate(RobotParams::default(), cfg.clone(), &PaperSCurve, &opts)?;
             let with = simulate(plant, cfg, &PaperSCurve, &opts)?;
-            println!(
+            out::say!(
                 "| | {model:?} | {offset_free} | {:.3}, {:.3} | {:.3}, {:.3} |",
                 without.rms_position_error(),
                 without.peak_current_at_samples_a(),

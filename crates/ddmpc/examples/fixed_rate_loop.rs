@@ -10,6 +10,7 @@
 use std::time::{Duration, Instant};
 
 mod cli;
+mod out;
 
 use ddmpc::{Controller, MpcConfig, PaperSCurve, Plant, RobotParams};
 
@@ -51,7 +52,7 @@ fn main() -> Result<(), ddmpc::Error> {
         }
         deadline += period;
         if k % 8 == 0 {
-            println!(
+            out::say!(
                 "k = {k:2}  u = [{:.3}, {:.3}]  {}  {:.0} µs",
                 out.u[0],
                 out.u[1],
@@ -63,7 +64,7 @@ fn main() -> Result<(), ddmpc::Error> {
     // the window of the last step reaches a horizon past it, so sample n_steps is there
     let r = ctrl.reference().pose(ctrl.n_steps());
     let err = ((state[4] - r[0]).powi(2) + (state[5] - r[1]).powi(2)).sqrt();
-    println!("{} steps at {:.1} ms: worst step {worst_us:.0} µs, {misses} missed deadlines; final error {err:.4} m",
+    out::say!("{} steps at {:.1} ms: worst step {worst_us:.0} µs, {misses} missed deadlines; final error {err:.4} m",
         ctrl.n_steps(), period.as_secs_f64() * 1e3);
     Ok(())
 }

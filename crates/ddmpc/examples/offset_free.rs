@@ -3,6 +3,8 @@
 //! --kf-measurement a,b,c,d --only circle|s-curve|eight|eight-laps]`. The controller is nominal (exact
 //! model, N = 5, the paper's weights); only the plant is perturbed.
 
+mod out;
+
 use ddmpc::robustness::{offset_free_scenarios, rms_after};
 use ddmpc::{
     simulate, Circle, FigureEight, Measured, ModelKind, MpcConfig, MpcSettings, PaperSCurve,
@@ -40,7 +42,7 @@ fn main() -> Result<(), ddmpc::Error> {
             "--kf-measurement" => base.kf_measurement_noise = four(),
             "--only" => only = args.next().unwrap_or_default(),
             "--help" | "-h" => {
-                println!("{USAGE}");
+                out::say!("{USAGE}");
                 return Ok(());
             }
             _ => {
@@ -69,8 +71,8 @@ fn main() -> Result<(), ddmpc::Error> {
             2.0 * lap,
         ),
     ];
-    println!("| trajectory | plant | RMS paper controller [m] | RMS offset-free [m] | offset-free no currents [m] | fallbacks | u range (offset-free) |");
-    println!("|---|---|---|---|---|---|---|");
+    out::say!("| trajectory | plant | RMS paper controller [m] | RMS offset-free [m] | offset-free no currents [m] | fallbacks | u range (offset-free) |");
+    out::say!("|---|---|---|---|---|---|---|");
     for (key, tname, traj, from_s) in runs {
         if !only.is_empty() && only != key {
             continue;
@@ -99,9 +101,14 @@ fn main() -> Result<(), ddmpc::Error> {
                     range = (r.u_min(), r.u_max());
                 }
             }
-            println!(
+            out::say!(
                 "| {tname} | {} | {:.4} | {:.4} | {:.4} | {fallbacks} | [{:.3}, {:.3}] |",
-                s.name, rms[0], rms[1], rms[2], range.0, range.1
+                s.name,
+                rms[0],
+                rms[1],
+                rms[2],
+                range.0,
+                range.1
             );
         }
     }

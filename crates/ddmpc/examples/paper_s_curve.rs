@@ -2,6 +2,8 @@
 //! `cargo run --release --example paper_s_curve -- [--horizon N] [--max-current A]
 //!  [--model paper|exact] [--between-samples] [--max-du D] [--max-wheel-speed W]`
 
+mod out;
+
 use ddmpc::{
     simulate, Formulation, ModelKind, MpcConfig, MpcSettings, PaperSCurve, RobotParams,
     SimulationOptions,
@@ -39,7 +41,7 @@ fn run() -> Result<(), String> {
                     .map_err(|e| e.to_string())?
             }
             "--help" | "-h" => {
-                println!("{USAGE}");
+                out::say!("{USAGE}");
                 return Ok(());
             }
             _ => return Err(format!("unknown argument {a:?} (--help for the usage)")),
@@ -53,7 +55,7 @@ fn run() -> Result<(), String> {
         &SimulationOptions::default(),
     )
     .map_err(|e| e.to_string())?;
-    println!(
+    out::say!(
         "{{\"model\": \"{}\", \"horizon\": {}, \"max_current\": {}, \"rms_position_error_m\": {:.6}, \
          \"max_position_error_m\": {:.6}, \"u_min\": {:.6}, \"u_max\": {:.6}, \"peak_current_a\": {:.4}, \
          \"peak_current_between_samples_a\": {:.4}, \"median_solve_time_us\": {:.1}, \"median_iterations\": {}, \"fallback_steps\": {}}}",

@@ -6,6 +6,8 @@
 //! and only the plant and the measurements are perturbed. Where a column has two entries they
 //! are without / with offset-free.
 
+mod out;
+
 use ddmpc::robustness::{run_table, table_scenarios, table_trajectories, TableRow};
 use ddmpc::{ModelKind, MpcConfig, MpcSettings, RobotParams};
 
@@ -52,7 +54,7 @@ fn main() -> Result<(), ddmpc::Error> {
                 }
             }
             "--help" | "-h" => {
-                println!("{}", USAGE);
+                out::say!("{}", USAGE);
                 return Ok(());
             }
             _ => {
@@ -70,15 +72,15 @@ fn main() -> Result<(), ddmpc::Error> {
         })?;
         run_table(&p, &cfg, &trajectories, &scenarios)
     };
-    println!(
+    out::say!(
         "| trajectory | scenario | model | RMS [m] | RMS offset-free [m] | ratio | u range | at a \
          bound | peak current between samples [A] | fallbacks |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    out::say!("|---|---|---|---|---|---|---|---|---|---|");
     for &model in &models {
         let (plain, of) = (run(model, false)?, run(model, true)?);
         for (a, b) in plain.iter().zip(&of) {
-            println!(
+            out::say!(
                 "| {} | {} | {} | {:.4} | {:.4} | {:.2} | [{:.2}, {:.2}] / [{:.2}, {:.2}] | {:.0} % / {:.0} % | \
                  {:.2} / {:.2} | {} / {} |",
                 a.trajectory,

@@ -1,10 +1,11 @@
-//! Every example answers `--help` with its usage and exit 0, and refuses an argument it does
-//! not take with one line on stderr and a non-zero exit. `cargo test` builds the examples
+//! Every example answers `--help` with its usage and exit 0, refuses an argument it does not
+//! take with one line on stderr and a non-zero exit, and ends quietly with status 141 when its
+//! stdout is closed. `cargo test` builds the examples
 //! beside the test binaries (`target/<profile>/examples/`), so nothing is compiled here.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
 
 /// The examples of the crate: the files of `examples/` and the `[[example]]` tables.
 fn example_names() -> Vec<String> {
@@ -60,5 +61,33 @@ fn every_example_answers_help_and_refuses_an_unknown_argument() {
         assert!(!out.status.success(), "{name} took --no-such-flag");
         assert_eq!(stderr.trim().lines().count(), 1, "{name}: {stderr:?}");
         assert!(stderr.contains("--no-such-flag"), "{name}: {stderr:?}");
+    }
+}
+
+/// A pipe whose reader has gone: every write to it fails with `EPIPE`.
+fn closed_pipe() -> Stdio {
+    let mut reader = Command::new("true").stdin(Stdio::piped()).spawn().unwrap();
+    let writer = reader.stdin.take().unwrap();
+    assert!(reader.wait().unwrap().success());
+    Stdio::from(writer)
+}
+
+#[test]
+fn a_closed_stdout_ends_every_example_quietly() {
+    let mut runs: Vec<(String, Vec<&str>)> = example_names()
+        .into_iter()
+        .map(|n| (n, vec!["--help"]))
+        .collect();
+    // and one whole run, whose output is its last line
+    runs.push(("paper_s_curve".into(), vec![]));
+    for (name, args) in &runs {
+        let out = Command::new(binary(name))
+            .args(args)
+            .stdout(closed_pipe())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(141), "{name} {args:?}: {stderr}");
+        assert!(stderr.is_empty(), "{name} {args:?}: {stderr}");
     }
 }

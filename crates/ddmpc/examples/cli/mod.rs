@@ -7,7 +7,7 @@
 pub fn args(usage: &str, options: &[&str], switches: &[&str], positional: usize) -> Vec<String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     if args.iter().any(|a| a == "--help" || a == "-h") {
-        println!("{usage}");
+        crate::out::say!("{usage}");
         std::process::exit(0);
     }
     let mut plain = 0;
