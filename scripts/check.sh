@@ -106,17 +106,17 @@ step "cargo test";     cargo test --workspace
 # wheel's build: only the test files compile.
 step "cargo test --release: long_run, offset_free, active_set_mpc"
 cargo test --release -p ddmpc -p ddmpc-py --test long_run --test offset_free --test active_set_mpc
-# Side by side, once the chip's build and cbindgen are in: the core without std on a
-# Cortex-M7 in QEMU against the host, and the C API (the header against cbindgen, the C
-# example on the host against Rust and in QEMU).
+# Beside pytest, once the chip's build and cbindgen are in (light work, mostly QEMU and
+# gcc): the core without std on a Cortex-M7 in QEMU against the host, and the C API (the
+# header against cbindgen, the C example on the host against Rust and in QEMU).
 await chip
 await cbindgen
 background firmware bash scripts/firmware.sh
 background capi bash scripts/capi.sh
-await firmware
-await capi
 await python_lints
 # pytest exits 5 when it collects nothing, which fails this script too.
 step "pytest (against the installed wheel, two workers)"; in_venv python -m pytest -n 2
+await firmware
+await capi
 assert_no_rust_used "$VENV"
 step "done"
