@@ -6,6 +6,11 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
+use std::sync::Mutex;
+
+/// The tests here take turns: a child one test forks holds, until its exec, every descriptor of
+/// the process, so it could keep the reader of the other test's closed pipe alive.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// The examples of the crate: the files of `examples/` and the `[[example]]` tables.
 fn example_names() -> Vec<String> {
@@ -43,6 +48,7 @@ fn binary(name: &str) -> PathBuf {
 
 #[test]
 fn every_example_answers_help_and_refuses_an_unknown_argument() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let names = example_names();
     assert!(names.len() >= 10, "{names:?}");
     for name in &names {
@@ -74,6 +80,7 @@ fn closed_pipe() -> Stdio {
 
 #[test]
 fn a_closed_stdout_ends_every_example_quietly() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut runs: Vec<(String, Vec<&str>)> = example_names()
         .into_iter()
         .map(|n| (n, vec!["--help"]))
