@@ -4,7 +4,8 @@
 # inputs with the same loop on the core's Rust API (to 1e-12), then builds the same C file
 # with arm-none-eabi-gcc (newlib, semihosting) against the thumbv7em-none-eabihf library, runs
 # it in QEMU (mps2-an500) and compares its inputs with the host's (to 1e-9, like firmware.sh).
-# Run after scripts/firmware.sh, which installs the cross toolchain when it is missing.
+# The chip's library comes from `scripts/firmware.sh --build`, which installs the cross
+# toolchain when it is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 step() { printf '\n==> capi: %s (at %d s)\n' "$*" "$SECONDS"; }
@@ -60,18 +61,9 @@ DDMPC_CAPI_LOG="$PWD/$OUT/host.log" "$tests" --ignored --nocapture c_example_log
     2>&1 | grep -E 'steps compared|test result|panicked|FAILED'
 
 step "the C example on a Cortex-M7 (thumbv7em-none-eabihf, QEMU mps2-an500)"
-# the toolchain as in firmware.sh: rustup's target when installed, else Debian's Rust
-if rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf; then
-    CARGO=(cargo)
-    BUILD_STD=()
-else
-    CARGO=(env RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1 /usr/bin/cargo)
-    BUILD_STD=(-Z build-std=core,alloc)
-fi
-# the library as firmware.sh builds it (firmware/capi, the firmware's profile and flags, the
-# whole firmware workspace so that the features are the same): nothing to do when that has run
-(cd firmware && CARGO_TARGET_DIR="$PWD/../target/firmware/target" "${CARGO[@]}" build \
-    --release --quiet --workspace "${BUILD_STD[@]}")
+# the library as firmware.sh builds it (firmware/capi in the firmware's workspace, its
+# toolchain, profile and flags): nothing to do when that has run
+bash scripts/firmware.sh --build > "$OUT/chip.log" 2>&1 || { cat "$OUT/chip.log"; exit 1; }
 ARMFLAGS=(-mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard -O2)
 arm-none-eabi-gcc "${ARMFLAGS[@]}" -std=c11 -Wall -Wextra -Werror -Iinclude \
     --specs=rdimon.specs -T examples/c/thumb/mps2_an500.ld -Wl,--gc-sections,--no-warn-execstack \
